@@ -1,0 +1,229 @@
+//! Code generation for etalon robots: from a parsed [`Model`] to a Rust type
+//! with unrolled forward kinematics, the 6 x P parameter Jacobian and the
+//! 6 x n joint Jacobian.
+//!
+//! This is a normal library so that it can be tested without the compiler in
+//! the loop; the proc-macro crate only reads the file and calls
+//! [`generate`].
+//!
+//! The generated code works in two phases. `prepare(xi)` computes everything
+//! that depends on the parameters only (sines and cosines of constant angles,
+//! the base frame and its parameter axes) once per parameter vector; the
+//! per-reading functions then cost one `sin_cos` per revolute joint plus the
+//! products that constants do not fold away.
+//!
+//! ```
+//! let model = etalon_model::Model::from_yaml_str(
+//!     "name: one\njoints:\n  - { sigma: 0, alpha: 0, d: 0.5, theta: 0, r: 0 }\nfixed: [base, tool]\n",
+//!     "one.yaml",
+//! ).unwrap();
+//! let spec = etalon_codegen::Spec::new("One", "/robots/one.yaml", "one.yaml");
+//! let code = etalon_codegen::generate(&model, &spec).to_string();
+//! assert!(code.contains("pub struct One"));
+//! ```
+
+mod doc;
+mod kinematics;
+pub mod sym;
+
+use proc_macro2::{Ident, Span, TokenStream};
+use quote::{format_ident, quote};
+
+use etalon_model::Model;
+
+pub use kinematics::Stats;
+
+/// What the user wrote around the robot file.
+pub struct Spec {
+    /// Name of the generated type.
+    pub name: Ident,
+    /// Visibility of the generated type (`pub`, `pub(crate)`, empty).
+    pub vis: TokenStream,
+    /// Attributes to put on the type (the user's docs and derives).
+    pub attrs: TokenStream,
+    /// Absolute path of the YAML file, for `include_str!` (rebuild tracking).
+    pub yaml_path: String,
+    /// The path as the user wrote it, for messages.
+    pub file_label: String,
+}
+
+impl Spec {
+    /// A public type `name` for the file at `yaml_path`.
+    pub fn new(name: &str, yaml_path: &str, file_label: &str) -> Spec {
+        Spec {
+            name: Ident::new(name, Span::call_site()),
+            vis: quote!(pub),
+            attrs: TokenStream::new(),
+            yaml_path: yaml_path.to_string(),
+            file_label: file_label.to_string(),
+        }
+    }
+}
+
+/// The generated items for one robot.
+pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
+    let generated = kinematics::Generated::new(model);
+    let Spec {
+        name,
+        vis,
+        attrs,
+        yaml_path,
+        file_label,
+    } = spec;
+    let prepared = format_ident!("{}Prepared", name);
+    let n = model.n_readings();
+    let p = model.n_free();
+    let k = generated.slots;
+    let names = model.free_params().map(|p| p.name.as_str());
+    let nominal = model.free_params().map(|p| sym::lit(p.nominal));
+    let table_doc = doc::table(model, file_label);
+    let prepare_body = &generated.prepare;
+    let fk_body = &generated.fk;
+    let jac_body = &generated.param_jacobian;
+    let joint_body = &generated.joint_jacobian;
+    let stats = generated.stats;
+    let fk_doc = format!(
+        "Pose of the end effector in the world frame for readings `q` (SI). Costs {} sin_cos and {} bound products or sums.",
+        stats.fk_sin_cos, stats.fk_ops
+    );
+    let prep_doc = format!("Everything of [`{name}`] that depends on the parameters only.");
+    quote! {
+        #attrs
+        #[doc = #table_doc]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+        #vis struct #name;
+
+        #[doc = #prep_doc]
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        #vis struct #prepared {
+            /// The parameter vector this was prepared for.
+            pub xi: [f64; #p],
+            v: [f64; #k],
+        }
+
+        #[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, unused_parens)]
+        impl #name {
+            /// Number of joint readings.
+            pub const N: usize = #n;
+            /// Number of free parameters (the length of xi).
+            pub const P: usize = #p;
+            /// Names of the free parameters, in vector order.
+            pub const PARAM_NAMES: [&'static str; #p] = [#(#names),*];
+            /// Nominal parameter vector (SI).
+            pub const NOMINAL: [f64; #p] = [#(#nominal),*];
+            /// The robot file this type was compiled from.
+            pub const YAML: &'static str = include_str!(#yaml_path);
+
+            /// The parsed model (parsed once, from [`Self::YAML`]).
+            pub fn robot_model() -> &'static ::etalon::Model {
+                static MODEL: ::etalon::__private::OnceLock<::etalon::Model> = ::etalon::__private::OnceLock::new();
+                MODEL.get_or_init(|| {
+                    ::etalon::Model::from_yaml_str(Self::YAML, #file_label)
+                        .expect("the robot file was validated when the type was compiled")
+                })
+            }
+
+            /// Precomputes what depends on `xi` only.
+            #[inline]
+            pub fn prepare(xi: &[f64; #p]) -> #prepared {
+                let mut v = [0.0f64; #k];
+                #prepare_body
+                #prepared { xi: *xi, v }
+            }
+
+            /// Pose for parameters `xi` and readings `q` (SI).
+            #[inline]
+            pub fn fk(xi: &[f64; #p], q: &[f64; #n]) -> ::etalon::Pose {
+                Self::prepare(xi).fk(q)
+            }
+
+            /// Pose and 6 x P parameter Jacobian (world-frame twists).
+            pub fn fk_jacobian(xi: &[f64; #p], q: &[f64; #n]) -> (::etalon::Pose, ::etalon::nalgebra::SMatrix<f64, 6, #p>) {
+                let mut cols = [[0.0f64; 6]; #p];
+                let pose = Self::prepare(xi).fk_jacobian_into(q, &mut cols);
+                (pose, ::etalon::nalgebra::SMatrix::<f64, 6, #p>::from_fn(|r, c| cols[c][r]))
+            }
+
+            /// Pose and 6 x n joint Jacobian (world-frame twists).
+            pub fn joint_jacobian(xi: &[f64; #p], q: &[f64; #n]) -> (::etalon::Pose, ::etalon::nalgebra::SMatrix<f64, 6, #n>) {
+                let mut cols = [[0.0f64; 6]; #n];
+                let pose = Self::prepare(xi).joint_jacobian_into(q, &mut cols);
+                (pose, ::etalon::nalgebra::SMatrix::<f64, 6, #n>::from_fn(|r, c| cols[c][r]))
+            }
+
+            /// The 4 x 4 derivative dT/dxi_k.
+            pub fn dpose_dparam(xi: &[f64; #p], q: &[f64; #n], k: usize) -> ::etalon::nalgebra::Matrix4<f64> {
+                let mut cols = [[0.0f64; 6]; #p];
+                let pose = Self::prepare(xi).fk_jacobian_into(q, &mut cols);
+                ::etalon::robot::dpose_from_twist(&pose, &cols[k])
+            }
+        }
+
+        #[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, unused_parens)]
+        impl #prepared {
+            #[doc = #fk_doc]
+            #[inline]
+            pub fn fk(&self, q: &[f64; #n]) -> ::etalon::Pose {
+                let c = self;
+                #fk_body
+            }
+
+            /// Pose, and the parameter Jacobian's columns written into `jac`.
+            #[inline]
+            pub fn fk_jacobian_into(&self, q: &[f64; #n], jac: &mut [[f64; 6]; #p]) -> ::etalon::Pose {
+                let c = self;
+                #jac_body
+            }
+
+            /// Pose, and the joint Jacobian's columns written into `jac`.
+            #[inline]
+            pub fn joint_jacobian_into(&self, q: &[f64; #n], jac: &mut [[f64; 6]; #n]) -> ::etalon::Pose {
+                let c = self;
+                #joint_body
+            }
+        }
+
+        impl ::etalon::Robot for #name {
+            type Prepared = #prepared;
+
+            fn model(&self) -> &::etalon::Model {
+                Self::robot_model()
+            }
+
+            fn prepare(&self, xi: &[f64]) -> #prepared {
+                let xi: &[f64; #p] = xi.try_into().expect("xi must have one value per free parameter");
+                #name::prepare(xi)
+            }
+
+            fn pose(&self, prep: &#prepared, q: &[f64]) -> ::etalon::Pose {
+                let q: &[f64; #n] = q.try_into().expect("one reading per moving joint");
+                prep.fk(q)
+            }
+
+            fn pose_param_jacobian(&self, prep: &#prepared, q: &[f64], jac: &mut [[f64; 6]]) -> ::etalon::Pose {
+                let q: &[f64; #n] = q.try_into().expect("one reading per moving joint");
+                let jac: &mut [[f64; 6]; #p] = jac.try_into().expect("one column per free parameter");
+                prep.fk_jacobian_into(q, jac)
+            }
+
+            fn pose_joint_jacobian(&self, prep: &#prepared, q: &[f64], jac: &mut [[f64; 6]]) -> ::etalon::Pose {
+                let q: &[f64; #n] = q.try_into().expect("one reading per moving joint");
+                let jac: &mut [[f64; 6]; #n] = jac.try_into().expect("one column per reading");
+                prep.joint_jacobian_into(q, jac)
+            }
+
+            fn n_params(&self) -> usize {
+                #p
+            }
+
+            fn n_readings(&self) -> usize {
+                #n
+            }
+        }
+    }
+}
+
+/// Operation counts of the generated code, for the documentation and tests.
+pub fn stats(model: &Model) -> Stats {
+    kinematics::Generated::new(model).stats
+}

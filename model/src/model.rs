@@ -1,0 +1,786 @@
+//! The validated model: a Khalil-Kleinfinger chain with base and tool frames,
+//! offsets, gear ratios, coupling and the parameter layout.
+
+use serde::Deserialize;
+
+use crate::error::ModelError;
+use crate::params::{Param, ParamKind, ParamRef, Unit};
+use crate::schema::{self, BetaSpec, RawFrame6, RawRobot};
+
+/// Length unit of a robot file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum LengthUnit {
+    /// Metres (default).
+    #[default]
+    #[serde(rename = "m")]
+    M,
+    /// Millimetres.
+    #[serde(rename = "mm")]
+    Mm,
+}
+
+/// Angle unit of a robot file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+pub enum AngleUnit {
+    /// Radians (default).
+    #[default]
+    #[serde(rename = "rad")]
+    Rad,
+    /// Degrees.
+    #[serde(rename = "deg")]
+    Deg,
+}
+
+/// The units a file is written in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Units {
+    /// Unit of d, r, b, prismatic readings and limits.
+    pub length: LengthUnit,
+    /// Unit of alpha, theta, gamma, beta, revolute readings and limits.
+    pub angle: AngleUnit,
+}
+
+impl Units {
+    /// Factor from file units to SI for a quantity of `unit`.
+    pub fn to_si(&self, unit: Unit) -> f64 {
+        match unit {
+            Unit::Angle => match self.angle {
+                AngleUnit::Rad => 1.0,
+                AngleUnit::Deg => std::f64::consts::PI / 180.0,
+            },
+            Unit::Length => match self.length {
+                LengthUnit::M => 1.0,
+                LengthUnit::Mm => 1e-3,
+            },
+            Unit::Ratio => 1.0,
+        }
+    }
+
+    /// Converts a value in file units to SI.
+    pub fn value_to_si(&self, unit: Unit, v: f64) -> f64 {
+        match (unit, self.angle, self.length) {
+            (Unit::Angle, AngleUnit::Deg, _) => v.to_radians(),
+            (Unit::Length, _, LengthUnit::Mm) => v * 1e-3,
+            _ => v,
+        }
+    }
+
+    /// Converts an SI value to file units.
+    pub fn value_from_si(&self, unit: Unit, v: f64) -> f64 {
+        match (unit, self.angle, self.length) {
+            (Unit::Angle, AngleUnit::Deg, _) => v.to_degrees(),
+            (Unit::Length, _, LengthUnit::Mm) => v * 1e3,
+            _ => v,
+        }
+    }
+
+    /// Name of the length unit.
+    pub fn length_name(&self) -> &'static str {
+        match self.length {
+            LengthUnit::M => "m",
+            LengthUnit::Mm => "mm",
+        }
+    }
+
+    /// Name of the angle unit.
+    pub fn angle_name(&self) -> &'static str {
+        match self.angle {
+            AngleUnit::Rad => "rad",
+            AngleUnit::Deg => "deg",
+        }
+    }
+}
+
+/// Joint type (Khalil-Kleinfinger / SYMORO convention).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sigma {
+    /// sigma = 0: the reading drives theta.
+    Revolute,
+    /// sigma = 1: the reading drives r.
+    Prismatic,
+    /// sigma = 2: a fixed frame, no reading.
+    Fixed,
+}
+
+impl Sigma {
+    /// The numeric sigma of the table.
+    pub fn number(self) -> u8 {
+        match self {
+            Sigma::Revolute => 0,
+            Sigma::Prismatic => 1,
+            Sigma::Fixed => 2,
+        }
+    }
+
+    /// The parameter whose value is the joint offset (the variable column).
+    pub fn variable(self) -> Option<ParamKind> {
+        match self {
+            Sigma::Revolute => Some(ParamKind::Theta),
+            Sigma::Prismatic => Some(ParamKind::R),
+            Sigma::Fixed => None,
+        }
+    }
+
+    /// Unit of the joint's reading.
+    pub fn reading_unit(self) -> Unit {
+        match self {
+            Sigma::Prismatic => Unit::Length,
+            _ => Unit::Angle,
+        }
+    }
+}
+
+/// A base or tool frame: Rz(gamma) Tz(b) Rx(alpha) Tx(d) Rz(theta) Tz(r), SI.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Frame6 {
+    /// Rotation about z.
+    pub gamma: f64,
+    /// Translation along z.
+    pub b: f64,
+    /// Rotation about x.
+    pub alpha: f64,
+    /// Translation along x.
+    pub d: f64,
+    /// Rotation about z.
+    pub theta: f64,
+    /// Translation along z.
+    pub r: f64,
+}
+
+impl Frame6 {
+    /// Value of one of the six parameters.
+    pub fn get(&self, k: ParamKind) -> f64 {
+        match k {
+            ParamKind::Gamma => self.gamma,
+            ParamKind::B => self.b,
+            ParamKind::Alpha => self.alpha,
+            ParamKind::D => self.d,
+            ParamKind::Theta => self.theta,
+            ParamKind::R => self.r,
+            ParamKind::Beta | ParamKind::Gear => 0.0,
+        }
+    }
+
+    fn set(&mut self, k: ParamKind, v: f64) {
+        match k {
+            ParamKind::Gamma => self.gamma = v,
+            ParamKind::B => self.b = v,
+            ParamKind::Alpha => self.alpha = v,
+            ParamKind::D => self.d = v,
+            ParamKind::Theta => self.theta = v,
+            ParamKind::R => self.r = v,
+            ParamKind::Beta | ParamKind::Gear => {}
+        }
+    }
+}
+
+/// One frame of the chain: Ry(beta) Rx(alpha) Tx(d) Rz(theta) Tz(r), SI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Joint type.
+    pub sigma: Sigma,
+    /// Hayati's beta, where present.
+    pub beta: Option<f64>,
+    /// Rotation about x_(j-1).
+    pub alpha: f64,
+    /// Translation along x_(j-1).
+    pub d: f64,
+    /// Rotation about z_j (offset of a revolute joint).
+    pub theta: f64,
+    /// Translation along z_j (offset of a prismatic joint).
+    pub r: f64,
+    /// Gear ratio: joint variable = coupling * (gear * reading) + offset.
+    pub gear: f64,
+    /// Reading limits (SI), where given.
+    pub limits: Option<(f64, f64)>,
+    /// Index of this joint's reading, `None` for a fixed frame.
+    pub reading: Option<usize>,
+    /// Optional label.
+    pub name: Option<String>,
+}
+
+impl Joint {
+    /// Value of one parameter.
+    pub fn get(&self, k: ParamKind) -> f64 {
+        match k {
+            ParamKind::Alpha => self.alpha,
+            ParamKind::D => self.d,
+            ParamKind::Theta => self.theta,
+            ParamKind::R => self.r,
+            ParamKind::Beta => self.beta.unwrap_or(0.0),
+            ParamKind::Gear => self.gear,
+            ParamKind::Gamma | ParamKind::B => 0.0,
+        }
+    }
+
+    fn set(&mut self, k: ParamKind, v: f64) {
+        match k {
+            ParamKind::Alpha => self.alpha = v,
+            ParamKind::D => self.d = v,
+            ParamKind::Theta => self.theta = v,
+            ParamKind::R => self.r = v,
+            ParamKind::Beta => self.beta = Some(v),
+            ParamKind::Gear => self.gear = v,
+            ParamKind::Gamma | ParamKind::B => {}
+        }
+    }
+}
+
+/// A validated robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// Robot name.
+    pub name: String,
+    /// Free text, written back as is.
+    pub description: Option<String>,
+    /// Units of the file (the model itself is SI).
+    pub units: Units,
+    /// World (measurement) frame to frame 0.
+    pub base: Frame6,
+    /// Frame n to the end effector.
+    pub tool: Frame6,
+    /// The frames 1..n.
+    pub joints: Vec<Joint>,
+    /// Coupling matrix over the readings, where not the identity.
+    pub coupling: Option<Vec<Vec<f64>>>,
+    /// Every parameter in layout order, fixed or free.
+    pub params: Vec<Param>,
+}
+
+impl Model {
+    /// Parses and validates a robot file's text; `file` names it in errors.
+    pub fn from_yaml_str(src: &str, file: &str) -> Result<Model, ModelError> {
+        let de = serde_yaml::Deserializer::from_str(src);
+        let raw: RawRobot = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            yaml_error(file, &path, e.inner())
+        })?;
+        build(raw, src, file)
+    }
+
+    /// Reads and parses a robot file.
+    pub fn from_file(path: &std::path::Path) -> Result<Model, ModelError> {
+        let label = path.display().to_string();
+        let src = std::fs::read_to_string(path)
+            .map_err(|e| ModelError::new(&label, "", format!("cannot read the robot file: {e}")))?;
+        Model::from_yaml_str(&src, &label)
+    }
+
+    /// Number of joint readings (joints that are not fixed frames).
+    pub fn n_readings(&self) -> usize {
+        self.joints.iter().filter(|j| j.reading.is_some()).count()
+    }
+
+    /// The free parameters, in vector order.
+    pub fn free_params(&self) -> impl Iterator<Item = &Param> {
+        self.params.iter().filter(|p| !p.fixed)
+    }
+
+    /// Number of free parameters (the length of xi).
+    pub fn n_free(&self) -> usize {
+        self.free_params().count()
+    }
+
+    /// Names of the free parameters.
+    pub fn free_names(&self) -> Vec<String> {
+        self.free_params().map(|p| p.name.clone()).collect()
+    }
+
+    /// Current values of the free parameters (SI): the nominal vector.
+    pub fn xi(&self) -> Vec<f64> {
+        self.free_params().map(|p| self.value(p.at)).collect()
+    }
+
+    /// Current value of any parameter (SI).
+    pub fn value(&self, at: ParamRef) -> f64 {
+        match at {
+            ParamRef::Base(k) => self.base.get(k),
+            ParamRef::Tool(k) => self.tool.get(k),
+            ParamRef::Joint(j, k) => self.joints[j].get(k),
+        }
+    }
+
+    /// Sets any parameter (SI).
+    pub fn set_value(&mut self, at: ParamRef, v: f64) {
+        match at {
+            ParamRef::Base(k) => self.base.set(k, v),
+            ParamRef::Tool(k) => self.tool.set(k, v),
+            ParamRef::Joint(j, k) => self.joints[j].set(k, v),
+        }
+    }
+
+    /// A copy whose free parameters take the values `xi` (SI, vector order).
+    /// The structure (which parameters exist, which are fixed) is unchanged.
+    pub fn with_xi(&self, xi: &[f64]) -> Model {
+        assert_eq!(xi.len(), self.n_free(), "xi has the wrong length");
+        let mut m = self.clone();
+        let refs: Vec<ParamRef> = self.free_params().map(|p| p.at).collect();
+        for (at, &v) in refs.into_iter().zip(xi) {
+            m.set_value(at, v);
+        }
+        m
+    }
+
+    /// Index of a free parameter in xi.
+    pub fn free_index(&self, name: &str) -> Option<usize> {
+        self.free_params().position(|p| p.name == name)
+    }
+
+    /// The coupling matrix, the identity where the file gives none.
+    pub fn coupling_matrix(&self) -> Vec<Vec<f64>> {
+        let n = self.n_readings();
+        self.coupling.clone().unwrap_or_else(|| {
+            (0..n)
+                .map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
+                .collect()
+        })
+    }
+
+    /// Indices of the joints that carry a reading, in reading order.
+    pub fn moving_joints(&self) -> Vec<usize> {
+        (0..self.joints.len())
+            .filter(|&j| self.joints[j].reading.is_some())
+            .collect()
+    }
+
+    /// Converts readings from file units to SI.
+    pub fn readings_to_si(&self, q: &[f64]) -> Vec<f64> {
+        self.moving_joints()
+            .iter()
+            .zip(q)
+            .map(|(&j, &v)| {
+                self.units
+                    .value_to_si(self.joints[j].sigma.reading_unit(), v)
+            })
+            .collect()
+    }
+
+    /// Converts readings from SI to file units.
+    pub fn readings_from_si(&self, q: &[f64]) -> Vec<f64> {
+        self.moving_joints()
+            .iter()
+            .zip(q)
+            .map(|(&j, &v)| {
+                self.units
+                    .value_from_si(self.joints[j].sigma.reading_unit(), v)
+            })
+            .collect()
+    }
+
+    /// Reading limits (SI) of each reading; joints without limits get a
+    /// full turn for revolute and +-1 m for prismatic joints.
+    pub fn reading_limits(&self) -> Vec<(f64, f64)> {
+        self.moving_joints()
+            .iter()
+            .map(|&j| {
+                let jt = &self.joints[j];
+                jt.limits.unwrap_or(match jt.sigma {
+                    Sigma::Prismatic => (-1.0, 1.0),
+                    _ => (-std::f64::consts::PI, std::f64::consts::PI),
+                })
+            })
+            .collect()
+    }
+}
+
+/// Turns a YAML or schema error into a located [`ModelError`].
+fn yaml_error(file: &str, path: &str, e: &serde_yaml::Error) -> ModelError {
+    let text = e.to_string();
+    // The parser's message reads "[<path>: ]<what>[ at line L column C]";
+    // the precise key path comes from `path`.
+    let body = match text.rfind(" at line ") {
+        Some(i) if e.location().is_some() => &text[..i],
+        _ => &text[..],
+    };
+    let message = match body.split_once(": ") {
+        Some((k, m)) if !k.contains(' ') && !k.is_empty() => m.to_string(),
+        _ => body.to_string(),
+    };
+    let key = if path == "." {
+        String::new()
+    } else {
+        path.to_string()
+    };
+    ModelError::new(file, key, message).at(e.location().map(|l| (l.line(), l.column())))
+}
+
+fn frame6(raw: RawFrame6, units: &Units) -> Frame6 {
+    let a = |v: f64| units.value_to_si(Unit::Angle, v);
+    let l = |v: f64| units.value_to_si(Unit::Length, v);
+    Frame6 {
+        gamma: a(raw.gamma.0),
+        b: l(raw.b.0),
+        alpha: a(raw.alpha.0),
+        d: l(raw.d.0),
+        theta: a(raw.theta.0),
+        r: l(raw.r.0),
+    }
+}
+
+fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, ModelError> {
+    let units = Units {
+        length: raw.units.length,
+        angle: raw.units.angle,
+    };
+    if raw.joints.is_empty() {
+        return Err(ModelError::new(
+            file,
+            "joints",
+            "the joint list is empty: a robot needs at least one frame",
+        )
+        .at(schema::locate(src, "joints", None, None)));
+    }
+    let mut joints = Vec::with_capacity(raw.joints.len());
+    let mut readings = 0;
+    for (j, rj) in raw.joints.iter().enumerate() {
+        let sigma = match rj.sigma.0 {
+            0 => Sigma::Revolute,
+            1 => Sigma::Prismatic,
+            _ => Sigma::Fixed,
+        };
+        let here = |sub: &str| schema::locate(src, "joints", Some(j), Some(sub));
+        let key = |sub: &str| format!("joints[{j}].{sub}");
+        if sigma == Sigma::Fixed {
+            for (present, sub) in [(rj.gear.is_some(), "gear"), (rj.limits.is_some(), "limits")] {
+                if present {
+                    return Err(ModelError::new(
+                        file,
+                        key(sub),
+                        format!("a fixed frame (sigma 2) has no reading, so no {sub}"),
+                    )
+                    .at(here(sub)));
+                }
+            }
+        }
+        let nominally_parallel =
+            j > 0 && units.value_to_si(Unit::Angle, rj.alpha.0).sin().abs() < 1e-9;
+        let beta = match rj.beta {
+            Some(BetaSpec::Off) => None,
+            Some(BetaSpec::On(v)) => Some(units.value_to_si(Unit::Angle, v)),
+            None if nominally_parallel => Some(0.0),
+            None => None,
+        };
+        let reading = (sigma != Sigma::Fixed).then(|| {
+            readings += 1;
+            readings - 1
+        });
+        let lim_unit = sigma.reading_unit();
+        joints.push(Joint {
+            sigma,
+            beta,
+            alpha: units.value_to_si(Unit::Angle, rj.alpha.0),
+            d: units.value_to_si(Unit::Length, rj.d.0),
+            theta: units.value_to_si(Unit::Angle, rj.theta.0),
+            r: units.value_to_si(Unit::Length, rj.r.0),
+            gear: rj.gear.map_or(1.0, |g| g.0),
+            limits: rj.limits.map(|l| {
+                (
+                    units.value_to_si(lim_unit, l.0),
+                    units.value_to_si(lim_unit, l.1),
+                )
+            }),
+            reading,
+            name: rj.name.clone(),
+        });
+    }
+
+    let coupling = match &raw.coupling {
+        None => None,
+        Some(rows) => {
+            let at = schema::locate(src, "coupling", None, None);
+            let n = readings;
+            if rows.len() != n || rows.iter().any(|r| r.len() != n) {
+                let shape = rows
+                    .iter()
+                    .map(|r| r.len().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                return Err(ModelError::new(
+                    file,
+                    "coupling",
+                    format!(
+                        "the coupling matrix must be {n} x {n} (one row and column per reading), found {} rows of lengths [{shape}]",
+                        rows.len()
+                    ),
+                )
+                .at(at));
+            }
+            let m: Vec<Vec<f64>> = rows
+                .iter()
+                .map(|r| r.iter().map(|v| v.0).collect())
+                .collect();
+            if is_singular(&m) {
+                return Err(ModelError::new(
+                    file,
+                    "coupling",
+                    "the coupling matrix is singular: some joint variables could not be told apart",
+                )
+                .at(at));
+            }
+            Some(m)
+        }
+    };
+
+    let mut params = Vec::new();
+    let mut push = |at: ParamRef, nominal: f64, in_file: f64| {
+        params.push(Param {
+            name: at.name(),
+            at,
+            nominal,
+            nominal_in_file: in_file,
+            fixed: false,
+        })
+    };
+    let base_si = frame6(raw.base, &units);
+    let tool_si = frame6(raw.tool, &units);
+    let raw6 = |f: &RawFrame6, k: ParamKind| match k {
+        ParamKind::Gamma => f.gamma.0,
+        ParamKind::B => f.b.0,
+        ParamKind::Alpha => f.alpha.0,
+        ParamKind::D => f.d.0,
+        ParamKind::Theta => f.theta.0,
+        _ => f.r.0,
+    };
+    for k in ParamKind::FRAME6 {
+        push(ParamRef::Base(k), base_si.get(k), raw6(&raw.base, k));
+    }
+    for (j, (jt, rj)) in joints.iter().zip(&raw.joints).enumerate() {
+        if let Some(b) = jt.beta {
+            let in_file = match rj.beta {
+                Some(BetaSpec::On(v)) => v,
+                _ => 0.0,
+            };
+            push(ParamRef::Joint(j, ParamKind::Beta), b, in_file);
+        }
+        for (k, v) in [
+            (ParamKind::Alpha, rj.alpha.0),
+            (ParamKind::D, rj.d.0),
+            (ParamKind::Theta, rj.theta.0),
+            (ParamKind::R, rj.r.0),
+        ] {
+            push(ParamRef::Joint(j, k), jt.get(k), v);
+        }
+        if jt.reading.is_some() {
+            push(ParamRef::Joint(j, ParamKind::Gear), jt.gear, jt.gear);
+        }
+    }
+    for k in ParamKind::FRAME6 {
+        push(ParamRef::Tool(k), tool_si.get(k), raw6(&raw.tool, k));
+    }
+
+    for (i, entry) in raw.fixed.iter().enumerate() {
+        let matches = |p: &Param| fixed_selects(entry, p);
+        if !params.iter().any(matches) {
+            let at = schema::locate(src, "fixed", Some(i), None)
+                .filter(|_| !fixed_is_flow(src))
+                .or_else(|| locate_word(src, "fixed", entry));
+            return Err(ModelError::new(
+                file,
+                format!("fixed[{i}]"),
+                format!(
+                    "`{entry}` names no parameter of this robot; use a name such as `j2.alpha`, `base.r`, `tool.gamma` or a kind: gear, beta, base, tool, alpha, d, theta, r, jK (all of frame K)"
+                ),
+            )
+            .at(at));
+        }
+        for p in params.iter_mut().filter(|p| fixed_selects(entry, p)) {
+            p.fixed = true;
+        }
+    }
+
+    Ok(Model {
+        name: raw.name,
+        description: raw.description,
+        units,
+        base: base_si,
+        tool: tool_si,
+        joints,
+        coupling,
+        params,
+    })
+}
+
+fn fixed_selects(entry: &str, p: &Param) -> bool {
+    let e = entry.trim();
+    if e == p.name {
+        return true;
+    }
+    match (e, p.at) {
+        ("base", ParamRef::Base(_)) | ("tool", ParamRef::Tool(_)) => true,
+        (_, ParamRef::Joint(j, k)) => {
+            e == k.key()
+                && matches!(
+                    k,
+                    ParamKind::Gear
+                        | ParamKind::Beta
+                        | ParamKind::Alpha
+                        | ParamKind::D
+                        | ParamKind::Theta
+                        | ParamKind::R
+                )
+                || e == format!("j{}", j + 1)
+        }
+        _ => false,
+    }
+}
+
+fn fixed_is_flow(src: &str) -> bool {
+    src.lines()
+        .find_map(|l| l.strip_prefix("fixed"))
+        .is_some_and(|rest| {
+            rest.trim_start()
+                .trim_start_matches(':')
+                .trim_start()
+                .starts_with('[')
+        })
+}
+
+fn locate_word(src: &str, key: &str, word: &str) -> Option<(usize, usize)> {
+    let (line, _) = schema::locate(src, key, None, None)?;
+    let text = src.lines().nth(line - 1)?;
+    Some(match text.find(word) {
+        Some(c) => (line, c + 1),
+        None => (line, 1),
+    })
+}
+
+/// Partial-pivot elimination: singular when a pivot vanishes relative to the
+/// matrix's largest entry.
+fn is_singular(m: &[Vec<f64>]) -> bool {
+    let n = m.len();
+    let mut a: Vec<Vec<f64>> = m.to_vec();
+    let scale = a.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
+    if scale == 0.0 {
+        return true;
+    }
+    for c in 0..n {
+        let p = (c..n)
+            .max_by(|&i, &k| a[i][c].abs().total_cmp(&a[k][c].abs()))
+            .unwrap_or(c);
+        if a[p][c].abs() <= 1e-12 * scale {
+            return true;
+        }
+        a.swap(c, p);
+        for r in c + 1..n {
+            let f = a[r][c] / a[c][c];
+            for k in c..n {
+                a[r][k] -= f * a[c][k];
+            }
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PLANAR: &str = "name: p\nunits: { length: mm, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 0, d: 500, theta: 10, r: 0, gear: 2 }\n  - { sigma: 1, alpha: 90, d: 0, theta: 0, r: 5, limits: [0, 100] }\ntool: { r: 100 }\n";
+
+    fn err(src: &str) -> ModelError {
+        Model::from_yaml_str(src, "f.yaml").unwrap_err()
+    }
+
+    #[test]
+    fn converts_units_and_lays_out_parameters() {
+        let m = Model::from_yaml_str(PLANAR, "p.yaml").unwrap();
+        assert_eq!(m.joints[1].d, 0.5);
+        assert!((m.joints[1].theta - 10f64.to_radians()).abs() < 1e-17);
+        assert_eq!(m.joints[2].limits, Some((0.0, 0.1)));
+        assert_eq!(m.joints[1].beta, Some(0.0));
+        assert_eq!(m.joints[2].beta, None);
+        let names = m.free_names();
+        assert_eq!(
+            &names[..7],
+            [
+                "base.gamma",
+                "base.b",
+                "base.alpha",
+                "base.d",
+                "base.theta",
+                "base.r",
+                "j1.alpha"
+            ]
+        );
+        assert!(names.contains(&"j2.beta".to_string()));
+        assert_eq!(names.len(), 6 + 5 + 6 + 5 + 6);
+        assert_eq!(m.tool.r, 0.1);
+    }
+
+    #[test]
+    fn fixed_names_and_kinds() {
+        let src = format!("{PLANAR}fixed: [gear, base, j1.alpha, beta]\n");
+        let m = Model::from_yaml_str(&src, "p.yaml").unwrap();
+        let names = m.free_names();
+        assert!(
+            !names
+                .iter()
+                .any(|n| n.starts_with("base.") || n.ends_with(".gear") || n.ends_with(".beta"))
+        );
+        assert!(!names.contains(&"j1.alpha".to_string()));
+        assert!(names.contains(&"j2.alpha".to_string()));
+    }
+
+    #[test]
+    fn errors_name_key_and_position() {
+        let e = err("name: x\njoints:\n  - { sigma: 3, alpha: 0, d: 0, theta: 0, r: 0 }\n");
+        assert_eq!(e.key, "joints[0].sigma");
+        assert_eq!(e.line, Some(3));
+        assert!(e.message.contains("sigma must be 0"), "{e}");
+
+        let e =
+            err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, lenght: 1 }\n");
+        assert!(e.message.contains("unknown field `lenght`"), "{e}");
+        assert_eq!(e.line, Some(3));
+
+        let e = err("name: x\njoints: []\n");
+        assert_eq!((e.key.as_str(), e.line), ("joints", Some(2)));
+
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: .nan, d: 0, theta: 0, r: 0 }\n");
+        assert!(e.message.contains("finite"), "{e}");
+
+        let e =
+            err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, gear: 0 }\n");
+        assert!(e.message.contains("gear ratio of zero"), "{e}");
+
+        let e = err(
+            "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [2, 1] }\n",
+        );
+        assert!(e.message.contains("min 2 > max 1"), "{e}");
+
+        let e = err(
+            "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\ncoupling: [[1, 0]]\n",
+        );
+        assert_eq!((e.key.as_str(), e.line), ("coupling", Some(4)));
+
+        let e = err(
+            "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\ncoupling: [[1, 2], [2, 4]]\n",
+        );
+        assert!(e.message.contains("singular"), "{e}");
+
+        let e = err(
+            "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\nfixed: [j1.alpha, j9.d]\n",
+        );
+        assert_eq!(
+            (e.key.as_str(), e.line, e.column),
+            ("fixed[1]", Some(4), Some(19))
+        );
+
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: zero, d: 0, theta: 0, r: 0 }\n");
+        assert_eq!(e.key, "joints[0].alpha");
+        assert!(e.message.contains("invalid type"), "{e}");
+
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0\n");
+        assert!(e.line.is_some(), "{e}");
+    }
+
+    #[test]
+    fn with_xi_round_trips() {
+        let m = Model::from_yaml_str(PLANAR, "p.yaml").unwrap();
+        let mut xi = m.xi();
+        xi[0] = 0.25;
+        let m2 = m.with_xi(&xi);
+        assert_eq!(m2.base.gamma, 0.25);
+        assert_eq!(m2.xi(), xi);
+    }
+}

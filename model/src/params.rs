@@ -1,0 +1,130 @@
+//! The parameter vector: which geometric quantities are identified, in what
+//! order, under what names.
+//!
+//! Order (the documented contract): `base.gamma, base.b, base.alpha, base.d,
+//! base.theta, base.r`, then for each frame j = 1..n `jK.beta` (where
+//! present), `jK.alpha, jK.d, jK.theta, jK.r`, `jK.gear` (joints with a
+//! reading), then `tool.gamma .. tool.r`. Parameters listed in `fixed` are
+//! left out of the vector and folded as constants.
+
+/// Which elementary motion a parameter drives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ParamKind {
+    /// Rotation about z before the common normal (base and tool only).
+    Gamma,
+    /// Translation along z before the common normal (base and tool only).
+    B,
+    /// Rotation about x.
+    Alpha,
+    /// Translation along x.
+    D,
+    /// Rotation about z (the joint offset of a revolute joint).
+    Theta,
+    /// Translation along z (the joint offset of a prismatic joint).
+    R,
+    /// Hayati's rotation about y, for nearly parallel consecutive axes.
+    Beta,
+    /// Transmission ratio from reading to joint variable.
+    Gear,
+}
+
+impl ParamKind {
+    /// The key used in YAML and in parameter names.
+    pub fn key(self) -> &'static str {
+        match self {
+            ParamKind::Gamma => "gamma",
+            ParamKind::B => "b",
+            ParamKind::Alpha => "alpha",
+            ParamKind::D => "d",
+            ParamKind::Theta => "theta",
+            ParamKind::R => "r",
+            ParamKind::Beta => "beta",
+            ParamKind::Gear => "gear",
+        }
+    }
+
+    /// The physical unit of the parameter.
+    pub fn unit(self) -> Unit {
+        match self {
+            ParamKind::Gamma | ParamKind::Alpha | ParamKind::Theta | ParamKind::Beta => Unit::Angle,
+            ParamKind::B | ParamKind::D | ParamKind::R => Unit::Length,
+            ParamKind::Gear => Unit::Ratio,
+        }
+    }
+
+    /// The six kinds of a base or tool frame, in order.
+    pub const FRAME6: [ParamKind; 6] = [
+        ParamKind::Gamma,
+        ParamKind::B,
+        ParamKind::Alpha,
+        ParamKind::D,
+        ParamKind::Theta,
+        ParamKind::R,
+    ];
+}
+
+/// Physical unit of a parameter value (SI inside a model).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unit {
+    /// Radians inside the model.
+    Angle,
+    /// Metres inside the model.
+    Length,
+    /// Dimensionless.
+    Ratio,
+}
+
+/// A joint's parameter.
+pub type JointParam = ParamKind;
+
+/// Where a parameter lives in the chain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ParamRef {
+    /// A parameter of the base frame (world to frame 0).
+    Base(ParamKind),
+    /// A parameter of frame `j` (0-based index into the joint list).
+    Joint(usize, ParamKind),
+    /// A parameter of the tool frame (frame n to end effector).
+    Tool(ParamKind),
+}
+
+impl ParamRef {
+    /// The kind of elementary motion.
+    pub fn kind(self) -> ParamKind {
+        match self {
+            ParamRef::Base(k) | ParamRef::Tool(k) | ParamRef::Joint(_, k) => k,
+        }
+    }
+
+    /// The parameter's public name, e.g. `j3.alpha` or `tool.r`.
+    pub fn name(self) -> String {
+        match self {
+            ParamRef::Base(k) => format!("base.{}", k.key()),
+            ParamRef::Tool(k) => format!("tool.{}", k.key()),
+            ParamRef::Joint(j, k) => format!("j{}.{}", j + 1, k.key()),
+        }
+    }
+}
+
+/// One parameter of the model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    /// Public name, e.g. `j2.d`.
+    pub name: String,
+    /// Where it acts.
+    pub at: ParamRef,
+    /// Nominal value in SI units (radians, metres, ratio).
+    pub nominal: f64,
+    /// The nominal value as written in the file (file units), so that an
+    /// unchanged value is written back exactly.
+    pub nominal_in_file: f64,
+    /// Held at its nominal value (`fixed` in the YAML): not in the vector.
+    pub fixed: bool,
+}
+
+impl Param {
+    /// Unit of the value.
+    pub fn unit(&self) -> Unit {
+        self.at.kind().unit()
+    }
+}

@@ -1,0 +1,209 @@
+//! Rigid transforms: rotation matrix and translation, SI units.
+
+use nalgebra::{Matrix3, Matrix4, UnitQuaternion, Vector3};
+
+/// A rigid transform `[R p; 0 1]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Rotation (orthonormal).
+    pub rot: Matrix3<f64>,
+    /// Translation.
+    pub pos: Vector3<f64>,
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Pose::identity()
+    }
+}
+
+impl Pose {
+    /// The identity transform.
+    pub fn identity() -> Pose {
+        Pose {
+            rot: Matrix3::identity(),
+            pos: Vector3::zeros(),
+        }
+    }
+
+    /// From rotation and translation.
+    pub fn from_parts(rot: Matrix3<f64>, pos: Vector3<f64>) -> Pose {
+        Pose { rot, pos }
+    }
+
+    /// From a unit quaternion (w, x, y, z) and a translation.
+    pub fn from_quaternion(w: f64, x: f64, y: f64, z: f64, pos: Vector3<f64>) -> Pose {
+        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        Pose {
+            rot: *q.to_rotation_matrix().matrix(),
+            pos,
+        }
+    }
+
+    /// The rotation as a unit quaternion (w, x, y, z) with w >= 0.
+    pub fn quaternion(&self) -> [f64; 4] {
+        let q = UnitQuaternion::from_matrix(&self.rot);
+        let s = if q.w < 0.0 { -1.0 } else { 1.0 };
+        [s * q.w, s * q.i, s * q.j, s * q.k]
+    }
+
+    /// `self * other`.
+    pub fn compose(&self, other: &Pose) -> Pose {
+        Pose {
+            rot: self.rot * other.rot,
+            pos: self.pos + self.rot * other.pos,
+        }
+    }
+
+    /// The inverse transform.
+    pub fn inverse(&self) -> Pose {
+        let rt = self.rot.transpose();
+        Pose {
+            rot: rt,
+            pos: -(rt * self.pos),
+        }
+    }
+
+    /// Maps a point.
+    pub fn transform_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.rot * p + self.pos
+    }
+
+    /// The 4 x 4 homogeneous matrix.
+    pub fn to_matrix4(&self) -> Matrix4<f64> {
+        let mut m = Matrix4::identity();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rot);
+        m.fixed_view_mut::<3, 1>(0, 3).copy_from(&self.pos);
+        m
+    }
+
+    /// Rotation about x.
+    pub fn rot_x(a: f64) -> Pose {
+        let (s, c) = a.sin_cos();
+        Pose::from_parts(
+            Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c),
+            Vector3::zeros(),
+        )
+    }
+
+    /// Rotation about y.
+    pub fn rot_y(a: f64) -> Pose {
+        let (s, c) = a.sin_cos();
+        Pose::from_parts(
+            Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c),
+            Vector3::zeros(),
+        )
+    }
+
+    /// Rotation about z.
+    pub fn rot_z(a: f64) -> Pose {
+        let (s, c) = a.sin_cos();
+        Pose::from_parts(
+            Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0),
+            Vector3::zeros(),
+        )
+    }
+
+    /// Translation.
+    pub fn translation(x: f64, y: f64, z: f64) -> Pose {
+        Pose::from_parts(Matrix3::identity(), Vector3::new(x, y, z))
+    }
+
+    /// Khalil's six-parameter frame Rz(gamma) Tz(b) Rx(alpha) Tx(d) Rz(theta) Tz(r).
+    pub fn khalil(gamma: f64, b: f64, alpha: f64, d: f64, theta: f64, r: f64) -> Pose {
+        Pose::rot_z(gamma)
+            .compose(&Pose::translation(0.0, 0.0, b))
+            .compose(&Pose::rot_x(alpha))
+            .compose(&Pose::translation(d, 0.0, 0.0))
+            .compose(&Pose::rot_z(theta))
+            .compose(&Pose::translation(0.0, 0.0, r))
+    }
+
+    /// Rotation angle (radians) of `self^-1 * other`, in [0, pi].
+    pub fn angle_to(&self, other: &Pose) -> f64 {
+        rotation_angle(&(self.rot.transpose() * other.rot))
+    }
+
+    /// The exact inverse of [`Pose::khalil`]: a Khalil six-tuple
+    /// (gamma, b, alpha, d, theta, r) that reproduces `self`. The
+    /// tuple is singular when z of the frame is parallel to z of the
+    /// reference (alpha = 0 or pi); then gamma is set to 0 and theta takes the
+    /// whole rotation about z.
+    pub fn to_khalil(&self) -> [f64; 6] {
+        let r = &self.rot;
+        let z = r.column(2);
+        // Rz(g) Rx(a) Rz(t): z = (sin g sin a, -cos g sin a, cos a).
+        let alpha = z[2].clamp(-1.0, 1.0).acos();
+        let sa = alpha.sin();
+        let (gamma, theta) = if sa.abs() > 1e-12 {
+            (z[0].atan2(-z[1]), r[(2, 0)].atan2(r[(2, 1)]))
+        } else {
+            (0.0, r[(1, 0)].atan2(r[(0, 0)]) * alpha.cos().signum())
+        };
+        // p = b z_w + d x' + r z_frame, where x' = Rz(gamma) x is orthogonal
+        // to both z's: d is the component along x', b and r split the rest.
+        let p = self.pos;
+        let xg = Vector3::new(gamma.cos(), gamma.sin(), 0.0);
+        let d = p.dot(&xg);
+        let rest = p - d * xg;
+        if sa.abs() <= 1e-12 {
+            return [gamma, rest.z, alpha, d, theta, 0.0];
+        }
+        // rest = b e_z + r z_f: from the z row and the horizontal part.
+        let r = (rest.x * z[0] + rest.y * z[1]) / (z[0] * z[0] + z[1] * z[1]);
+        let b = rest.z - r * z[2];
+        [gamma, b, alpha, d, theta, r]
+    }
+}
+
+/// Angle of a rotation matrix, robust near 0 and pi.
+pub fn rotation_angle(r: &Matrix3<f64>) -> f64 {
+    let s = 0.5
+        * Vector3::new(
+            r[(2, 1)] - r[(1, 2)],
+            r[(0, 2)] - r[(2, 0)],
+            r[(1, 0)] - r[(0, 1)],
+        )
+        .norm();
+    let c = 0.5 * (r.trace() - 1.0);
+    s.atan2(c)
+}
+
+/// The skew-symmetric matrix of `v` (`skew(v) * u = v x u`).
+pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// The vector of a skew-symmetric matrix's antisymmetric part.
+pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
+    0.5 * Vector3::new(
+        m[(2, 1)] - m[(1, 2)],
+        m[(0, 2)] - m[(2, 0)],
+        m[(1, 0)] - m[(0, 1)],
+    )
+}
+
+/// Rotation matrix of a rotation vector (Rodrigues).
+pub fn exp_so3(w: &Vector3<f64>) -> Matrix3<f64> {
+    *nalgebra::Rotation3::new(*w).matrix()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn khalil_round_trip() {
+        for t in [
+            [0.3, 0.2, 1.1, 0.0, -0.7, 0.4],
+            [-2.0, -0.1, 2.9, 0.0, 3.0, 1.5],
+            [0.0, 0.5, 0.0, 0.0, 0.8, 0.0],
+        ] {
+            let p = Pose::khalil(t[0], t[1], t[2], t[3], t[4], t[5]);
+            let k = p.to_khalil();
+            let back = Pose::khalil(k[0], k[1], k[2], k[3], k[4], k[5]);
+            assert!((back.rot - p.rot).norm() < 1e-12, "{t:?} -> {k:?}");
+            assert!((back.pos - p.pos).norm() < 1e-12, "{t:?} -> {k:?}");
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! Helpers shared by the integration tests: random configurations and
+//! parameter perturbations, finite differences of poses.
+
+use etalon::nalgebra::Vector3;
+use etalon::pose::vee;
+use etalon::{Model, Pose, Robot};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A seeded generator.
+pub fn rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+/// Readings drawn uniformly within the joint limits (SI).
+pub fn random_readings(model: &Model, rng: &mut impl Rng) -> Vec<f64> {
+    model
+        .reading_limits()
+        .iter()
+        .map(|&(lo, hi)| rng.random_range(lo..=hi))
+        .collect()
+}
+
+/// The nominal vector with every parameter perturbed: 10 mm on lengths,
+/// 3 degrees on angles, 2 % on gear ratios.
+pub fn perturbed_xi(model: &Model, rng: &mut impl Rng) -> Vec<f64> {
+    model
+        .free_params()
+        .map(|p| {
+            let v = model.value(p.at);
+            let s = match p.unit() {
+                etalon::model::Unit::Length => 0.01,
+                etalon::model::Unit::Angle => 0.05,
+                etalon::model::Unit::Ratio => 0.02,
+            };
+            v + rng.random_range(-s..=s)
+        })
+        .collect()
+}
+
+/// The twist `[dp; dw]` between two poses a step `2h` apart, by central
+/// differences: dp = (p+ - p-)/2h, [dw]x = (R+ - R-)/2h R^T.
+pub fn central_twist(plus: &Pose, minus: &Pose, at: &Pose, h: f64) -> [f64; 6] {
+    let dp: Vector3<f64> = (plus.pos - minus.pos) / (2.0 * h);
+    let dr = (plus.rot - minus.rot) / (2.0 * h) * at.rot.transpose();
+    let w = vee(&dr);
+    [dp.x, dp.y, dp.z, w.x, w.y, w.z]
+}
+
+/// Largest absolute difference of two twists.
+pub fn max_diff(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Largest absolute entry difference of two poses (4 x 4).
+pub fn pose_diff(a: &Pose, b: &Pose) -> f64 {
+    (a.to_matrix4() - b.to_matrix4()).abs().max()
+}
+
+/// Finite-difference column of parameter `k` for robot `r`.
+pub fn fd_param_column<R: Robot>(r: &R, xi: &[f64], q: &[f64], k: usize, h: f64) -> [f64; 6] {
+    let at = r.pose(&r.prepare(xi), q);
+    let mut x = xi.to_vec();
+    x[k] += h;
+    let plus = r.pose(&r.prepare(&x), q);
+    x[k] -= 2.0 * h;
+    let minus = r.pose(&r.prepare(&x), q);
+    central_twist(&plus, &minus, &at, h)
+}
+
+/// Finite-difference column of reading `k`.
+pub fn fd_joint_column<R: Robot>(r: &R, xi: &[f64], q: &[f64], k: usize, h: f64) -> [f64; 6] {
+    let prep = r.prepare(xi);
+    let at = r.pose(&prep, q);
+    let mut y = q.to_vec();
+    y[k] += h;
+    let plus = r.pose(&prep, &y);
+    y[k] -= 2.0 * h;
+    let minus = r.pose(&prep, &y);
+    central_twist(&plus, &minus, &at, h)
+}
