@@ -253,7 +253,7 @@ impl Model {
         let de = serde_yaml::Deserializer::from_str(src);
         let raw: RawRobot = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
-            yaml_error(file, &path, e.inner())
+            yaml_error(file, src, &path, e.inner())
         })?;
         build(raw, src, file)
     }
@@ -384,24 +384,39 @@ impl Model {
 }
 
 /// Turns a YAML or schema error into a located [`ModelError`].
-fn yaml_error(file: &str, path: &str, e: &serde_yaml::Error) -> ModelError {
-    let text = e.to_string();
+fn yaml_error(file: &str, src: &str, path: &str, e: &serde_yaml::Error) -> ModelError {
+    let text = strip_location(&e.to_string());
     // The parser's message reads "[<path>: ]<what>[ at line L column C]";
     // the precise key path comes from `path`.
-    let body = match text.rfind(" at line ") {
-        Some(i) if e.location().is_some() => &text[..i],
-        _ => &text[..],
-    };
+    let body = text.as_str();
     let message = match body.split_once(": ") {
         Some((k, m)) if !k.contains(' ') && !k.is_empty() => m.to_string(),
         _ => body.to_string(),
     };
-    let key = if path == "." {
+    let path = path.trim_end_matches(".?");
+    let key = if path == "." || path == "?" {
         String::new()
     } else {
         path.to_string()
     };
-    ModelError::new(file, key, message).at(e.location().map(|l| (l.line(), l.column())))
+    // The parser marks the enclosing mapping; the key path finds the value.
+    let pos = schema::locate_path(src, &key).or(e.location().map(|l| (l.line(), l.column())));
+    ModelError::new(file, key, message).at(pos)
+}
+
+/// Removes "at line L column C" from a parser message (it is reported as
+/// line:column in front).
+fn strip_location(text: &str) -> String {
+    let Some(i) = text.find(" at line ") else {
+        return text.to_string();
+    };
+    let rest = &text[i + " at line ".len()..];
+    let digits = |s: &str| s.find(|c: char| !c.is_ascii_digit()).unwrap_or(s.len());
+    let after_line = &rest[digits(rest)..];
+    let Some(after_col) = after_line.strip_prefix(" column ") else {
+        return text.to_string();
+    };
+    format!("{}{}", &text[..i], &after_col[digits(after_col)..])
 }
 
 fn frame6(raw: RawFrame6, units: &Units) -> Frame6 {

@@ -1,0 +1,4 @@
+#[etalon::robot("/etc/robot.yaml")]
+pub struct Robot;
+
+fn main() {}

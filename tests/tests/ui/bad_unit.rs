@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/bad_unit.yaml")]
+pub struct Robot;
+
+fn main() {}

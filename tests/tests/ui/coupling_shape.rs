@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/coupling_shape.yaml")]
+pub struct Robot;
+
+fn main() {}

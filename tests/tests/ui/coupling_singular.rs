@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/coupling_singular.yaml")]
+pub struct Robot;
+
+fn main() {}

@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/fixed_unknown.yaml")]
+pub struct Robot;
+
+fn main() {}

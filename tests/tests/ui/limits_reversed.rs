@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/limits_reversed.yaml")]
+pub struct Robot;
+
+fn main() {}

@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/missing_key.yaml")]
+pub struct Robot;
+
+fn main() {}

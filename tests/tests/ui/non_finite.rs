@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/non_finite.yaml")]
+pub struct Robot;
+
+fn main() {}

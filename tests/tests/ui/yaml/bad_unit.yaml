@@ -1,0 +1,4 @@
+name: bad
+units: { length: inch }
+joints:
+  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }

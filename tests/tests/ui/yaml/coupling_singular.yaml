@@ -1,0 +1,5 @@
+name: bad
+joints:
+  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }
+  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }
+coupling: [[1, 2], [0.5, 1]]

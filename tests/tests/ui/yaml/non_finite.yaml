@@ -1,0 +1,3 @@
+name: bad
+joints:
+  - { sigma: 0, alpha: 0, d: .inf, theta: 0, r: 0 }

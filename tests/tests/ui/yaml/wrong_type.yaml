@@ -1,0 +1,3 @@
+name: bad
+joints:
+  - { sigma: 0, alpha: ninety, d: 0, theta: 0, r: 0 }
