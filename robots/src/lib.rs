@@ -46,17 +46,3 @@ pub struct Stanford;
 /// The two-axis positioner of the bundled real data set.
 #[etalon::robot("positioner_2axis.yaml")]
 pub struct Positioner2Axis;
-
-/// Every shipped robot file by name, for tools that load robots at run time.
-pub const FILES: [(&str, &str); 10] = [
-    ("puma560", Puma560::YAML),
-    ("rx90", Rx90::YAML),
-    ("panda", Panda::YAML),
-    ("iiwa7", Iiwa7::YAML),
-    ("irb120", Irb120::YAML),
-    ("meca500", Meca500::YAML),
-    ("ur5e", Ur5e::YAML),
-    ("scara", Scara::YAML),
-    ("stanford", Stanford::YAML),
-    ("positioner_2axis", Positioner2Axis::YAML),
-];

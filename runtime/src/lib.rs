@@ -24,9 +24,20 @@
 // Generated code names this crate `::etalon`, also from inside it.
 extern crate self as etalon;
 
+pub mod bundled;
+pub mod calibrate;
 pub mod chain;
+pub mod data;
+pub mod demo;
+pub mod identify;
+pub mod io;
+pub mod methods;
+pub mod plot;
 pub mod pose;
+pub mod report;
 pub mod robot;
+pub mod simulate;
+pub mod solve;
 
 pub use chain::{Chain, ChainPrepared};
 pub use etalon_macros::robot;

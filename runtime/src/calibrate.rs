@@ -1,0 +1,577 @@
+//! Classical calibration end to end: starting point, identifiability,
+//! Levenberg-Marquardt on the identifiable parameters, noise levels,
+//! uncertainties, residual statistics and held-out validation.
+
+use std::fmt;
+
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+
+use crate::data::Observations;
+use crate::identify::{self, Identifiability};
+use crate::methods::Method;
+use crate::methods::classical::{self, PoseProblem, Sigmas, Start};
+use crate::model::Model;
+use crate::robot::Robot;
+use crate::solve::{self, Loss, Options, Problem, Stop};
+
+/// Which robust loss, by name; the threshold defaults to the 99 % quantile
+/// of the whitened block norm (chi with 3 or 6 degrees of freedom).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LossKind {
+    /// Plain least squares.
+    #[default]
+    None,
+    /// Huber.
+    Huber,
+    /// Cauchy.
+    Cauchy,
+}
+
+impl std::str::FromStr for LossKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "none" | "squared" => Ok(LossKind::None),
+            "huber" => Ok(LossKind::Huber),
+            "cauchy" => Ok(LossKind::Cauchy),
+            _ => Err(format!("unknown loss `{s}`; use none, huber or cauchy")),
+        }
+    }
+}
+
+/// Calibration settings.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// What was measured.
+    pub method: Method,
+    /// Robust loss.
+    pub loss: LossKind,
+    /// Threshold of the robust loss on the whitened block norm.
+    pub loss_threshold: Option<f64>,
+    /// Position standard deviation (m); estimated from the data when `None`.
+    pub sigma_pos: Option<f64>,
+    /// Orientation standard deviation (rad); estimated when `None`.
+    pub sigma_rot: Option<f64>,
+    /// Fraction of the poses kept out of the fit for validation.
+    pub holdout: f64,
+    /// Seed of the held-out split.
+    pub seed: u64,
+    /// Rank threshold relative to the largest singular value.
+    pub rank_tolerance: f64,
+    /// Correlations above this are flagged.
+    pub correlation_threshold: f64,
+    /// Solver options.
+    pub solver: Options,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            method: Method::Pose,
+            loss: LossKind::None,
+            loss_threshold: None,
+            sigma_pos: None,
+            sigma_rot: None,
+            holdout: 0.0,
+            seed: 1,
+            rank_tolerance: 1e-8,
+            correlation_threshold: 0.9,
+            solver: Options::default(),
+        }
+    }
+}
+
+/// Why a calibration cannot run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibrationError(pub String);
+
+impl fmt::Display for CalibrationError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for CalibrationError {}
+
+/// Position and orientation error statistics over a set of poses (SI).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ErrorStats {
+    /// Number of poses.
+    pub n: usize,
+    /// Mean of |dp| (m).
+    pub pos_mean: f64,
+    /// Sample standard deviation of |dp| (m).
+    pub pos_std: f64,
+    /// RMS of |dp| (m).
+    pub pos_rms: f64,
+    /// Largest |dp| (m).
+    pub pos_max: f64,
+    /// Mean angle between model and measured orientation (rad).
+    pub rot_mean: f64,
+    /// Its sample standard deviation (rad).
+    pub rot_std: f64,
+    /// Its RMS (rad).
+    pub rot_rms: f64,
+    /// Its maximum (rad).
+    pub rot_max: f64,
+}
+
+fn summarise(v: &[f64]) -> (f64, f64, f64, f64) {
+    let n = v.len().max(1) as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 {
+        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    let rms = (v.iter().map(|x| x * x).sum::<f64>() / n).sqrt();
+    let max = v.iter().cloned().fold(0.0, f64::max);
+    (mean, var.sqrt(), rms, max)
+}
+
+/// Errors of the model at `xi` against the observations.
+pub fn error_stats<R: Robot>(robot: &R, xi: &[f64], obs: &Observations) -> ErrorStats {
+    let prep = robot.prepare(xi);
+    let mut dp = Vec::with_capacity(obs.len());
+    let mut da = Vec::with_capacity(obs.len());
+    for i in 0..obs.len() {
+        let t = robot.pose(&prep, &obs.q[i]);
+        dp.push((obs.pos[i] - t.pos).norm());
+        if obs.has_orientation() {
+            da.push(crate::pose::rotation_angle(
+                &(t.rot.transpose() * obs.rot[i]),
+            ));
+        }
+    }
+    let (pos_mean, pos_std, pos_rms, pos_max) = summarise(&dp);
+    let (rot_mean, rot_std, rot_rms, rot_max) = if da.is_empty() {
+        (0.0, 0.0, 0.0, 0.0)
+    } else {
+        summarise(&da)
+    };
+    ErrorStats {
+        n: obs.len(),
+        pos_mean,
+        pos_std,
+        pos_rms,
+        pos_max,
+        rot_mean,
+        rot_std,
+        rot_rms,
+        rot_max,
+    }
+}
+
+/// Statistics of one set of poses for the three models.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Comparison {
+    /// The nominal model as given.
+    pub nominal: ErrorStats,
+    /// After the starting-point registration (base and tool frames).
+    pub initial: ErrorStats,
+    /// The calibrated model.
+    pub calibrated: ErrorStats,
+}
+
+/// An observation the robust loss down-weighted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outlier {
+    /// Index among the fitted observations.
+    pub index: usize,
+    /// Line in the data file (0 when simulated).
+    pub line: usize,
+    /// Whitened residual norm.
+    pub norm: f64,
+    /// Final IRLS weight.
+    pub weight: f64,
+}
+
+/// The result of a calibration.
+#[derive(Clone, Debug)]
+pub struct Calibration {
+    /// The calibrated model (same structure as the nominal one).
+    pub model: Model,
+    /// Nominal parameter vector.
+    pub xi_nominal: Vec<f64>,
+    /// Starting point after registration.
+    pub xi_initial: Vec<f64>,
+    /// Estimate.
+    pub xi: Vec<f64>,
+    /// Names of the free parameters.
+    pub names: Vec<String>,
+    /// What the starting-point step did.
+    pub start: Start,
+    /// Identifiability on the fitted data.
+    pub identifiability: Identifiability,
+    /// Standard deviation of each free parameter (`None` if not identified).
+    pub std: Vec<Option<f64>>,
+    /// Correlations above the threshold: (i, j, r).
+    pub correlations: Vec<(usize, usize, f64)>,
+    /// Measurement standard deviations used (SI).
+    pub sigmas: Sigmas,
+    /// Whether they were estimated from the data.
+    pub sigmas_estimated: bool,
+    /// A posteriori variance factor RSS / (m - r).
+    pub variance_factor: f64,
+    /// Why the solver stopped.
+    pub stop: Stop,
+    /// LM iterations over all passes.
+    pub iterations: usize,
+    /// Residual evaluations over all passes.
+    pub evaluations: usize,
+    /// Fitted poses.
+    pub fit: Comparison,
+    /// Held-out poses, if any were kept out.
+    pub holdout: Option<Comparison>,
+    /// Down-weighted observations.
+    pub outliers: Vec<Outlier>,
+    /// Settings used.
+    pub settings: Settings,
+}
+
+impl Calibration {
+    /// Whether the solver converged.
+    pub fn converged(&self) -> bool {
+        self.stop.converged()
+    }
+}
+
+/// The whitened regressor of all free parameters at `xi`.
+pub fn regressor<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    orientation: bool,
+    sigmas: Sigmas,
+) -> DMatrix<f64> {
+    let problem = PoseProblem {
+        robot,
+        obs,
+        orientation,
+        active: (0..xi.len()).collect(),
+        xi: xi.to_vec(),
+        sigmas,
+    };
+    let mut r = DVector::zeros(problem.n_residuals());
+    let mut j = DMatrix::zeros(problem.n_residuals(), xi.len());
+    problem.jacobian(&problem.x0(), &mut r, &mut j);
+    j
+}
+
+/// Identifiability before any data exist: `n` random configurations within
+/// the joint limits at the nominal parameters (seeded).
+pub fn design_identifiability<R: Robot>(
+    robot: &R,
+    method: Method,
+    n: usize,
+    seed: u64,
+) -> Identifiability {
+    let model = robot.model();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let configs = crate::simulate::configurations(model, n, &mut rng);
+    let xi = model.xi();
+    let obs = crate::simulate::measure(
+        robot,
+        &xi,
+        &configs,
+        method == Method::Pose,
+        Sigmas { pos: 0.0, rot: 0.0 },
+        &mut rng,
+    );
+    let w = regressor(
+        robot,
+        &obs,
+        &xi,
+        method == Method::Pose,
+        Sigmas {
+            pos: 1e-3,
+            rot: 1e-3,
+        },
+    );
+    identify::analyse(&w, &model.free_names(), n, 1e-8)
+}
+
+/// Fits the parameters `active` from the full vector `xi` (the others held)
+/// with fixed weights: the building block of [`calibrate`], also used to
+/// compare two data sets on the same identifiable parameters.
+pub fn refit<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    active: &[usize],
+    method: Method,
+    sigmas: Sigmas,
+    loss: Loss,
+    options: &Options,
+) -> (Vec<f64>, solve::Solution) {
+    let problem = PoseProblem {
+        robot,
+        obs,
+        orientation: method == Method::Pose,
+        active: active.to_vec(),
+        xi: xi.to_vec(),
+        sigmas,
+    };
+    let sol = solve::levenberg_marquardt(&problem, &problem.x0(), loss, options);
+    (problem.full(&sol.x), sol)
+}
+
+/// Robust standard deviation: 1.4826 times the median absolute value.
+fn robust_sigma(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    for x in v.iter_mut() {
+        *x = x.abs();
+    }
+    v.sort_by(f64::total_cmp);
+    let mid = v.len() / 2;
+    let med = if v.len() % 2 == 0 {
+        0.5 * (v[mid - 1] + v[mid])
+    } else {
+        v[mid]
+    };
+    1.4826 * med
+}
+
+/// Per-block noise levels of the residuals at `xi` (SI).
+fn estimate_sigmas<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    orientation: bool,
+) -> Sigmas {
+    let prep = robot.prepare(xi);
+    let mut p = Vec::new();
+    let mut o = Vec::new();
+    for i in 0..obs.len() {
+        let t = robot.pose(&prep, &obs.q[i]);
+        let rot = orientation.then(|| &obs.rot[i]);
+        let (dt, e, _) = classical::pose_error(&t, &obs.pos[i], rot);
+        p.extend(dt);
+        o.extend(e);
+    }
+    Sigmas {
+        pos: robust_sigma(&mut p),
+        rot: robust_sigma(&mut o),
+    }
+}
+
+/// Calibrates `robot` on `obs`.
+pub fn calibrate<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    settings: &Settings,
+) -> Result<Calibration, CalibrationError> {
+    let model = robot.model();
+    let orientation = settings.method == Method::Pose;
+    if orientation && !obs.has_orientation() {
+        return Err(CalibrationError(
+            "method pose needs measured orientations (qw,qx,qy,qz)".into(),
+        ));
+    }
+    let names = model.free_names();
+    let rows = settings.method.rows();
+    // Held-out split.
+    let mut idx: Vec<usize> = (0..obs.len()).collect();
+    let n_test = ((obs.len() as f64) * settings.holdout.clamp(0.0, 0.9)).round() as usize;
+    let (train_idx, test_idx) = if n_test > 0 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
+        idx.shuffle(&mut rng);
+        let (t, h) = idx.split_at(obs.len() - n_test);
+        let (mut t, mut h) = (t.to_vec(), h.to_vec());
+        t.sort_unstable();
+        h.sort_unstable();
+        (t, h)
+    } else {
+        (idx, Vec::new())
+    };
+    let train = obs.subset(&train_idx);
+    // Too few or identical poses.
+    let design = design_identifiability(robot, settings.method, 200, 7);
+    let needed = design.rank() / rows + 1;
+    let mut distinct: Vec<&Vec<f64>> = train.q.iter().collect();
+    distinct.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    distinct.dedup();
+    if distinct.len() < needed {
+        let what = if distinct.len() < train.len() {
+            format!(
+                "{} poses with only {} distinct configurations",
+                train.len(),
+                distinct.len()
+            )
+        } else {
+            format!("{} poses", train.len())
+        };
+        return Err(CalibrationError(format!(
+            "too few poses: {what} give {} equations for the {} parameters this robot and method can identify; at least {needed} distinct poses are needed, and three times that is advised",
+            distinct.len() * rows,
+            design.rank()
+        )));
+    }
+    let xi_nominal = model.xi();
+    let (xi_initial, start) = classical::initial_xi(robot, &train, &xi_nominal);
+    let mut sigmas = Sigmas {
+        pos: settings.sigma_pos.unwrap_or(1e-3),
+        rot: settings.sigma_rot.unwrap_or(1e-3),
+    };
+    let estimate = settings.sigma_pos.is_none() || (orientation && settings.sigma_rot.is_none());
+    let loss = match settings.loss {
+        LossKind::None => Loss::Squared,
+        kind => {
+            let k = settings
+                .loss_threshold
+                .unwrap_or(if orientation { 4.100 } else { 3.368 });
+            if kind == LossKind::Huber {
+                Loss::Huber(k)
+            } else {
+                Loss::Cauchy(k)
+            }
+        }
+    };
+    // Pass 1 fits with the given (or default) weights; where the weights are
+    // estimated, the identifiable set is settled once with the estimated
+    // weights, the dropped parameters go back to their starting values, and
+    // the fit is repeated until the weights settle.
+    let analyse = |sigmas: Sigmas| {
+        let w = regressor(robot, &train, &xi_initial, orientation, sigmas);
+        identify::analyse(&w, &names, train.len(), settings.rank_tolerance)
+    };
+    let mut identifiability = analyse(sigmas);
+    let mut xi = xi_initial.clone();
+    let mut iterations = 0;
+    let mut evaluations = 0;
+    let mut passes = 0;
+    let solution = loop {
+        passes += 1;
+        let (x, sol) = refit(
+            robot,
+            &train,
+            &xi,
+            &identifiability.kept,
+            settings.method,
+            sigmas,
+            loss,
+            &settings.solver,
+        );
+        iterations += sol.iterations;
+        evaluations += sol.evaluations;
+        xi = x;
+        if !estimate || passes >= 5 || !sol.stop.converged() {
+            break sol;
+        }
+        let est = estimate_sigmas(robot, &train, &xi, orientation);
+        let new = Sigmas {
+            pos: settings.sigma_pos.unwrap_or(est.pos.max(1e-12)),
+            rot: if orientation {
+                settings.sigma_rot.unwrap_or(est.rot.max(1e-12))
+            } else {
+                sigmas.rot
+            },
+        };
+        let change = (new.pos / sigmas.pos)
+            .ln()
+            .abs()
+            .max((new.rot / sigmas.rot).ln().abs());
+        sigmas = new;
+        if passes == 1 {
+            let settled = analyse(sigmas);
+            if settled.kept != identifiability.kept {
+                for k in 0..xi.len() {
+                    if !settled.kept.contains(&k) {
+                        xi[k] = xi_initial[k];
+                    }
+                }
+            }
+            identifiability = settled;
+        } else if change < 0.01 {
+            // The weights have settled: this fit used them.
+            break sol;
+        }
+    };
+    let active = identifiability.kept.clone();
+    if xi.iter().any(|v| !v.is_finite()) {
+        return Err(CalibrationError(
+            "the solve diverged (non-finite parameters); check units and the data".into(),
+        ));
+    }
+    // Uncertainties: s^2 (R^T R)^-1 over the identified parameters.
+    let m = train.len() * rows;
+    let r = active.len();
+    let variance_factor = if m > r {
+        2.0 * solution.cost / (m - r) as f64
+    } else {
+        f64::NAN
+    };
+    let mut std = vec![None; names.len()];
+    let mut correlations = Vec::new();
+    if let Some(rinv) = solution.r.clone().try_inverse() {
+        let cov = &rinv * rinv.transpose() * variance_factor;
+        for (a, &k) in active.iter().enumerate() {
+            std[k] = Some(cov[(a, a)].max(0.0).sqrt());
+        }
+        for a in 0..r {
+            for b in a + 1..r {
+                let c = cov[(a, b)] / (cov[(a, a)] * cov[(b, b)]).sqrt();
+                if c.abs() > settings.correlation_threshold {
+                    correlations.push((active[a], active[b], c));
+                }
+            }
+        }
+    }
+    // Outliers: blocks the robust loss down-weighted.
+    let mut outliers = Vec::new();
+    if let Some(k) = loss.threshold() {
+        let problem = PoseProblem {
+            robot,
+            obs: &train,
+            orientation,
+            active: Vec::new(),
+            xi: xi.clone(),
+            sigmas,
+        };
+        let mut res = DVector::zeros(problem.n_residuals());
+        problem.residuals(&[], &mut res);
+        for (i, blk) in res.as_slice().chunks(rows).enumerate() {
+            let norm = blk.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm > k {
+                outliers.push(Outlier {
+                    index: train_idx[i],
+                    line: train.lines[i],
+                    norm,
+                    weight: solution.weights[i],
+                });
+            }
+        }
+    }
+    let compare = |o: &Observations| Comparison {
+        nominal: error_stats(robot, &xi_nominal, o),
+        initial: error_stats(robot, &xi_initial, o),
+        calibrated: error_stats(robot, &xi, o),
+    };
+    let fit = compare(&train);
+    let holdout = (!test_idx.is_empty()).then(|| compare(&obs.subset(&test_idx)));
+    Ok(Calibration {
+        model: model.with_xi(&xi),
+        xi_nominal,
+        xi_initial,
+        xi,
+        names,
+        start,
+        identifiability,
+        std,
+        correlations,
+        sigmas,
+        sigmas_estimated: estimate,
+        variance_factor,
+        stop: solution.stop,
+        iterations,
+        evaluations,
+        fit,
+        holdout,
+        outliers,
+        settings: settings.clone(),
+    })
+}

@@ -1,0 +1,401 @@
+//! Measurement files: CSV with a header row; readings `q1..qn` in the robot
+//! file's units, positions `x,y,z` in its length unit, orientations
+//! `qw,qx,qy,qz` (unit quaternion). Other columns are ignored. Every mistake
+//! names the file, the line and the column.
+
+use std::fmt;
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::model::{Model, Unit};
+use crate::pose::Pose;
+
+/// A mistake in a data file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DataError {
+    /// The file as named by the user.
+    pub file: String,
+    /// 1-based line, where known.
+    pub line: Option<usize>,
+    /// Column name, where known.
+    pub column: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for DataError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        if let Some(c) = &self.column {
+            write!(f, ": column `{c}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for DataError {}
+
+/// A CSV table with its header and the line number of each row.
+#[derive(Clone, Debug)]
+pub struct Table {
+    /// File label for messages.
+    pub file: String,
+    /// Column names.
+    pub headers: Vec<String>,
+    /// (1-based line, fields).
+    pub rows: Vec<(usize, Vec<String>)>,
+}
+
+impl Table {
+    /// Reads a CSV file.
+    pub fn read(path: &Path) -> Result<Table, DataError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| DataError {
+            file: file.clone(),
+            line: None,
+            column: None,
+            message: format!("cannot read the data file: {e}"),
+        })?;
+        Table::parse(&text, &file)
+    }
+
+    /// Parses CSV text.
+    pub fn parse(text: &str, file: &str) -> Result<Table, DataError> {
+        let err = |line: Option<usize>, message: String| DataError {
+            file: file.into(),
+            line,
+            column: None,
+            message,
+        };
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .comment(Some(b'#'))
+            .from_reader(text.as_bytes());
+        let headers: Vec<String> = rdr
+            .headers()
+            .map_err(|e| err(Some(1), format!("cannot read the header row: {e}")))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        if headers.iter().all(|h| h.is_empty()) {
+            return Err(err(
+                Some(1),
+                "the file is empty: a header row is needed".into(),
+            ));
+        }
+        let mut rows = Vec::new();
+        for rec in rdr.records() {
+            let rec = rec.map_err(|e| {
+                let line = e.position().map(|p| p.line() as usize);
+                err(line, format!("malformed row: {e}"))
+            })?;
+            let line = rec.position().map_or(0, |p| p.line() as usize);
+            rows.push((line, rec.iter().map(str::to_string).collect()));
+        }
+        Ok(Table {
+            file: file.into(),
+            headers,
+            rows,
+        })
+    }
+
+    /// Index of a column.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.headers.iter().position(|h| h == name)
+    }
+
+    /// Index of a column that must be there.
+    pub fn require(&self, name: &str, why: &str) -> Result<usize, DataError> {
+        self.column(name).ok_or_else(|| DataError {
+            file: self.file.clone(),
+            line: Some(1),
+            column: Some(name.into()),
+            message: format!(
+                "missing column ({why}); the header has: {}",
+                self.headers.join(",")
+            ),
+        })
+    }
+
+    /// A finite number in row `row`, column `col`.
+    pub fn number(&self, row: usize, col: usize) -> Result<f64, DataError> {
+        let (line, fields) = &self.rows[row];
+        let e = |m: String| DataError {
+            file: self.file.clone(),
+            line: Some(*line),
+            column: Some(self.headers[col].clone()),
+            message: m,
+        };
+        let text = fields
+            .get(col)
+            .ok_or_else(|| e("the row has no value here".into()))?;
+        let v: f64 = text
+            .parse()
+            .map_err(|_| e(format!("`{text}` is not a number")))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(e(format!("`{text}` is not a finite number")))
+        }
+    }
+
+    /// A text field.
+    pub fn text(&self, row: usize, col: usize) -> &str {
+        self.rows[row].1.get(col).map_or("", String::as_str)
+    }
+
+    /// The line of row `row`.
+    pub fn line(&self, row: usize) -> usize {
+        self.rows[row].0
+    }
+
+    /// The readings `q1..qn` of every row, converted to SI.
+    pub fn readings(&self, model: &Model) -> Result<Vec<Vec<f64>>, DataError> {
+        let n = model.n_readings();
+        let cols: Vec<usize> = (1..=n)
+            .map(|k| {
+                self.require(
+                    &format!("q{k}"),
+                    &format!("the robot has {n} joint readings, q1..q{n}"),
+                )
+            })
+            .collect::<Result<_, _>>()?;
+        if let Some(extra) = self.column(&format!("q{}", n + 1)) {
+            return Err(DataError {
+                file: self.file.clone(),
+                line: Some(1),
+                column: Some(self.headers[extra].clone()),
+                message: format!(
+                    "the robot `{}` has {n} joint readings, but the file has more joint columns",
+                    model.name
+                ),
+            });
+        }
+        (0..self.rows.len())
+            .map(|r| {
+                let q: Vec<f64> = cols
+                    .iter()
+                    .map(|&c| self.number(r, c))
+                    .collect::<Result<_, _>>()?;
+                Ok(model.readings_to_si(&q))
+            })
+            .collect()
+    }
+}
+
+/// Measured end-effector poses (or positions) with their readings, SI.
+#[derive(Clone, Debug, Default)]
+pub struct Observations {
+    /// Readings of each observation.
+    pub q: Vec<Vec<f64>>,
+    /// Measured position.
+    pub pos: Vec<Vector3<f64>>,
+    /// Measured orientation (empty for position-only data).
+    pub rot: Vec<Matrix3<f64>>,
+    /// Line of each observation in its file (0 when simulated).
+    pub lines: Vec<usize>,
+}
+
+impl Observations {
+    /// Number of observations.
+    pub fn len(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.q.is_empty()
+    }
+
+    /// Whether orientations were measured.
+    pub fn has_orientation(&self) -> bool {
+        !self.rot.is_empty()
+    }
+
+    /// The observations at `idx`.
+    pub fn subset(&self, idx: &[usize]) -> Observations {
+        Observations {
+            q: idx.iter().map(|&i| self.q[i].clone()).collect(),
+            pos: idx.iter().map(|&i| self.pos[i]).collect(),
+            rot: if self.rot.is_empty() {
+                Vec::new()
+            } else {
+                idx.iter().map(|&i| self.rot[i]).collect()
+            },
+            lines: idx.iter().map(|&i| self.lines[i]).collect(),
+        }
+    }
+
+    /// Reads a measurement file for `model`; `orientation` requires the
+    /// quaternion columns.
+    pub fn read(path: &Path, model: &Model, orientation: bool) -> Result<Observations, DataError> {
+        Observations::from_table(&Table::read(path)?, model, orientation)
+    }
+
+    /// Extracts observations from a parsed table.
+    pub fn from_table(
+        t: &Table,
+        model: &Model,
+        orientation: bool,
+    ) -> Result<Observations, DataError> {
+        let q = t.readings(model)?;
+        let why = "measured position, in the robot file's length unit";
+        let xyz = [
+            t.require("x", why)?,
+            t.require("y", why)?,
+            t.require("z", why)?,
+        ];
+        let why = "measured orientation as a unit quaternion (method pose)";
+        let quat = if orientation {
+            Some([
+                t.require("qw", why)?,
+                t.require("qx", why)?,
+                t.require("qy", why)?,
+                t.require("qz", why)?,
+            ])
+        } else {
+            None
+        };
+        let ls = model.units.to_si(Unit::Length);
+        let mut obs = Observations {
+            q,
+            ..Default::default()
+        };
+        for r in 0..t.rows.len() {
+            let p = [
+                t.number(r, xyz[0])?,
+                t.number(r, xyz[1])?,
+                t.number(r, xyz[2])?,
+            ];
+            obs.pos.push(Vector3::new(p[0], p[1], p[2]) * ls);
+            if let Some(qc) = quat {
+                let v = [
+                    t.number(r, qc[0])?,
+                    t.number(r, qc[1])?,
+                    t.number(r, qc[2])?,
+                    t.number(r, qc[3])?,
+                ];
+                let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                if (norm - 1.0).abs() > 1e-6 {
+                    return Err(DataError {
+                        file: t.file.clone(),
+                        line: Some(t.line(r)),
+                        column: Some("qw,qx,qy,qz".into()),
+                        message: format!("the quaternion has norm {norm:.9}, not 1 (within 1e-6)"),
+                    });
+                }
+                obs.rot
+                    .push(Pose::from_quaternion(v[0], v[1], v[2], v[3], Vector3::zeros()).rot);
+            }
+            obs.lines.push(t.line(r));
+        }
+        if obs.is_empty() {
+            return Err(DataError {
+                file: t.file.clone(),
+                line: None,
+                column: None,
+                message: "the file has a header but no measurements".into(),
+            });
+        }
+        Ok(obs)
+    }
+
+    /// The observations as CSV in the robot file's units.
+    pub fn to_csv(&self, model: &Model) -> String {
+        let n = model.n_readings();
+        let mut s = String::from("id");
+        for k in 1..=n {
+            s.push_str(&format!(",q{k}"));
+        }
+        s.push_str(",x,y,z");
+        if self.has_orientation() {
+            s.push_str(",qw,qx,qy,qz");
+        }
+        s.push('\n');
+        let ls = model.units.to_si(Unit::Length);
+        for i in 0..self.len() {
+            s.push_str(&(i + 1).to_string());
+            for v in model.readings_from_si(&self.q[i]) {
+                s.push_str(&format!(",{v:?}"));
+            }
+            for v in self.pos[i].iter() {
+                s.push_str(&format!(",{:?}", v / ls));
+            }
+            if self.has_orientation() {
+                let qv = Pose::from_parts(self.rot[i], Vector3::zeros()).quaternion();
+                for v in qv {
+                    s.push_str(&format!(",{v:?}"));
+                }
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> Model {
+        Model::from_yaml_str(
+            "name: two\nunits: { length: mm, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 0, d: 300, theta: 0, r: 0 }\n",
+            "two.yaml",
+        )
+        .unwrap()
+    }
+
+    fn read(text: &str, orientation: bool) -> Result<Observations, DataError> {
+        Observations::from_table(&Table::parse(text, "d.csv")?, &model(), orientation)
+    }
+
+    #[test]
+    fn reads_units_and_ignores_other_columns() {
+        let o = read("id,time,q1,q2,x,y,z\n7,0.1,90,0,0,300,0\n", false).unwrap();
+        assert!((o.q[0][0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert!((o.pos[0].y - 0.3).abs() < 1e-15);
+        assert_eq!(o.lines, vec![2]);
+    }
+
+    #[test]
+    fn errors_name_line_and_column() {
+        let e = read("q1,q2,x,y,z\n0,0,1,2,3\n0,abc,1,2,3\n", false).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("q2")));
+        assert!(
+            e.to_string()
+                .starts_with("d.csv:3: column `q2`: `abc` is not a number"),
+            "{e}"
+        );
+        let e = read("q1,q2,x,y,z\nNaN,0,1,2,3\n", false).unwrap_err();
+        assert!(e.message.contains("not a finite number"), "{e}");
+        let e = read("q1,x,y,z\n0,1,2,3\n", false).unwrap_err();
+        assert_eq!(e.column.as_deref(), Some("q2"));
+        let e = read("q1,q2,q3,x,y,z\n0,0,0,1,2,3\n", false).unwrap_err();
+        assert_eq!(e.column.as_deref(), Some("q3"));
+        let e = read("q1,q2,x,y,z\n0,0,1,2,3\n", true).unwrap_err();
+        assert_eq!(e.column.as_deref(), Some("qw"));
+        let e = read("q1,q2,x,y,z,qw,qx,qy,qz\n0,0,1,2,3,0.9,0,0,0\n", true).unwrap_err();
+        assert!(e.message.contains("norm 0.9"), "{e}");
+        let e = read("q1,q2,x,y,z\n0,0,1,2\n", false).unwrap_err();
+        assert_eq!(e.line, Some(2));
+        let e = read("q1,q2,x,y,z\n", false).unwrap_err();
+        assert!(e.message.contains("no measurements"));
+    }
+
+    #[test]
+    fn csv_round_trips() {
+        let o = read(
+            "q1,q2,x,y,z,qw,qx,qy,qz\n10,20,1,2,3,0.5,0.5,0.5,0.5\n",
+            true,
+        )
+        .unwrap();
+        let back = read(&o.to_csv(&model()), true).unwrap();
+        assert_eq!(back.q, o.q);
+        assert!((back.pos[0] - o.pos[0]).norm() < 1e-15);
+        assert!((back.rot[0] - o.rot[0]).norm() < 1e-14);
+    }
+}

@@ -1,0 +1,223 @@
+//! The default demonstration: perturbed bundled robots, simulated
+//! measurements by a tracker 2 m away, calibration by every available
+//! method, and the result against the truth.
+
+use std::time::{Duration, Instant};
+
+use rand::SeedableRng;
+
+use crate::calibrate::{self, Calibration, CalibrationError, Settings};
+use crate::chain::Chain;
+use crate::methods::Method;
+use crate::methods::classical::Sigmas;
+use crate::model::{Model, ParamKind, ParamRef};
+use crate::robot::Robot;
+use crate::simulate::{self, ErrorLevels};
+
+/// One simulated experiment.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Bundled robot name.
+    pub robot: &'static str,
+    /// Measurement method.
+    pub method: Method,
+    /// Poses fitted.
+    pub poses: usize,
+    /// Noise (m, rad).
+    pub noise: Sigmas,
+    /// Distance of the tracker from the robot (m).
+    pub distance: f64,
+    /// Geometric errors of the true robot.
+    pub errors: ErrorLevels,
+    /// Where the measured target sits on the flange (tool d and r, m):
+    /// a target off the wrist centre is what makes the wrist visible.
+    pub target: (f64, f64),
+}
+
+impl Scenario {
+    /// The reference setup: 50 poses, 0.05 mm and 0.01 degree noise,
+    /// tracker 2 m away and rotated, ~1 mm and ~0.1 degree errors.
+    pub fn standard(robot: &'static str, method: Method) -> Scenario {
+        Scenario {
+            robot,
+            method,
+            poses: 50,
+            noise: Sigmas {
+                pos: 0.05e-3,
+                rot: 0.01f64.to_radians(),
+            },
+            distance: 2.0,
+            errors: ErrorLevels::default(),
+            target: (0.05, 0.1),
+        }
+    }
+}
+
+/// What an experiment gave.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The experiment.
+    pub scenario: Scenario,
+    /// The true robot (in the tracker frame).
+    pub truth: Model,
+    /// The calibration.
+    pub calibration: Calibration,
+    /// The truth in the identifiable parameters: the same fit on noise-free
+    /// measurements of the same poses (the values the estimate aims at).
+    pub truth_identifiable: Vec<f64>,
+    /// Held-out position errors against the truth (noise-free), metres:
+    /// (registered nominal RMS, calibrated RMS, calibrated max).
+    pub holdout_truth: (f64, f64, f64),
+    /// Wall time of the calibration.
+    pub time: Duration,
+    /// The fitted measurements.
+    pub observations: crate::data::Observations,
+    /// Held-out configurations and their true positions.
+    pub test: (Vec<Vec<f64>>, Vec<nalgebra::Vector3<f64>>),
+}
+
+impl Outcome {
+    /// Held-out position (RMS, max) against the truth of a parameter vector.
+    pub fn holdout_errors(&self, xi: &[f64]) -> (f64, f64) {
+        let robot = Chain::new(self.calibration.model.clone());
+        truth_errors(&robot, xi, &self.test.0, &self.test.1)
+    }
+}
+
+/// Position RMS and max of `xi` against true positions.
+fn truth_errors(
+    robot: &Chain,
+    xi: &[f64],
+    configs: &[Vec<f64>],
+    truth: &[nalgebra::Vector3<f64>],
+) -> (f64, f64) {
+    let prep = robot.prepare(xi);
+    let e: Vec<f64> = configs
+        .iter()
+        .zip(truth)
+        .map(|(q, t)| (robot.pose(&prep, q).pos - t).norm())
+        .collect();
+    let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
+    (rms, e.iter().cloned().fold(0.0, f64::max))
+}
+
+/// Runs one experiment with seed `seed`.
+pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
+    let yaml = crate::bundled::yaml(s.robot)
+        .ok_or_else(|| CalibrationError(format!("no bundled robot `{}`", s.robot)))?;
+    let mut nominal =
+        Model::from_yaml_str(yaml, s.robot).map_err(|e| CalibrationError(e.to_string()))?;
+    // The target's nominal place on the flange is part of the robot file.
+    for p in nominal.params.iter_mut() {
+        match p.at {
+            ParamRef::Tool(ParamKind::D) => p.nominal += s.target.0,
+            ParamRef::Tool(ParamKind::R) => p.nominal += s.target.1,
+            _ => {}
+        }
+    }
+    nominal.tool.d += s.target.0;
+    nominal.tool.r += s.target.1;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let instrument = simulate::instrument_frame(s.distance, &mut rng);
+    let truth = simulate::in_instrument_frame(
+        &simulate::perturb(&nominal, &s.errors, &mut rng),
+        &instrument,
+    );
+    let truth_chain = Chain::new(truth.clone());
+    let orientation = s.method == Method::Pose;
+    let configs = simulate::configurations(&nominal, s.poses, &mut rng);
+    let obs = simulate::measure(
+        &truth_chain,
+        &truth.xi(),
+        &configs,
+        orientation,
+        s.noise,
+        &mut rng,
+    );
+    let robot = Chain::new(nominal);
+    let settings = Settings {
+        method: s.method,
+        ..Settings::default()
+    };
+    let t0 = Instant::now();
+    let cal = calibrate::calibrate(&robot, &obs, &settings)?;
+    let time = t0.elapsed();
+    // The identifiable form of the truth.
+    let exact = simulate::measure(
+        &truth_chain,
+        &truth.xi(),
+        &configs,
+        orientation,
+        Sigmas { pos: 0.0, rot: 0.0 },
+        &mut rng,
+    );
+    let (truth_identifiable, exact_sol) = calibrate::refit(
+        &robot,
+        &exact,
+        &cal.xi_initial,
+        &cal.identifiability.kept,
+        s.method,
+        cal.sigmas,
+        crate::solve::Loss::Squared,
+        &settings.solver,
+    );
+    if std::env::var_os("ETALON_DEBUG").is_some() {
+        eprintln!(
+            "exact refit: {:?} cost {:e} from {:e} in {} iterations",
+            exact_sol.stop, exact_sol.cost, exact_sol.initial_cost, exact_sol.iterations
+        );
+    }
+    let test = simulate::configurations(robot.model(), 200, &mut rng);
+    let prep = truth_chain.prepare(&truth.xi());
+    let truth_pos: Vec<_> = test
+        .iter()
+        .map(|q| truth_chain.pose(&prep, q).pos)
+        .collect();
+    let (before, _) = truth_errors(&robot, &cal.xi_initial, &test, &truth_pos);
+    let (after, after_max) = truth_errors(&robot, &cal.xi, &test, &truth_pos);
+    Ok(Outcome {
+        scenario: s.clone(),
+        truth,
+        calibration: cal,
+        truth_identifiable,
+        holdout_truth: (before, after, after_max),
+        time,
+        observations: obs,
+        test: (test, truth_pos),
+    })
+}
+
+/// The experiments of `etalon demo`.
+pub fn scenarios() -> Vec<Scenario> {
+    vec![
+        Scenario::standard("puma560", Method::Position),
+        Scenario::standard("puma560", Method::Pose),
+        Scenario::standard("panda", Method::Pose),
+        Scenario::standard("stanford", Method::Position),
+    ]
+}
+
+/// (estimate - truth) / std of every identified parameter, with its name.
+pub fn z_scores(o: &Outcome) -> Vec<(String, f64)> {
+    let cal = &o.calibration;
+    cal.identifiability
+        .kept
+        .iter()
+        .filter_map(|&k| {
+            cal.std[k].map(|sd| {
+                (
+                    cal.names[k].clone(),
+                    (cal.xi[k] - o.truth_identifiable[k]) / sd,
+                )
+            })
+        })
+        .collect()
+}
+
+/// Largest |estimate - truth| / std over the identified parameters.
+pub fn worst_z(o: &Outcome) -> (f64, String) {
+    z_scores(o)
+        .into_iter()
+        .map(|(n, z)| (z.abs(), n))
+        .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a })
+}

@@ -1,0 +1,301 @@
+//! Identifiability: which parameters the measurements can tell apart.
+//!
+//! On a regressor W (rows: whitened residuals, columns: parameters) the
+//! columns are scaled to unit norm; the numerical rank comes from the SVD of
+//! R (W = QR), the kept columns from a QR with pivoting on the column norm
+//! (Businger-Golub; not nalgebra's `ColPivQR`, which pivots on the largest
+//! entry), and each dropped column is written as a combination of the kept
+//! ones, W_2 = W_1 B (MATH.md section 9).
+
+use nalgebra::{DMatrix, DVector};
+
+/// Why a parameter is left out.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Absorbed {
+    /// Its column is zero: the measurements do not see it at all.
+    NoEffect,
+    /// Its effect is that of a combination of kept parameters:
+    /// `(kept index, coefficient)` in physical units, d(kept) = c d(dropped).
+    By(Vec<(usize, f64)>),
+}
+
+/// One parameter that cannot be identified.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dropped {
+    /// Index among the analysed parameters.
+    pub index: usize,
+    /// How its effect is absorbed.
+    pub absorbed: Absorbed,
+}
+
+/// The identifiability report.
+#[derive(Clone, Debug)]
+pub struct Identifiability {
+    /// Names of the analysed parameters.
+    pub names: Vec<String>,
+    /// Indices of the identifiable parameters, in vector order.
+    pub kept: Vec<usize>,
+    /// The others, with how they are absorbed.
+    pub dropped: Vec<Dropped>,
+    /// Singular values of the column-scaled regressor, largest first.
+    pub singular_values: Vec<f64>,
+    /// Singular values restricted to the kept columns.
+    pub kept_singular_values: Vec<f64>,
+    /// Relative threshold used for the rank.
+    pub tolerance: f64,
+    /// Number of observations (poses) behind the regressor.
+    pub observations: usize,
+}
+
+impl Identifiability {
+    /// Numerical rank (the number of identifiable parameters).
+    pub fn rank(&self) -> usize {
+        self.kept.len()
+    }
+
+    /// Condition number of the kept, scaled columns.
+    pub fn condition(&self) -> f64 {
+        match (
+            self.kept_singular_values.first(),
+            self.kept_singular_values.last(),
+        ) {
+            (Some(a), Some(b)) if *b > 0.0 => a / b,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Observability indices O1..O5 of the kept, scaled columns:
+    /// O1 = (s_1..s_r)^(1/r)/sqrt(N) (Borm & Menq), O2 = s_r/s_1 (inverse
+    /// condition number), O3 = s_r (minimum singular value), O4 = s_r^2/s_1
+    /// (noise amplification, Nahvi & Hollerbach), O5 = 1/sum(1/s_i).
+    pub fn observability(&self) -> [f64; 5] {
+        let s = &self.kept_singular_values;
+        if s.is_empty() {
+            return [0.0; 5];
+        }
+        let r = s.len() as f64;
+        let (s1, sr) = (s[0], s[s.len() - 1]);
+        let o1 = (s.iter().map(|v| v.ln()).sum::<f64>() / r).exp()
+            / (self.observations.max(1) as f64).sqrt();
+        let o5 = 1.0 / s.iter().map(|v| 1.0 / v).sum::<f64>();
+        [o1, sr / s1, sr, sr * sr / s1, o5]
+    }
+
+    /// A sentence on how a dropped parameter is absorbed.
+    pub fn describe(&self, d: &Dropped) -> String {
+        let name = &self.names[d.index];
+        match &d.absorbed {
+            Absorbed::NoEffect => format!("{name} has no effect on these measurements"),
+            Absorbed::By(list) if list.is_empty() => format!("{name} is not identifiable"),
+            Absorbed::By(list) => {
+                if let [(k, c)] = list.as_slice() {
+                    if (c.abs() - 1.0).abs() < 1e-6 {
+                        let how = if *c > 0.0 { "sum" } else { "difference" };
+                        return format!("{} and {name} act only as their {how}", self.names[*k]);
+                    }
+                }
+                let parts: Vec<String> = list
+                    .iter()
+                    .map(|(k, c)| format!("{} (x {:.4})", self.names[*k], c))
+                    .collect();
+                format!("{name} is absorbed by {}", parts.join(", "))
+            }
+        }
+    }
+}
+
+/// Analyses regressor `w` whose columns are the parameters `names`, from
+/// `observations` poses. `tolerance` is the rank threshold relative to the
+/// largest singular value.
+pub fn analyse(
+    w: &DMatrix<f64>,
+    names: &[String],
+    observations: usize,
+    tolerance: f64,
+) -> Identifiability {
+    let p = w.ncols();
+    let norms: Vec<f64> = (0..p).map(|c| w.column(c).norm()).collect();
+    let nmax = norms.iter().cloned().fold(0.0, f64::max);
+    let seen: Vec<usize> = (0..p)
+        .filter(|&c| norms[c] > 1e-12 * nmax.max(f64::MIN_POSITIVE))
+        .collect();
+    let mut dropped: Vec<Dropped> = (0..p)
+        .filter(|c| !seen.contains(c))
+        .map(|index| Dropped {
+            index,
+            absorbed: Absorbed::NoEffect,
+        })
+        .collect();
+    let mut ws = DMatrix::zeros(w.nrows(), seen.len());
+    for (i, &c) in seen.iter().enumerate() {
+        ws.column_mut(i).copy_from(&(w.column(c) / norms[c]));
+    }
+    // The triangular factor carries all the column geometry of W.
+    let r = if ws.nrows() >= ws.ncols() {
+        ws.qr().r()
+    } else {
+        ws
+    };
+    let sv = sorted_singular_values(&r);
+    let smax = sv.first().cloned().unwrap_or(0.0);
+    let rank = sv.iter().filter(|&&s| s > tolerance * smax).count();
+    let order = norm_pivoted_columns(&r, rank);
+    let mut kept_local: Vec<usize> = order[..rank].to_vec();
+    kept_local.sort_unstable();
+    let rest: Vec<usize> = (0..seen.len())
+        .filter(|c| !kept_local.contains(c))
+        .collect();
+    // B from least squares of the dropped on the kept columns (scaled).
+    let rk = select(&r, &kept_local);
+    let kept_sv = sorted_singular_values(&rk);
+    if !rest.is_empty() {
+        let rd = select(&r, &rest);
+        let b = least_squares(&rk, &rd);
+        for (di, &d) in rest.iter().enumerate() {
+            let mut list = Vec::new();
+            for (ki, &k) in kept_local.iter().enumerate() {
+                let scaled = b[(ki, di)];
+                if scaled.abs() > 1e-6 {
+                    // W_d = sum_k W_k (s_d / s_k) B_kd.
+                    list.push((seen[k], scaled * norms[seen[d]] / norms[seen[k]]));
+                }
+            }
+            dropped.push(Dropped {
+                index: seen[d],
+                absorbed: Absorbed::By(list),
+            });
+        }
+    }
+    dropped.sort_by_key(|d| d.index);
+    Identifiability {
+        names: names.to_vec(),
+        kept: kept_local.iter().map(|&k| seen[k]).collect(),
+        dropped,
+        singular_values: sv,
+        kept_singular_values: kept_sv,
+        tolerance,
+        observations,
+    }
+}
+
+/// How much smaller than the best remaining norm a preferred column may be.
+pub const PIVOT_SLACK: f64 = 0.25;
+
+fn select(m: &DMatrix<f64>, cols: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(m.nrows(), cols.len(), |r, c| m[(r, cols[c])])
+}
+
+fn sorted_singular_values(m: &DMatrix<f64>) -> Vec<f64> {
+    if m.ncols() == 0 || m.nrows() == 0 {
+        return Vec::new();
+    }
+    let mut s: Vec<f64> = m
+        .clone()
+        .svd(false, false)
+        .singular_values
+        .iter()
+        .cloned()
+        .collect();
+    s.sort_by(|a, b| b.total_cmp(a));
+    s
+}
+
+/// Column order of a QR with pivoting on the remaining column norm. Among
+/// the columns within a factor [`PIVOT_SLACK`] of the largest norm the
+/// earliest is taken, so that the base frame absorbs the first joint and the
+/// last joint absorbs the tool (the usual convention), while a nearly
+/// dependent column is never chosen over a clearly independent one.
+pub fn norm_pivoted_columns(m: &DMatrix<f64>, count: usize) -> Vec<usize> {
+    let n = m.ncols();
+    let mut cols: Vec<DVector<f64>> = (0..n).map(|c| m.column(c).into_owned()).collect();
+    let mut left: Vec<usize> = (0..n).collect();
+    let mut order = Vec::with_capacity(n);
+    while !left.is_empty() && order.len() < count.min(n) {
+        let best = left.iter().map(|&c| cols[c].norm()).fold(0.0, f64::max);
+        let pos = left
+            .iter()
+            .position(|&c| cols[c].norm() >= best * PIVOT_SLACK)
+            .expect("some column reaches the maximum");
+        let pick = left.remove(pos);
+        order.push(pick);
+        let nrm = cols[pick].norm();
+        if nrm == 0.0 {
+            continue;
+        }
+        let q = &cols[pick] / nrm;
+        for &c in &left {
+            // Twice, for orthogonality to working precision.
+            for _ in 0..2 {
+                let d = q.dot(&cols[c]);
+                cols[c] -= d * &q;
+            }
+        }
+    }
+    order.extend(left);
+    order
+}
+
+/// Least-squares solution X of A X = B (A tall or square, full column rank).
+fn least_squares(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let svd = a.clone().svd(true, true);
+    svd.solve(b, 1e-14)
+        .unwrap_or_else(|_| DMatrix::zeros(a.ncols(), b.ncols()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_sums_scales_and_dead_columns() {
+        // Columns: a, b, a+b... : c0 = u, c1 = v, c2 = 2 u (acts as 2x c0),
+        // c3 = 0, c4 = u + v.
+        let rows = 12;
+        let u = DVector::from_fn(rows, |i, _| (i as f64 * 0.7).sin());
+        let v = DVector::from_fn(rows, |i, _| (i as f64 * 1.3).cos());
+        let x = DVector::from_fn(rows, |i, _| (i as f64 * 0.31).cos() * i as f64);
+        let w = DMatrix::from_columns(&[
+            u.clone(),
+            v.clone(),
+            2.0 * &u,
+            DVector::zeros(rows),
+            &u + &v,
+            x,
+        ]);
+        let names: Vec<String> = ["a", "b", "c", "d", "e", "f"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let id = analyse(&w, &names, 4, 1e-9);
+        assert_eq!(id.kept, vec![0, 1, 5]);
+        assert_eq!(id.rank(), 3);
+        let by_index = |i: usize| id.dropped.iter().find(|d| d.index == i).unwrap().clone();
+        assert_eq!(by_index(3).absorbed, Absorbed::NoEffect);
+        match &by_index(2).absorbed {
+            Absorbed::By(l) => {
+                assert_eq!(l.len(), 1);
+                assert_eq!(l[0].0, 0);
+                assert!((l[0].1 - 2.0).abs() < 1e-9, "{l:?}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let e = by_index(4);
+        assert_eq!(
+            id.describe(&e),
+            "e is absorbed by a (x 1.0000), b (x 1.0000)"
+        );
+        assert!(id.condition().is_finite());
+        let o = id.observability();
+        assert!(o.iter().all(|v| *v > 0.0) && o[1] <= 1.0);
+    }
+
+    #[test]
+    fn pivoting_follows_the_norm_not_the_entry() {
+        // Column 1 has the largest single entry, column 0 the largest norm.
+        let m = DMatrix::from_row_slice(3, 2, &[0.9, 1.0, 0.9, 0.0, 0.9, 0.0]);
+        assert_eq!(norm_pivoted_columns(&m, 2), vec![0, 1]);
+        // A small column is passed over for a clearly larger one.
+        let m = DMatrix::from_row_slice(2, 2, &[0.1, 0.0, 0.0, 1.0]);
+        assert_eq!(norm_pivoted_columns(&m, 1), vec![1]);
+    }
+}

@@ -1,0 +1,348 @@
+//! Reports: a readable summary for the terminal and JSON for tools, in the
+//! robot file's units (positions in its length unit, angles in degrees).
+
+use std::fmt::Write;
+
+use serde_json::{Value, json};
+
+use crate::calibrate::{Calibration, Comparison, ErrorStats};
+use crate::identify::Identifiability;
+use crate::model::{Model, Unit};
+
+fn length_scale(model: &Model) -> f64 {
+    1.0 / model.units.to_si(Unit::Length)
+}
+
+/// A parameter value or deviation in file units.
+fn in_file_units(model: &Model, unit: Unit, v: f64) -> f64 {
+    model.units.value_from_si(unit, v)
+}
+
+fn unit_name(model: &Model, unit: Unit) -> &'static str {
+    match unit {
+        Unit::Length => model.units.length_name(),
+        Unit::Angle => model.units.angle_name(),
+        Unit::Ratio => "",
+    }
+}
+
+/// JSON of error statistics, in file length units and degrees.
+pub fn stats_json(model: &Model, s: &ErrorStats) -> Value {
+    let l = length_scale(model);
+    json!({
+        "poses": s.n,
+        "position": { "mean": s.pos_mean * l, "std": s.pos_std * l, "rms": s.pos_rms * l, "max": s.pos_max * l, "unit": model.units.length_name() },
+        "orientation": { "mean": s.rot_mean.to_degrees(), "std": s.rot_std.to_degrees(), "rms": s.rot_rms.to_degrees(), "max": s.rot_max.to_degrees(), "unit": "deg" },
+    })
+}
+
+fn comparison_json(model: &Model, c: &Comparison) -> Value {
+    json!({
+        "nominal": stats_json(model, &c.nominal),
+        "initial": stats_json(model, &c.initial),
+        "calibrated": stats_json(model, &c.calibrated),
+    })
+}
+
+/// JSON of an identifiability report.
+pub fn identifiability_json(id: &Identifiability) -> Value {
+    let o = id.observability();
+    json!({
+        "parameters": id.names.len(),
+        "identifiable": id.kept.iter().map(|&k| id.names[k].clone()).collect::<Vec<_>>(),
+        "unidentifiable": id.dropped.iter().map(|d| json!({
+            "name": id.names[d.index],
+            "why": id.describe(d),
+            "absorbed_by": match &d.absorbed {
+                crate::identify::Absorbed::NoEffect => Value::Array(vec![]),
+                crate::identify::Absorbed::By(l) => l.iter().map(|(k, c)| json!({"name": id.names[*k], "coefficient": c})).collect(),
+            },
+        })).collect::<Vec<_>>(),
+        "rank": id.rank(),
+        "observations": id.observations,
+        "condition_number": finite_or_null(id.condition()),
+        "observability": { "O1": o[0], "O2": o[1], "O3": o[2], "O4": o[3], "O5": o[4] },
+        "singular_values": id.singular_values,
+        "rank_tolerance": id.tolerance,
+    })
+}
+
+fn finite_or_null(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}
+
+/// The readable identifiability report.
+pub fn identifiability_text(id: &Identifiability, title: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{title}");
+    let _ = writeln!(
+        s,
+        "  {} of {} parameters identifiable from {} poses (rank tolerance {:e})",
+        id.rank(),
+        id.names.len(),
+        id.observations,
+        id.tolerance
+    );
+    let o = id.observability();
+    let _ = writeln!(
+        s,
+        "  condition number {:.4e}; observability O1 {:.4e}, O2 {:.4e}, O3 {:.4e}, O4 {:.4e}, O5 {:.4e}",
+        id.condition(),
+        o[0],
+        o[1],
+        o[2],
+        o[3],
+        o[4]
+    );
+    if !id.dropped.is_empty() {
+        let _ = writeln!(s, "  not identifiable (held at their starting values):");
+        for d in &id.dropped {
+            let _ = writeln!(s, "    - {}", id.describe(d));
+        }
+    }
+    s
+}
+
+/// What the user should know about a method's blind spots.
+pub fn method_notes(id: &Identifiability) -> Vec<String> {
+    let mut notes = Vec::new();
+    let dropped = |prefix: &str| {
+        id.dropped
+            .iter()
+            .filter(|d| id.names[d.index].starts_with(prefix))
+            .count()
+    };
+    let tool_rot = dropped("tool.");
+    if tool_rot > 0 {
+        notes.push(format!("{tool_rot} tool parameters are not seen by these measurements (e.g. the tool's orientation with position-only data)"));
+    }
+    notes
+}
+
+/// JSON of a calibration.
+pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
+    let params: Vec<Value> = cal
+        .names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let p = nominal
+                .free_params()
+                .nth(k)
+                .expect("names follow the free parameters");
+            let unit = p.unit();
+            let status = if cal.identifiability.kept.contains(&k) {
+                "identified"
+            } else {
+                "not identifiable"
+            };
+            json!({
+                "name": name,
+                "unit": unit_name(nominal, unit),
+                "nominal": in_file_units(nominal, unit, cal.xi_nominal[k]),
+                "initial": in_file_units(nominal, unit, cal.xi_initial[k]),
+                "estimate": in_file_units(nominal, unit, cal.xi[k]),
+                "std": cal.std[k].map(|s| in_file_units(nominal, unit, s)),
+                "status": status,
+            })
+        })
+        .collect();
+    let fixed: Vec<&str> = nominal
+        .params
+        .iter()
+        .filter(|p| p.fixed)
+        .map(|p| p.name.as_str())
+        .collect();
+    json!({
+        "robot": nominal.name,
+        "method": cal.settings.method.name(),
+        "converged": cal.converged(),
+        "stop_reason": cal.stop.describe(),
+        "iterations": cal.iterations,
+        "evaluations": cal.evaluations,
+        "loss": format!("{:?}", cal.settings.loss).to_lowercase(),
+        "weights": {
+            "sigma_position": cal.sigmas.pos * length_scale(nominal),
+            "sigma_position_unit": nominal.units.length_name(),
+            "sigma_orientation_deg": cal.sigmas.rot.to_degrees(),
+            "estimated_from_data": cal.sigmas_estimated,
+        },
+        "variance_factor": finite_or_null(cal.variance_factor),
+        "start": { "base_registered": cal.start.base_registered, "tool_registered": cal.start.tool_registered, "notes": cal.start.notes },
+        "fixed_in_robot_file": fixed,
+        "identifiability": identifiability_json(&cal.identifiability),
+        "parameters": params,
+        "correlations": cal.correlations.iter().map(|(a, b, r)| json!({"a": cal.names[*a], "b": cal.names[*b], "r": r})).collect::<Vec<_>>(),
+        "fit": comparison_json(nominal, &cal.fit),
+        "holdout": cal.holdout.as_ref().map(|h| comparison_json(nominal, h)),
+        "outliers": cal.outliers.iter().map(|o| json!({"index": o.index, "line": o.line, "whitened_norm": o.norm, "weight": o.weight})).collect::<Vec<_>>(),
+    })
+}
+
+fn stats_row(s: &mut String, label: &str, e: &ErrorStats, l: f64, unit: &str, orientation: bool) {
+    let _ = write!(
+        s,
+        "  {label:<22} {:>10.4} {:>10.4} {:>10.4} {unit}",
+        e.pos_mean * l,
+        e.pos_rms * l,
+        e.pos_max * l
+    );
+    if orientation {
+        let _ = write!(
+            s,
+            "   {:>9.5} {:>9.5} {:>9.5} deg",
+            e.rot_mean.to_degrees(),
+            e.rot_rms.to_degrees(),
+            e.rot_max.to_degrees()
+        );
+    }
+    s.push('\n');
+}
+
+/// The readable summary of a calibration.
+pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
+    let mut s = String::new();
+    let l = length_scale(nominal);
+    let lu = nominal.units.length_name();
+    let orientation = cal.settings.method == crate::methods::Method::Pose;
+    let _ = writeln!(
+        s,
+        "etalon calibrate: robot {}, method {}, {} poses fitted{}",
+        nominal.name,
+        cal.settings.method,
+        cal.fit.calibrated.n,
+        cal.holdout
+            .as_ref()
+            .map_or(String::new(), |h| format!(", {} held out", h.calibrated.n))
+    );
+    let _ = writeln!(
+        s,
+        "  solver: {} after {} iterations ({} evaluations); {}",
+        if cal.converged() {
+            "converged"
+        } else {
+            "NOT CONVERGED"
+        },
+        cal.iterations,
+        cal.evaluations,
+        cal.stop.describe()
+    );
+    let _ = writeln!(
+        s,
+        "  weights: sigma_position {:.4} {lu}{}, {}; a posteriori variance factor {:.3}",
+        cal.sigmas.pos * l,
+        if orientation {
+            format!(", sigma_orientation {:.5} deg", cal.sigmas.rot.to_degrees())
+        } else {
+            String::new()
+        },
+        if cal.sigmas_estimated {
+            "estimated from the data"
+        } else {
+            "as given"
+        },
+        cal.variance_factor
+    );
+    s.push('\n');
+    s.push_str(&identifiability_text(
+        &cal.identifiability,
+        "Identifiability",
+    ));
+    s.push('\n');
+    let head = if orientation {
+        "   orientation: mean rms max"
+    } else {
+        ""
+    };
+    let _ = writeln!(
+        s,
+        "Errors                      position: mean       rms        max{head}"
+    );
+    let _ = writeln!(s, "  fitted poses");
+    stats_row(&mut s, "nominal", &cal.fit.nominal, l, lu, orientation);
+    stats_row(
+        &mut s,
+        "nominal, registered",
+        &cal.fit.initial,
+        l,
+        lu,
+        orientation,
+    );
+    stats_row(
+        &mut s,
+        "calibrated",
+        &cal.fit.calibrated,
+        l,
+        lu,
+        orientation,
+    );
+    if let Some(h) = &cal.holdout {
+        let _ = writeln!(s, "  held-out poses");
+        stats_row(&mut s, "nominal", &h.nominal, l, lu, orientation);
+        stats_row(
+            &mut s,
+            "nominal, registered",
+            &h.initial,
+            l,
+            lu,
+            orientation,
+        );
+        stats_row(&mut s, "calibrated", &h.calibrated, l, lu, orientation);
+    }
+    s.push('\n');
+    let _ = writeln!(
+        s,
+        "Parameters (file units)         nominal       estimate        change     std"
+    );
+    for (k, name) in cal.names.iter().enumerate() {
+        let p = nominal
+            .free_params()
+            .nth(k)
+            .expect("names follow the free parameters");
+        let unit = p.unit();
+        let v = |x: f64| in_file_units(nominal, unit, x);
+        let delta = match unit {
+            Unit::Ratio => cal.xi[k] - cal.xi_nominal[k],
+            _ => v(cal.xi[k]) - v(cal.xi_nominal[k]),
+        };
+        let std = match cal.std[k] {
+            Some(sd) => format!("{:.3e}", v(sd)),
+            None => "not identifiable".into(),
+        };
+        let _ = writeln!(
+            s,
+            "  {name:<14} {:>14.6} {:>14.6} {:>+13.6} {std} {}",
+            v(cal.xi_nominal[k]),
+            v(cal.xi[k]),
+            delta,
+            unit_name(nominal, unit)
+        );
+    }
+    if !cal.correlations.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nCorrelations above {}:",
+            cal.settings.correlation_threshold
+        );
+        for (a, b, r) in &cal.correlations {
+            let _ = writeln!(s, "  {} ~ {}: {:+.3}", cal.names[*a], cal.names[*b], r);
+        }
+    }
+    if !cal.outliers.is_empty() {
+        let _ = writeln!(s, "\nOutliers (down-weighted by the robust loss):");
+        for o in &cal.outliers {
+            let _ = writeln!(
+                s,
+                "  pose {} (line {}): whitened norm {:.2}, weight {:.3}",
+                o.index + 1,
+                o.line,
+                o.norm,
+                o.weight
+            );
+        }
+    }
+    for n in &cal.start.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+    s
+}
