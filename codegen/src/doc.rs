@@ -18,9 +18,7 @@ pub(crate) fn table(model: &Model, file: &str) -> String {
     s.push_str(" | j | sigma | beta | alpha | d | theta | r | gear |\n |---|---|---|---|---|---|---|---|\n");
     for (j, jt) in model.joints.iter().enumerate() {
         let v = |k| model.value_in_file_units(ParamRef::Joint(j, k));
-        let beta = jt
-            .beta
-            .map_or("-".to_string(), |_| v(ParamKind::Beta).to_string());
+        let beta = jt.beta.map_or("-".to_string(), |_| v(ParamKind::Beta).to_string());
         let gear = jt.reading.map_or("-".to_string(), |_| jt.gear.to_string());
         let _ = writeln!(
             s,

@@ -40,8 +40,7 @@ struct Frame {
 
 impl Frame {
     fn identity() -> Frame {
-        let c =
-            |i: usize| -> V3 { std::array::from_fn(|r| Sym::C(if r == i { 1.0 } else { 0.0 })) };
+        let c = |i: usize| -> V3 { std::array::from_fn(|r| Sym::C(if r == i { 1.0 } else { 0.0 })) };
         Frame {
             cols: [c(0), c(1), c(2)],
             p: std::array::from_fn(|_| Sym::C(0.0)),
@@ -84,19 +83,15 @@ fn rotate(code: &mut Code, f: &mut Frame, kind: ParamKind, s: &Sym, c: &Sym) {
         _ => (0, 1),
     };
     let (u, v) = (f.cols[iu].clone(), f.cols[iv].clone());
-    let nu: V3 =
-        std::array::from_fn(|r| code.sop(&[(c.clone(), u[r].clone()), (s.clone(), v[r].clone())]));
-    let nv: V3 =
-        std::array::from_fn(|r| code.sop(&[(c.clone(), v[r].clone()), (s.neg(), u[r].clone())]));
+    let nu: V3 = std::array::from_fn(|r| code.sop(&[(c.clone(), u[r].clone()), (s.clone(), v[r].clone())]));
+    let nv: V3 = std::array::from_fn(|r| code.sop(&[(c.clone(), v[r].clone()), (s.neg(), u[r].clone())]));
     f.cols[iu] = nu;
     f.cols[iv] = nv;
 }
 
 fn translate(code: &mut Code, f: &mut Frame, kind: ParamKind, t: &Sym) {
     let a = f.cols[local_axis(kind)].clone();
-    f.p = std::array::from_fn(|r| {
-        code.sop(&[(Sym::C(1.0), f.p[r].clone()), (t.clone(), a[r].clone())])
-    });
+    f.p = std::array::from_fn(|r| code.sop(&[(Sym::C(1.0), f.p[r].clone()), (t.clone(), a[r].clone())]));
 }
 
 fn is_rotation(kind: ParamKind) -> bool {
@@ -140,12 +135,7 @@ impl Ctx<'_> {
         if self.model.joints[j].beta.is_some() {
             k.push(ParamKind::Beta);
         }
-        k.extend([
-            ParamKind::Alpha,
-            ParamKind::D,
-            ParamKind::Theta,
-            ParamKind::R,
-        ]);
+        k.extend([ParamKind::Alpha, ParamKind::D, ParamKind::Theta, ParamKind::R]);
         k
     }
 
@@ -223,17 +213,10 @@ fn prepare(ctx: &Ctx) -> Prepared {
         }
     }
     pr.base = Frame {
-        cols: [
-            pr.export3(&f.cols[0]),
-            pr.export3(&f.cols[1]),
-            pr.export3(&f.cols[2]),
-        ],
+        cols: [pr.export3(&f.cols[0]), pr.export3(&f.cols[1]), pr.export3(&f.cols[2])],
         p: pr.export3(&f.p),
     };
-    pr.base_motions = motions
-        .iter()
-        .map(|(at, m)| (*at, pr.export_motion(m)))
-        .collect();
+    pr.base_motions = motions.iter().map(|(at, m)| (*at, pr.export_motion(m))).collect();
     // Constant angles of the joints and the tool.
     let mut consts: Vec<ParamRef> = Vec::new();
     for j in 0..ctx.model.joints.len() {
@@ -318,12 +301,7 @@ fn walk(ctx: &Ctx, pr: &Prepared) -> Walk {
     };
     for j in 0..ctx.model.joints.len() {
         for k in ctx.joint_kinds(j) {
-            step(
-                &mut code,
-                &mut f,
-                ParamRef::Joint(j, k),
-                ctx.variable_reading(j, k),
-            );
+            step(&mut code, &mut f, ParamRef::Joint(j, k), ctx.variable_reading(j, k));
         }
     }
     for k in ParamKind::FRAME6 {
@@ -395,9 +373,7 @@ fn column_stmt(index: usize, col: &[Sym; 6]) -> TokenStream {
 fn combine(code: &mut Code, var: &[[Sym; 6]], f: impl Fn(&mut Code, usize) -> Sym) -> [Sym; 6] {
     let scale: Vec<Sym> = (0..var.len()).map(|i| f(code, i)).collect();
     std::array::from_fn(|r| {
-        let terms: Vec<(Sym, Sym)> = (0..var.len())
-            .map(|i| (scale[i].clone(), var[i][r].clone()))
-            .collect();
+        let terms: Vec<(Sym, Sym)> = (0..var.len()).map(|i| (scale[i].clone(), var[i][r].clone())).collect();
         code.sop(&terms)
     })
 }
@@ -416,11 +392,7 @@ impl Generated {
     pub fn new(model: &Model) -> Generated {
         let ctx = Ctx {
             model,
-            free: model
-                .free_params()
-                .enumerate()
-                .map(|(i, p)| (p.at, i))
-                .collect(),
+            free: model.free_params().enumerate().map(|(i, p)| (p.at, i)).collect(),
             moving: model.moving_joints(),
             coupling: model.coupling_matrix(),
         };
@@ -450,20 +422,14 @@ impl Generated {
         for (index, p) in model.free_params().enumerate() {
             let col = match p.at {
                 ParamRef::Joint(j, ParamKind::Gear) => {
-                    let k = model.joints[j]
-                        .reading
-                        .expect("a gear belongs to a moving joint");
+                    let k = model.joints[j].reading.expect("a gear belongs to a moving joint");
                     let coupling = &ctx.coupling;
                     combine(&mut w.code, &var_twists, |code, i| {
                         code.mul(&Sym::C(coupling[i][k]), &Sym::var(quote!(q[#k])))
                     })
                 }
                 at => {
-                    let m = w
-                        .motions
-                        .get(&at)
-                        .cloned()
-                        .expect("every free parameter is walked");
+                    let m = w.motions.get(&at).cloned().expect("every free parameter is walked");
                     twist(&mut w.code, &m, &p_e)
                 }
             };
@@ -477,19 +443,12 @@ impl Generated {
         // Pose and joint Jacobian.
         let mut w = walk(&ctx, &pr);
         let p_e = w.frame.p.clone();
-        let var: Vec<[Sym; 6]> = w
-            .var
-            .clone()
-            .iter()
-            .map(|m| twist(&mut w.code, m, &p_e))
-            .collect();
+        let var: Vec<[Sym; 6]> = w.var.clone().iter().map(|m| twist(&mut w.code, m, &p_e)).collect();
         let mut cols = Vec::new();
         for k in 0..ctx.moving.len() {
             let gear = ctx.val_b(ParamRef::Joint(ctx.moving[k], ParamKind::Gear));
             let coupling = &ctx.coupling;
-            let col = combine(&mut w.code, &var, |code, i| {
-                code.mul(&Sym::C(coupling[i][k]), &gear)
-            });
+            let col = combine(&mut w.code, &var, |code, i| code.mul(&Sym::C(coupling[i][k]), &gear));
             cols.push(column_stmt(k, &col));
         }
         let stmts = &w.code.stmts;

@@ -117,10 +117,7 @@ impl Code {
                     }
                 }
                 (Sym::V { e: ea, neg: na }, Sym::V { e: eb, neg: nb }) => {
-                    parts.push((
-                        if na ^ nb { -1.0 } else { 1.0 },
-                        vec![ea.clone(), eb.clone()],
-                    ));
+                    parts.push((if na ^ nb { -1.0 } else { 1.0 }, vec![ea.clone(), eb.clone()]));
                 }
             }
         }
@@ -232,10 +229,7 @@ mod tests {
     #[test]
     fn literals_round_trip() {
         for v in [0.1, -0.45, 1e-300, 123456.789, -0.0] {
-            let t = lit(v)
-                .to_string()
-                .replace(['(', ')', ' '], "")
-                .replace("f64", "");
+            let t = lit(v).to_string().replace(['(', ')', ' '], "").replace("f64", "");
             assert_eq!(t.parse::<f64>().unwrap(), if v == 0.0 { 0.0 } else { v });
         }
     }

@@ -348,10 +348,7 @@ impl Model {
         self.moving_joints()
             .iter()
             .zip(q)
-            .map(|(&j, &v)| {
-                self.units
-                    .value_to_si(self.joints[j].sigma.reading_unit(), v)
-            })
+            .map(|(&j, &v)| self.units.value_to_si(self.joints[j].sigma.reading_unit(), v))
             .collect()
     }
 
@@ -360,10 +357,7 @@ impl Model {
         self.moving_joints()
             .iter()
             .zip(q)
-            .map(|(&j, &v)| {
-                self.units
-                    .value_from_si(self.joints[j].sigma.reading_unit(), v)
-            })
+            .map(|(&j, &v)| self.units.value_from_si(self.joints[j].sigma.reading_unit(), v))
             .collect()
     }
 
@@ -467,8 +461,7 @@ fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, ModelError> {
                 }
             }
         }
-        let nominally_parallel =
-            j > 0 && units.value_to_si(Unit::Angle, rj.alpha.0).sin().abs() < 1e-9;
+        let nominally_parallel = j > 0 && units.value_to_si(Unit::Angle, rj.alpha.0).sin().abs() < 1e-9;
         let beta = match rj.beta {
             Some(BetaSpec::Off) => None,
             Some(BetaSpec::On(v)) => Some(units.value_to_si(Unit::Angle, v)),
@@ -488,12 +481,9 @@ fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, ModelError> {
             theta: units.value_to_si(Unit::Angle, rj.theta.0),
             r: units.value_to_si(Unit::Length, rj.r.0),
             gear: rj.gear.map_or(1.0, |g| g.0),
-            limits: rj.limits.map(|l| {
-                (
-                    units.value_to_si(lim_unit, l.0),
-                    units.value_to_si(lim_unit, l.1),
-                )
-            }),
+            limits: rj
+                .limits
+                .map(|l| (units.value_to_si(lim_unit, l.0), units.value_to_si(lim_unit, l.1))),
             reading,
             name: rj.name.clone(),
         });
@@ -505,11 +495,7 @@ fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, ModelError> {
             let at = schema::locate(src, "coupling", None, None);
             let n = readings;
             if rows.len() != n || rows.iter().any(|r| r.len() != n) {
-                let shape = rows
-                    .iter()
-                    .map(|r| r.len().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ");
+                let shape = rows.iter().map(|r| r.len().to_string()).collect::<Vec<_>>().join(", ");
                 return Err(ModelError::new(
                     file,
                     "coupling",
@@ -520,10 +506,7 @@ fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, ModelError> {
                 )
                 .at(at));
             }
-            let m: Vec<Vec<f64>> = rows
-                .iter()
-                .map(|r| r.iter().map(|v| v.0).collect())
-                .collect();
+            let m: Vec<Vec<f64>> = rows.iter().map(|r| r.iter().map(|v| v.0).collect()).collect();
             if is_singular(&m) {
                 return Err(ModelError::new(
                     file,
@@ -642,12 +625,7 @@ fn fixed_selects(entry: &str, p: &Param) -> bool {
 fn fixed_is_flow(src: &str) -> bool {
     src.lines()
         .find_map(|l| l.strip_prefix("fixed"))
-        .is_some_and(|rest| {
-            rest.trim_start()
-                .trim_start_matches(':')
-                .trim_start()
-                .starts_with('[')
-        })
+        .is_some_and(|rest| rest.trim_start().trim_start_matches(':').trim_start().starts_with('['))
 }
 
 fn locate_word(src: &str, key: &str, word: &str) -> Option<(usize, usize)> {
@@ -676,10 +654,12 @@ fn is_singular(m: &[Vec<f64>]) -> bool {
             return true;
         }
         a.swap(c, p);
-        for r in c + 1..n {
-            let f = a[r][c] / a[c][c];
-            for k in c..n {
-                a[r][k] -= f * a[c][k];
+        let (top, below) = a.split_at_mut(c + 1);
+        let pivot = &top[c];
+        for row in below.iter_mut() {
+            let f = row[c] / pivot[c];
+            for (x, y) in row[c..].iter_mut().zip(&pivot[c..]) {
+                *x -= f * y;
             }
         }
     }
@@ -743,8 +723,7 @@ mod tests {
         assert_eq!(e.line, Some(3));
         assert!(e.message.contains("sigma must be 0"), "{e}");
 
-        let e =
-            err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, lenght: 1 }\n");
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, lenght: 1 }\n");
         assert!(e.message.contains("unknown field `lenght`"), "{e}");
         assert_eq!(e.line, Some(3));
 
@@ -754,18 +733,13 @@ mod tests {
         let e = err("name: x\njoints:\n  - { sigma: 0, alpha: .nan, d: 0, theta: 0, r: 0 }\n");
         assert!(e.message.contains("finite"), "{e}");
 
-        let e =
-            err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, gear: 0 }\n");
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, gear: 0 }\n");
         assert!(e.message.contains("gear ratio of zero"), "{e}");
 
-        let e = err(
-            "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [2, 1] }\n",
-        );
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [2, 1] }\n");
         assert!(e.message.contains("min 2 > max 1"), "{e}");
 
-        let e = err(
-            "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\ncoupling: [[1, 0]]\n",
-        );
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\ncoupling: [[1, 0]]\n");
         assert_eq!((e.key.as_str(), e.line), ("coupling", Some(4)));
 
         let e = err(
@@ -773,13 +747,8 @@ mod tests {
         );
         assert!(e.message.contains("singular"), "{e}");
 
-        let e = err(
-            "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\nfixed: [j1.alpha, j9.d]\n",
-        );
-        assert_eq!(
-            (e.key.as_str(), e.line, e.column),
-            ("fixed[1]", Some(4), Some(19))
-        );
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\nfixed: [j1.alpha, j9.d]\n");
+        assert_eq!((e.key.as_str(), e.line, e.column), ("fixed[1]", Some(4), Some(19)));
 
         let e = err("name: x\njoints:\n  - { sigma: 0, alpha: zero, d: 0, theta: 0, r: 0 }\n");
         assert_eq!(e.key, "joints[0].alpha");

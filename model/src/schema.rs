@@ -83,9 +83,7 @@ impl<'de> Deserialize<'de> for Finite {
         if v.is_finite() {
             Ok(Finite(v))
         } else {
-            Err(de::Error::custom(format!(
-                "expected a finite number, found {v}"
-            )))
+            Err(de::Error::custom(format!("expected a finite number, found {v}")))
         }
     }
 }
@@ -181,12 +179,7 @@ impl<'de> Deserialize<'de> for BetaSpec {
 /// Best-effort position of a key in the source, for errors found after
 /// parsing: the top-level `key`, optionally its `index`-th sequence item and
 /// a `sub` key inside that item. Returns 1-based (line, column).
-pub(crate) fn locate(
-    src: &str,
-    key: &str,
-    index: Option<usize>,
-    sub: Option<&str>,
-) -> Option<(usize, usize)> {
+pub(crate) fn locate(src: &str, key: &str, index: Option<usize>, sub: Option<&str>) -> Option<(usize, usize)> {
     let lines: Vec<&str> = src.lines().collect();
     let is_top = |l: &str| !l.starts_with([' ', '\t', '#', '-']) && !l.trim().is_empty();
     let start = lines.iter().position(|l| {
@@ -255,8 +248,7 @@ mod tests {
 
     #[test]
     fn locates_keys_items_and_subkeys() {
-        let src =
-            "name: x\njoints:\n  - { sigma: 0, alpha: 0 }\n  - sigma: 1\n    gear: 2\nfixed: [a]\n";
+        let src = "name: x\njoints:\n  - { sigma: 0, alpha: 0 }\n  - sigma: 1\n    gear: 2\nfixed: [a]\n";
         assert_eq!(locate(src, "joints", None, None), Some((2, 1)));
         assert_eq!(locate(src, "joints", Some(0), Some("alpha")), Some((3, 17)));
         assert_eq!(locate(src, "joints", Some(1), Some("gear")), Some((5, 5)));

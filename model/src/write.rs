@@ -88,12 +88,7 @@ impl Model {
         if let Some(c) = &self.coupling {
             let rows: Vec<String> = c
                 .iter()
-                .map(|r| {
-                    format!(
-                        "[{}]",
-                        r.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")
-                    )
-                })
+                .map(|r| format!("[{}]", r.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
                 .collect();
             let _ = writeln!(s, "coupling: [{}]", rows.join(", "));
         }
@@ -121,11 +116,7 @@ fn round_limit(v: f64) -> f64 {
 }
 
 fn yaml_str(s: &str) -> String {
-    if s.chars()
-        .all(|c| c.is_ascii_alphanumeric() || "_-. ".contains(c))
-        && !s.is_empty()
-        && !s.starts_with(' ')
-    {
+    if s.chars().all(|c| c.is_ascii_alphanumeric() || "_-. ".contains(c)) && !s.is_empty() && !s.starts_with(' ') {
         s.to_string()
     } else {
         format!("{s:?}")

@@ -12,10 +12,7 @@ pub const ROBOTS: [(&str, &str); 10] = [
     ("ur5e", include_str!("../../robots/ur5e.yaml")),
     ("scara", include_str!("../../robots/scara.yaml")),
     ("stanford", include_str!("../../robots/stanford.yaml")),
-    (
-        "positioner_2axis",
-        include_str!("../../robots/positioner_2axis.yaml"),
-    ),
+    ("positioner_2axis", include_str!("../../robots/positioner_2axis.yaml")),
 ];
 
 /// The YAML of a shipped robot.

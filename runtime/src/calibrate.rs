@@ -12,7 +12,7 @@ use crate::data::Observations;
 use crate::identify::{self, Identifiability};
 use crate::methods::Method;
 use crate::methods::classical::{self, PoseProblem, Sigmas, Start};
-use crate::model::Model;
+use crate::model::{Model, ParamRef};
 use crate::robot::Robot;
 use crate::solve::{self, Loss, Options, Problem, Stop};
 
@@ -131,8 +131,9 @@ fn summarise(v: &[f64]) -> (f64, f64, f64, f64) {
     (mean, var.sqrt(), rms, max)
 }
 
-/// Errors of the model at `xi` against the observations.
-pub fn error_stats<R: Robot>(robot: &R, xi: &[f64], obs: &Observations) -> ErrorStats {
+/// Per-pose position error |dp| (m) and orientation angle (rad; empty for
+/// position-only data) of the model at `xi`.
+pub fn pose_errors<R: Robot>(robot: &R, xi: &[f64], obs: &Observations) -> (Vec<f64>, Vec<f64>) {
     let prep = robot.prepare(xi);
     let mut dp = Vec::with_capacity(obs.len());
     let mut da = Vec::with_capacity(obs.len());
@@ -140,19 +141,21 @@ pub fn error_stats<R: Robot>(robot: &R, xi: &[f64], obs: &Observations) -> Error
         let t = robot.pose(&prep, &obs.q[i]);
         dp.push((obs.pos[i] - t.pos).norm());
         if obs.has_orientation() {
-            da.push(crate::pose::rotation_angle(
-                &(t.rot.transpose() * obs.rot[i]),
-            ));
+            da.push(crate::pose::rotation_angle(&(t.rot.transpose() * obs.rot[i])));
         }
     }
-    let (pos_mean, pos_std, pos_rms, pos_max) = summarise(&dp);
+    (dp, da)
+}
+
+fn stats_of(dp: &[f64], da: &[f64]) -> ErrorStats {
+    let (pos_mean, pos_std, pos_rms, pos_max) = summarise(dp);
     let (rot_mean, rot_std, rot_rms, rot_max) = if da.is_empty() {
         (0.0, 0.0, 0.0, 0.0)
     } else {
-        summarise(&da)
+        summarise(da)
     };
     ErrorStats {
-        n: obs.len(),
+        n: dp.len(),
         pos_mean,
         pos_std,
         pos_rms,
@@ -162,6 +165,12 @@ pub fn error_stats<R: Robot>(robot: &R, xi: &[f64], obs: &Observations) -> Error
         rot_rms,
         rot_max,
     }
+}
+
+/// Errors of the model at `xi` against the observations.
+pub fn error_stats<R: Robot>(robot: &R, xi: &[f64], obs: &Observations) -> ErrorStats {
+    let (dp, da) = pose_errors(robot, xi, obs);
+    stats_of(&dp, &da)
 }
 
 /// Statistics of one set of poses for the three models.
@@ -229,14 +238,45 @@ pub struct Calibration {
     pub outliers: Vec<Outlier>,
     /// Settings used.
     pub settings: Settings,
+    /// Set when the result cannot be trusted although the solver stopped.
+    pub warning: Option<String>,
 }
 
 impl Calibration {
-    /// Whether the solver converged.
+    /// Whether the solver converged to a plausible fit.
     pub fn converged(&self) -> bool {
-        self.stop.converged()
+        self.stop.converged() && self.warning.is_none()
     }
 }
+
+/// Joint parameters that moved beyond what a real robot differs from its
+/// table: lengths by more than 10 % of the robot's size plus 10 mm, angles
+/// by more than 15 degrees, gear ratios by more than 10 %. Base and tool are
+/// not checked: the base is the instrument's frame, the tool often a guess.
+pub fn implausible_parameters(model: &Model, nominal: &[f64], xi: &[f64]) -> Vec<String> {
+    let size: f64 =
+        model.joints.iter().map(|j| j.d.abs() + j.r.abs()).sum::<f64>() + model.tool.d.abs() + model.tool.r.abs();
+    let mut out = Vec::new();
+    for (k, p) in model.free_params().enumerate() {
+        if !matches!(p.at, ParamRef::Joint(..)) {
+            continue;
+        }
+        let d = (xi[k] - nominal[k]).abs();
+        let bad = match p.unit() {
+            crate::model::Unit::Length => d > 0.1 * size + 0.01,
+            crate::model::Unit::Angle => d > 15f64.to_radians(),
+            crate::model::Unit::Ratio => d > 0.1 * nominal[k].abs(),
+        };
+        if bad {
+            out.push(format!("{} from {:.6} to {:.6} (SI)", p.name, nominal[k], xi[k]));
+        }
+    }
+    out
+}
+
+/// A calibrated robot still off by more than this fraction of the spread of
+/// the measured positions has not reached the data.
+pub const IMPLAUSIBLE_FRACTION: f64 = 0.05;
 
 /// The whitened regressor of all free parameters at `xi`.
 pub fn regressor<R: Robot>(
@@ -262,12 +302,7 @@ pub fn regressor<R: Robot>(
 
 /// Identifiability before any data exist: `n` random configurations within
 /// the joint limits at the nominal parameters (seeded).
-pub fn design_identifiability<R: Robot>(
-    robot: &R,
-    method: Method,
-    n: usize,
-    seed: u64,
-) -> Identifiability {
+pub fn design_identifiability<R: Robot>(robot: &R, method: Method, n: usize, seed: u64) -> Identifiability {
     let model = robot.model();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let configs = crate::simulate::configurations(model, n, &mut rng);
@@ -285,12 +320,22 @@ pub fn design_identifiability<R: Robot>(
         &obs,
         &xi,
         method == Method::Pose,
-        Sigmas {
-            pos: 1e-3,
-            rot: 1e-3,
-        },
+        Sigmas { pos: 1e-3, rot: 1e-3 },
     );
     identify::analyse(&w, &model.free_names(), n, 1e-8)
+}
+
+/// How to weigh and solve a fit.
+#[derive(Clone, Copy, Debug)]
+pub struct FitSpec {
+    /// What was measured.
+    pub method: Method,
+    /// Row weights.
+    pub sigmas: Sigmas,
+    /// Robust loss.
+    pub loss: Loss,
+    /// Solver options.
+    pub options: Options,
 }
 
 /// Fits the parameters `active` from the full vector `xi` (the others held)
@@ -301,20 +346,17 @@ pub fn refit<R: Robot>(
     obs: &Observations,
     xi: &[f64],
     active: &[usize],
-    method: Method,
-    sigmas: Sigmas,
-    loss: Loss,
-    options: &Options,
+    spec: &FitSpec,
 ) -> (Vec<f64>, solve::Solution) {
     let problem = PoseProblem {
         robot,
         obs,
-        orientation: method == Method::Pose,
+        orientation: spec.method == Method::Pose,
         active: active.to_vec(),
         xi: xi.to_vec(),
-        sigmas,
+        sigmas: spec.sigmas,
     };
-    let sol = solve::levenberg_marquardt(&problem, &problem.x0(), loss, options);
+    let sol = solve::levenberg_marquardt(&problem, &problem.x0(), spec.loss, &spec.options);
     (problem.full(&sol.x), sol)
 }
 
@@ -328,7 +370,7 @@ fn robust_sigma(v: &mut [f64]) -> f64 {
     }
     v.sort_by(f64::total_cmp);
     let mid = v.len() / 2;
-    let med = if v.len() % 2 == 0 {
+    let med = if v.len().is_multiple_of(2) {
         0.5 * (v[mid - 1] + v[mid])
     } else {
         v[mid]
@@ -337,12 +379,7 @@ fn robust_sigma(v: &mut [f64]) -> f64 {
 }
 
 /// Per-block noise levels of the residuals at `xi` (SI).
-fn estimate_sigmas<R: Robot>(
-    robot: &R,
-    obs: &Observations,
-    xi: &[f64],
-    orientation: bool,
-) -> Sigmas {
+fn estimate_sigmas<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientation: bool) -> Sigmas {
     let prep = robot.prepare(xi);
     let mut p = Vec::new();
     let mut o = Vec::new();
@@ -359,10 +396,83 @@ fn estimate_sigmas<R: Robot>(
     }
 }
 
-/// Calibrates `robot` on `obs`.
+/// Moves the offset of each dropped parameter from its nominal value onto
+/// the kept parameters that absorb it (exact where they act as a sum, first
+/// order otherwise; the solve polishes), so that the calibrated robot keeps
+/// its unidentifiable parameters at their nominal values.
+fn dropped_to_nominal(id: &Identifiability, xi: &mut [f64], nominal: &[f64]) {
+    for d in &id.dropped {
+        let delta = xi[d.index] - nominal[d.index];
+        if let identify::Absorbed::By(list) = &d.absorbed {
+            for &(k, c) in list {
+                xi[k] += c * delta;
+            }
+        }
+        xi[d.index] = nominal[d.index];
+    }
+}
+
+/// The shuffled indices of `n` observations cut into `folds` parts.
+pub fn folds(n: usize, folds: usize, seed: u64) -> Vec<Vec<usize>> {
+    let mut idx: Vec<usize> = (0..n).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    idx.shuffle(&mut rng);
+    let k = folds.clamp(1, n.max(1));
+    let mut out: Vec<Vec<usize>> = (0..k)
+        .map(|f| idx.iter().skip(f).step_by(k).copied().collect())
+        .collect();
+    for f in &mut out {
+        f.sort_unstable();
+    }
+    out
+}
+
+/// Calibrates `robot` on `obs`, keeping the fraction `settings.holdout` of
+/// the poses (drawn with `settings.seed`) out of the fit for validation.
 pub fn calibrate<R: Robot>(
     robot: &R,
     obs: &Observations,
+    settings: &Settings,
+) -> Result<Calibration, CalibrationError> {
+    let n_test = ((obs.len() as f64) * settings.holdout.clamp(0.0, 0.9)).round() as usize;
+    if n_test == 0 {
+        return calibrate_split(robot, obs, &(0..obs.len()).collect::<Vec<_>>(), &[], settings);
+    }
+    let mut idx: Vec<usize> = (0..obs.len()).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
+    idx.shuffle(&mut rng);
+    let (mut test, mut train) = (idx[..n_test].to_vec(), idx[n_test..].to_vec());
+    test.sort_unstable();
+    train.sort_unstable();
+    calibrate_split(robot, obs, &train, &test, settings)
+}
+
+/// K-fold cross-validation: each pose is predicted by a model calibrated
+/// without it. Returns the errors over all poses.
+pub fn cross_validate<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    settings: &Settings,
+    k: usize,
+) -> Result<ErrorStats, CalibrationError> {
+    let mut dp = Vec::with_capacity(obs.len());
+    let mut da = Vec::with_capacity(obs.len());
+    for test in folds(obs.len(), k, settings.seed) {
+        let train: Vec<usize> = (0..obs.len()).filter(|i| test.binary_search(i).is_err()).collect();
+        let cal = calibrate_split(robot, obs, &train, &test, settings)?;
+        let (p, a) = pose_errors(robot, &cal.xi, &obs.subset(&test));
+        dp.extend(p);
+        da.extend(a);
+    }
+    Ok(stats_of(&dp, &da))
+}
+
+/// Calibrates on the observations `train_idx`, validating on `test_idx`.
+pub fn calibrate_split<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    train_idx: &[usize],
+    test_idx: &[usize],
     settings: &Settings,
 ) -> Result<Calibration, CalibrationError> {
     let model = robot.model();
@@ -374,21 +484,7 @@ pub fn calibrate<R: Robot>(
     }
     let names = model.free_names();
     let rows = settings.method.rows();
-    // Held-out split.
-    let mut idx: Vec<usize> = (0..obs.len()).collect();
-    let n_test = ((obs.len() as f64) * settings.holdout.clamp(0.0, 0.9)).round() as usize;
-    let (train_idx, test_idx) = if n_test > 0 {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
-        idx.shuffle(&mut rng);
-        let (t, h) = idx.split_at(obs.len() - n_test);
-        let (mut t, mut h) = (t.to_vec(), h.to_vec());
-        t.sort_unstable();
-        h.sort_unstable();
-        (t, h)
-    } else {
-        (idx, Vec::new())
-    };
-    let train = obs.subset(&train_idx);
+    let train = obs.subset(train_idx);
     // Too few or identical poses.
     let design = design_identifiability(robot, settings.method, 200, 7);
     let needed = design.rank() / rows + 1;
@@ -440,7 +536,22 @@ pub fn calibrate<R: Robot>(
         identify::analyse(&w, &names, train.len(), settings.rank_tolerance)
     };
     let mut identifiability = analyse(sigmas);
+    // Where unidentifiable parameters are held: their nominal values, but
+    // for the base its registration (the nominal base is not even in the
+    // instrument's frame).
+    let reference: Vec<f64> = model
+        .free_params()
+        .enumerate()
+        .map(|(k, p)| {
+            if matches!(p.at, ParamRef::Base(_)) {
+                xi_initial[k]
+            } else {
+                xi_nominal[k]
+            }
+        })
+        .collect();
     let mut xi = xi_initial.clone();
+    dropped_to_nominal(&identifiability, &mut xi, &reference);
     let mut iterations = 0;
     let mut evaluations = 0;
     let mut passes = 0;
@@ -451,10 +562,12 @@ pub fn calibrate<R: Robot>(
             &train,
             &xi,
             &identifiability.kept,
-            settings.method,
-            sigmas,
-            loss,
-            &settings.solver,
+            &FitSpec {
+                method: settings.method,
+                sigmas,
+                loss,
+                options: settings.solver,
+            },
         );
         iterations += sol.iterations;
         evaluations += sol.evaluations;
@@ -471,19 +584,12 @@ pub fn calibrate<R: Robot>(
                 sigmas.rot
             },
         };
-        let change = (new.pos / sigmas.pos)
-            .ln()
-            .abs()
-            .max((new.rot / sigmas.rot).ln().abs());
+        let change = (new.pos / sigmas.pos).ln().abs().max((new.rot / sigmas.rot).ln().abs());
         sigmas = new;
         if passes == 1 {
             let settled = analyse(sigmas);
             if settled.kept != identifiability.kept {
-                for k in 0..xi.len() {
-                    if !settled.kept.contains(&k) {
-                        xi[k] = xi_initial[k];
-                    }
-                }
+                dropped_to_nominal(&settled, &mut xi, &reference);
             }
             identifiability = settled;
         } else if change < 0.01 {
@@ -552,7 +658,26 @@ pub fn calibrate<R: Robot>(
         calibrated: error_stats(robot, &xi, o),
     };
     let fit = compare(&train);
-    let holdout = (!test_idx.is_empty()).then(|| compare(&obs.subset(&test_idx)));
+    let centre = train.pos.iter().sum::<nalgebra::Vector3<f64>>() / train.len() as f64;
+    let spread = (train.pos.iter().map(|p| (p - centre).norm_squared()).sum::<f64>() / train.len() as f64).sqrt();
+    let implausible = implausible_parameters(model, &xi_nominal, &xi);
+    let warning = if !implausible.is_empty() {
+        Some(format!(
+            "parameters moved far from their nominal values ({}): a robot does not differ that much from its table; check the units of the data against the robot file (mm against m?), the joint order and the readings' units",
+            implausible.join("; ")
+        ))
+    } else {
+        None
+    };
+    let warning = warning.or_else(|| (fit.calibrated.pos_rms > IMPLAUSIBLE_FRACTION * spread).then(|| {
+        format!(
+            "the calibrated robot is still {:.3e} m RMS from the measurements, {:.0} % of their spread ({:.3e} m): the fit did not reach the data; check the units of the data against the robot file (mm against m?), the joint order and the readings' units",
+            fit.calibrated.pos_rms,
+            100.0 * fit.calibrated.pos_rms / spread,
+            spread
+        )
+    }));
+    let holdout = (!test_idx.is_empty()).then(|| compare(&obs.subset(test_idx)));
     Ok(Calibration {
         model: model.with_xi(&xi),
         xi_nominal,
@@ -573,5 +698,6 @@ pub fn calibrate<R: Robot>(
         holdout,
         outliers,
         settings: settings.clone(),
+        warning,
     })
 }

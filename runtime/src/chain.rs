@@ -29,13 +29,8 @@ pub struct ChainPrepared {
 
 #[derive(Clone, Copy, Debug)]
 enum Motion {
-    Rot {
-        axis: Vector3<f64>,
-        point: Vector3<f64>,
-    },
-    Trans {
-        axis: Vector3<f64>,
-    },
+    Rot { axis: Vector3<f64>, point: Vector3<f64> },
+    Trans { axis: Vector3<f64> },
 }
 
 impl Motion {
@@ -59,12 +54,7 @@ struct Walk {
 impl Chain {
     /// Builds the chain of a model.
     pub fn new(model: Model) -> Chain {
-        let fixed = model
-            .params
-            .iter()
-            .filter(|p| p.fixed)
-            .map(|p| p.at)
-            .collect();
+        let fixed = model.params.iter().filter(|p| p.fixed).map(|p| p.at).collect();
         let free = model.free_params().map(|p| p.at).collect();
         let coupling = model.coupling_matrix();
         let moving = model.moving_joints();
@@ -78,12 +68,7 @@ impl Chain {
     }
 
     fn effective_readings(&self, m: &Model, q: &[f64]) -> Vec<f64> {
-        let geared: Vec<f64> = self
-            .moving
-            .iter()
-            .zip(q)
-            .map(|(&j, &v)| m.joints[j].gear * v)
-            .collect();
+        let geared: Vec<f64> = self.moving.iter().zip(q).map(|(&j, &v)| m.joints[j].gear * v).collect();
         self.coupling
             .iter()
             .map(|row| row.iter().zip(&geared).map(|(c, g)| c * g).sum())
@@ -111,20 +96,14 @@ impl Chain {
         if record {
             w.motions.push((at, Chain::motion(&w.t, kind)));
         }
-        let (s, c) = if exact {
-            sin_cos_exact(value)
-        } else {
-            value.sin_cos()
-        };
+        let (s, c) = if exact { sin_cos_exact(value) } else { value.sin_cos() };
         match kind {
             ParamKind::B => w.t.pos += value * Vector3::from(w.t.rot.column(2)),
             ParamKind::R => w.t.pos += value * Vector3::from(w.t.rot.column(2)),
             ParamKind::D => w.t.pos += value * Vector3::from(w.t.rot.column(0)),
             ParamKind::Alpha => w.t.rot *= Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c),
             ParamKind::Beta => w.t.rot *= Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c),
-            ParamKind::Gamma | ParamKind::Theta => {
-                w.t.rot *= Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
-            }
+            ParamKind::Gamma | ParamKind::Theta => w.t.rot *= Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0),
             ParamKind::Gear => {}
         }
     }
@@ -151,12 +130,7 @@ impl Chain {
                     ParamKind::R,
                 ]
             } else {
-                &[
-                    ParamKind::Alpha,
-                    ParamKind::D,
-                    ParamKind::Theta,
-                    ParamKind::R,
-                ]
+                &[ParamKind::Alpha, ParamKind::D, ParamKind::Theta, ParamKind::R]
             };
             for &k in kinds {
                 let at = ParamRef::Joint(j, k);
@@ -180,10 +154,7 @@ impl Chain {
     fn var_twists(&self, w: &Walk) -> Vec<[f64; 6]> {
         w.var_motion
             .iter()
-            .map(|m| {
-                m.expect("every reading drives a joint variable")
-                    .twist(&w.t.pos)
-            })
+            .map(|m| m.expect("every reading drives a joint variable").twist(&w.t.pos))
             .collect()
     }
 }
@@ -206,11 +177,7 @@ impl Robot for Chain {
     }
 
     fn pose_param_jacobian(&self, prep: &ChainPrepared, q: &[f64], jac: &mut [[f64; 6]]) -> Pose {
-        assert_eq!(
-            jac.len(),
-            self.free.len(),
-            "jacobian has the wrong number of columns"
-        );
+        assert_eq!(jac.len(), self.free.len(), "jacobian has the wrong number of columns");
         let m = &prep.values;
         let w = self.walk(m, q, true);
         let p_e = w.t.pos;
@@ -219,9 +186,7 @@ impl Robot for Chain {
             *col = match at {
                 ParamRef::Joint(j, ParamKind::Gear) => {
                     // d var_i / d K_k = C_ik q_k for reading k of joint j.
-                    let k = m.joints[*j]
-                        .reading
-                        .expect("a gear belongs to a moving joint");
+                    let k = m.joints[*j].reading.expect("a gear belongs to a moving joint");
                     let mut c = [0.0; 6];
                     for (i, t) in var.iter().enumerate() {
                         let f = self.coupling[i][k] * q[k];
@@ -243,11 +208,7 @@ impl Robot for Chain {
     }
 
     fn pose_joint_jacobian(&self, prep: &ChainPrepared, q: &[f64], jac: &mut [[f64; 6]]) -> Pose {
-        assert_eq!(
-            jac.len(),
-            self.moving.len(),
-            "jacobian has the wrong number of columns"
-        );
+        assert_eq!(jac.len(), self.moving.len(), "jacobian has the wrong number of columns");
         let m = &prep.values;
         let w = self.walk(m, q, true);
         let var = self.var_twists(&w);

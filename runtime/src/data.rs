@@ -82,10 +82,7 @@ impl Table {
             .map(str::to_string)
             .collect();
         if headers.iter().all(|h| h.is_empty()) {
-            return Err(err(
-                Some(1),
-                "the file is empty: a header row is needed".into(),
-            ));
+            return Err(err(Some(1), "the file is empty: a header row is needed".into()));
         }
         let mut rows = Vec::new();
         for rec in rdr.records() {
@@ -114,10 +111,7 @@ impl Table {
             file: self.file.clone(),
             line: Some(1),
             column: Some(name.into()),
-            message: format!(
-                "missing column ({why}); the header has: {}",
-                self.headers.join(",")
-            ),
+            message: format!("missing column ({why}); the header has: {}", self.headers.join(",")),
         })
     }
 
@@ -130,12 +124,8 @@ impl Table {
             column: Some(self.headers[col].clone()),
             message: m,
         };
-        let text = fields
-            .get(col)
-            .ok_or_else(|| e("the row has no value here".into()))?;
-        let v: f64 = text
-            .parse()
-            .map_err(|_| e(format!("`{text}` is not a number")))?;
+        let text = fields.get(col).ok_or_else(|| e("the row has no value here".into()))?;
+        let v: f64 = text.parse().map_err(|_| e(format!("`{text}` is not a number")))?;
         if v.is_finite() {
             Ok(v)
         } else {
@@ -157,12 +147,7 @@ impl Table {
     pub fn readings(&self, model: &Model) -> Result<Vec<Vec<f64>>, DataError> {
         let n = model.n_readings();
         let cols: Vec<usize> = (1..=n)
-            .map(|k| {
-                self.require(
-                    &format!("q{k}"),
-                    &format!("the robot has {n} joint readings, q1..q{n}"),
-                )
-            })
+            .map(|k| self.require(&format!("q{k}"), &format!("the robot has {n} joint readings, q1..q{n}")))
             .collect::<Result<_, _>>()?;
         if let Some(extra) = self.column(&format!("q{}", n + 1)) {
             return Err(DataError {
@@ -177,10 +162,7 @@ impl Table {
         }
         (0..self.rows.len())
             .map(|r| {
-                let q: Vec<f64> = cols
-                    .iter()
-                    .map(|&c| self.number(r, c))
-                    .collect::<Result<_, _>>()?;
+                let q: Vec<f64> = cols.iter().map(|&c| self.number(r, c)).collect::<Result<_, _>>()?;
                 Ok(model.readings_to_si(&q))
             })
             .collect()
@@ -237,18 +219,10 @@ impl Observations {
     }
 
     /// Extracts observations from a parsed table.
-    pub fn from_table(
-        t: &Table,
-        model: &Model,
-        orientation: bool,
-    ) -> Result<Observations, DataError> {
+    pub fn from_table(t: &Table, model: &Model, orientation: bool) -> Result<Observations, DataError> {
         let q = t.readings(model)?;
         let why = "measured position, in the robot file's length unit";
-        let xyz = [
-            t.require("x", why)?,
-            t.require("y", why)?,
-            t.require("z", why)?,
-        ];
+        let xyz = [t.require("x", why)?, t.require("y", why)?, t.require("z", why)?];
         let why = "measured orientation as a unit quaternion (method pose)";
         let quat = if orientation {
             Some([
@@ -266,11 +240,7 @@ impl Observations {
             ..Default::default()
         };
         for r in 0..t.rows.len() {
-            let p = [
-                t.number(r, xyz[0])?,
-                t.number(r, xyz[1])?,
-                t.number(r, xyz[2])?,
-            ];
+            let p = [t.number(r, xyz[0])?, t.number(r, xyz[1])?, t.number(r, xyz[2])?];
             obs.pos.push(Vector3::new(p[0], p[1], p[2]) * ls);
             if let Some(qc) = quat {
                 let v = [
@@ -366,8 +336,7 @@ mod tests {
         let e = read("q1,q2,x,y,z\n0,0,1,2,3\n0,abc,1,2,3\n", false).unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("q2")));
         assert!(
-            e.to_string()
-                .starts_with("d.csv:3: column `q2`: `abc` is not a number"),
+            e.to_string().starts_with("d.csv:3: column `q2`: `abc` is not a number"),
             "{e}"
         );
         let e = read("q1,q2,x,y,z\nNaN,0,1,2,3\n", false).unwrap_err();
@@ -388,11 +357,7 @@ mod tests {
 
     #[test]
     fn csv_round_trips() {
-        let o = read(
-            "q1,q2,x,y,z,qw,qx,qy,qz\n10,20,1,2,3,0.5,0.5,0.5,0.5\n",
-            true,
-        )
-        .unwrap();
+        let o = read("q1,q2,x,y,z,qw,qx,qy,qz\n10,20,1,2,3,0.5,0.5,0.5,0.5\n", true).unwrap();
         let back = read(&o.to_csv(&model()), true).unwrap();
         assert_eq!(back.q, o.q);
         assert!((back.pos[0] - o.pos[0]).norm() < 1e-15);

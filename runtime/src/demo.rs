@@ -63,7 +63,8 @@ pub struct Outcome {
     /// The calibration.
     pub calibration: Calibration,
     /// The truth in the identifiable parameters: the same fit on noise-free
-    /// measurements of the same poses (the values the estimate aims at).
+    /// measurements of the same poses on the same identifiable set, with the
+    /// dropped parameters where the estimate holds them (what it aims at).
     pub truth_identifiable: Vec<f64>,
     /// Held-out position errors against the truth (noise-free), metres:
     /// (registered nominal RMS, calibrated RMS, calibrated max).
@@ -85,12 +86,7 @@ impl Outcome {
 }
 
 /// Position RMS and max of `xi` against true positions.
-fn truth_errors(
-    robot: &Chain,
-    xi: &[f64],
-    configs: &[Vec<f64>],
-    truth: &[nalgebra::Vector3<f64>],
-) -> (f64, f64) {
+fn truth_errors(robot: &Chain, xi: &[f64], configs: &[Vec<f64>], truth: &[nalgebra::Vector3<f64>]) -> (f64, f64) {
     let prep = robot.prepare(xi);
     let e: Vec<f64> = configs
         .iter()
@@ -103,10 +99,9 @@ fn truth_errors(
 
 /// Runs one experiment with seed `seed`.
 pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
-    let yaml = crate::bundled::yaml(s.robot)
-        .ok_or_else(|| CalibrationError(format!("no bundled robot `{}`", s.robot)))?;
-    let mut nominal =
-        Model::from_yaml_str(yaml, s.robot).map_err(|e| CalibrationError(e.to_string()))?;
+    let yaml =
+        crate::bundled::yaml(s.robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{}`", s.robot)))?;
+    let mut nominal = Model::from_yaml_str(yaml, s.robot).map_err(|e| CalibrationError(e.to_string()))?;
     // The target's nominal place on the flange is part of the robot file.
     for p in nominal.params.iter_mut() {
         match p.at {
@@ -119,21 +114,11 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
     nominal.tool.r += s.target.1;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let instrument = simulate::instrument_frame(s.distance, &mut rng);
-    let truth = simulate::in_instrument_frame(
-        &simulate::perturb(&nominal, &s.errors, &mut rng),
-        &instrument,
-    );
+    let truth = simulate::in_instrument_frame(&simulate::perturb(&nominal, &s.errors, &mut rng), &instrument);
     let truth_chain = Chain::new(truth.clone());
     let orientation = s.method == Method::Pose;
     let configs = simulate::configurations(&nominal, s.poses, &mut rng);
-    let obs = simulate::measure(
-        &truth_chain,
-        &truth.xi(),
-        &configs,
-        orientation,
-        s.noise,
-        &mut rng,
-    );
+    let obs = simulate::measure(&truth_chain, &truth.xi(), &configs, orientation, s.noise, &mut rng);
     let robot = Chain::new(nominal);
     let settings = Settings {
         method: s.method,
@@ -154,12 +139,14 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
     let (truth_identifiable, exact_sol) = calibrate::refit(
         &robot,
         &exact,
-        &cal.xi_initial,
+        &cal.xi,
         &cal.identifiability.kept,
-        s.method,
-        cal.sigmas,
-        crate::solve::Loss::Squared,
-        &settings.solver,
+        &calibrate::FitSpec {
+            method: s.method,
+            sigmas: cal.sigmas,
+            loss: crate::solve::Loss::Squared,
+            options: settings.solver,
+        },
     );
     if std::env::var_os("ETALON_DEBUG").is_some() {
         eprintln!(
@@ -169,10 +156,7 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
     }
     let test = simulate::configurations(robot.model(), 200, &mut rng);
     let prep = truth_chain.prepare(&truth.xi());
-    let truth_pos: Vec<_> = test
-        .iter()
-        .map(|q| truth_chain.pose(&prep, q).pos)
-        .collect();
+    let truth_pos: Vec<_> = test.iter().map(|q| truth_chain.pose(&prep, q).pos).collect();
     let (before, _) = truth_errors(&robot, &cal.xi_initial, &test, &truth_pos);
     let (after, after_max) = truth_errors(&robot, &cal.xi, &test, &truth_pos);
     Ok(Outcome {
@@ -203,14 +187,7 @@ pub fn z_scores(o: &Outcome) -> Vec<(String, f64)> {
     cal.identifiability
         .kept
         .iter()
-        .filter_map(|&k| {
-            cal.std[k].map(|sd| {
-                (
-                    cal.names[k].clone(),
-                    (cal.xi[k] - o.truth_identifiable[k]) / sd,
-                )
-            })
-        })
+        .filter_map(|&k| cal.std[k].map(|sd| (cal.names[k].clone(), (cal.xi[k] - o.truth_identifiable[k]) / sd)))
         .collect()
 }
 

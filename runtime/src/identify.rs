@@ -55,10 +55,7 @@ impl Identifiability {
 
     /// Condition number of the kept, scaled columns.
     pub fn condition(&self) -> f64 {
-        match (
-            self.kept_singular_values.first(),
-            self.kept_singular_values.last(),
-        ) {
+        match (self.kept_singular_values.first(), self.kept_singular_values.last()) {
             (Some(a), Some(b)) if *b > 0.0 => a / b,
             _ => f64::INFINITY,
         }
@@ -75,8 +72,7 @@ impl Identifiability {
         }
         let r = s.len() as f64;
         let (s1, sr) = (s[0], s[s.len() - 1]);
-        let o1 = (s.iter().map(|v| v.ln()).sum::<f64>() / r).exp()
-            / (self.observations.max(1) as f64).sqrt();
+        let o1 = (s.iter().map(|v| v.ln()).sum::<f64>() / r).exp() / (self.observations.max(1) as f64).sqrt();
         let o5 = 1.0 / s.iter().map(|v| 1.0 / v).sum::<f64>();
         [o1, sr / s1, sr, sr * sr / s1, o5]
     }
@@ -88,11 +84,11 @@ impl Identifiability {
             Absorbed::NoEffect => format!("{name} has no effect on these measurements"),
             Absorbed::By(list) if list.is_empty() => format!("{name} is not identifiable"),
             Absorbed::By(list) => {
-                if let [(k, c)] = list.as_slice() {
-                    if (c.abs() - 1.0).abs() < 1e-6 {
-                        let how = if *c > 0.0 { "sum" } else { "difference" };
-                        return format!("{} and {name} act only as their {how}", self.names[*k]);
-                    }
+                if let [(k, c)] = list.as_slice()
+                    && (c.abs() - 1.0).abs() < 1e-6
+                {
+                    let how = if *c > 0.0 { "sum" } else { "difference" };
+                    return format!("{} and {name} act only as their {how}", self.names[*k]);
                 }
                 let parts: Vec<String> = list
                     .iter()
@@ -107,12 +103,7 @@ impl Identifiability {
 /// Analyses regressor `w` whose columns are the parameters `names`, from
 /// `observations` poses. `tolerance` is the rank threshold relative to the
 /// largest singular value.
-pub fn analyse(
-    w: &DMatrix<f64>,
-    names: &[String],
-    observations: usize,
-    tolerance: f64,
-) -> Identifiability {
+pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
     let p = w.ncols();
     let norms: Vec<f64> = (0..p).map(|c| w.column(c).norm()).collect();
     let nmax = norms.iter().cloned().fold(0.0, f64::max);
@@ -131,20 +122,14 @@ pub fn analyse(
         ws.column_mut(i).copy_from(&(w.column(c) / norms[c]));
     }
     // The triangular factor carries all the column geometry of W.
-    let r = if ws.nrows() >= ws.ncols() {
-        ws.qr().r()
-    } else {
-        ws
-    };
+    let r = if ws.nrows() >= ws.ncols() { ws.qr().r() } else { ws };
     let sv = sorted_singular_values(&r);
     let smax = sv.first().cloned().unwrap_or(0.0);
     let rank = sv.iter().filter(|&&s| s > tolerance * smax).count();
     let order = norm_pivoted_columns(&r, rank);
     let mut kept_local: Vec<usize> = order[..rank].to_vec();
     kept_local.sort_unstable();
-    let rest: Vec<usize> = (0..seen.len())
-        .filter(|c| !kept_local.contains(c))
-        .collect();
+    let rest: Vec<usize> = (0..seen.len()).filter(|c| !kept_local.contains(c)).collect();
     // B from least squares of the dropped on the kept columns (scaled).
     let rk = select(&r, &kept_local);
     let kept_sv = sorted_singular_values(&rk);
@@ -189,13 +174,7 @@ fn sorted_singular_values(m: &DMatrix<f64>) -> Vec<f64> {
     if m.ncols() == 0 || m.nrows() == 0 {
         return Vec::new();
     }
-    let mut s: Vec<f64> = m
-        .clone()
-        .svd(false, false)
-        .singular_values
-        .iter()
-        .cloned()
-        .collect();
+    let mut s: Vec<f64> = m.clone().svd(false, false).singular_values.iter().cloned().collect();
     s.sort_by(|a, b| b.total_cmp(a));
     s
 }
@@ -254,18 +233,8 @@ mod tests {
         let u = DVector::from_fn(rows, |i, _| (i as f64 * 0.7).sin());
         let v = DVector::from_fn(rows, |i, _| (i as f64 * 1.3).cos());
         let x = DVector::from_fn(rows, |i, _| (i as f64 * 0.31).cos() * i as f64);
-        let w = DMatrix::from_columns(&[
-            u.clone(),
-            v.clone(),
-            2.0 * &u,
-            DVector::zeros(rows),
-            &u + &v,
-            x,
-        ]);
-        let names: Vec<String> = ["a", "b", "c", "d", "e", "f"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let w = DMatrix::from_columns(&[u.clone(), v.clone(), 2.0 * &u, DVector::zeros(rows), &u + &v, x]);
+        let names: Vec<String> = ["a", "b", "c", "d", "e", "f"].iter().map(|s| s.to_string()).collect();
         let id = analyse(&w, &names, 4, 1e-9);
         assert_eq!(id.kept, vec![0, 1, 5]);
         assert_eq!(id.rank(), 3);
@@ -280,10 +249,7 @@ mod tests {
             other => panic!("{other:?}"),
         }
         let e = by_index(4);
-        assert_eq!(
-            id.describe(&e),
-            "e is absorbed by a (x 1.0000), b (x 1.0000)"
-        );
+        assert_eq!(id.describe(&e), "e is absorbed by a (x 1.0000), b (x 1.0000)");
         assert!(id.condition().is_finite());
         let o = id.observability();
         assert!(o.iter().all(|v| *v > 0.0) && o[1] <= 1.0);
@@ -291,11 +257,29 @@ mod tests {
 
     #[test]
     fn pivoting_follows_the_norm_not_the_entry() {
-        // Column 1 has the largest single entry, column 0 the largest norm.
-        let m = DMatrix::from_row_slice(3, 2, &[0.9, 1.0, 0.9, 0.0, 0.9, 0.0]);
-        assert_eq!(norm_pivoted_columns(&m, 2), vec![0, 1]);
-        // A small column is passed over for a clearly larger one.
-        let m = DMatrix::from_row_slice(2, 2, &[0.1, 0.0, 0.0, 1.0]);
-        assert_eq!(norm_pivoted_columns(&m, 1), vec![1]);
+        // Column 0 has the largest single entry (0.5 against 0.4), column 1
+        // the larger norm (2.4 against 0.5): entry pivoting would take 0.
+        let rows = 36;
+        let m = DMatrix::from_fn(rows, 2, |r, c| {
+            if c == 1 {
+                0.4
+            } else if r == 0 {
+                0.5
+            } else {
+                0.0
+            }
+        });
+        assert_eq!(norm_pivoted_columns(&m, 2)[0], 1);
+        // Within the slack, the earlier column is preferred.
+        let m = DMatrix::from_fn(rows, 2, |r, c| {
+            if c == 1 {
+                0.4
+            } else if r < 20 {
+                0.5
+            } else {
+                0.0
+            }
+        });
+        assert_eq!(norm_pivoted_columns(&m, 2)[0], 0);
     }
 }

@@ -80,28 +80,19 @@ impl Pose {
     /// Rotation about x.
     pub fn rot_x(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
-        Pose::from_parts(
-            Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c),
-            Vector3::zeros(),
-        )
+        Pose::from_parts(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c), Vector3::zeros())
     }
 
     /// Rotation about y.
     pub fn rot_y(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
-        Pose::from_parts(
-            Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c),
-            Vector3::zeros(),
-        )
+        Pose::from_parts(Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c), Vector3::zeros())
     }
 
     /// Rotation about z.
     pub fn rot_z(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
-        Pose::from_parts(
-            Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0),
-            Vector3::zeros(),
-        )
+        Pose::from_parts(Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0), Vector3::zeros())
     }
 
     /// Translation.
@@ -158,13 +149,7 @@ impl Pose {
 
 /// Angle of a rotation matrix, robust near 0 and pi.
 pub fn rotation_angle(r: &Matrix3<f64>) -> f64 {
-    let s = 0.5
-        * Vector3::new(
-            r[(2, 1)] - r[(1, 2)],
-            r[(0, 2)] - r[(2, 0)],
-            r[(1, 0)] - r[(0, 1)],
-        )
-        .norm();
+    let s = 0.5 * Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]).norm();
     let c = 0.5 * (r.trace() - 1.0);
     s.atan2(c)
 }
@@ -176,11 +161,7 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 
 /// The vector of a skew-symmetric matrix's antisymmetric part.
 pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
-    0.5 * Vector3::new(
-        m[(2, 1)] - m[(1, 2)],
-        m[(0, 2)] - m[(2, 0)],
-        m[(1, 0)] - m[(0, 1)],
-    )
+    0.5 * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)])
 }
 
 /// Rotation matrix of a rotation vector (Rodrigues).

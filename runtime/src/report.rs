@@ -95,7 +95,10 @@ pub fn identifiability_text(id: &Identifiability, title: &str) -> String {
         o[4]
     );
     if !id.dropped.is_empty() {
-        let _ = writeln!(s, "  not identifiable (held at their starting values):");
+        let _ = writeln!(
+            s,
+            "  not identifiable (held at their nominal values, base parameters at the registered base; their effect is taken by the parameters named):"
+        );
         for d in &id.dropped {
             let _ = writeln!(s, "    - {}", id.describe(d));
         }
@@ -126,10 +129,7 @@ pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
         .iter()
         .enumerate()
         .map(|(k, name)| {
-            let p = nominal
-                .free_params()
-                .nth(k)
-                .expect("names follow the free parameters");
+            let p = nominal.free_params().nth(k).expect("names follow the free parameters");
             let unit = p.unit();
             let status = if cal.identifiability.kept.contains(&k) {
                 "identified"
@@ -157,6 +157,7 @@ pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
         "robot": nominal.name,
         "method": cal.settings.method.name(),
         "converged": cal.converged(),
+        "warning": cal.warning,
         "stop_reason": cal.stop.describe(),
         "iterations": cal.iterations,
         "evaluations": cal.evaluations,
@@ -182,7 +183,7 @@ pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
 fn stats_row(s: &mut String, label: &str, e: &ErrorStats, l: f64, unit: &str, orientation: bool) {
     let _ = write!(
         s,
-        "  {label:<22} {:>10.4} {:>10.4} {:>10.4} {unit}",
+        "  {label:<22} {:>10.6} {:>10.6} {:>10.6} {unit}",
         e.pos_mean * l,
         e.pos_rms * l,
         e.pos_max * l
@@ -218,11 +219,7 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
     let _ = writeln!(
         s,
         "  solver: {} after {} iterations ({} evaluations); {}",
-        if cal.converged() {
-            "converged"
-        } else {
-            "NOT CONVERGED"
-        },
+        if cal.converged() { "converged" } else { "NOT CONVERGED" },
         cal.iterations,
         cal.evaluations,
         cal.stop.describe()
@@ -244,10 +241,7 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         cal.variance_factor
     );
     s.push('\n');
-    s.push_str(&identifiability_text(
-        &cal.identifiability,
-        "Identifiability",
-    ));
+    s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
     s.push('\n');
     let head = if orientation {
         "   orientation: mean rms max"
@@ -260,33 +254,12 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
     );
     let _ = writeln!(s, "  fitted poses");
     stats_row(&mut s, "nominal", &cal.fit.nominal, l, lu, orientation);
-    stats_row(
-        &mut s,
-        "nominal, registered",
-        &cal.fit.initial,
-        l,
-        lu,
-        orientation,
-    );
-    stats_row(
-        &mut s,
-        "calibrated",
-        &cal.fit.calibrated,
-        l,
-        lu,
-        orientation,
-    );
+    stats_row(&mut s, "nominal, registered", &cal.fit.initial, l, lu, orientation);
+    stats_row(&mut s, "calibrated", &cal.fit.calibrated, l, lu, orientation);
     if let Some(h) = &cal.holdout {
         let _ = writeln!(s, "  held-out poses");
         stats_row(&mut s, "nominal", &h.nominal, l, lu, orientation);
-        stats_row(
-            &mut s,
-            "nominal, registered",
-            &h.initial,
-            l,
-            lu,
-            orientation,
-        );
+        stats_row(&mut s, "nominal, registered", &h.initial, l, lu, orientation);
         stats_row(&mut s, "calibrated", &h.calibrated, l, lu, orientation);
     }
     s.push('\n');
@@ -295,10 +268,7 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         "Parameters (file units)         nominal       estimate        change     std"
     );
     for (k, name) in cal.names.iter().enumerate() {
-        let p = nominal
-            .free_params()
-            .nth(k)
-            .expect("names follow the free parameters");
+        let p = nominal.free_params().nth(k).expect("names follow the free parameters");
         let unit = p.unit();
         let v = |x: f64| in_file_units(nominal, unit, x);
         let delta = match unit {
@@ -319,11 +289,7 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         );
     }
     if !cal.correlations.is_empty() {
-        let _ = writeln!(
-            s,
-            "\nCorrelations above {}:",
-            cal.settings.correlation_threshold
-        );
+        let _ = writeln!(s, "\nCorrelations above {}:", cal.settings.correlation_threshold);
         for (a, b, r) in &cal.correlations {
             let _ = writeln!(s, "  {} ~ {}: {:+.3}", cal.names[*a], cal.names[*b], r);
         }
@@ -343,6 +309,37 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
     }
     for n in &cal.start.notes {
         let _ = writeln!(s, "note: {n}");
+    }
+    if let Some(w) = &cal.warning {
+        let _ = writeln!(s, "WARNING: {w}");
+    }
+    s
+}
+
+/// The cross-validation lines: in-sample against K-fold errors, with the
+/// mean, standard deviation and maximum (orientation also in mrad).
+pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &ErrorStats, orientation: bool) -> String {
+    let l = length_scale(model);
+    let lu = model.units.length_name();
+    let mut s = format!("\nCross-validation ({k} folds) against in-sample, mean / std / max:\n");
+    for (label, e) in [("in-sample", fit), ("cross-validated", cv)] {
+        let _ = write!(
+            s,
+            "  {label:<16} position {:.6} / {:.6} / {:.6} {lu}",
+            e.pos_mean * l,
+            e.pos_std * l,
+            e.pos_max * l
+        );
+        if orientation {
+            let _ = write!(
+                s,
+                "   orientation {:.4} / {:.4} / {:.4} mrad",
+                e.rot_mean * 1e3,
+                e.rot_std * 1e3,
+                e.rot_max * 1e3
+            );
+        }
+        s.push('\n');
     }
     s
 }

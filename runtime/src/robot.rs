@@ -49,8 +49,7 @@ pub trait Robot {
 pub fn dpose_from_twist(pose: &Pose, col: &[f64; 6]) -> Matrix4<f64> {
     let w = Vector3::new(col[3], col[4], col[5]);
     let mut m = Matrix4::zeros();
-    m.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&(skew(&w) * pose.rot));
+    m.fixed_view_mut::<3, 3>(0, 0).copy_from(&(skew(&w) * pose.rot));
     m[(0, 3)] = col[0];
     m[(1, 3)] = col[1];
     m[(2, 3)] = col[2];

@@ -97,13 +97,7 @@ pub fn configurations(model: &Model, n: usize, rng: &mut impl Rng) -> Vec<Vec<f6
         .map(|_| {
             limits
                 .iter()
-                .map(|&(lo, hi)| {
-                    if hi > lo {
-                        rng.random_range(lo..=hi)
-                    } else {
-                        lo
-                    }
-                })
+                .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
                 .collect()
         })
         .collect()
@@ -124,18 +118,10 @@ pub fn measure<R: Robot>(
     let mut obs = Observations::default();
     for q in configs {
         let t = robot.pose(&prep, q);
-        let dp = Vector3::new(
-            gauss(rng, noise.pos),
-            gauss(rng, noise.pos),
-            gauss(rng, noise.pos),
-        );
+        let dp = Vector3::new(gauss(rng, noise.pos), gauss(rng, noise.pos), gauss(rng, noise.pos));
         obs.pos.push(t.pos + dp);
         if orientation {
-            let dw = Vector3::new(
-                gauss(rng, noise.rot),
-                gauss(rng, noise.rot),
-                gauss(rng, noise.rot),
-            );
+            let dw = Vector3::new(gauss(rng, noise.rot), gauss(rng, noise.rot), gauss(rng, noise.rot));
             obs.rot.push(exp_so3(&dw) * t.rot);
         }
         obs.q.push(q.clone());

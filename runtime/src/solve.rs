@@ -120,10 +120,7 @@ impl Stop {
     pub fn converged(self) -> bool {
         matches!(
             self,
-            Stop::CostConverged
-                | Stop::StepConverged
-                | Stop::GradientConverged
-                | Stop::NoFurtherDecrease
+            Stop::CostConverged | Stop::StepConverged | Stop::GradientConverged | Stop::NoFurtherDecrease
         )
     }
 
@@ -133,9 +130,7 @@ impl Stop {
             Stop::CostConverged => "the cost stopped decreasing (relative change below tolerance)",
             Stop::StepConverged => "the step became negligible",
             Stop::GradientConverged => "the gradient vanished",
-            Stop::NoFurtherDecrease => {
-                "no step decreases the cost further (minimum to machine precision)"
-            }
+            Stop::NoFurtherDecrease => "no step decreases the cost further (minimum to machine precision)",
             Stop::MaxIterations => "the iteration limit was reached before convergence",
             Stop::NonFinite => "the residuals are not finite at the start",
         }
@@ -192,12 +187,7 @@ pub fn qr_r_qtb(a: DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>, DVector<f64
 }
 
 /// Minimises `1/2 sum rho(|r_i(x)|^2)` from `x0`.
-pub fn levenberg_marquardt<P: Problem>(
-    problem: &P,
-    x0: &[f64],
-    loss: Loss,
-    opts: &Options,
-) -> Solution {
+pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts: &Options) -> Solution {
     let m = problem.n_residuals();
     let p = problem.n_unknowns();
     let b = problem.block_rows().max(1);
@@ -289,11 +279,7 @@ pub fn levenberg_marquardt<P: Problem>(
             let lin = (&qtr + &jdx).norm_squared();
             let predicted = 0.5 * (qtr.norm_squared() - lin);
             let actual = cost - cost_new;
-            let ratio = if predicted > 0.0 {
-                actual / predicted
-            } else {
-                -1.0
-            };
+            let ratio = if predicted > 0.0 { actual / predicted } else { -1.0 };
             let ynorm = y.norm();
             let xnorm: f64 = (0..p).map(|c| (diag[c] * x[c]).powi(2)).sum::<f64>().sqrt();
             if cost_new.is_finite() && ratio > 1e-4 {
@@ -389,11 +375,7 @@ mod tests {
     fn solves_rosenbrock() {
         let s = levenberg_marquardt(&Rosen, &[-1.2, 1.0], Loss::Squared, &Options::default());
         assert!(s.stop.converged(), "{:?}", s.stop);
-        assert!(
-            (s.x[0] - 1.0).abs() < 1e-8 && (s.x[1] - 1.0).abs() < 1e-8,
-            "{:?}",
-            s.x
-        );
+        assert!((s.x[0] - 1.0).abs() < 1e-8 && (s.x[1] - 1.0).abs() < 1e-8, "{:?}", s.x);
     }
 
     /// Line fit with one gross outlier: the robust fit ignores it.
@@ -425,29 +407,15 @@ mod tests {
     #[test]
     fn robust_losses_reject_an_outlier() {
         let mut pts: Vec<(f64, f64)> = (0..20)
-            .map(|i| {
-                (
-                    i as f64,
-                    2.0 + 0.5 * i as f64 + 0.01 * ((i * 7 % 5) as f64 - 2.0),
-                )
-            })
+            .map(|i| (i as f64, 2.0 + 0.5 * i as f64 + 0.01 * ((i * 7 % 5) as f64 - 2.0)))
             .collect();
         pts[7].1 += 50.0;
-        let plain = levenberg_marquardt(
-            &Line(pts.clone()),
-            &[0.0, 0.0],
-            Loss::Squared,
-            &Options::default(),
-        );
+        let plain = levenberg_marquardt(&Line(pts.clone()), &[0.0, 0.0], Loss::Squared, &Options::default());
         for loss in [Loss::Huber(0.05), Loss::Cauchy(0.05)] {
             let s = levenberg_marquardt(&Line(pts.clone()), &[0.0, 0.0], loss, &Options::default());
             assert!(s.stop.converged());
             assert!((s.x[1] - 0.5).abs() < 2e-3, "{loss:?}: {:?}", s.x);
-            assert!(
-                s.weights[7] < 0.01,
-                "{loss:?} keeps the outlier: {}",
-                s.weights[7]
-            );
+            assert!(s.weights[7] < 0.01, "{loss:?} keeps the outlier: {}", s.weights[7]);
             assert!((plain.x[1] - 0.5).abs() > (s.x[1] - 0.5).abs());
         }
     }

@@ -29,9 +29,7 @@ fn bench_robot<R: Robot>(c: &mut Criterion, label: &str, robot: &R) {
     g.bench_function("generated_fk", |b| {
         b.iter(|| robot.pose(black_box(&prep), black_box(&qs[next()])))
     });
-    g.bench_function("generated_prepare", |b| {
-        b.iter(|| robot.prepare(black_box(&xi)))
-    });
+    g.bench_function("generated_prepare", |b| b.iter(|| robot.prepare(black_box(&xi))));
     g.bench_function("generated_fk_with_prepare", |b| {
         b.iter(|| robot.pose(&robot.prepare(black_box(&xi)), black_box(&qs[next()])))
     });

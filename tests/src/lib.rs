@@ -49,10 +49,7 @@ pub fn central_twist(plus: &Pose, minus: &Pose, at: &Pose, h: f64) -> [f64; 6] {
 
 /// Largest absolute difference of two twists.
 pub fn max_diff(a: &[f64; 6], b: &[f64; 6]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
 /// Largest absolute entry difference of two poses (4 x 4).

@@ -25,10 +25,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
         cal.iterations,
         o.time
     );
-    println!(
-        "{}",
-        etalon::report::identifiability_text(&cal.identifiability, "id")
-    );
+    println!("{}", etalon::report::identifiability_text(&cal.identifiability, "id"));
     assert!(cal.converged(), "{robot} {method}: {:?}", cal.stop);
     assert!(
         before > 1e-3,
@@ -40,7 +37,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
     );
     // Every true identifiable parameter within 3 reported standard
     // deviations (the truth in identifiable form: the same fit on noise-free
-    // measurements of the same poses, from the same start, on the same
+    // measurements of the same poses, with the dropped parameters where the estimate holds them, on the same
     // identifiable set). With ~35 parameters a correct implementation fails
     // this for about one seed in ten (measured: 3 to 6 of seeds 100..139 per
     // case); the seeds here are fixed. `standard_deviations_are_calibrated`
@@ -60,9 +57,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
     // Physically sensible: every joint and tool parameter stays near its
     // nominal value (the true errors are ~1 mm and ~0.1 degree; absorbing a
     // dropped parameter moves a kept one by at most a few of those).
-    let model = Chain::new(
-        etalon::Model::from_yaml_str(etalon::bundled::yaml(robot).unwrap(), robot).unwrap(),
-    );
+    let model = Chain::new(etalon::Model::from_yaml_str(etalon::bundled::yaml(robot).unwrap(), robot).unwrap());
     for (k, p) in model.model().free_params().enumerate() {
         if p.name.starts_with("base.") {
             continue;
@@ -73,11 +68,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
             Unit::Angle => 2f64.to_radians(),
             Unit::Ratio => 0.02,
         };
-        assert!(
-            d < bound,
-            "{robot} {method}: {} moved {d} from nominal",
-            p.name
-        );
+        assert!(d < bound, "{robot} {method}: {} moved {d} from nominal", p.name);
     }
     // At least as good on held-out poses as the plain least-squares optimum
     // over every parameter (no identifiability step) on the same data.
@@ -87,10 +78,12 @@ fn check(robot: &'static str, method: Method, seed: u64) {
         &o.observations,
         &cal.xi_initial,
         &all,
-        method,
-        cal.sigmas,
-        Loss::Squared,
-        &Options::default(),
+        &calibrate::FitSpec {
+            method,
+            sigmas: cal.sigmas,
+            loss: Loss::Squared,
+            options: Options::default(),
+        },
     );
     let (plain_rms, _) = o.holdout_errors(&plain);
     let spread = plain
@@ -151,8 +144,5 @@ fn standard_deviations_are_calibrated() {
         }
     }
     let mean_sq = sum / count as f64;
-    assert!(
-        (0.8..1.25).contains(&mean_sq),
-        "mean z^2 over 20 seeds = {mean_sq:.3}"
-    );
+    assert!((0.8..1.25).contains(&mean_sq), "mean z^2 over 20 seeds = {mean_sq:.3}");
 }

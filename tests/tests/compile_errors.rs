@@ -10,20 +10,11 @@ use std::path::PathBuf;
 fn link_fixtures() {
     let exe = std::env::current_exe().expect("test binary path");
     // <target>/<profile>/deps/<test binary>
-    let target = exe
-        .ancestors()
-        .nth(3)
-        .expect("target directory")
-        .to_path_buf();
-    let project = target
-        .join("tests")
-        .join("trybuild")
-        .join(env!("CARGO_PKG_NAME"));
+    let target = exe.ancestors().nth(3).expect("target directory").to_path_buf();
+    let project = target.join("tests").join("trybuild").join(env!("CARGO_PKG_NAME"));
     std::fs::create_dir_all(&project).expect("trybuild project directory");
     let link = project.join("ui");
-    let source = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests")
-        .join("ui");
+    let source = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests").join("ui");
     if std::fs::read_link(&link).ok().as_deref() != Some(source.as_path()) {
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink(&source, &link).expect("link the ui fixtures");

@@ -151,10 +151,7 @@ struct Odd;
 fn odd_robot() {
     check(&Odd, 11);
     let names = Odd::PARAM_NAMES;
-    assert!(
-        !names.contains(&"j2.alpha"),
-        "fixed parameters are left out of xi"
-    );
+    assert!(!names.contains(&"j2.alpha"), "fixed parameters are left out of xi");
     assert!(names.contains(&"j3.beta"));
 }
 

@@ -12,8 +12,7 @@ fn len() -> impl Strategy<Value = f64> {
     -2.0f64..2.0
 }
 fn khalil() -> impl Strategy<Value = Pose> {
-    (angle(), len(), angle(), len(), angle(), len())
-        .prop_map(|(g, b, a, d, t, r)| Pose::khalil(g, b, a, d, t, r))
+    (angle(), len(), angle(), len(), angle(), len()).prop_map(|(g, b, a, d, t, r)| Pose::khalil(g, b, a, d, t, r))
 }
 
 fn close(a: &Pose, b: &Pose, tol: f64) -> bool {

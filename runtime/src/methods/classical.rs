@@ -25,11 +25,7 @@ pub struct Sigmas {
 }
 
 /// Unwhitened residual `[dt; e]` of a model pose against a measurement.
-pub fn pose_error(
-    model: &Pose,
-    pos: &Vector3<f64>,
-    rot: Option<&Matrix3<f64>>,
-) -> ([f64; 3], [f64; 3], Matrix3<f64>) {
+pub fn pose_error(model: &Pose, pos: &Vector3<f64>, rot: Option<&Matrix3<f64>>) -> ([f64; 3], [f64; 3], Matrix3<f64>) {
     let dt = pos - model.pos;
     match rot {
         Some(rm) => {
@@ -222,9 +218,7 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             .push("some base parameters are fixed: the base frame is not registered".into());
     }
     let get = |xi: &[f64], idx: &[usize; 6]| {
-        Pose::khalil(
-            xi[idx[0]], xi[idx[1]], xi[idx[2]], xi[idx[3]], xi[idx[4]], xi[idx[5]],
-        )
+        Pose::khalil(xi[idx[0]], xi[idx[1]], xi[idx[2]], xi[idx[3]], xi[idx[4]], xi[idx[5]])
     };
     let set = |xi: &mut Vec<f64>, idx: &[usize; 6], p: &Pose| {
         for (i, v) in p.to_khalil().iter().enumerate() {
@@ -242,9 +236,9 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
                     start.base_registered = true;
                 }
                 None => {
-                    start.notes.push(
-                        "the measured positions do not span a plane: no base registration".into(),
-                    );
+                    start
+                        .notes
+                        .push("the measured positions do not span a plane: no base registration".into());
                     break;
                 }
             }

@@ -1,0 +1,669 @@
+//! `etalon`: the command-line tool. Exit status 0 on success, 1 when a solve
+//! did not converge (its report is still written, marked so), 2 for bad
+//! usage or bad input.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand};
+use etalon::calibrate::{self, LossKind, Settings};
+use etalon::data::{Observations, Table};
+use etalon::io::write_atomic;
+use etalon::methods::Method;
+use etalon::methods::classical::Sigmas;
+use etalon::model::Unit;
+use etalon::simulate::{self, ErrorLevels};
+use etalon::{Chain, Model, Robot, report};
+use rand::SeedableRng;
+use serde_json::json;
+
+#[derive(Parser)]
+#[command(name = "etalon", version, about = "Geometric calibration of serial robots", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Pose (and Jacobian) of the end effector for given readings.
+    Fk(FkArgs),
+    /// Simulate a perturbed robot measured by an instrument; write data and truth.
+    Simulate(SimulateArgs),
+    /// Identifiability report: what a method can identify, from data or random poses.
+    Identify(IdentifyArgs),
+    /// Calibrate a robot from measurements; write the calibrated robot and a report.
+    Calibrate(CalibrateArgs),
+    /// Simulate and calibrate bundled robots with every available method.
+    Demo(DemoArgs),
+}
+
+#[derive(Args)]
+struct RobotArg {
+    /// Robot file (YAML), or the name of a bundled robot (puma560, panda, ...).
+    #[arg(long, value_name = "R.yaml")]
+    robot: String,
+}
+
+#[derive(Args)]
+struct FkArgs {
+    #[command(flatten)]
+    robot: RobotArg,
+    /// Readings q1,q2,... in the robot file's units.
+    #[arg(
+        long,
+        value_name = "Q1,Q2,...",
+        allow_hyphen_values = true,
+        conflicts_with = "q_file"
+    )]
+    q: Option<String>,
+    /// CSV file with columns q1..qn (one configuration per row).
+    #[arg(long, value_name = "readings.csv")]
+    q_file: Option<PathBuf>,
+    /// Also print the 6 x n joint Jacobian (rows: dx dy dz in length unit, then wx wy wz in rad, per reading unit).
+    #[arg(long)]
+    jacobian: bool,
+    /// One JSON object per line and configuration.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    #[command(flatten)]
+    robot: RobotArg,
+    /// position or pose.
+    #[arg(long, default_value = "pose")]
+    method: Method,
+    /// Number of poses.
+    #[arg(long, default_value_t = 50)]
+    poses: usize,
+    /// Position noise (standard deviation per coordinate, robot file length unit); default 0.05 mm.
+    #[arg(long)]
+    noise: Option<f64>,
+    /// Orientation noise (standard deviation per component, degrees).
+    #[arg(long, default_value_t = 0.01)]
+    noise_rot: f64,
+    /// Standard deviation of length errors of the true robot (length unit); default 1 mm.
+    #[arg(long)]
+    length_error: Option<f64>,
+    /// Standard deviation of angle errors of the true robot (degrees).
+    #[arg(long, default_value_t = 0.1)]
+    angle_error: f64,
+    /// Relative standard deviation of gear-ratio errors.
+    #[arg(long, default_value_t = 1e-3)]
+    gear_error: f64,
+    /// Distance of the instrument from the robot (length unit); default 2 m. 0 keeps the world frame.
+    #[arg(long)]
+    distance: Option<f64>,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Measurement file to write (CSV).
+    #[arg(long, value_name = "data.csv")]
+    out: PathBuf,
+    /// True robot to write (YAML, same schema).
+    #[arg(long, value_name = "true.yaml")]
+    truth: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct IdentifyArgs {
+    #[command(flatten)]
+    robot: RobotArg,
+    /// position or pose.
+    #[arg(long, default_value = "pose")]
+    method: Method,
+    /// Measurements; without them, random configurations within the joint limits.
+    #[arg(long, value_name = "data.csv")]
+    data: Option<PathBuf>,
+    /// Number of random configurations without data.
+    #[arg(long, default_value_t = 100)]
+    poses: usize,
+    /// Rank threshold relative to the largest singular value.
+    #[arg(long, default_value_t = 1e-8)]
+    rank_tolerance: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct CalibrateArgs {
+    #[command(flatten)]
+    robot: RobotArg,
+    /// position or pose.
+    #[arg(long, default_value = "pose")]
+    method: Method,
+    /// Measurements (CSV: q1..qn, x,y,z[, qw,qx,qy,qz]).
+    #[arg(long, value_name = "data.csv")]
+    data: PathBuf,
+    /// Calibrated robot to write (YAML, same schema).
+    #[arg(long, value_name = "calibrated.yaml")]
+    out: Option<PathBuf>,
+    /// JSON report to write.
+    #[arg(long, value_name = "report.json")]
+    report: Option<PathBuf>,
+    /// Folder for SVG plots of the residuals before and after.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Robust loss: none, huber or cauchy.
+    #[arg(long, default_value = "none")]
+    loss: LossKind,
+    /// Robust loss threshold on the whitened residual norm of a pose.
+    #[arg(long)]
+    loss_threshold: Option<f64>,
+    /// Position standard deviation (length unit); estimated from the data if absent.
+    #[arg(long)]
+    sigma_pos: Option<f64>,
+    /// Orientation standard deviation (degrees); estimated from the data if absent.
+    #[arg(long)]
+    sigma_rot: Option<f64>,
+    /// Fraction of the poses kept out of the fit for validation.
+    #[arg(long, default_value_t = 0.0)]
+    holdout: f64,
+    /// Seed of the held-out split and of the cross-validation folds.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also K-fold cross-validate: each pose predicted by a model calibrated without it.
+    #[arg(long, value_name = "K")]
+    folds: Option<usize>,
+    /// Rank threshold relative to the largest singular value.
+    #[arg(long, default_value_t = 1e-8)]
+    rank_tolerance: f64,
+    /// Print the report as JSON instead of the summary.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct DemoArgs {
+    /// Random seed.
+    #[arg(long, default_value_t = 2026)]
+    seed: u64,
+}
+
+/// A failure with its exit status.
+enum Failure {
+    /// Bad usage or input: exit 2.
+    Input(String),
+    /// The solve did not converge: exit 1 (outputs written).
+    NotConverged,
+}
+
+impl<E: std::fmt::Display> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Input(e.to_string())
+    }
+}
+
+type Result<T> = std::result::Result<T, Failure>;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Fk(a) => fk(a),
+        Command::Simulate(a) => simulate(a),
+        Command::Identify(a) => identify(a),
+        Command::Calibrate(a) => calibrate(a),
+        Command::Demo(a) => demo(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::NotConverged) => ExitCode::from(1),
+        Err(Failure::Input(m)) => {
+            eprintln!("etalon: error: {m}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn progress(msg: &str) {
+    if std::io::stderr().is_terminal() {
+        eprintln!("etalon: {msg}");
+    }
+}
+
+fn load_robot(arg: &RobotArg) -> Result<Chain> {
+    let path = Path::new(&arg.robot);
+    let model = if path.exists() || arg.robot.ends_with(".yaml") || arg.robot.ends_with(".yml") {
+        Model::from_file(path)?
+    } else if let Some(yaml) = etalon::bundled::yaml(&arg.robot) {
+        Model::from_yaml_str(yaml, &format!("{} (bundled)", arg.robot))?
+    } else {
+        let names: Vec<&str> = etalon::bundled::ROBOTS.iter().map(|(n, _)| *n).collect();
+        return Err(Failure::Input(format!(
+            "no robot file `{}` and no bundled robot of that name (bundled: {})",
+            arg.robot,
+            names.join(", ")
+        )));
+    };
+    Ok(Chain::new(model))
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, text.as_bytes()).map_err(|e| Failure::Input(format!("cannot write `{}`: {e}", path.display())))
+}
+
+fn fk(a: FkArgs) -> Result<()> {
+    let robot = load_robot(&a.robot)?;
+    let model = robot.model();
+    let n = model.n_readings();
+    let configs: Vec<Vec<f64>> = match (&a.q, &a.q_file) {
+        (Some(text), _) => {
+            let vals: Vec<f64> = text
+                .split(',')
+                .enumerate()
+                .map(|(i, t)| {
+                    t.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
+                        Failure::Input(format!("--q: value {} `{}` is not a finite number", i + 1, t.trim()))
+                    })
+                })
+                .collect::<Result<_>>()?;
+            if vals.len() != n {
+                return Err(Failure::Input(format!(
+                    "--q has {} values; robot `{}` has {n} readings",
+                    vals.len(),
+                    model.name
+                )));
+            }
+            vec![model.readings_to_si(&vals)]
+        }
+        (None, Some(file)) => Table::read(file)?.readings(model)?,
+        (None, None) => return Err(Failure::Input("give the readings with --q or --q-file".into())),
+    };
+    let prep = robot.prepare(&model.xi());
+    let ls = 1.0 / model.units.to_si(Unit::Length);
+    let moving = model.moving_joints();
+    let mut jac = vec![[0.0; 6]; n];
+    for q in &configs {
+        let pose = robot.pose_joint_jacobian(&prep, q, &mut jac);
+        let mut t = pose.to_matrix4();
+        for r in 0..3 {
+            t[(r, 3)] *= ls;
+        }
+        let rows: Vec<Vec<f64>> = (0..4).map(|r| (0..4).map(|c| t[(r, c)]).collect()).collect();
+        // Jacobian per file reading unit, lengths in the file's unit.
+        let jrows: Vec<Vec<f64>> = (0..6)
+            .map(|r| {
+                (0..n)
+                    .map(|k| {
+                        let per = model.units.to_si(model.joints[moving[k]].sigma.reading_unit());
+                        jac[k][r] * per * if r < 3 { ls } else { 1.0 }
+                    })
+                    .collect()
+            })
+            .collect();
+        if a.json {
+            let mut obj =
+                json!({ "q": model.readings_from_si(q), "T": rows, "length_unit": model.units.length_name() });
+            if a.jacobian {
+                obj["jacobian"] = json!(jrows);
+            }
+            println!("{obj}");
+        } else {
+            let qf: Vec<String> = model.readings_from_si(q).iter().map(|v| format!("{v}")).collect();
+            println!("q = [{}]", qf.join(", "));
+            for r in &rows {
+                println!("  {:>14.9} {:>14.9} {:>14.9} {:>14.9}", r[0], r[1], r[2], r[3]);
+            }
+            if a.jacobian {
+                println!(
+                    "  joint Jacobian (rows dx dy dz [{}], wx wy wz [rad], per reading unit):",
+                    model.units.length_name()
+                );
+                for r in &jrows {
+                    let cells: Vec<String> = r.iter().map(|v| format!("{v:>12.6}")).collect();
+                    println!("  {}", cells.join(" "));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    let robot = load_robot(&a.robot)?;
+    let nominal = robot.model().clone();
+    let l = nominal.units.to_si(Unit::Length);
+    if a.poses == 0 {
+        return Err(Failure::Input("--poses must be at least 1".into()));
+    }
+    let levels = ErrorLevels {
+        length: a.length_error.map_or(1e-3, |v| v * l),
+        angle: a.angle_error.to_radians(),
+        gear: a.gear_error,
+    };
+    let noise = Sigmas {
+        pos: a.noise.map_or(0.05e-3, |v| v * l),
+        rot: a.noise_rot.to_radians(),
+    };
+    if [levels.length, levels.angle, levels.gear, noise.pos, noise.rot]
+        .iter()
+        .any(|v| !v.is_finite() || *v < 0.0)
+    {
+        return Err(Failure::Input(
+            "noise and error levels must be finite and not negative".into(),
+        ));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+    let distance = a.distance.map_or(2.0, |v| v * l);
+    let instrument = simulate::instrument_frame(distance, &mut rng);
+    let mut truth = simulate::perturb(&nominal, &levels, &mut rng);
+    if distance > 0.0 {
+        truth = simulate::in_instrument_frame(&truth, &instrument);
+    }
+    let configs = simulate::configurations(&nominal, a.poses, &mut rng);
+    let chain = Chain::new(truth.clone());
+    let obs = simulate::measure(&chain, &truth.xi(), &configs, a.method == Method::Pose, noise, &mut rng);
+    write(&a.out, &obs.to_csv(&nominal))?;
+    if let Some(t) = &a.truth {
+        let header = vec![
+            format!(
+                "True robot simulated by etalon from {} (seed {}).",
+                a.robot.robot, a.seed
+            ),
+            format!(
+                "Errors: lengths {} m, angles {} deg, gear {} (standard deviations); instrument {} m away.",
+                levels.length, a.angle_error, levels.gear, distance
+            ),
+        ];
+        write(t, &truth.to_yaml(&header))?;
+    }
+    println!(
+        "simulated {} {} measurements of {} (noise {} {} , {} deg) -> {}",
+        a.poses,
+        a.method,
+        nominal.name,
+        noise.pos / l,
+        nominal.units.length_name(),
+        a.noise_rot,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn identify(a: IdentifyArgs) -> Result<()> {
+    let robot = load_robot(&a.robot)?;
+    let model = robot.model();
+    let orientation = a.method == Method::Pose;
+    let (id, source) = match &a.data {
+        Some(path) => {
+            let obs = Observations::read(path, model, orientation)?;
+            let (xi, _) = etalon::methods::classical::initial_xi(&robot, &obs, &model.xi());
+            let w = calibrate::regressor(&robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
+            (
+                etalon::identify::analyse(&w, &model.free_names(), obs.len(), a.rank_tolerance),
+                path.display().to_string(),
+            )
+        }
+        None => {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let configs = simulate::configurations(model, a.poses.max(1), &mut rng);
+            let xi = model.xi();
+            let obs = simulate::measure(
+                &robot,
+                &xi,
+                &configs,
+                orientation,
+                Sigmas { pos: 0.0, rot: 0.0 },
+                &mut rng,
+            );
+            let w = calibrate::regressor(&robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
+            (
+                etalon::identify::analyse(&w, &model.free_names(), obs.len(), a.rank_tolerance),
+                format!("{} random configurations within the joint limits", a.poses.max(1)),
+            )
+        }
+    };
+    if a.json {
+        let mut v = report::identifiability_json(&id);
+        v["robot"] = json!(model.name);
+        v["method"] = json!(a.method.name());
+        v["source"] = json!(source);
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print!(
+            "{}",
+            report::identifiability_text(
+                &id,
+                &format!(
+                    "etalon identify: robot {}, method {}, from {source}",
+                    model.name, a.method
+                )
+            )
+        );
+        for n in report::method_notes(&id) {
+            println!("note: {n}");
+        }
+        println!("weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component");
+    }
+    Ok(())
+}
+
+fn calibrate(a: CalibrateArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let robot = load_robot(&a.robot)?;
+    let model = robot.model().clone();
+    let orientation = a.method == Method::Pose;
+    progress(&format!("reading {}", a.data.display()));
+    let obs = Observations::read(&a.data, &model, orientation)?;
+    if !(0.0..0.9).contains(&a.holdout) {
+        return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
+    }
+    let l = model.units.to_si(Unit::Length);
+    for (name, v) in [
+        ("--sigma-pos", a.sigma_pos),
+        ("--sigma-rot", a.sigma_rot),
+        ("--loss-threshold", a.loss_threshold),
+    ] {
+        if let Some(v) = v
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(Failure::Input(format!("{name} must be a positive number, not {v}")));
+        }
+    }
+    let settings = Settings {
+        method: a.method,
+        loss: a.loss,
+        loss_threshold: a.loss_threshold,
+        sigma_pos: a.sigma_pos.map(|v| v * l),
+        sigma_rot: a.sigma_rot.map(f64::to_radians),
+        holdout: a.holdout,
+        seed: a.seed,
+        rank_tolerance: a.rank_tolerance,
+        ..Settings::default()
+    };
+    progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
+    let cal = calibrate::calibrate(&robot, &obs, &settings)?;
+    let cv = match a.folds {
+        Some(k) if k < 2 || k > obs.len() => {
+            return Err(Failure::Input(format!(
+                "--folds {k} must be between 2 and the number of poses ({})",
+                obs.len()
+            )));
+        }
+        Some(k) => {
+            progress(&format!("{k}-fold cross-validation"));
+            Some((k, calibrate::cross_validate(&robot, &obs, &settings, k)?))
+        }
+        None => None,
+    };
+    let mut json = report::calibration_json(&cal, &model);
+    if let Some((k, s)) = &cv {
+        json["cross_validation"] = json!({ "folds": k, "errors": report::stats_json(&model, s) });
+    }
+    json["data"] = json!(a.data.display().to_string());
+    json["seconds"] = json!(t0.elapsed().as_secs_f64());
+    if let Some(out) = &a.out {
+        let mut header = vec![
+            format!(
+                "Calibrated by etalon from {} ({} method, {} poses).",
+                a.data.display(),
+                a.method,
+                cal.fit.calibrated.n
+            ),
+            format!(
+                "Position error {:.4} {} RMS (nominal {:.4}); unidentifiable parameters kept at their nominal values.",
+                cal.fit.calibrated.pos_rms / l,
+                model.units.length_name(),
+                cal.fit.nominal.pos_rms / l
+            ),
+        ];
+        if !cal.stop.converged() {
+            header.push(format!("WARNING: the solver did not converge: {}", cal.stop.describe()));
+        }
+        if let Some(w) = &cal.warning {
+            header.push(format!("WARNING: {w}"));
+        }
+        write(out, &cal.model.to_yaml(&header))?;
+    }
+    if let Some(r) = &a.report {
+        write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("cannot create `{}`: {e}", dir.display())))?;
+        let fitted = obs.subset(&(0..obs.len()).collect::<Vec<_>>());
+        let errors = |xi: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            let prep = robot.prepare(xi);
+            let mut p = Vec::new();
+            let mut o = Vec::new();
+            for i in 0..fitted.len() {
+                let t = robot.pose(&prep, &fitted.q[i]);
+                p.push((fitted.pos[i] - t.pos).norm() / l);
+                if orientation {
+                    o.push(etalon::pose::rotation_angle(&(t.rot.transpose() * fitted.rot[i])).to_degrees());
+                }
+            }
+            (p, o)
+        };
+        let (pb, ob) = errors(&cal.xi_initial);
+        let (pa, oa) = errors(&cal.xi);
+        let lu = model.units.length_name();
+        write(
+            &dir.join("position_per_pose.svg"),
+            &etalon::plot::bars(
+                "Position error per pose: registered nominal vs calibrated",
+                lu,
+                &pb,
+                &pa,
+            ),
+        )?;
+        write(
+            &dir.join("position_histogram.svg"),
+            &etalon::plot::histogram("Position error histogram", lu, &pb, &pa),
+        )?;
+        if orientation {
+            write(
+                &dir.join("orientation_per_pose.svg"),
+                &etalon::plot::bars("Orientation error per pose", "deg", &ob, &oa),
+            )?;
+            write(
+                &dir.join("orientation_histogram.svg"),
+                &etalon::plot::histogram("Orientation error histogram", "deg", &ob, &oa),
+            )?;
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        print!("{}", report::calibration_text(&cal, &model));
+        if let Some((k, s)) = &cv {
+            println!(
+                "{}",
+                report::cross_validation_text(&model, *k, s, &cal.fit.calibrated, orientation)
+            );
+        }
+        if let Some(out) = &a.out {
+            println!("wrote {}", out.display());
+        }
+    }
+    if cal.converged() {
+        Ok(())
+    } else {
+        Err(Failure::NotConverged)
+    }
+}
+
+fn demo(a: DemoArgs) -> Result<()> {
+    println!("etalon demo: bundled robots with ~1 mm and ~0.1 deg errors, a tracker 2 m away and rotated,");
+    println!("noise 0.05 mm (and 0.01 deg), 50 poses fitted, 200 held-out poses compared with the truth.\n");
+    let mut rows = Vec::new();
+    for (i, s) in etalon::demo::scenarios().iter().enumerate() {
+        progress(&format!("{} / {}", s.robot, s.method));
+        let o = etalon::demo::run(s, a.seed + i as u64)?;
+        let cal = &o.calibration;
+        let (before, after, max) = o.holdout_truth;
+        let (z, zname) = etalon::demo::worst_z(&o);
+        rows.push(format!(
+            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9.4} {:>6.2} ({zname}) {:>8.1} ms{}",
+            s.robot,
+            s.method.name(),
+            s.poses,
+            cal.identifiability.rank(),
+            cal.names.len(),
+            before * 1e3,
+            after * 1e3,
+            max * 1e3,
+            z,
+            o.time.as_secs_f64() * 1e3,
+            if cal.converged() { "" } else { "  NOT CONVERGED" }
+        ));
+        if i == 1 {
+            println!(
+                "Recovered parameters of {} ({}), against the truth in identifiable form:",
+                s.robot, s.method
+            );
+            println!(
+                "  {:<12} {:>12} {:>12} {:>12} {:>10} {:>7}",
+                "parameter", "nominal", "truth", "estimate", "std", "z"
+            );
+            for (name, zv) in etalon::demo::z_scores(&o)
+                .iter()
+                .filter(|(n, _)| n.starts_with('j'))
+                .take(14)
+            {
+                let k = cal.names.iter().position(|x| x == name).expect("a free parameter");
+                let p = cal.model.free_params().nth(k).expect("free");
+                let f = |v: f64| {
+                    if p.unit() == Unit::Angle {
+                        v.to_degrees()
+                    } else if p.unit() == Unit::Length {
+                        v * 1e3
+                    } else {
+                        v
+                    }
+                };
+                let unit = match p.unit() {
+                    Unit::Angle => "deg",
+                    Unit::Length => "mm",
+                    Unit::Ratio => "",
+                };
+                println!(
+                    "  {:<12} {:>12.5} {:>12.5} {:>12.5} {:>10.2e} {:>7.2} {unit}",
+                    name,
+                    f(cal.xi_nominal[k]),
+                    f(o.truth_identifiable[k]),
+                    f(cal.xi[k]),
+                    f(cal.std[k].unwrap_or(f64::NAN)),
+                    zv
+                );
+            }
+            println!("  ... ({} identified parameters in all)\n", cal.identifiability.rank());
+        }
+    }
+    println!("Held-out position error against the truth (mm):");
+    println!(
+        "  {:<10} {:<9} {:>5} {:>10} {:>10} {:>10} {:>9} {:>14} {:>11}",
+        "robot", "method", "poses", "identified", "before RMS", "after RMS", "after max", "worst |z|", "time"
+    );
+    for r in rows {
+        println!("{r}");
+    }
+    println!(
+        "\n'before' is the nominal robot with its base registered on the tracker; |z| is |estimate - truth| / std."
+    );
+    Ok(())
+}

@@ -1,0 +1,353 @@
+//! The command-line tool end to end: outputs, exit statuses, messages.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn etalon(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_etalon"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("etalon-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn fk_prints_the_pose_as_json_in_file_units() {
+    let d = tmp("fk");
+    let o = etalon(
+        &["fk", "--robot", "puma560", "--q", "0,0,0,0,0,0", "--json", "--jacobian"],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((v["T"][0][3].as_f64().unwrap() - 0.4521).abs() < 1e-12);
+    assert!((v["T"][2][3].as_f64().unwrap() + 0.4318).abs() < 1e-12);
+    assert_eq!(v["jacobian"].as_array().unwrap().len(), 6);
+    // A millimetre robot answers in millimetres; one line per configuration.
+    std::fs::write(d.join("q.csv"), "q1,q2,q3,q4,q5,q6\n0,0,0,0,0,0\n10,20,30,40,50,60\n").unwrap();
+    let o = etalon(&["fk", "--robot", "meca500", "--q-file", "q.csv", "--json"], &d);
+    assert!(o.status.success(), "{}", text(&o));
+    let lines: Vec<&str> = std::str::from_utf8(&o.stdout).unwrap().lines().collect();
+    assert_eq!(lines.len(), 2);
+    let v: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+    assert_eq!(v["length_unit"], "mm");
+    assert!(v["T"][2][3].as_f64().unwrap() > 100.0);
+}
+
+#[test]
+fn simulate_calibrate_and_recompile_the_result() {
+    let d = tmp("cal");
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "puma560",
+            "--method",
+            "pose",
+            "--poses",
+            "60",
+            "--seed",
+            "3",
+            "--out",
+            "data.csv",
+            "--truth",
+            "true.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "pose",
+            "--data",
+            "data.csv",
+            "--out",
+            "cal.yaml",
+            "--report",
+            "report.json",
+            "--plot",
+            "plots",
+            "--holdout",
+            "0.2",
+            "--loss",
+            "huber",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("held-out poses"));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["converged"], true);
+    let held = report["holdout"]["calibrated"]["position"]["rms"].as_f64().unwrap();
+    assert!(held < 0.2e-3, "held-out RMS {held} m");
+    // The calibrated robot is in the same schema: it parses (as the macro
+    // would) and reproduces the report's parameters.
+    let cal = etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
+    let nominal = etalon::Model::from_yaml_str(etalon::bundled::yaml("puma560").unwrap(), "p").unwrap();
+    assert_eq!(cal.free_names(), nominal.free_names());
+    for f in [
+        "position_per_pose.svg",
+        "position_histogram.svg",
+        "orientation_per_pose.svg",
+        "orientation_histogram.svg",
+    ] {
+        let svg = std::fs::read_to_string(d.join("plots").join(f)).unwrap();
+        assert!(svg.starts_with("<svg"), "{f}");
+    }
+    // JSON on standard output.
+    let o = etalon(&["calibrate", "--robot", "puma560", "--data", "data.csv", "--json"], &d);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["identifiability"]["rank"].as_u64().unwrap() > 20);
+    // Identify, with and without data.
+    let o = etalon(&["identify", "--robot", "puma560", "--method", "position"], &d);
+    assert!(
+        o.status.success() && text(&o).contains("act only as their sum"),
+        "{}",
+        text(&o)
+    );
+    let o = etalon(&["identify", "--robot", "puma560", "--data", "data.csv", "--json"], &d);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["observability"]["O1"].as_f64().unwrap() > 0.0);
+}
+
+fn fails_with(args: &[&str], dir: &Path, code: i32, needle: &str) {
+    let o = etalon(args, dir);
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {}", text(&o));
+    assert!(
+        text(&o).contains(needle),
+        "{args:?}: expected `{needle}` in:\n{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains("panicked"), "{}", text(&o));
+}
+
+#[test]
+fn bad_input_is_a_clear_error_with_status_2() {
+    let d = tmp("bad");
+    let o = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "30", "--out", "good.csv"],
+        &d,
+    );
+    assert!(o.status.success());
+    let good = std::fs::read_to_string(d.join("good.csv")).unwrap();
+    let mut lines: Vec<String> = good.lines().map(str::to_string).collect();
+    // NaN on line 4, text on line 5.
+    let mut with_nan = lines.clone();
+    let mut f: Vec<&str> = with_nan[3].split(',').collect();
+    f[2] = "NaN";
+    with_nan[3] = f.join(",");
+    std::fs::write(d.join("nan.csv"), with_nan.join("\n")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "nan.csv"],
+        &d,
+        2,
+        "nan.csv:4: column `q2`: `NaN` is not a finite number",
+    );
+    let mut f: Vec<String> = lines[4].split(',').map(str::to_string).collect();
+    f[8] = "abc".into();
+    lines[4] = f.join(",");
+    std::fs::write(d.join("text.csv"), lines.join("\n")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "text.csv"],
+        &d,
+        2,
+        "text.csv:5: column `y`: `abc` is not a number",
+    );
+    // Wrong number of joint columns: a 7-axis robot on 6-axis data.
+    fails_with(
+        &["calibrate", "--robot", "panda", "--data", "good.csv"],
+        &d,
+        2,
+        "column `q7`: missing column",
+    );
+    // Non-unit quaternion.
+    let mut l: Vec<String> = good.lines().map(str::to_string).collect();
+    let mut f: Vec<String> = l[2].split(',').map(str::to_string).collect();
+    f[10] = "0.5".into();
+    l[2] = f.join(",");
+    std::fs::write(d.join("quat.csv"), l.join("\n")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "quat.csv"],
+        &d,
+        2,
+        "quat.csv:3: column `qw,qx,qy,qz`: the quaternion has norm",
+    );
+    // Too few poses, and identical poses.
+    let few: Vec<&str> = good.lines().take(4).collect();
+    std::fs::write(d.join("few.csv"), few.join("\n")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "few.csv"],
+        &d,
+        2,
+        "too few poses: 3 poses",
+    );
+    let same: Vec<&str> = std::iter::once(good.lines().next().unwrap())
+        .chain(std::iter::repeat_n(good.lines().nth(1).unwrap(), 40))
+        .collect();
+    std::fs::write(d.join("same.csv"), same.join("\n")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "same.csv"],
+        &d,
+        2,
+        "40 poses with only 1 distinct configurations",
+    );
+    // A robot file that does not exist, or has a mistake.
+    fails_with(
+        &["calibrate", "--robot", "nope.yaml", "--data", "good.csv"],
+        &d,
+        2,
+        "nope.yaml: cannot read the robot file",
+    );
+    std::fs::write(
+        d.join("bad.yaml"),
+        "name: x\njoints:\n  - { sigma: 5, alpha: 0, d: 0, theta: 0, r: 0 }\n",
+    )
+    .unwrap();
+    fails_with(
+        &["fk", "--robot", "bad.yaml", "--q", "0"],
+        &d,
+        2,
+        "bad.yaml:3:7: `joints[0].sigma`: sigma must be 0",
+    );
+    fails_with(
+        &["fk", "--robot", "puma560", "--q", "0,0"],
+        &d,
+        2,
+        "--q has 2 values; robot `puma560` has 6 readings",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "vision",
+            "--data",
+            "good.csv",
+        ],
+        &d,
+        2,
+        "method `vision`",
+    );
+    fails_with(&["calibrate", "--robot", "puma560"], &d, 2, "--data");
+}
+
+#[test]
+fn outputs_are_written_whole_or_not_at_all() {
+    let d = tmp("atomic");
+    let o = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "30", "--out", "good.csv"],
+        &d,
+    );
+    assert!(o.status.success());
+    // An output in a folder that does not exist: error, nothing written.
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "good.csv",
+            "--out",
+            "missing/cal.yaml",
+        ],
+        &d,
+        2,
+        "cannot write `missing/cal.yaml`",
+    );
+    assert!(!d.join("missing").exists());
+    // A failed run leaves an existing output untouched.
+    std::fs::write(d.join("keep.yaml"), "previous").unwrap();
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "nope.csv",
+            "--out",
+            "keep.yaml",
+        ],
+        &d,
+        2,
+        "nope.csv",
+    );
+    assert_eq!(std::fs::read_to_string(d.join("keep.yaml")).unwrap(), "previous");
+    let leftovers: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn a_fit_that_cannot_be_right_exits_1_with_its_report() {
+    let d = tmp("units");
+    let o = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "40", "--out", "m.csv"],
+        &d,
+    );
+    assert!(o.status.success());
+    // The same data written in millimetres, read by a robot file in metres.
+    let text_m = std::fs::read_to_string(d.join("m.csv")).unwrap();
+    let mut out = Vec::new();
+    for (i, line) in text_m.lines().enumerate() {
+        if i == 0 {
+            out.push(line.to_string());
+            continue;
+        }
+        let mut f: Vec<String> = line.split(',').map(str::to_string).collect();
+        for v in &mut f[7..10] {
+            *v = (v.parse::<f64>().unwrap() * 1000.0).to_string();
+        }
+        out.push(f.join(","));
+    }
+    std::fs::write(d.join("mm.csv"), out.join("\n")).unwrap();
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "mm.csv",
+            "--report",
+            "r.json",
+        ],
+        &d,
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("check the units"), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+    assert_eq!(r["converged"], false);
+}
+
+#[test]
+fn demo_runs_with_no_argument() {
+    let o = etalon(&["demo"], &std::env::temp_dir());
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    for needle in ["puma560", "panda", "stanford", "after RMS", "Recovered parameters"] {
+        assert!(t.contains(needle), "{needle} missing:\n{t}");
+    }
+}
