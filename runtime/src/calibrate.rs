@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 
@@ -278,7 +278,9 @@ pub fn implausible_parameters(model: &Model, nominal: &[f64], xi: &[f64]) -> Vec
 /// the measured positions has not reached the data.
 pub const IMPLAUSIBLE_FRACTION: f64 = 0.05;
 
-/// The whitened regressor of all free parameters at `xi`.
+/// The whitened regressor of all free parameters at `xi`, as its
+/// triangular factor R (same column geometry as the full regressor: R^T R
+/// = W^T W), built block by block.
 pub fn regressor<R: Robot>(
     robot: &R,
     obs: &Observations,
@@ -286,18 +288,81 @@ pub fn regressor<R: Robot>(
     orientation: bool,
     sigmas: Sigmas,
 ) -> DMatrix<f64> {
-    let problem = PoseProblem {
-        robot,
-        obs,
-        orientation,
-        active: (0..xi.len()).collect(),
-        xi: xi.to_vec(),
-        sigmas,
-    };
-    let mut r = DVector::zeros(problem.n_residuals());
-    let mut j = DMatrix::zeros(problem.n_residuals(), xi.len());
-    problem.jacobian(&problem.x0(), &mut r, &mut j);
-    j
+    RegressorParts::new(robot, obs, xi, orientation).weighted(sigmas)
+}
+
+/// The regressor's position rows and orientation rows, each reduced to its
+/// triangular factor once, so that any weighting of the two is a cheap QR of
+/// two stacked triangles.
+pub struct RegressorParts {
+    pos: DMatrix<f64>,
+    rot: Option<DMatrix<f64>>,
+}
+
+impl RegressorParts {
+    /// Linearises once at `xi` (unit weights), over two threads for large
+    /// data sets (as the solver does).
+    pub fn new<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientation: bool) -> RegressorParts {
+        let p = xi.len();
+        let unit = Sigmas { pos: 1.0, rot: 1.0 };
+        let problem = PoseProblem {
+            robot,
+            obs,
+            orientation,
+            active: (0..p).collect(),
+            xi: xi.to_vec(),
+            sigmas: unit,
+        };
+        let x0 = problem.x0();
+        let part = |range: std::ops::Range<usize>| {
+            let mut tp = solve::Triangular::new(p);
+            let mut to = solve::Triangular::new(p);
+            problem.linearize(&x0, range, &mut |_, r, j| {
+                tp.add(&j[..3 * p], &r[..3], 1.0);
+                if orientation {
+                    to.add(&j[3 * p..], &r[3..], 1.0);
+                }
+            });
+            (tp, to)
+        };
+        let n = obs.len();
+        let (mut tp, mut to) = if n < solve::PARALLEL_BLOCKS {
+            part(0..n)
+        } else {
+            let ((mut ap, mut ao), (bp, bo)) = std::thread::scope(|s| {
+                let h = s.spawn(|| part(n / 2..n));
+                let a = part(0..n / 2);
+                (a, h.join().expect("the linearisation thread does not panic"))
+            });
+            ap.merge(&bp);
+            ao.merge(&bo);
+            (ap, ao)
+        };
+        tp.finish();
+        to.finish();
+        RegressorParts {
+            pos: tp.r(),
+            rot: orientation.then(|| to.r()),
+        }
+    }
+
+    /// The factor of the regressor whitened by `sigmas`.
+    pub fn weighted(&self, sigmas: Sigmas) -> DMatrix<f64> {
+        let p = self.pos.ncols();
+        let mut t = solve::Triangular::new(p);
+        let rows = |m: &DMatrix<f64>| -> Vec<f64> {
+            (0..p)
+                .flat_map(|r| (0..p).map(move |c| (r, c)))
+                .map(|(r, c)| m[(r, c)])
+                .collect()
+        };
+        t.add(&rows(&self.pos), &vec![0.0; p], 1.0 / sigmas.pos);
+        if let Some(rot) = &self.rot {
+            t.add(&rows(rot), &vec![0.0; p], 1.0 / sigmas.rot);
+        }
+        t.finish();
+        t.r()
+    }
 }
 
 /// Identifiability before any data exist: `n` random configurations within
@@ -485,12 +550,15 @@ pub fn calibrate_split<R: Robot>(
     let names = model.free_names();
     let rows = settings.method.rows();
     let train = obs.subset(train_idx);
-    // Too few or identical poses.
-    let design = design_identifiability(robot, settings.method, 200, 7);
-    let needed = design.rank() / rows + 1;
+    // Too few or identical poses: only where the data could be short of
+    // equations is the design rank (random poses) worth computing.
     let mut distinct: Vec<&Vec<f64>> = train.q.iter().collect();
     distinct.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
     distinct.dedup();
+    let p = names.len();
+    let design = (distinct.len() * rows < 3 * p).then(|| design_identifiability(robot, settings.method, 200, 7));
+    let design_rank = design.as_ref().map_or(0, |d| d.rank());
+    let needed = design_rank / rows + 1;
     if distinct.len() < needed {
         let what = if distinct.len() < train.len() {
             format!(
@@ -504,7 +572,7 @@ pub fn calibrate_split<R: Robot>(
         return Err(CalibrationError(format!(
             "too few poses: {what} give {} equations for the {} parameters this robot and method can identify; at least {needed} distinct poses are needed, and three times that is advised",
             distinct.len() * rows,
-            design.rank()
+            design_rank
         )));
     }
     let xi_nominal = model.xi();
@@ -531,10 +599,9 @@ pub fn calibrate_split<R: Robot>(
     // estimated, the identifiable set is settled once with the estimated
     // weights, the dropped parameters go back to their starting values, and
     // the fit is repeated until the weights settle.
-    let analyse = |sigmas: Sigmas| {
-        let w = regressor(robot, &train, &xi_initial, orientation, sigmas);
-        identify::analyse(&w, &names, train.len(), settings.rank_tolerance)
-    };
+    let parts = RegressorParts::new(robot, &train, &xi_initial, orientation);
+    let analyse =
+        |sigmas: Sigmas| identify::analyse(&parts.weighted(sigmas), &names, train.len(), settings.rank_tolerance);
     let mut identifiability = analyse(sigmas);
     // Where unidentifiable parameters are held: their nominal values, but
     // for the base its registration (the nominal base is not even in the
@@ -557,18 +624,18 @@ pub fn calibrate_split<R: Robot>(
     let mut passes = 0;
     let solution = loop {
         passes += 1;
-        let (x, sol) = refit(
-            robot,
-            &train,
-            &xi,
-            &identifiability.kept,
-            &FitSpec {
-                method: settings.method,
-                sigmas,
-                loss,
-                options: settings.solver,
-            },
-        );
+        // Before the weights are known, a loose fit is enough to estimate them.
+        let mut options = settings.solver;
+        if estimate && passes == 1 {
+            options.cost_tolerance = options.cost_tolerance.max(1e-4);
+        }
+        let spec = FitSpec {
+            method: settings.method,
+            sigmas,
+            loss,
+            options,
+        };
+        let (x, sol) = refit(robot, &train, &xi, &identifiability.kept, &spec);
         iterations += sol.iterations;
         evaluations += sol.evaluations;
         xi = x;
@@ -592,7 +659,7 @@ pub fn calibrate_split<R: Robot>(
                 dropped_to_nominal(&settled, &mut xi, &reference);
             }
             identifiability = settled;
-        } else if change < 0.01 {
+        } else if change < 0.05 {
             // The weights have settled: this fit used them.
             break sol;
         }
@@ -638,9 +705,9 @@ pub fn calibrate_split<R: Robot>(
             xi: xi.clone(),
             sigmas,
         };
-        let mut res = DVector::zeros(problem.n_residuals());
+        let mut res = vec![0.0; problem.n_residuals()];
         problem.residuals(&[], &mut res);
-        for (i, blk) in res.as_slice().chunks(rows).enumerate() {
+        for (i, blk) in res.chunks(rows).enumerate() {
             let norm = blk.iter().map(|v| v * v).sum::<f64>().sqrt();
             if norm > k {
                 outliers.push(Outlier {

@@ -1,8 +1,12 @@
 //! The interpreted reference chain: the same model as the generated code,
 //! walked at run time from the parsed table. It serves robots known only at
 //! run time (the command-line tool) and is the oracle of the tests.
-
-use std::collections::HashSet;
+//!
+//! [`Chain::new`] compiles the table into a tape of elementary motions;
+//! [`Robot::prepare`] evaluates everything that does not depend on the
+//! readings (sines and cosines of constant angles); a pose then walks the
+//! tape with one `sin_cos` per revolute joint and no allocation on the pose
+//! path.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -11,151 +15,208 @@ use crate::pose::Pose;
 use crate::robot::Robot;
 use etalon_model::trig::sin_cos_exact;
 
+/// One elementary motion of the chain.
+#[derive(Clone, Copy, Debug)]
+struct Op {
+    kind: ParamKind,
+    /// Index of the parameter in xi, if free.
+    free: Option<usize>,
+    /// Nominal value, used when the parameter is fixed.
+    value: f64,
+    /// Fixed and constant: fold quarter turns exactly.
+    exact: bool,
+    /// The reading whose effective value adds to this motion.
+    reading: Option<usize>,
+}
+
 /// A robot interpreted from its [`Model`].
 #[derive(Clone, Debug)]
 pub struct Chain {
     model: Model,
-    fixed: HashSet<ParamRef>,
-    free: Vec<ParamRef>,
+    ops: Vec<Op>,
+    n_free: usize,
+    /// Coupling over the readings (identity when absent).
     coupling: Vec<Vec<f64>>,
-    moving: Vec<usize>,
-}
-
-/// The model with a parameter vector applied.
-#[derive(Clone, Debug)]
-pub struct ChainPrepared {
-    values: Model,
+    identity_coupling: bool,
+    /// xi index of each reading's gear, or its fixed value.
+    gears: Vec<(Option<usize>, f64)>,
+    /// For each free parameter: the op it drives, or the reading of a gear.
+    columns: Vec<Column>,
 }
 
 #[derive(Clone, Copy, Debug)]
-enum Motion {
-    Rot { axis: Vector3<f64>, point: Vector3<f64> },
-    Trans { axis: Vector3<f64> },
+enum Column {
+    Op(usize),
+    Gear(usize),
 }
 
-impl Motion {
-    fn twist(&self, p_e: &Vector3<f64>) -> [f64; 6] {
-        match self {
-            Motion::Rot { axis, point } => {
-                let v = axis.cross(&(p_e - point));
-                [v.x, v.y, v.z, axis.x, axis.y, axis.z]
-            }
-            Motion::Trans { axis } => [axis.x, axis.y, axis.z, 0.0, 0.0, 0.0],
-        }
+/// The tape with a parameter vector applied.
+#[derive(Clone, Debug)]
+pub struct ChainPrepared {
+    /// Value of each op's parameter.
+    values: Vec<f64>,
+    /// (sin, cos) of each constant rotation op.
+    sc: Vec<(f64, f64)>,
+    gears: Vec<f64>,
+}
+
+fn is_rotation(k: ParamKind) -> bool {
+    matches!(
+        k,
+        ParamKind::Gamma | ParamKind::Alpha | ParamKind::Theta | ParamKind::Beta
+    )
+}
+
+fn local_axis(k: ParamKind) -> usize {
+    match k {
+        ParamKind::Alpha | ParamKind::D => 0,
+        ParamKind::Beta => 1,
+        _ => 2,
     }
-}
-
-struct Walk {
-    t: Pose,
-    motions: Vec<(ParamRef, Motion)>,
-    var_motion: Vec<Option<Motion>>,
 }
 
 impl Chain {
-    /// Builds the chain of a model.
+    /// Compiles the chain of a model.
     pub fn new(model: Model) -> Chain {
-        let fixed = model.params.iter().filter(|p| p.fixed).map(|p| p.at).collect();
-        let free = model.free_params().map(|p| p.at).collect();
-        let coupling = model.coupling_matrix();
-        let moving = model.moving_joints();
-        Chain {
-            model,
-            fixed,
-            free,
-            coupling,
-            moving,
-        }
-    }
-
-    fn effective_readings(&self, m: &Model, q: &[f64]) -> Vec<f64> {
-        let geared: Vec<f64> = self.moving.iter().zip(q).map(|(&j, &v)| m.joints[j].gear * v).collect();
-        self.coupling
-            .iter()
-            .map(|row| row.iter().zip(&geared).map(|(c, g)| c * g).sum())
-            .collect()
-    }
-
-    /// The twist of the elementary motion `kind` at the current frame.
-    fn motion(t: &Pose, kind: ParamKind) -> Motion {
-        let local_axis = match kind {
-            ParamKind::Alpha | ParamKind::D => 0,
-            ParamKind::Beta => 1,
-            _ => 2,
-        };
-        let axis: Vector3<f64> = t.rot.column(local_axis).into();
-        match kind {
-            ParamKind::B | ParamKind::D | ParamKind::R => Motion::Trans { axis },
-            _ => Motion::Rot { axis, point: t.pos },
-        }
-    }
-
-    /// Applies one elementary motion on the right. `exact` folds quarter
-    /// turns exactly, as the code generator does for fixed parameters.
-    fn step(w: &mut Walk, at: ParamRef, value: f64, exact: bool, record: bool) {
-        let kind = at.kind();
-        if record {
-            w.motions.push((at, Chain::motion(&w.t, kind)));
-        }
-        let (s, c) = if exact { sin_cos_exact(value) } else { value.sin_cos() };
-        match kind {
-            ParamKind::B => w.t.pos += value * Vector3::from(w.t.rot.column(2)),
-            ParamKind::R => w.t.pos += value * Vector3::from(w.t.rot.column(2)),
-            ParamKind::D => w.t.pos += value * Vector3::from(w.t.rot.column(0)),
-            ParamKind::Alpha => w.t.rot *= Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c),
-            ParamKind::Beta => w.t.rot *= Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c),
-            ParamKind::Gamma | ParamKind::Theta => w.t.rot *= Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0),
-            ParamKind::Gear => {}
-        }
-    }
-
-    fn walk(&self, m: &Model, q: &[f64], record: bool) -> Walk {
-        assert_eq!(q.len(), self.moving.len(), "wrong number of readings");
-        let u = self.effective_readings(m, q);
-        let mut w = Walk {
-            t: Pose::identity(),
-            motions: Vec::new(),
-            var_motion: vec![None; if record { self.moving.len() } else { 0 }],
+        let free_index = |at: ParamRef| model.free_params().position(|p| p.at == at);
+        let fixed = |at: ParamRef| model.params.iter().any(|p| p.at == at && p.fixed);
+        let mut ops = Vec::new();
+        let mut push = |at: ParamRef, reading: Option<usize>| {
+            ops.push(Op {
+                kind: at.kind(),
+                free: free_index(at),
+                value: model.value(at),
+                exact: reading.is_none() && fixed(at),
+                reading,
+            })
         };
         for k in ParamKind::FRAME6 {
-            let at = ParamRef::Base(k);
-            Chain::step(&mut w, at, m.base.get(k), self.fixed.contains(&at), record);
+            push(ParamRef::Base(k), None);
         }
-        for (j, jt) in m.joints.iter().enumerate() {
-            let kinds: &[ParamKind] = if jt.beta.is_some() {
-                &[
-                    ParamKind::Beta,
-                    ParamKind::Alpha,
-                    ParamKind::D,
-                    ParamKind::Theta,
-                    ParamKind::R,
-                ]
-            } else {
-                &[ParamKind::Alpha, ParamKind::D, ParamKind::Theta, ParamKind::R]
-            };
-            for &k in kinds {
-                let at = ParamRef::Joint(j, k);
-                let reading = jt.reading.filter(|_| jt.sigma.variable() == Some(k));
-                let v = jt.get(k) + reading.map_or(0.0, |i| u[i]);
-                if let (true, Some(i)) = (record, reading) {
-                    w.var_motion[i] = Some(Chain::motion(&w.t, k));
-                }
-                // A joint variable moves with the reading: never folded.
-                let exact = reading.is_none() && self.fixed.contains(&at);
-                Chain::step(&mut w, at, v, exact, record);
+        for (j, jt) in model.joints.iter().enumerate() {
+            if jt.beta.is_some() {
+                push(ParamRef::Joint(j, ParamKind::Beta), None);
+            }
+            for k in [ParamKind::Alpha, ParamKind::D, ParamKind::Theta, ParamKind::R] {
+                push(
+                    ParamRef::Joint(j, k),
+                    jt.reading.filter(|_| jt.sigma.variable() == Some(k)),
+                );
             }
         }
         for k in ParamKind::FRAME6 {
-            let at = ParamRef::Tool(k);
-            Chain::step(&mut w, at, m.tool.get(k), self.fixed.contains(&at), record);
+            push(ParamRef::Tool(k), None);
         }
-        w
+        let moving = model.moving_joints();
+        let gears = moving
+            .iter()
+            .map(|&j| (free_index(ParamRef::Joint(j, ParamKind::Gear)), model.joints[j].gear))
+            .collect();
+        let columns = model
+            .free_params()
+            .map(|p| match p.at {
+                ParamRef::Joint(j, ParamKind::Gear) => {
+                    Column::Gear(model.joints[j].reading.expect("a gear has a reading"))
+                }
+                at => Column::Op(
+                    free_index(at)
+                        .and_then(|f| ops.iter().position(|o| o.free == Some(f)))
+                        .expect("walked"),
+                ),
+            })
+            .collect();
+        let coupling = model.coupling_matrix();
+        let identity_coupling = model.coupling.is_none();
+        Chain {
+            n_free: model.n_free(),
+            model,
+            ops,
+            coupling,
+            identity_coupling,
+            gears,
+            columns,
+        }
     }
 
-    fn var_twists(&self, w: &Walk) -> Vec<[f64; 6]> {
-        w.var_motion
+    /// Effective readings u = C diag(K) q into `u`.
+    fn effective(&self, prep: &ChainPrepared, q: &[f64], u: &mut [f64]) {
+        if self.identity_coupling {
+            for i in 0..q.len() {
+                u[i] = prep.gears[i] * q[i];
+            }
+        } else {
+            for (i, row) in self.coupling.iter().enumerate() {
+                u[i] = row.iter().zip(q).zip(&prep.gears).map(|((c, q), k)| c * k * q).sum();
+            }
+        }
+    }
+
+    /// Walks the tape; `visit(op, axis, origin)` sees each motion's axis
+    /// and origin before it is applied.
+    fn walk(
+        &self,
+        prep: &ChainPrepared,
+        q: &[f64],
+        mut visit: impl FnMut(usize, &Vector3<f64>, &Vector3<f64>),
+    ) -> Pose {
+        assert_eq!(q.len(), self.gears.len(), "wrong number of readings");
+        let mut u_buf = [0.0; 16];
+        let mut u_vec = Vec::new();
+        let u: &mut [f64] = if q.len() <= 16 {
+            &mut u_buf[..q.len()]
+        } else {
+            u_vec.resize(q.len(), 0.0);
+            &mut u_vec
+        };
+        self.effective(prep, q, u);
+        let mut rot = Matrix3::identity();
+        let mut pos = Vector3::zeros();
+        for (i, op) in self.ops.iter().enumerate() {
+            let axis: Vector3<f64> = rot.column(local_axis(op.kind)).into();
+            visit(i, &axis, &pos);
+            let v = prep.values[i] + op.reading.map_or(0.0, |r| u[r]);
+            if is_rotation(op.kind) {
+                let (s, c) = if op.reading.is_some() { v.sin_cos() } else { prep.sc[i] };
+                // Right-multiply by the rotation about the local axis.
+                let (iu, iv) = match local_axis(op.kind) {
+                    0 => (1, 2),
+                    1 => (2, 0),
+                    _ => (0, 1),
+                };
+                let cu: Vector3<f64> = rot.column(iu).into();
+                let cv: Vector3<f64> = rot.column(iv).into();
+                rot.set_column(iu, &(c * cu + s * cv));
+                rot.set_column(iv, &(c * cv - s * cu));
+            } else {
+                pos += v * axis;
+            }
+        }
+        Pose::from_parts(rot, pos)
+    }
+
+    fn twist(kind: ParamKind, axis: &Vector3<f64>, origin: &Vector3<f64>, p_e: &Vector3<f64>) -> [f64; 6] {
+        if is_rotation(kind) {
+            let v = axis.cross(&(p_e - origin));
+            [v.x, v.y, v.z, axis.x, axis.y, axis.z]
+        } else {
+            [axis.x, axis.y, axis.z, 0.0, 0.0, 0.0]
+        }
+    }
+
+    /// The twists of the reading variables, combined: `sum_i f(i) var_i`.
+    fn reading_twists(&self, prep: &ChainPrepared, q: &[f64]) -> (Pose, Vec<[f64; 6]>) {
+        let n = self.gears.len();
+        let mut motions = vec![(ParamKind::Theta, Vector3::zeros(), Vector3::zeros()); n];
+        let pose = self.walk(prep, q, |i, axis, origin| {
+            if let Some(r) = self.ops[i].reading {
+                motions[r] = (self.ops[i].kind, *axis, *origin);
+            }
+        });
+        let twists = motions
             .iter()
-            .map(|m| m.expect("every reading drives a joint variable").twist(&w.t.pos))
-            .collect()
+            .map(|(k, a, o)| Chain::twist(*k, a, o, &pose.pos))
+            .collect();
+        (pose, twists)
     }
 }
 
@@ -167,62 +228,94 @@ impl Robot for Chain {
     }
 
     fn prepare(&self, xi: &[f64]) -> ChainPrepared {
-        ChainPrepared {
-            values: self.model.with_xi(xi),
-        }
+        assert_eq!(xi.len(), self.n_free, "xi must have one value per free parameter");
+        let values: Vec<f64> = self.ops.iter().map(|o| o.free.map_or(o.value, |f| xi[f])).collect();
+        let sc = self
+            .ops
+            .iter()
+            .zip(&values)
+            .map(|(o, &v)| {
+                if !is_rotation(o.kind) || o.reading.is_some() {
+                    (0.0, 1.0)
+                } else if o.exact {
+                    sin_cos_exact(v)
+                } else {
+                    v.sin_cos()
+                }
+            })
+            .collect();
+        let gears = self.gears.iter().map(|&(f, v)| f.map_or(v, |f| xi[f])).collect();
+        ChainPrepared { values, sc, gears }
     }
 
     fn pose(&self, prep: &ChainPrepared, q: &[f64]) -> Pose {
-        self.walk(&prep.values, q, false).t
+        self.walk(prep, q, |_, _, _| {})
     }
 
     fn pose_param_jacobian(&self, prep: &ChainPrepared, q: &[f64], jac: &mut [[f64; 6]]) -> Pose {
-        assert_eq!(jac.len(), self.free.len(), "jacobian has the wrong number of columns");
-        let m = &prep.values;
-        let w = self.walk(m, q, true);
-        let p_e = w.t.pos;
-        let var = self.var_twists(&w);
-        for (col, at) in jac.iter_mut().zip(&self.free) {
-            *col = match at {
-                ParamRef::Joint(j, ParamKind::Gear) => {
-                    // d var_i / d K_k = C_ik q_k for reading k of joint j.
-                    let k = m.joints[*j].reading.expect("a gear belongs to a moving joint");
-                    let mut c = [0.0; 6];
-                    for (i, t) in var.iter().enumerate() {
+        assert_eq!(jac.len(), self.n_free, "jacobian has the wrong number of columns");
+        // First pass stores axis and origin in the column of each free op.
+        let mut has_gear = false;
+        let mut var: Vec<(ParamKind, Vector3<f64>, Vector3<f64>)> = Vec::new();
+        for c in &self.columns {
+            has_gear |= matches!(c, Column::Gear(_));
+        }
+        if has_gear {
+            var.resize(self.gears.len(), (ParamKind::Theta, Vector3::zeros(), Vector3::zeros()));
+        }
+        let pose = self.walk(prep, q, |i, axis, origin| {
+            let op = &self.ops[i];
+            if let Some(f) = op.free {
+                jac[f] = [axis.x, axis.y, axis.z, origin.x, origin.y, origin.z];
+            }
+            if has_gear && let Some(r) = op.reading {
+                var[r] = (op.kind, *axis, *origin);
+            }
+        });
+        let p_e = pose.pos;
+        for (f, c) in self.columns.iter().enumerate() {
+            jac[f] = match *c {
+                Column::Op(i) => {
+                    let [ax, ay, az, ox, oy, oz] = jac[f];
+                    Chain::twist(
+                        self.ops[i].kind,
+                        &Vector3::new(ax, ay, az),
+                        &Vector3::new(ox, oy, oz),
+                        &p_e,
+                    )
+                }
+                Column::Gear(k) => {
+                    // d var_i / d K_k = C_ik q_k.
+                    let mut col = [0.0; 6];
+                    for (i, (kind, a, o)) in var.iter().enumerate() {
                         let f = self.coupling[i][k] * q[k];
-                        for r in 0..6 {
-                            c[r] += f * t[r];
+                        if f != 0.0 {
+                            let t = Chain::twist(*kind, a, o, &p_e);
+                            for r in 0..6 {
+                                col[r] += f * t[r];
+                            }
                         }
                     }
-                    c
+                    col
                 }
-                _ => w
-                    .motions
-                    .iter()
-                    .find(|(a, _)| a == at)
-                    .map(|(_, mo)| mo.twist(&p_e))
-                    .expect("every free parameter is visited by the walk"),
             };
         }
-        w.t
+        pose
     }
 
     fn pose_joint_jacobian(&self, prep: &ChainPrepared, q: &[f64], jac: &mut [[f64; 6]]) -> Pose {
-        assert_eq!(jac.len(), self.moving.len(), "jacobian has the wrong number of columns");
-        let m = &prep.values;
-        let w = self.walk(m, q, true);
-        let var = self.var_twists(&w);
+        assert_eq!(jac.len(), self.gears.len(), "jacobian has the wrong number of columns");
+        let (pose, var) = self.reading_twists(prep, q);
         for (k, col) in jac.iter_mut().enumerate() {
-            let gear = m.joints[self.moving[k]].gear;
             let mut c = [0.0; 6];
             for (i, t) in var.iter().enumerate() {
-                let f = self.coupling[i][k] * gear;
+                let f = self.coupling[i][k] * prep.gears[k];
                 for r in 0..6 {
                     c[r] += f * t[r];
                 }
             }
             *col = c;
         }
-        w.t
+        pose
     }
 }

@@ -47,7 +47,7 @@ pub struct Table {
     /// Column names.
     pub headers: Vec<String>,
     /// (1-based line, fields).
-    pub rows: Vec<(usize, Vec<String>)>,
+    pub rows: Vec<(usize, csv::StringRecord)>,
 }
 
 impl Table {
@@ -91,7 +91,7 @@ impl Table {
                 err(line, format!("malformed row: {e}"))
             })?;
             let line = rec.position().map_or(0, |p| p.line() as usize);
-            rows.push((line, rec.iter().map(str::to_string).collect()));
+            rows.push((line, rec));
         }
         Ok(Table {
             file: file.into(),
@@ -135,7 +135,7 @@ impl Table {
 
     /// A text field.
     pub fn text(&self, row: usize, col: usize) -> &str {
-        self.rows[row].1.get(col).map_or("", String::as_str)
+        self.rows[row].1.get(col).unwrap_or("")
     }
 
     /// The line of row `row`.

@@ -7,7 +7,7 @@
 //! entry), and each dropped column is written as a combination of the kept
 //! ones, W_2 = W_1 B (MATH.md section 9).
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 /// Why a parameter is left out.
 #[derive(Clone, Debug, PartialEq)]
@@ -185,28 +185,31 @@ fn sorted_singular_values(m: &DMatrix<f64>) -> Vec<f64> {
 /// last joint absorbs the tool (the usual convention), while a nearly
 /// dependent column is never chosen over a clearly independent one.
 pub fn norm_pivoted_columns(m: &DMatrix<f64>, count: usize) -> Vec<usize> {
-    let n = m.ncols();
-    let mut cols: Vec<DVector<f64>> = (0..n).map(|c| m.column(c).into_owned()).collect();
+    let (rows, n) = (m.nrows(), m.ncols());
+    // Modified Gram-Schmidt on a column-major copy, twice per projection.
+    let mut a: Vec<f64> = m.as_slice().to_vec();
     let mut left: Vec<usize> = (0..n).collect();
     let mut order = Vec::with_capacity(n);
+    let norm = |a: &[f64], c: usize| a[c * rows..(c + 1) * rows].iter().map(|v| v * v).sum::<f64>().sqrt();
     while !left.is_empty() && order.len() < count.min(n) {
-        let best = left.iter().map(|&c| cols[c].norm()).fold(0.0, f64::max);
-        let pos = left
+        let norms: Vec<f64> = left.iter().map(|&c| norm(&a, c)).collect();
+        let best = norms.iter().cloned().fold(0.0, f64::max);
+        let pos = norms
             .iter()
-            .position(|&c| cols[c].norm() >= best * PIVOT_SLACK)
+            .position(|&v| v >= best * PIVOT_SLACK)
             .expect("some column reaches the maximum");
         let pick = left.remove(pos);
         order.push(pick);
-        let nrm = cols[pick].norm();
+        let nrm = norms[pos];
         if nrm == 0.0 {
             continue;
         }
-        let q = &cols[pick] / nrm;
+        let q: Vec<f64> = a[pick * rows..(pick + 1) * rows].iter().map(|v| v / nrm).collect();
         for &c in &left {
-            // Twice, for orthogonality to working precision.
+            let col = &mut a[c * rows..(c + 1) * rows];
             for _ in 0..2 {
-                let d = q.dot(&cols[c]);
-                cols[c] -= d * &q;
+                let d: f64 = q.iter().zip(col.iter()).map(|(x, y)| x * y).sum();
+                col.iter_mut().zip(&q).for_each(|(y, x)| *y -= d * x);
             }
         }
     }
@@ -224,6 +227,7 @@ fn least_squares(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DVector;
 
     #[test]
     fn finds_sums_scales_and_dead_columns() {

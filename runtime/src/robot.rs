@@ -11,8 +11,9 @@ use nalgebra::{Matrix4, Vector3};
 use crate::model::Model;
 use crate::pose::{Pose, skew};
 
-/// A serial robot with analytic derivatives.
-pub trait Robot {
+/// A serial robot with analytic derivatives. `Sync`, so that the solver can
+/// linearise halves of the data on two threads.
+pub trait Robot: Sync {
     /// Everything that depends on `xi` only, computed once per parameter
     /// vector (sines and cosines of constant angles, the base frame).
     type Prepared;

@@ -1,26 +1,180 @@
 //! Levenberg-Marquardt for nonlinear least squares, on nalgebra.
 //!
-//! Each iteration factors the (robustly reweighted) Jacobian once, J = Q R;
-//! every trial damping then solves the small system `[R D^-1; sqrt(l) I]`
-//! by a second QR (Moré's scaled LM, as in MINPACK), never the normal
-//! equations. Columns are scaled by their norms (D), robust losses enter by
-//! iteratively reweighted least squares over blocks of rows (one block per
-//! observation), and the reason for stopping is reported.
+//! The Jacobian is never stored: each observation's block of rows is folded
+//! into the triangular factor R of the (robustly reweighted) Jacobian by
+//! Householder updates as it is evaluated ([`Triangular`]), so memory is
+//! O(p^2) and the work stays in cache. Every trial damping then solves the
+//! small system `[R D^-1; sqrt(l) I]` by a second QR (More's scaled LM, as
+//! in MINPACK), never the normal equations. Columns are scaled by their
+//! norms (D), robust losses enter by iteratively reweighted least squares
+//! over blocks of rows (one block per observation), and the reason for
+//! stopping is reported.
 
 use nalgebra::{DMatrix, DVector};
 
-/// A least-squares problem: residuals r(x) and their Jacobian dr/dx.
-pub trait Problem {
-    /// Number of residual rows.
-    fn n_residuals(&self) -> usize;
+/// Receives `(block, residual rows, Jacobian rows row-major)`.
+pub type BlockVisitor<'a> = dyn FnMut(usize, &[f64], &[f64]) + 'a;
+
+/// A least-squares problem made of blocks of rows (one per observation).
+pub trait Problem: Sync {
+    /// Number of blocks.
+    fn n_blocks(&self) -> usize;
+    /// Rows per block.
+    fn block_rows(&self) -> usize;
     /// Number of unknowns.
     fn n_unknowns(&self) -> usize;
-    /// Rows per observation (robust weights act on whole blocks).
-    fn block_rows(&self) -> usize;
-    /// Residuals at `x`.
-    fn residuals(&self, x: &[f64], r: &mut DVector<f64>);
-    /// Residuals and Jacobian at `x`.
-    fn jacobian(&self, x: &[f64], r: &mut DVector<f64>, j: &mut DMatrix<f64>);
+    /// Number of residual rows.
+    fn n_residuals(&self) -> usize {
+        self.n_blocks() * self.block_rows()
+    }
+    /// All residuals at `x`, block after block.
+    fn residuals(&self, x: &[f64], r: &mut [f64]);
+    /// Residuals and Jacobian rows at `x` of the blocks in `blocks`:
+    /// `visit(block, r_i, j_i)` with `j_i` row-major, `block_rows x
+    /// n_unknowns`.
+    fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>);
+}
+
+/// The triangular factor R and `Q^T b` of a tall system `[A | b]`, built
+/// row block by row block with Householder reflections: `R^T R = A^T A`
+/// without forming `A^T A`. Rows are buffered column-major and folded in
+/// batches, so that the inner loops run over contiguous memory.
+#[derive(Clone, Debug)]
+pub struct Triangular {
+    p: usize,
+    /// Row-major upper triangle.
+    r: Vec<f64>,
+    qtb: Vec<f64>,
+    /// Squared norm of the part of b orthogonal to the columns of A.
+    rest: f64,
+    /// Pending rows, column-major with capacity `BATCH` rows per column.
+    y: Vec<f64>,
+    z: Vec<f64>,
+    pending: usize,
+}
+
+/// Dot product with four independent partial sums, so that the compiler
+/// can keep them in vector registers (a single running sum is a chain of
+/// dependent additions it may not reorder).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// Rows folded at once.
+const BATCH: usize = 96;
+
+impl Triangular {
+    /// An empty factor for `p` unknowns.
+    pub fn new(p: usize) -> Triangular {
+        Triangular {
+            p,
+            r: vec![0.0; p * p],
+            qtb: vec![0.0; p],
+            rest: 0.0,
+            y: vec![0.0; p * BATCH],
+            z: vec![0.0; BATCH],
+            pending: 0,
+        }
+    }
+
+    /// Appends rows `a` (row-major, `k x p`) with right-hand side `b` (`k`),
+    /// each scaled by `scale`.
+    pub fn add(&mut self, a: &[f64], b: &[f64], scale: f64) {
+        let p = self.p;
+        for (i, &bi) in b.iter().enumerate() {
+            if self.pending == BATCH {
+                self.flush();
+            }
+            let row = &a[i * p..(i + 1) * p];
+            let at = self.pending;
+            for (c, v) in row.iter().enumerate() {
+                self.y[c * BATCH + at] = v * scale;
+            }
+            self.z[at] = bi * scale;
+            self.pending += 1;
+        }
+    }
+
+    /// Folds the pending rows into R.
+    fn flush(&mut self) {
+        let (p, k) = (self.p, self.pending);
+        if k == 0 {
+            return;
+        }
+        let z = &mut self.z[..k];
+        for c in 0..p {
+            let (head, tail) = self.y.split_at_mut((c + 1) * BATCH);
+            let v = &mut head[c * BATCH..c * BATCH + k];
+            let sigma = dot(v, v);
+            if sigma == 0.0 {
+                continue;
+            }
+            // Reflection taking (r_cc, v) to (beta, 0) (LAPACK dlarfg).
+            let alpha = self.r[c * p + c];
+            let norm = (alpha * alpha + sigma).sqrt();
+            let beta = if alpha >= 0.0 { -norm } else { norm };
+            let tau = (beta - alpha) / beta;
+            let inv = 1.0 / (alpha - beta);
+            v.iter_mut().for_each(|x| *x *= inv);
+            self.r[c * p + c] = beta;
+            let rrow = &mut self.r[c * p + c + 1..(c + 1) * p];
+            for (j, rj) in rrow.iter_mut().enumerate() {
+                let yj = &mut tail[j * BATCH..j * BATCH + k];
+                let w = tau * (*rj + dot(v, yj));
+                *rj -= w;
+                yj.iter_mut().zip(v.iter()).for_each(|(y, a)| *y -= w * a);
+            }
+            let w = tau * (self.qtb[c] + dot(v, z));
+            self.qtb[c] -= w;
+            z.iter_mut().zip(v.iter()).for_each(|(y, a)| *y -= w * a);
+        }
+        self.rest += z.iter().map(|v| v * v).sum::<f64>();
+        self.pending = 0;
+    }
+
+    /// Folds another factor of the same unknowns in (its rows are
+    /// equivalent to all the rows it was built from).
+    pub fn merge(&mut self, other: &Triangular) {
+        let mut o = other.clone();
+        o.finish();
+        self.add(&o.r, &o.qtb, 1.0);
+        self.rest += o.rest;
+    }
+
+    /// Folds what is pending; R and `Q^T b` are then complete.
+    pub fn finish(&mut self) {
+        self.flush();
+    }
+
+    /// R as a matrix (after [`Triangular::finish`]).
+    pub fn r(&self) -> DMatrix<f64> {
+        debug_assert_eq!(self.pending, 0, "finish() before reading R");
+        DMatrix::from_row_slice(self.p, self.p, &self.r)
+    }
+
+    /// `Q^T b` (after [`Triangular::finish`]).
+    pub fn qtb(&self) -> DVector<f64> {
+        DVector::from_column_slice(&self.qtb)
+    }
+
+    /// `|b|^2 - |Q^T b|^2`: the part of `|b|^2` no combination of columns
+    /// can remove (after [`Triangular::finish`]).
+    pub fn rest(&self) -> f64 {
+        self.rest
+    }
 }
 
 /// Robust loss on the squared norm `s` of a whitened block.
@@ -158,22 +312,64 @@ pub struct Solution {
     pub r: DMatrix<f64>,
 }
 
-fn block_weights(loss: Loss, r: &DVector<f64>, b: usize) -> (Vec<f64>, f64) {
-    let mut w = Vec::with_capacity(r.len() / b);
-    let mut cost = 0.0;
-    for blk in r.as_slice().chunks(b) {
-        let s: f64 = blk.iter().map(|v| v * v).sum();
-        cost += 0.5 * loss.rho(s);
-        w.push(loss.weight(s));
-    }
-    (w, cost)
-}
-
-fn robust_cost(loss: Loss, r: &DVector<f64>, b: usize) -> f64 {
-    r.as_slice()
-        .chunks(b)
+fn robust_cost(loss: Loss, r: &[f64], b: usize) -> f64 {
+    r.chunks(b)
         .map(|blk| 0.5 * loss.rho(blk.iter().map(|v| v * v).sum()))
         .sum()
+}
+
+/// Initial damping relative to the largest scaled curvature: small, since
+/// calibration starts near the solution (registered frames, nominal
+/// geometry), where Gauss-Newton steps are good; failed steps raise it.
+pub const INITIAL_DAMPING: f64 = 1e-7;
+
+/// Blocks from which the linearisation is split over two threads. The
+/// split is always in two halves, whatever the machine, so that results do
+/// not depend on the number of cores.
+pub const PARALLEL_BLOCKS: usize = 256;
+
+/// The reweighted triangular factor of blocks `range` at `x`.
+fn factor_range<P: Problem>(
+    problem: &P,
+    x: &[f64],
+    loss: Loss,
+    range: std::ops::Range<usize>,
+) -> (Triangular, f64, Vec<f64>, bool) {
+    let mut t = Triangular::new(problem.n_unknowns());
+    let mut cost = 0.0;
+    let start = range.start;
+    let mut weights = vec![1.0; range.len()];
+    let mut finite = true;
+    problem.linearize(x, range, &mut |i, r, j| {
+        let s: f64 = r.iter().map(|v| v * v).sum();
+        cost += 0.5 * loss.rho(s);
+        let w = loss.weight(s);
+        weights[i - start] = w;
+        finite &= s.is_finite() && j.iter().all(|v| v.is_finite());
+        t.add(j, r, w.sqrt());
+    });
+    t.finish();
+    (t, cost, weights, finite)
+}
+
+/// The reweighted triangular factor at `x`: R, `Q^T r`, the robust cost and
+/// the IRLS weight of every block.
+pub fn factor<P: Problem>(problem: &P, x: &[f64], loss: Loss) -> (Triangular, f64, Vec<f64>, bool) {
+    let n = problem.n_blocks();
+    if n < PARALLEL_BLOCKS {
+        return factor_range(problem, x, loss, 0..n);
+    }
+    let half = n / 2;
+    let (a, b) = std::thread::scope(|s| {
+        let h = s.spawn(|| factor_range(problem, x, loss, half..n));
+        let a = factor_range(problem, x, loss, 0..half);
+        (a, h.join().expect("the linearisation thread does not panic"))
+    });
+    let (mut t, cost, mut weights, finite) = a;
+    t.merge(&b.0);
+    t.finish();
+    weights.extend(b.2);
+    (t, cost + b.1, weights, finite && b.3)
 }
 
 /// The R factor of a tall matrix and `Q^T b` (first p entries).
@@ -188,15 +384,11 @@ pub fn qr_r_qtb(a: DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>, DVector<f64
 
 /// Minimises `1/2 sum rho(|r_i(x)|^2)` from `x0`.
 pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts: &Options) -> Solution {
-    let m = problem.n_residuals();
     let p = problem.n_unknowns();
     let b = problem.block_rows().max(1);
     let mut x = x0.to_vec();
-    let mut r = DVector::zeros(m);
-    let mut j = DMatrix::zeros(m, p);
-    let mut r_new = DVector::zeros(m);
-    problem.jacobian(&x, &mut r, &mut j);
-    let initial_cost = robust_cost(loss, &r, b);
+    let mut r_new = vec![0.0; problem.n_residuals()];
+    let (mut tri, initial_cost, weights, finite) = factor(problem, &x, loss);
     let mut sol = Solution {
         x: x.clone(),
         cost: initial_cost,
@@ -204,10 +396,10 @@ pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts
         iterations: 0,
         evaluations: 1,
         stop: Stop::MaxIterations,
-        weights: vec![1.0; m / b],
-        r: DMatrix::zeros(p, p),
+        weights,
+        r: tri.r(),
     };
-    if !initial_cost.is_finite() || j.iter().any(|v| !v.is_finite()) {
+    if !finite || !initial_cost.is_finite() {
         sol.stop = Stop::NonFinite;
         return sol;
     }
@@ -216,56 +408,45 @@ pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts
     let mut lambda: Option<f64> = None;
     for iter in 0..opts.max_iterations {
         sol.iterations = iter + 1;
-        // IRLS: weights from the current residuals, applied to whole blocks.
-        let (w, _) = block_weights(loss, &r, b);
-        let mut jw = j.clone();
-        let mut rw = r.clone();
-        if loss != Loss::Squared {
-            for (blk, wi) in w.iter().enumerate() {
-                let s = wi.sqrt();
-                for row in blk * b..(blk + 1) * b {
-                    rw[row] *= s;
-                    jw.row_mut(row).scale_mut(s);
-                }
-            }
-        }
-        sol.weights = w;
-        // Column scaling (Moré): never decreasing, zero columns left at one.
+        let rmat = tri.r();
+        // -Q^T r: the factor was built on r, the step solves R dx = -Q^T r.
+        let qtr = tri.qtb();
+        // Column scaling (More): never decreasing; |J e_c| = |R e_c|.
         for c in 0..p {
-            let n = jw.column(c).norm();
+            let n = rmat.column(c).norm();
             diag[c] = diag[c].max(if n > 0.0 { n } else { 1.0 });
         }
-        let g = jw.tr_mul(&rw);
-        let (rmat, qtr) = qr_r_qtb(jw, &rw);
-        sol.r = rmat.clone();
+        let g = rmat.tr_mul(&qtr);
         let gmax = (0..p).map(|c| (g[c] / diag[c]).abs()).fold(0.0, f64::max);
         if gmax <= opts.gradient_tolerance * (2.0 * cost).sqrt().max(f64::MIN_POSITIVE) {
             sol.stop = Stop::GradientConverged;
             break;
         }
-        // Initial damping relative to the scaled curvature.
         let lam = lambda.get_or_insert_with(|| {
             let mut mx: f64 = 0.0;
             for c in 0..p {
                 mx = mx.max(rmat.column(c).norm_squared() / (diag[c] * diag[c]));
             }
-            1e-3 * mx.max(1e-12)
+            INITIAL_DAMPING * mx.max(1e-12)
         });
         let mut accepted = false;
         let mut stop = None;
+        // R D^-1 row-major, the start of every damped system.
+        let rd: Vec<f64> = (0..p * p).map(|i| rmat[(i / p, i % p)] / diag[i % p]).collect();
+        let neg_qtr: Vec<f64> = qtr.iter().map(|v| -v).collect();
+        let mut damping = vec![0.0; p * p];
         for _trial in 0..60 {
-            // min |[R D^-1; sqrt(l) I] y + [Q^T r; 0]|, dx = D^-1 y.
-            let mut a = DMatrix::zeros(2 * p, p);
+            // min |[R D^-1; sqrt(l) I] y + [Q^T r; 0]|, dx = D^-1 y: the
+            // triangle plus p diagonal rows, folded by the same updater.
+            let mut t = Triangular::new(p);
+            t.add(&rd, &neg_qtr, 1.0);
+            let sl = lam.sqrt();
             for c in 0..p {
-                for rr in 0..=c.min(p - 1) {
-                    a[(rr, c)] = rmat[(rr, c)] / diag[c];
-                }
-                a[(p + c, c)] = lam.sqrt();
+                damping[c * p + c] = sl;
             }
-            let mut rhs = DVector::zeros(2 * p);
-            rhs.rows_mut(0, p).copy_from(&(-&qtr));
-            let (r2, qtb2) = qr_r_qtb(a, &rhs);
-            let Some(y) = r2.solve_upper_triangular(&qtb2) else {
+            t.add(&damping, &vec![0.0; p], 1.0);
+            t.finish();
+            let Some(y) = t.r().solve_upper_triangular(&t.qtb()) else {
                 *lam *= 4.0;
                 continue;
             };
@@ -274,17 +455,15 @@ pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts
             problem.residuals(&x_new, &mut r_new);
             sol.evaluations += 1;
             let cost_new = robust_cost(loss, &r_new, b);
-            // Predicted decrease of the weighted linear model.
+            // Predicted decrease of the reweighted linear model.
             let jdx = &rmat * DVector::from_column_slice(&dx);
-            let lin = (&qtr + &jdx).norm_squared();
-            let predicted = 0.5 * (qtr.norm_squared() - lin);
+            let predicted = 0.5 * (qtr.norm_squared() - (&qtr + &jdx).norm_squared());
             let actual = cost - cost_new;
             let ratio = if predicted > 0.0 { actual / predicted } else { -1.0 };
             let ynorm = y.norm();
             let xnorm: f64 = (0..p).map(|c| (diag[c] * x[c]).powi(2)).sum::<f64>().sqrt();
             if cost_new.is_finite() && ratio > 1e-4 {
                 x = x_new;
-                std::mem::swap(&mut r, &mut r_new);
                 let old = cost;
                 cost = cost_new;
                 *lam *= (1.0 - (2.0 * ratio - 1.0).powi(3)).max(1.0 / 3.0);
@@ -302,44 +481,28 @@ pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts
             }
             *lam *= 4.0;
         }
+        // Relinearise at the new point, unless the solve has converged on a
+        // step too small to change R (the uncertainties use R).
+        if accepted && stop != Some(Stop::CostConverged) {
+            let (t, c, w, _) = factor(problem, &x, loss);
+            tri = t;
+            cost = c;
+            sol.weights = w;
+            sol.evaluations += 1;
+        }
         if let Some(s) = stop {
             sol.stop = s;
-            if accepted {
-                problem.jacobian(&x, &mut r, &mut j);
-                sol.evaluations += 1;
-                refresh_r(&mut sol, loss, &r, &j, b);
-            }
             break;
         }
         if !accepted {
             sol.stop = Stop::NoFurtherDecrease;
             break;
         }
-        problem.jacobian(&x, &mut r, &mut j);
-        sol.evaluations += 1;
-        if sol.iterations == opts.max_iterations {
-            refresh_r(&mut sol, loss, &r, &j, b);
-        }
     }
+    sol.r = tri.r();
     sol.x = x;
     sol.cost = cost;
     sol
-}
-
-/// The weights and R at the final point (for uncertainties).
-fn refresh_r(sol: &mut Solution, loss: Loss, r: &DVector<f64>, j: &DMatrix<f64>, b: usize) {
-    let (w, _) = block_weights(loss, r, b);
-    let mut jw = j.clone();
-    if loss != Loss::Squared {
-        for (blk, wi) in w.iter().enumerate() {
-            let s = wi.sqrt();
-            for row in blk * b..(blk + 1) * b {
-                jw.row_mut(row).scale_mut(s);
-            }
-        }
-    }
-    sol.r = jw.qr().r();
-    sol.weights = w;
 }
 
 #[cfg(test)]
@@ -349,7 +512,7 @@ mod tests {
     /// Rosenbrock as residuals (10 (y - x^2), 1 - x).
     struct Rosen;
     impl Problem for Rosen {
-        fn n_residuals(&self) -> usize {
+        fn n_blocks(&self) -> usize {
             2
         }
         fn n_unknowns(&self) -> usize {
@@ -358,16 +521,15 @@ mod tests {
         fn block_rows(&self) -> usize {
             1
         }
-        fn residuals(&self, x: &[f64], r: &mut DVector<f64>) {
+        fn residuals(&self, x: &[f64], r: &mut [f64]) {
             r[0] = 10.0 * (x[1] - x[0] * x[0]);
             r[1] = 1.0 - x[0];
         }
-        fn jacobian(&self, x: &[f64], r: &mut DVector<f64>, j: &mut DMatrix<f64>) {
-            self.residuals(x, r);
-            j[(0, 0)] = -20.0 * x[0];
-            j[(0, 1)] = 10.0;
-            j[(1, 0)] = -1.0;
-            j[(1, 1)] = 0.0;
+        fn linearize(&self, x: &[f64], _: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
+            let mut r = [0.0; 2];
+            self.residuals(x, &mut r);
+            visit(0, &r[..1], &[-20.0 * x[0], 10.0]);
+            visit(1, &r[1..], &[-1.0, 0.0]);
         }
     }
 
@@ -381,7 +543,7 @@ mod tests {
     /// Line fit with one gross outlier: the robust fit ignores it.
     struct Line(Vec<(f64, f64)>);
     impl Problem for Line {
-        fn n_residuals(&self) -> usize {
+        fn n_blocks(&self) -> usize {
             self.0.len()
         }
         fn n_unknowns(&self) -> usize {
@@ -390,18 +552,69 @@ mod tests {
         fn block_rows(&self) -> usize {
             1
         }
-        fn residuals(&self, x: &[f64], r: &mut DVector<f64>) {
+        fn residuals(&self, x: &[f64], r: &mut [f64]) {
             for (i, (t, y)) in self.0.iter().enumerate() {
                 r[i] = y - (x[0] + x[1] * t);
             }
         }
-        fn jacobian(&self, x: &[f64], r: &mut DVector<f64>, j: &mut DMatrix<f64>) {
-            self.residuals(x, r);
-            for (i, (t, _)) in self.0.iter().enumerate() {
-                j[(i, 0)] = -1.0;
-                j[(i, 1)] = -t;
+        fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
+            for (i, (t, y)) in self.0.iter().enumerate().skip(blocks.start).take(blocks.len()) {
+                visit(i, &[y - (x[0] + x[1] * t)], &[-1.0, -t]);
             }
         }
+    }
+
+    #[test]
+    fn triangular_updates_match_a_full_qr() {
+        let a = DMatrix::from_fn(40, 5, |r, c| {
+            ((r * 7 + c * 3) as f64 * 0.37).sin() + if r == c { 2.0 } else { 0.0 }
+        });
+        let b = DVector::from_fn(40, |r, _| (r as f64 * 0.9).cos());
+        let mut t = Triangular::new(5);
+        for blk in 0..8 {
+            let rows: Vec<f64> = (0..5)
+                .flat_map(|r| (0..5).map(move |c| (r, c)))
+                .map(|(r, c)| a[(blk * 5 + r, c)])
+                .collect();
+            let rhs: Vec<f64> = (0..5).map(|r| b[blk * 5 + r]).collect();
+            t.add(&rows, &rhs, 1.0);
+        }
+        t.finish();
+        let r = t.r();
+        // Same normal matrix and same least-squares solution as a full QR.
+        assert!((r.transpose() * &r - a.transpose() * &a).abs().max() < 1e-10);
+        let x = r.solve_upper_triangular(&t.qtb()).unwrap();
+        let (rf, qf) = qr_r_qtb(a.clone(), &b);
+        let xf = rf.solve_upper_triangular(&qf).unwrap();
+        assert!((x - xf).abs().max() < 1e-10);
+        // Two halves merged give the same factor.
+        let mut h1 = Triangular::new(5);
+        let mut h2 = Triangular::new(5);
+        for r in 0..40 {
+            let row: Vec<f64> = (0..5).map(|c| a[(r, c)]).collect();
+            if r < 17 {
+                h1.add(&row, &[b[r]], 1.0)
+            } else {
+                h2.add(&row, &[b[r]], 1.0)
+            }
+        }
+        h1.merge(&h2);
+        h1.finish();
+        let rm = h1.r();
+        assert!((rm.transpose() * &rm - a.transpose() * &a).abs().max() < 1e-10);
+        assert!((h1.rest() - t.rest()).abs() < 1e-10);
+        assert!((t.rest() - (b.norm_squared() - qf.norm_squared())).abs() < 1e-10);
+    }
+
+    #[test]
+    fn robust_losses_reject_an_outlier_also_in_parallel() {
+        // Enough blocks for the two-thread linearisation.
+        let mut pts: Vec<(f64, f64)> = (0..600)
+            .map(|i| (i as f64 * 0.01, 2.0 + 0.5 * i as f64 * 0.01))
+            .collect();
+        pts[300].1 += 50.0;
+        let s = levenberg_marquardt(&Line(pts), &[0.0, 0.0], Loss::Huber(0.05), &Options::default());
+        assert!((s.x[1] - 0.5).abs() < 1e-6 && s.weights[300] < 0.01 && s.weights.len() == 600);
     }
 
     #[test]

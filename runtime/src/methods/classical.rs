@@ -7,13 +7,13 @@
 //! `n sin(theta)` of the rotation from the model to the measurement. With
 //! `dR = [w]x R` for a twist column, `de = -1/2 (tr(E) I - E^T) w`.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use crate::data::Observations;
 use crate::model::{ParamKind, ParamRef};
 use crate::pose::{Pose, vee};
 use crate::robot::Robot;
-use crate::solve::Problem;
+use crate::solve::{BlockVisitor, Problem};
 
 /// Measurement standard deviations (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,42 +74,33 @@ impl<R: Robot> PoseProblem<'_, R> {
         if self.orientation { 6 } else { 3 }
     }
 
-    fn eval(&self, x: &[f64], r: &mut DVector<f64>, mut j: Option<&mut DMatrix<f64>>) {
-        let xi = self.full(x);
-        let prep = self.robot.prepare(&xi);
-        let b = self.rows();
-        let mut cols = vec![[0.0; 6]; self.robot.n_params()];
-        for i in 0..self.obs.len() {
-            let q = &self.obs.q[i];
-            let pose = if j.is_some() {
-                self.robot.pose_param_jacobian(&prep, q, &mut cols)
-            } else {
-                self.robot.pose(&prep, q)
-            };
-            let rot = self.orientation.then(|| &self.obs.rot[i]);
-            let (dt, e, de_dw) = pose_error(&pose, &self.obs.pos[i], rot);
-            let row = i * b;
+    /// Residual block `r` (whitened) of observation `i` for `pose`, and
+    /// its Jacobian rows (row-major over the active parameters) from the
+    /// twist columns `cols`.
+    fn block(&self, i: usize, pose: &Pose, cols: Option<&[[f64; 6]]>, r: &mut [f64], j: &mut [f64]) {
+        let rot = self.orientation.then(|| &self.obs.rot[i]);
+        let (dt, e, de_dw) = pose_error(pose, &self.obs.pos[i], rot);
+        let n = self.active.len();
+        for k in 0..3 {
+            r[k] = dt[k] / self.sigmas.pos;
+        }
+        if self.orientation {
             for k in 0..3 {
-                r[row + k] = dt[k] / self.sigmas.pos;
+                r[3 + k] = e[k] / self.sigmas.rot;
+            }
+        }
+        let Some(cols) = cols else { return };
+        let (sp, so) = (1.0 / self.sigmas.pos, 1.0 / self.sigmas.rot);
+        for (c, &k) in self.active.iter().enumerate() {
+            let col = &cols[k];
+            for a in 0..3 {
+                j[a * n + c] = -col[a] * sp;
             }
             if self.orientation {
-                for k in 0..3 {
-                    r[row + 3 + k] = e[k] / self.sigmas.rot;
-                }
-            }
-            if let Some(j) = j.as_deref_mut() {
-                for (c, &k) in self.active.iter().enumerate() {
-                    let col = &cols[k];
-                    for a in 0..3 {
-                        j[(row + a, c)] = -col[a] / self.sigmas.pos;
-                    }
-                    if self.orientation {
-                        let w = Vector3::new(col[3], col[4], col[5]);
-                        let d = de_dw * w;
-                        for a in 0..3 {
-                            j[(row + 3 + a, c)] = d[a] / self.sigmas.rot;
-                        }
-                    }
+                let w = Vector3::new(col[3], col[4], col[5]);
+                let d = de_dw * w;
+                for a in 0..3 {
+                    j[(3 + a) * n + c] = d[a] * so;
                 }
             }
         }
@@ -117,8 +108,8 @@ impl<R: Robot> PoseProblem<'_, R> {
 }
 
 impl<R: Robot> Problem for PoseProblem<'_, R> {
-    fn n_residuals(&self) -> usize {
-        self.obs.len() * self.rows()
+    fn n_blocks(&self) -> usize {
+        self.obs.len()
     }
     fn n_unknowns(&self) -> usize {
         self.active.len()
@@ -126,11 +117,25 @@ impl<R: Robot> Problem for PoseProblem<'_, R> {
     fn block_rows(&self) -> usize {
         self.rows()
     }
-    fn residuals(&self, x: &[f64], r: &mut DVector<f64>) {
-        self.eval(x, r, None);
+    fn residuals(&self, x: &[f64], r: &mut [f64]) {
+        let prep = self.robot.prepare(&self.full(x));
+        let b = self.rows();
+        for i in 0..self.obs.len() {
+            let pose = self.robot.pose(&prep, &self.obs.q[i]);
+            self.block(i, &pose, None, &mut r[i * b..(i + 1) * b], &mut []);
+        }
     }
-    fn jacobian(&self, x: &[f64], r: &mut DVector<f64>, j: &mut DMatrix<f64>) {
-        self.eval(x, r, Some(j));
+    fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
+        let prep = self.robot.prepare(&self.full(x));
+        let b = self.rows();
+        let mut cols = vec![[0.0; 6]; self.robot.n_params()];
+        let mut r = vec![0.0; b];
+        let mut j = vec![0.0; b * self.active.len()];
+        for i in blocks {
+            let pose = self.robot.pose_param_jacobian(&prep, &self.obs.q[i], &mut cols);
+            self.block(i, &pose, Some(&cols), &mut r, &mut j);
+            visit(i, &r, &j);
+        }
     }
 }
 
