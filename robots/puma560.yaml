@@ -1,8 +1,8 @@
 # Unimation PUMA 560, modified DH.
 # Source: J. J. Craig, Introduction to Robotics: Mechanics and Control, 3rd ed.,
 # Pearson 2005, section 3.7 (PUMA 560 link parameters, a2 = 431.8 mm,
-# a3 = 20.3 mm, d3 = 150.05 mm, d4 = 431.8 mm). Joint limits: Craig table 3.? /
-# Unimate PUMA 500/600 equipment manual.
+# a3 = 20.3 mm, d3 = 150.05 mm, d4 = 431.8 mm). Joint limits: Unimate
+# PUMA 500/600 equipment manual (as tabulated by Corke, Robotics Toolbox).
 name: puma560
 units: { length: m, angle: deg }
 joints:

@@ -32,7 +32,7 @@ pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> String {
             );
         }
     }
-    axes(&mut s, w, h, pad, top, unit, "pose");
+    axes(&mut s, w, h, pad, top, "pose", &format!("error ({unit})"));
     legend(&mut s, w, pad);
     s.push_str("</svg>\n");
     s
@@ -71,7 +71,15 @@ pub fn histogram(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Stri
             );
         }
     }
-    axes(&mut s, w, h, pad, top, unit, "count");
+    axes(
+        &mut s,
+        w,
+        h,
+        pad,
+        cmax,
+        &format!("error ({unit}), 0 to {top:.4}"),
+        "count",
+    );
     legend(&mut s, w, pad);
     s.push_str("</svg>\n");
     s
@@ -93,7 +101,7 @@ fn header(w: f64, h: f64, title: &str) -> String {
     s
 }
 
-fn axes(s: &mut String, w: f64, h: f64, pad: f64, top: f64, unit: &str, xlabel: &str) {
+fn axes(s: &mut String, w: f64, h: f64, pad: f64, top: f64, xlabel: &str, ylabel: &str) {
     let _ = writeln!(
         s,
         r#"<line x1="{pad}" y1="{}" x2="{}" y2="{}" stroke="black"/>"#,
@@ -117,11 +125,17 @@ fn axes(s: &mut String, w: f64, h: f64, pad: f64, top: f64, unit: &str, xlabel: 
     }
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{} ({})</text>"#,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
         w / 2.0,
         h - 12.0,
-        escape(xlabel),
-        escape(unit)
+        escape(xlabel)
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="start">{}</text>"#,
+        pad - 40.0,
+        pad - 12.0,
+        escape(ylabel)
     );
 }
 
@@ -153,6 +167,6 @@ mod tests {
         assert_eq!(s.matches("<rect x=").count(), 6 + 2);
         assert!(s.contains("t &lt;1&gt;"));
         let h = super::histogram("h", "mm", &[1.0, 2.0], &[0.5]);
-        assert!(h.contains("count (mm)"));
+        assert!(h.contains("error (mm), 0 to 2.0000") && h.contains(">count<"));
     }
 }

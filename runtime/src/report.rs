@@ -226,10 +226,10 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
     );
     let _ = writeln!(
         s,
-        "  weights: sigma_position {:.4} {lu}{}, {}; a posteriori variance factor {:.3}",
+        "  weights: sigma_position {:.4e} {lu}{}, {}; a posteriori variance factor {:.3}",
         cal.sigmas.pos * l,
         if orientation {
-            format!(", sigma_orientation {:.5} deg", cal.sigmas.rot.to_degrees())
+            format!(", sigma_orientation {:.4e} deg", cal.sigmas.rot.to_degrees())
         } else {
             String::new()
         },
