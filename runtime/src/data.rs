@@ -364,3 +364,115 @@ mod tests {
         assert!((back.rot[0] - o.rot[0]).norm() < 1e-14);
     }
 }
+
+/// Configurations in groups that share a constraint: the same ball, the
+/// same plane, or the same end-effector pose (`ball`, `plane` or `pair`
+/// column); readings in SI.
+#[derive(Clone, Debug, Default)]
+pub struct Groups {
+    /// Group index (0-based, in order of first appearance) of each row.
+    pub group: Vec<usize>,
+    /// The label of each group as written in the file.
+    pub labels: Vec<String>,
+    /// Readings of each row.
+    pub q: Vec<Vec<f64>>,
+    /// Line of each row in its file (0 when simulated).
+    pub lines: Vec<usize>,
+}
+
+impl Groups {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.q.is_empty()
+    }
+
+    /// Number of groups.
+    pub fn n_groups(&self) -> usize {
+        self.labels.len()
+    }
+
+    /// Rows of group `g`.
+    pub fn members(&self, g: usize) -> Vec<usize> {
+        (0..self.len()).filter(|&i| self.group[i] == g).collect()
+    }
+
+    /// Reads a grouped file whose group column is `column`.
+    pub fn read(path: &Path, model: &Model, column: &str) -> Result<Groups, DataError> {
+        Groups::from_table(&Table::read(path)?, model, column)
+    }
+
+    /// Extracts the groups of a parsed table; every group needs two rows.
+    pub fn from_table(t: &Table, model: &Model, column: &str) -> Result<Groups, DataError> {
+        let q = t.readings(model)?;
+        let c = t.require(column, "the group each configuration belongs to")?;
+        let mut g = Groups {
+            q,
+            ..Default::default()
+        };
+        for r in 0..t.rows.len() {
+            let label = t.text(r, c).to_string();
+            if label.is_empty() {
+                return Err(DataError {
+                    file: t.file.clone(),
+                    line: Some(t.line(r)),
+                    column: Some(column.into()),
+                    message: "empty group label".into(),
+                });
+            }
+            let idx = match g.labels.iter().position(|l| *l == label) {
+                Some(i) => i,
+                None => {
+                    g.labels.push(label);
+                    g.labels.len() - 1
+                }
+            };
+            g.group.push(idx);
+            g.lines.push(t.line(r));
+        }
+        if g.is_empty() {
+            return Err(DataError {
+                file: t.file.clone(),
+                line: None,
+                column: None,
+                message: "the file has a header but no rows".into(),
+            });
+        }
+        for (k, label) in g.labels.iter().enumerate() {
+            let members = g.members(k);
+            if members.len() < 2 {
+                return Err(DataError {
+                    file: t.file.clone(),
+                    line: Some(g.lines[members[0]]),
+                    column: Some(column.into()),
+                    message: format!(
+                        "{column} `{label}` has a single row: a constraint needs at least two configurations"
+                    ),
+                });
+            }
+        }
+        Ok(g)
+    }
+
+    /// The groups as CSV in the robot file's units.
+    pub fn to_csv(&self, model: &Model, column: &str) -> String {
+        let n = model.n_readings();
+        let mut s = format!("{column}");
+        for k in 1..=n {
+            s.push_str(&format!(",q{k}"));
+        }
+        s.push('\n');
+        for i in 0..self.len() {
+            s.push_str(&self.labels[self.group[i]]);
+            for v in model.readings_from_si(&self.q[i]) {
+                s.push_str(&format!(",{v:?}"));
+            }
+            s.push('\n');
+        }
+        s
+    }
+}

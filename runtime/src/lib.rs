@@ -30,6 +30,7 @@ pub mod chain;
 pub mod data;
 pub mod demo;
 pub mod identify;
+pub mod ik;
 pub mod io;
 pub mod methods;
 pub mod plot;

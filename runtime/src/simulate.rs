@@ -129,3 +129,175 @@ pub fn measure<R: Robot>(
     }
     obs
 }
+
+/// Readings reaching `goal` on `robot` from a random start within the
+/// limits, at least `spread` (rad or m, Euclidean) away from each of
+/// `others`; `None` after `tries` failed attempts.
+fn reach<R: Robot>(
+    robot: &R,
+    prep: &R::Prepared,
+    goal: &Pose,
+    target: crate::ik::Target,
+    others: &[Vec<f64>],
+    spread: f64,
+    tries: usize,
+    rng: &mut impl Rng,
+) -> Option<Vec<f64>> {
+    let opts = crate::ik::Options::default();
+    for _ in 0..tries {
+        let q0 = configurations(robot.model(), 1, rng).remove(0);
+        if let Ok(q) = crate::ik::solve(robot, prep, goal, &q0, target, &opts) {
+            let far = others
+                .iter()
+                .all(|o| o.iter().zip(&q).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt() > spread);
+            if far {
+                return Some(q);
+            }
+        }
+    }
+    None
+}
+
+fn noisy_point(p: &Vector3<f64>, sigma: f64, rng: &mut impl Rng) -> Vector3<f64> {
+    p + Vector3::new(gauss(rng, sigma), gauss(rng, sigma), gauss(rng, sigma))
+}
+
+/// Configurations of `robot` (the truth) holding its end effector in
+/// `n_groups` ball joints, `per_group` each; the seat of the ball has a
+/// play of `play` (m, Gaussian per coordinate).
+pub fn ball_groups<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    n_groups: usize,
+    per_group: usize,
+    play: f64,
+    rng: &mut impl Rng,
+) -> Result<crate::data::Groups, String> {
+    let prep = robot.prepare(xi);
+    let mut g = crate::data::Groups::default();
+    for b in 0..n_groups {
+        let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
+        let mut members: Vec<Vec<f64>> = Vec::new();
+        for _ in 0..per_group {
+            let goal = Pose::from_parts(nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
+            let q = reach(robot, &prep, &goal, crate::ik::Target::Position, &members, 0.3, 60, rng)
+                .ok_or_else(|| format!("could not find {per_group} distinct configurations for ball {}", b + 1))?;
+            members.push(q);
+        }
+        g.labels.push((b + 1).to_string());
+        for q in members {
+            g.group.push(b);
+            g.q.push(q);
+            g.lines.push(0);
+        }
+    }
+    Ok(g)
+}
+
+/// Configurations touching `n_groups` planes with the tool tip, `per_group`
+/// each, at points within 150 mm of a reachable point; `play` (m) along the
+/// normal.
+pub fn plane_groups<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    n_groups: usize,
+    per_group: usize,
+    play: f64,
+    rng: &mut impl Rng,
+) -> Result<crate::data::Groups, String> {
+    let prep = robot.prepare(xi);
+    let mut g = crate::data::Groups::default();
+    for k in 0..n_groups {
+        let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
+        let n: [f64; 3] = UnitSphere.sample(rng);
+        let n = Vector3::from(n);
+        let u = n
+            .cross(&if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() })
+            .normalize();
+        let v = n.cross(&u);
+        let mut members: Vec<Vec<f64>> = Vec::new();
+        let mut attempts = 0;
+        while members.len() < per_group {
+            attempts += 1;
+            if attempts > 20 * per_group {
+                return Err(format!("could not reach {per_group} points of plane {}", k + 1));
+            }
+            let (s, t) = (rng.random_range(-0.15..0.15), rng.random_range(-0.15..0.15));
+            let point = centre + s * u + t * v + n * gauss(rng, play);
+            let goal = Pose::from_parts(nalgebra::Matrix3::identity(), point);
+            if let Some(q) = reach(
+                robot,
+                &prep,
+                &goal,
+                crate::ik::Target::Position,
+                &members,
+                0.05,
+                10,
+                rng,
+            ) {
+                members.push(q);
+            }
+        }
+        g.labels.push((k + 1).to_string());
+        for q in members {
+            g.group.push(k);
+            g.q.push(q);
+            g.lines.push(0);
+        }
+    }
+    Ok(g)
+}
+
+/// Groups of configurations reaching one end-effector pose (or position):
+/// other inverse-kinematics branches of a 6-axis arm (elbow, wrist flip),
+/// or self-motion of a redundant arm, each at least 0.5 rad from the
+/// others; the docking repeats to within `noise` (m, rad).
+pub fn same_pose_groups<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    n_groups: usize,
+    per_group: usize,
+    orientation: bool,
+    noise: Sigmas,
+    rng: &mut impl Rng,
+) -> Result<crate::data::Groups, String> {
+    let prep = robot.prepare(xi);
+    let target = if orientation {
+        crate::ik::Target::Pose
+    } else {
+        crate::ik::Target::Position
+    };
+    let mut g = crate::data::Groups::default();
+    let mut k = 0;
+    let mut attempts = 0;
+    while k < n_groups {
+        attempts += 1;
+        if attempts > 10 * n_groups {
+            return Err(format!(
+                "could not find {n_groups} poses reachable in {per_group} distinct configurations"
+            ));
+        }
+        let qa = configurations(robot.model(), 1, rng).remove(0);
+        let pose = robot.pose(&prep, &qa);
+        let mut members = vec![qa];
+        while members.len() < per_group {
+            let dw = Vector3::new(gauss(rng, noise.rot), gauss(rng, noise.rot), gauss(rng, noise.rot));
+            let goal = Pose::from_parts(exp_so3(&dw) * pose.rot, noisy_point(&pose.pos, noise.pos, rng));
+            match reach(robot, &prep, &goal, target, &members, 0.5, 40, rng) {
+                Some(q) => members.push(q),
+                None => break,
+            }
+        }
+        if members.len() < per_group {
+            continue;
+        }
+        g.labels.push((k + 1).to_string());
+        for q in members {
+            g.group.push(k);
+            g.q.push(q);
+            g.lines.push(0);
+        }
+        k += 1;
+    }
+    Ok(g)
+}

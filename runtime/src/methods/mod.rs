@@ -2,6 +2,7 @@
 //! (chain rule on the robot's twist columns) and its starting point.
 
 pub mod classical;
+pub mod constrained;
 
 use std::fmt;
 use std::str::FromStr;

@@ -1,0 +1,627 @@
+//! Constrained calibration (MATH.md section 7) and self-calibration
+//! (section 8): no external measurement, only configurations that share a
+//! constraint.
+//!
+//! - Ball joint: the end effector sits at one unknown centre `c_g` per ball;
+//!   residual `(p_E - c_g) / sigma` (3 rows).
+//! - Plane contact: the tool tip touches an unknown plane `n . p + d = 0` per
+//!   plane, `n = R0 (cos a cos b, sin a cos b, sin b)` kept unit length by
+//!   construction (R0 from the starting fit, so a = b = 0 is far from the
+//!   poles); residual `(n . p_E + d) / sigma` (1 row).
+//! - Same pose: every configuration of a group reaches the pose of the
+//!   group's first one; residual `[(p - p_ref)/sigma_p; e/sigma_o]`, `e =
+//!   vee((E - E^T)/2)`, `E = R_ref R^T` (6 rows; 3 for the same position).
+//!
+//! These constraints hold unchanged when every length of the robot (and the
+//! unknown centres or planes) is scaled together, so one length must be
+//! given: a fixed length in the robot file (a known stylus length, say);
+//! without it the longest joint length is held at its nominal value and the
+//! report says so.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::data::Groups;
+use crate::methods::classical::Sigmas;
+use crate::pose::{Pose, vee};
+use crate::robot::Robot;
+use crate::solve::{BlockVisitor, Problem};
+
+/// Which constraint ties a group together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Constraint {
+    /// One ball centre per group.
+    Ball,
+    /// One plane per group.
+    Plane,
+    /// One end-effector pose per group (`orientation`) or one position.
+    Same {
+        /// Whether orientations must agree too.
+        orientation: bool,
+    },
+}
+
+impl Constraint {
+    /// Residual rows per configuration.
+    pub fn rows(self) -> usize {
+        match self {
+            Constraint::Ball => 3,
+            Constraint::Plane => 1,
+            Constraint::Same { orientation: true } => 6,
+            Constraint::Same { orientation: false } => 3,
+        }
+    }
+
+    /// Unknowns per group.
+    pub fn extras(self) -> usize {
+        match self {
+            Constraint::Ball | Constraint::Plane => 3,
+            Constraint::Same { .. } => 0,
+        }
+    }
+
+    /// Names of a group's unknowns.
+    pub fn extra_names(self, label: &str) -> Vec<String> {
+        match self {
+            Constraint::Ball => ["x", "y", "z"].iter().map(|c| format!("ball[{label}].{c}")).collect(),
+            Constraint::Plane => ["a", "b", "d"].iter().map(|c| format!("plane[{label}].{c}")).collect(),
+            Constraint::Same { .. } => Vec::new(),
+        }
+    }
+}
+
+/// The grouped least-squares problem over `[xi | extras]`; `active` indexes
+/// that combined vector.
+pub struct GroupProblem<'a, R: Robot> {
+    /// The robot.
+    pub robot: &'a R,
+    /// The configurations.
+    pub data: &'a Groups,
+    /// The constraint.
+    pub constraint: Constraint,
+    /// Indices of the unknowns in `[xi | extras]`.
+    pub active: Vec<usize>,
+    /// The full vector the unknowns are inserted into.
+    pub full: Vec<f64>,
+    /// Rotation taking x to each plane's starting normal.
+    pub plane_frames: Vec<Matrix3<f64>>,
+    /// Row weights (pos for lengths, rot for orientation rows).
+    pub sigmas: Sigmas,
+    /// Configuration of each residual block, and its group's reference.
+    blocks: Vec<(usize, usize)>,
+}
+
+impl<'a, R: Robot> GroupProblem<'a, R> {
+    /// The problem; `full` is `[xi | extras]`.
+    pub fn new(
+        robot: &'a R,
+        data: &'a Groups,
+        constraint: Constraint,
+        active: Vec<usize>,
+        full: Vec<f64>,
+        plane_frames: Vec<Matrix3<f64>>,
+        sigmas: Sigmas,
+    ) -> Self {
+        let blocks = match constraint {
+            Constraint::Same { .. } => {
+                let refs: Vec<usize> = (0..data.n_groups()).map(|g| data.members(g)[0]).collect();
+                (0..data.len())
+                    .filter(|i| !refs.contains(i))
+                    .map(|i| (i, refs[data.group[i]]))
+                    .collect()
+            }
+            _ => (0..data.len()).map(|i| (i, i)).collect(),
+        };
+        GroupProblem {
+            robot,
+            data,
+            constraint,
+            active,
+            full,
+            plane_frames,
+            sigmas,
+            blocks,
+        }
+    }
+
+    /// Number of robot parameters.
+    pub fn p(&self) -> usize {
+        self.robot.n_params()
+    }
+
+    /// The combined vector for unknowns `x`.
+    pub fn combined(&self, x: &[f64]) -> Vec<f64> {
+        let mut f = self.full.clone();
+        for (&k, &v) in self.active.iter().zip(x) {
+            f[k] = v;
+        }
+        f
+    }
+
+    /// The unknowns' current values.
+    pub fn x0(&self) -> Vec<f64> {
+        self.active.iter().map(|&k| self.full[k]).collect()
+    }
+
+    /// Unit normal of plane `g` and its derivatives by a and b.
+    pub fn plane_normal(&self, f: &[f64], g: usize) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let base = self.p() + 3 * g;
+        let (a, b) = (f[base], f[base + 1]);
+        let r0 = &self.plane_frames[g];
+        let n = r0 * Vector3::new(a.cos() * b.cos(), a.sin() * b.cos(), b.sin());
+        let da = r0 * Vector3::new(-a.sin() * b.cos(), a.cos() * b.cos(), 0.0);
+        let db = r0 * Vector3::new(-a.cos() * b.sin(), -a.sin() * b.sin(), b.cos());
+        (n, da, db)
+    }
+
+    /// Residual and Jacobian row block (over all of `[xi | extras]`,
+    /// row-major) of block `k`.
+    fn block(
+        &self,
+        f: &[f64],
+        prep: &R::Prepared,
+        k: usize,
+        cols: &mut [[f64; 6]],
+        cref: &mut [[f64; 6]],
+        r: &mut [f64],
+        j: Option<&mut [f64]>,
+    ) {
+        let (i, i0) = self.blocks[k];
+        let g = self.data.group[i];
+        let p = self.p();
+        let width = f.len();
+        let want = j.is_some();
+        let pose = if want {
+            self.robot.pose_param_jacobian(prep, &self.data.q[i], cols)
+        } else {
+            self.robot.pose(prep, &self.data.q[i])
+        };
+        let sp = 1.0 / self.sigmas.pos;
+        match self.constraint {
+            Constraint::Ball => {
+                let c = Vector3::new(f[p + 3 * g], f[p + 3 * g + 1], f[p + 3 * g + 2]);
+                let d = (pose.pos - c) * sp;
+                r.copy_from_slice(d.as_slice());
+                if let Some(j) = j {
+                    j.fill(0.0);
+                    for a in 0..3 {
+                        for (kk, col) in cols.iter().enumerate() {
+                            j[a * width + kk] = col[a] * sp;
+                        }
+                        j[a * width + p + 3 * g + a] = -sp;
+                    }
+                }
+            }
+            Constraint::Plane => {
+                let (n, da, db) = self.plane_normal(f, g);
+                let d = f[p + 3 * g + 2];
+                r[0] = (n.dot(&pose.pos) + d) * sp;
+                if let Some(j) = j {
+                    j.fill(0.0);
+                    for (kk, col) in cols.iter().enumerate() {
+                        j[kk] = n.dot(&Vector3::new(col[0], col[1], col[2])) * sp;
+                    }
+                    j[p + 3 * g] = da.dot(&pose.pos) * sp;
+                    j[p + 3 * g + 1] = db.dot(&pose.pos) * sp;
+                    j[p + 3 * g + 2] = sp;
+                }
+            }
+            Constraint::Same { orientation } => {
+                let reference: Pose = if want {
+                    self.robot.pose_param_jacobian(prep, &self.data.q[i0], cref)
+                } else {
+                    self.robot.pose(prep, &self.data.q[i0])
+                };
+                let so = 1.0 / self.sigmas.rot;
+                let dp = (pose.pos - reference.pos) * sp;
+                r[..3].copy_from_slice(dp.as_slice());
+                let e = reference.rot * pose.rot.transpose();
+                if orientation {
+                    let ev = vee(&e) * so;
+                    r[3..6].copy_from_slice(ev.as_slice());
+                }
+                if let Some(j) = j {
+                    j.fill(0.0);
+                    // de/dw = -1/2 (tr E I - E^T) for this pose, +1/2 (tr E I - E) for the reference.
+                    let m_own = -0.5 * (Matrix3::identity() * e.trace() - e.transpose());
+                    let m_ref = 0.5 * (Matrix3::identity() * e.trace() - e);
+                    for kk in 0..p {
+                        let (a, b) = (&cols[kk], &cref[kk]);
+                        for row in 0..3 {
+                            j[row * width + kk] = (a[row] - b[row]) * sp;
+                        }
+                        if orientation {
+                            let w = m_own * Vector3::new(a[3], a[4], a[5]) + m_ref * Vector3::new(b[3], b[4], b[5]);
+                            for row in 0..3 {
+                                j[(3 + row) * width + kk] = w[row] * so;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl<R: Robot> Problem for GroupProblem<'_, R> {
+    fn n_blocks(&self) -> usize {
+        self.blocks.len()
+    }
+    fn block_rows(&self) -> usize {
+        self.constraint.rows()
+    }
+    fn n_unknowns(&self) -> usize {
+        self.active.len()
+    }
+    fn residuals(&self, x: &[f64], r: &mut [f64]) {
+        let f = self.combined(x);
+        let prep = self.robot.prepare(&f[..self.p()]);
+        let b = self.block_rows();
+        for k in 0..self.blocks.len() {
+            self.block(&f, &prep, k, &mut [], &mut [], &mut r[k * b..(k + 1) * b], None);
+        }
+    }
+    fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
+        let f = self.combined(x);
+        let p = self.p();
+        let prep = self.robot.prepare(&f[..p]);
+        let b = self.block_rows();
+        let width = f.len();
+        let mut cols = vec![[0.0; 6]; p];
+        let mut cref = vec![[0.0; 6]; p];
+        let mut r = vec![0.0; b];
+        let mut jfull = vec![0.0; b * width];
+        let mut j = vec![0.0; b * self.active.len()];
+        for k in blocks {
+            self.block(&f, &prep, k, &mut cols, &mut cref, &mut r, Some(&mut jfull));
+            for row in 0..b {
+                for (c, &a) in self.active.iter().enumerate() {
+                    j[row * self.active.len() + c] = jfull[row * width + a];
+                }
+            }
+            visit(k, &r, &j);
+        }
+    }
+}
+
+/// Starting values of the groups' unknowns from the model at `xi`: ball
+/// centres at the mean position, planes fitted to the positions (their
+/// frames R0 returned too).
+pub fn initial_extras<R: Robot>(
+    robot: &R,
+    data: &Groups,
+    constraint: Constraint,
+    xi: &[f64],
+) -> (Vec<f64>, Vec<Matrix3<f64>>) {
+    let prep = robot.prepare(xi);
+    let mut extras = Vec::new();
+    let mut frames = Vec::new();
+    for g in 0..data.n_groups() {
+        let pts: Vec<Vector3<f64>> = data
+            .members(g)
+            .iter()
+            .map(|&i| robot.pose(&prep, &data.q[i]).pos)
+            .collect();
+        let mean = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+        match constraint {
+            Constraint::Ball => extras.extend_from_slice(mean.as_slice()),
+            Constraint::Plane => {
+                let mut cov = Matrix3::zeros();
+                for p in &pts {
+                    cov += (p - mean) * (p - mean).transpose();
+                }
+                let eig = cov.symmetric_eigen();
+                let k = eig.eigenvalues.imin();
+                let n: Vector3<f64> = eig.eigenvectors.column(k).into();
+                let u = n
+                    .cross(&if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() })
+                    .normalize();
+                let v = n.cross(&u);
+                frames.push(Matrix3::from_columns(&[n, u, v]));
+                extras.extend_from_slice(&[0.0, 0.0, -n.dot(&mean)]);
+            }
+            Constraint::Same { .. } => {}
+        }
+    }
+    (extras, frames)
+}
+
+/// The result of a constrained or self-calibration.
+#[derive(Clone, Debug)]
+pub struct GroupCalibration {
+    /// The calibrated model.
+    pub model: crate::model::Model,
+    /// The constraint.
+    pub constraint: Constraint,
+    /// Names of `[xi | extras]`.
+    pub names: Vec<String>,
+    /// Starting `[xi | extras]`.
+    pub start: Vec<f64>,
+    /// Estimated `[xi | extras]`.
+    pub estimate: Vec<f64>,
+    /// Number of robot parameters at the front of `names`.
+    pub p: usize,
+    /// Identifiability over `[xi | extras]`.
+    pub identifiability: crate::identify::Identifiability,
+    /// Standard deviations (`None` where not identified).
+    pub std: Vec<Option<f64>>,
+    /// Weights used (SI).
+    pub sigmas: Sigmas,
+    /// Whether they were estimated from the data.
+    pub sigmas_estimated: bool,
+    /// A posteriori variance factor.
+    pub variance_factor: f64,
+    /// Why the solver stopped.
+    pub stop: crate::solve::Stop,
+    /// Iterations over all passes.
+    pub iterations: usize,
+    /// RMS of the unweighted residual rows before and after (m, or m and rad mixed for the same pose).
+    pub residual_rms: (f64, f64),
+    /// What the method cannot see, and the length reference, in words.
+    pub notes: Vec<String>,
+    /// Set when the result cannot be trusted.
+    pub warning: Option<String>,
+    /// Plane frames (for planes).
+    pub plane_frames: Vec<Matrix3<f64>>,
+}
+
+impl GroupCalibration {
+    /// Whether the solve converged to a plausible result.
+    pub fn converged(&self) -> bool {
+        self.stop.converged() && self.warning.is_none()
+    }
+}
+
+/// Whether the robot file fixes a length that sets the scale for this
+/// constraint: a fixed, non-zero length parameter or the gear of a
+/// prismatic joint. For the same pose the tool's lengths do not count: the
+/// tool turns with the same orientation in every member of a group, so its
+/// offset cancels.
+pub fn has_length_reference(model: &crate::model::Model, constraint: Constraint) -> bool {
+    use crate::model::{ParamKind, ParamRef, Sigma, Unit};
+    model.params.iter().any(|p| {
+        let counts =
+            !(matches!(constraint, Constraint::Same { orientation: true }) && matches!(p.at, ParamRef::Tool(_)));
+        p.fixed
+            && counts
+            && ((p.unit() == Unit::Length && p.nominal != 0.0 && !matches!(p.at, ParamRef::Base(_)))
+                || matches!(p.at, ParamRef::Joint(j, ParamKind::Gear) if model.joints[j].sigma == Sigma::Prismatic))
+    })
+}
+
+/// The parameters that only move the whole robot rigidly: the base frame,
+/// fixed frames before the first joint, and alpha, d, theta, r (and beta)
+/// of the first moving joint (its offset turns or shifts everything after
+/// it by a constant). No external frame is measured, so the centres, planes
+/// or poses follow such a motion: a gauge freedom, held at nominal.
+///
+/// For the same pose (with orientation) the mirror holds at the tool side:
+/// `T_a X = T_b X` for any constant X after the last joint variable, so the
+/// tool frame, fixed frames after the last joint and the last joint's theta
+/// and r are a gauge too.
+pub fn gauge_parameters(model: &crate::model::Model, constraint: Constraint) -> Vec<usize> {
+    use crate::model::{ParamKind, ParamRef};
+    let first_moving = model.joints.iter().position(|j| j.reading.is_some()).unwrap_or(0);
+    let last_moving = model.joints.iter().rposition(|j| j.reading.is_some()).unwrap_or(0);
+    let tool_side = matches!(constraint, Constraint::Same { orientation: true });
+    model
+        .free_params()
+        .enumerate()
+        .filter(|(_, p)| match p.at {
+            ParamRef::Base(_) => true,
+            ParamRef::Joint(j, k) => {
+                (j <= first_moving && k != ParamKind::Gear)
+                    || (tool_side
+                        && (j > last_moving || (j == last_moving && matches!(k, ParamKind::Theta | ParamKind::R))))
+            }
+            ParamRef::Tool(_) => tool_side,
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+/// Calibrates `robot` from grouped configurations.
+pub fn calibrate<R: Robot>(
+    robot: &R,
+    data: &Groups,
+    constraint: Constraint,
+    settings: &crate::calibrate::Settings,
+) -> Result<GroupCalibration, crate::calibrate::CalibrationError> {
+    use crate::calibrate::CalibrationError;
+    use crate::model::{ParamKind, ParamRef, Unit};
+    use crate::solve::{Loss, Triangular, levenberg_marquardt};
+    let model = robot.model();
+    let p = model.n_free();
+    let xi0 = model.xi();
+    let (extras, frames) = initial_extras(robot, data, constraint, &xi0);
+    let mut names = model.free_names();
+    for label in &data.labels {
+        names.extend(constraint.extra_names(label));
+    }
+    let start: Vec<f64> = xi0.iter().chain(&extras).copied().collect();
+    let mut notes = Vec::new();
+    // The gauge (the unmeasured world frame), then the length reference.
+    let gauge = gauge_parameters(model, constraint);
+    let mut candidates: Vec<usize> = (0..names.len()).filter(|c| !gauge.contains(c)).collect();
+    if !gauge.is_empty() {
+        notes.push(format!(
+            "no external frame is measured: {} only move the whole robot (or, for the same pose, the common tool), and the {} follow; they are held at their nominal values",
+            gauge.iter().map(|&k| names[k].as_str()).collect::<Vec<_>>().join(", "),
+            match constraint {
+                Constraint::Ball => "ball centres",
+                Constraint::Plane => "planes",
+                Constraint::Same { .. } => "common poses",
+            }
+        ));
+    }
+    if !has_length_reference(model, constraint) {
+        // The longest joint length; the earliest among equals.
+        let held = model
+            .free_params()
+            .enumerate()
+            .filter(|(_, q)| {
+                matches!(q.at, ParamRef::Joint(_, ParamKind::D | ParamKind::R)) && q.unit() == Unit::Length
+            })
+            .fold(None::<(usize, f64)>, |best, (k, q)| match best {
+                Some((_, v)) if q.nominal.abs() <= v => best,
+                _ => Some((k, q.nominal.abs())),
+            })
+            .map(|(k, _)| k);
+        match held {
+            Some(k) => {
+                candidates.retain(|&c| c != k);
+                notes.push(format!(
+                    "these measurements cannot see the robot's scale (the constraint holds when every length scales together): {} is held at its nominal value as the length reference; give one in the robot file (a known stylus length or link length in `fixed`)",
+                    names[k]
+                ));
+            }
+            None => {
+                return Err(CalibrationError(
+                    "no length parameter can serve as the length reference".into(),
+                ));
+            }
+        }
+    }
+    let orientation = matches!(constraint, Constraint::Same { orientation: true });
+    let mut sigmas = Sigmas {
+        pos: settings.sigma_pos.unwrap_or(1e-3),
+        rot: settings.sigma_rot.unwrap_or(1e-3),
+    };
+    let estimate_weights = settings.sigma_pos.is_none() || (orientation && settings.sigma_rot.is_none());
+    let rows = constraint.rows();
+    let problem_at = |active: Vec<usize>, full: Vec<f64>, sigmas: Sigmas| {
+        GroupProblem::new(robot, data, constraint, active, full, frames.clone(), sigmas)
+    };
+    let analyse = |sigmas: Sigmas| {
+        let pr = problem_at(candidates.clone(), start.clone(), sigmas);
+        let mut t = Triangular::new(candidates.len());
+        pr.linearize(&pr.x0(), 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
+        t.finish();
+        let cand_names: Vec<String> = candidates.iter().map(|&c| names[c].clone()).collect();
+        (
+            crate::identify::analyse(&t.r(), &cand_names, data.len(), settings.rank_tolerance),
+            pr.n_blocks(),
+        )
+    };
+    let (mut id, blocks) = analyse(sigmas);
+    if blocks * rows <= id.rank() {
+        return Err(CalibrationError(format!(
+            "too few configurations: {} rows give {} equations for {} identifiable unknowns; add configurations (at least {} more)",
+            data.len(),
+            blocks * rows,
+            id.rank(),
+            (id.rank() + 1 - blocks * rows).div_ceil(rows)
+        )));
+    }
+    let mut full = start.clone();
+    let mut iterations = 0;
+    let mut passes = 0;
+    let (sol, active) = loop {
+        passes += 1;
+        let active: Vec<usize> = id.kept.iter().map(|&k| candidates[k]).collect();
+        let pr = problem_at(active.clone(), full.clone(), sigmas);
+        let mut options = settings.solver;
+        if estimate_weights && passes == 1 {
+            options.cost_tolerance = options.cost_tolerance.max(1e-4);
+        }
+        let sol = levenberg_marquardt(&pr, &pr.x0(), Loss::Squared, &options);
+        iterations += sol.iterations;
+        full = pr.combined(&sol.x);
+        if !estimate_weights || passes >= 5 || !sol.stop.converged() {
+            break (sol, active);
+        }
+        // Robust noise levels of the position-like and orientation rows.
+        let mut res = vec![0.0; pr.n_residuals()];
+        let unit = problem_at(Vec::new(), full.clone(), Sigmas { pos: 1.0, rot: 1.0 });
+        unit.residuals(&[], &mut res);
+        let (mut pos, mut rot): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+        for blk in res.chunks(rows) {
+            pos.extend(blk.iter().take(3).map(|v| v.abs()));
+            rot.extend(blk.iter().skip(3).map(|v| v.abs()));
+        }
+        let med = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            if v.is_empty() { 0.0 } else { 1.4826 * v[v.len() / 2] }
+        };
+        let new = Sigmas {
+            pos: settings.sigma_pos.unwrap_or(med(&mut pos).max(1e-12)),
+            rot: if orientation {
+                settings.sigma_rot.unwrap_or(med(&mut rot).max(1e-12))
+            } else {
+                sigmas.rot
+            },
+        };
+        let change = (new.pos / sigmas.pos).ln().abs().max((new.rot / sigmas.rot).ln().abs());
+        sigmas = new;
+        if passes == 1 {
+            id = analyse(sigmas).0;
+        } else if change < 0.05 {
+            break (sol, active);
+        }
+    };
+    let m = blocks * rows;
+    let variance_factor = if m > active.len() {
+        2.0 * sol.cost / (m - active.len()) as f64
+    } else {
+        f64::NAN
+    };
+    let mut std = vec![None; names.len()];
+    if let Some(rinv) = sol.r.clone().try_inverse() {
+        let cov = &rinv * rinv.transpose() * variance_factor;
+        for (a, &k) in active.iter().enumerate() {
+            std[k] = Some(cov[(a, a)].max(0.0).sqrt());
+        }
+    }
+    let raw = |f: &[f64]| {
+        let pr = problem_at(Vec::new(), f.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
+        let mut res = vec![0.0; pr.n_residuals()];
+        pr.residuals(&[], &mut res);
+        rms(&res)
+    };
+    let residual_rms = (raw(&start), raw(&full));
+    // What the method cannot see.
+    let dropped_tool = id
+        .dropped
+        .iter()
+        .filter(|d| id.names[d.index].starts_with("tool."))
+        .count();
+    if dropped_tool > 0 {
+        notes.push(format!("{dropped_tool} tool parameters are invisible or only seen in combination; a stylus that sticks out of the wrist makes them visible"));
+    }
+    let implausible = crate::calibrate::implausible_parameters(model, &xi0, &full[..p]);
+    let warning = (!implausible.is_empty()).then(|| {
+        format!(
+            "parameters moved far from their nominal values ({}): check the data and the length reference",
+            implausible.join("; ")
+        )
+    });
+    // Identifiability indices refer to the candidate list; map to names.
+    let mut id_full = id.clone();
+    id_full.names = candidates.iter().map(|&c| names[c].clone()).collect();
+    let mut std_out = vec![None; names.len()];
+    for (k, s) in std.iter().enumerate() {
+        std_out[k] = *s;
+    }
+    Ok(GroupCalibration {
+        model: model.with_xi(&full[..p]),
+        constraint,
+        names,
+        start,
+        estimate: full,
+        p,
+        identifiability: id_full,
+        std: std_out,
+        sigmas,
+        sigmas_estimated: estimate_weights,
+        variance_factor,
+        stop: sol.stop,
+        iterations,
+        residual_rms,
+        notes,
+        warning,
+        plane_frames: frames,
+    })
+}
