@@ -461,7 +461,7 @@ impl Groups {
     /// The groups as CSV in the robot file's units.
     pub fn to_csv(&self, model: &Model, column: &str) -> String {
         let n = model.n_readings();
-        let mut s = format!("{column}");
+        let mut s = column.to_string();
         for k in 1..=n {
             s.push_str(&format!(",q{k}"));
         }

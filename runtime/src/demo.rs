@@ -198,3 +198,126 @@ pub fn worst_z(o: &Outcome) -> (f64, String) {
         .map(|(n, z)| (z.abs(), n))
         .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a })
 }
+
+/// A grouped experiment (ball, plane, self-calibration) and its result.
+#[derive(Clone, Debug)]
+pub struct GroupOutcome {
+    /// Robot and method.
+    pub robot: &'static str,
+    /// The method.
+    pub method: Method,
+    /// Configurations used.
+    pub rows: usize,
+    /// The calibration.
+    pub calibration: crate::methods::constrained::GroupCalibration,
+    /// Held-out position error (RMS, m) against the truth of the nominal
+    /// and the calibrated robot, on what the method can see: the gauge
+    /// parameters take the truth's values and the rigid placement is aligned.
+    pub holdout: (f64, f64),
+    /// Wall time of the calibration.
+    pub time: Duration,
+}
+
+/// The robot file of a grouped experiment: a bundled robot with a stylus
+/// 50 mm sideways and 100 mm out of the flange (what makes the wrist
+/// visible to contacts) and a known link length as the length reference.
+pub fn grouped_model(robot: &str) -> Result<Model, CalibrationError> {
+    let yaml = crate::bundled::yaml(robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{robot}`")))?;
+    let base = Model::from_yaml_str(yaml, robot).map_err(|e| CalibrationError(e.to_string()))?;
+    let reference = base
+        .free_params()
+        .filter(|p| matches!(p.at, ParamRef::Joint(_, ParamKind::D | ParamKind::R)))
+        .fold(None::<&crate::model::Param>, |best, p| match best {
+            Some(b) if p.nominal.abs() <= b.nominal.abs() => best,
+            _ => Some(p),
+        })
+        .map(|p| p.name.clone())
+        .ok_or_else(|| CalibrationError("no link length to serve as the length reference".into()))?;
+    let mut text: String = yaml
+        .lines()
+        .filter(|l| !l.starts_with("tool:"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    text.push_str(&format!(
+        "tool: {{ d: 0.05, r: {} }}\nfixed: [{reference}]\n",
+        0.1 + base.tool.r
+    ));
+    Model::from_yaml_str(&text, robot).map_err(|e| CalibrationError(e.to_string()))
+}
+
+/// Runs a grouped experiment: 4 balls x 15 configurations, 4 planes x 25,
+/// or 25 poses x 3 configurations; 0.01 mm play (and 0.002 degree for the
+/// same pose); ~1 mm / ~0.1 degree errors.
+pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<GroupOutcome, CalibrationError> {
+    use crate::methods::constrained::{self, Constraint};
+    let constraint = method
+        .constraint()
+        .ok_or_else(|| CalibrationError(format!("{method} is not a grouped method")))?;
+    let nominal = grouped_model(robot)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
+    let truth = Chain::new(truth_model.clone());
+    let xi_true = truth_model.xi();
+    let play = 0.01e-3;
+    let data = match constraint {
+        Constraint::Ball => simulate::ball_groups(&truth, &xi_true, 4, 15, play, &mut rng),
+        Constraint::Plane => simulate::plane_groups(&truth, &xi_true, 4, 25, play, &mut rng),
+        Constraint::Same { orientation } => simulate::same_pose_groups(
+            &truth,
+            &xi_true,
+            25,
+            3,
+            orientation,
+            Sigmas {
+                pos: play,
+                rot: 0.002f64.to_radians(),
+            },
+            &mut rng,
+        ),
+    }
+    .map_err(CalibrationError)?;
+    let robot_chain = Chain::new(nominal.clone());
+    let t0 = Instant::now();
+    let cal = constrained::calibrate(&robot_chain, &data, constraint, &Settings::default())?;
+    let time = t0.elapsed();
+    let gauge = constrained::gauge_parameters(&nominal, constraint);
+    let seen = |xi: &[f64]| {
+        let mut v = xi.to_vec();
+        for &k in &gauge {
+            v[k] = xi_true[k];
+        }
+        v
+    };
+    let test = simulate::configurations(&nominal, 200, &mut rng);
+    let aligned = |xi: &[f64]| {
+        let (pm, pt) = (robot_chain.prepare(xi), truth.prepare(&xi_true));
+        let a: Vec<_> = test.iter().map(|q| robot_chain.pose(&pm, q).pos).collect();
+        let b: Vec<_> = test.iter().map(|q| truth.pose(&pt, q).pos).collect();
+        let t = crate::methods::classical::register(&a, &b).unwrap_or_default();
+        (a.iter()
+            .zip(&b)
+            .map(|(p, q)| (t.transform_point(p) - q).norm_squared())
+            .sum::<f64>()
+            / a.len() as f64)
+            .sqrt()
+    };
+    let holdout = (aligned(&seen(&nominal.xi())), aligned(&seen(&cal.estimate[..cal.p])));
+    Ok(GroupOutcome {
+        robot,
+        method,
+        rows: data.len(),
+        calibration: cal,
+        holdout,
+        time,
+    })
+}
+
+/// The grouped experiments of `etalon demo`.
+pub fn grouped_scenarios() -> Vec<(&'static str, Method)> {
+    vec![
+        ("puma560", Method::Ball),
+        ("puma560", Method::Plane),
+        ("puma560", Method::SelfPose),
+        ("panda", Method::SelfPose),
+    ]
+}

@@ -74,13 +74,14 @@ struct FkArgs {
 struct SimulateArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position or pose.
+    /// position, pose, ball, plane, self or self-position.
     #[arg(long, default_value = "pose")]
     method: Method,
-    /// Number of poses.
+    /// Number of poses (configurations).
     #[arg(long, default_value_t = 50)]
     poses: usize,
-    /// Position noise (standard deviation per coordinate, robot file length unit); default 0.05 mm.
+    /// Position noise (standard deviation per coordinate, robot file length unit); default 0.05 mm,
+    /// for ball, plane and self the play of the contact, 0.01 mm.
     #[arg(long)]
     noise: Option<f64>,
     /// Orientation noise (standard deviation per component, degrees).
@@ -98,6 +99,9 @@ struct SimulateArgs {
     /// Distance of the instrument from the robot (length unit); default 2 m. 0 keeps the world frame.
     #[arg(long)]
     distance: Option<f64>,
+    /// Number of balls, planes or common poses (ball, plane, self); the poses are shared among them.
+    #[arg(long)]
+    groups: Option<usize>,
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -113,7 +117,7 @@ struct SimulateArgs {
 struct IdentifyArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position or pose.
+    /// position, pose, ball, plane, self or self-position.
     #[arg(long, default_value = "pose")]
     method: Method,
     /// Measurements; without them, random configurations within the joint limits.
@@ -134,7 +138,7 @@ struct IdentifyArgs {
 struct CalibrateArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position or pose.
+    /// position, pose, ball, plane, self or self-position.
     #[arg(long, default_value = "pose")]
     method: Method,
     /// Measurements (CSV: q1..qn, x,y,z[, qw,qx,qy,qz]).
@@ -355,10 +359,46 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     if distance > 0.0 {
         truth = simulate::in_instrument_frame(&truth, &instrument);
     }
-    let configs = simulate::configurations(&nominal, a.poses, &mut rng);
     let chain = Chain::new(truth.clone());
-    let obs = simulate::measure(&chain, &truth.xi(), &configs, a.method == Method::Pose, noise, &mut rng);
-    write(&a.out, &obs.to_csv(&nominal))?;
+    if let Some(constraint) = a.method.constraint() {
+        // Contacts and dockings: the noise is the seat's play or the
+        // docking's repeatability (default 0.01 mm, and 0.002 degree).
+        let play = a.noise.map_or(0.01e-3, |v| v * l);
+        let rot = if a.noise_rot == 0.01 {
+            0.002f64.to_radians()
+        } else {
+            a.noise_rot.to_radians()
+        };
+        let groups = a.groups.unwrap_or(match constraint {
+            etalon::methods::constrained::Constraint::Same { .. } => (a.poses / 3).max(1),
+            _ => 4,
+        });
+        let per = (a.poses / groups).max(2);
+        let xi = truth.xi();
+        let data = match constraint {
+            etalon::methods::constrained::Constraint::Ball => {
+                simulate::ball_groups(&chain, &xi, groups, per, play, &mut rng)
+            }
+            etalon::methods::constrained::Constraint::Plane => {
+                simulate::plane_groups(&chain, &xi, groups, per, play, &mut rng)
+            }
+            etalon::methods::constrained::Constraint::Same { orientation } => simulate::same_pose_groups(
+                &chain,
+                &xi,
+                groups,
+                per,
+                orientation,
+                Sigmas { pos: play, rot },
+                &mut rng,
+            ),
+        }
+        .map_err(Failure::Input)?;
+        write(&a.out, &data.to_csv(&nominal, a.method.group_column()))?;
+    } else {
+        let configs = simulate::configurations(&nominal, a.poses, &mut rng);
+        let obs = simulate::measure(&chain, &truth.xi(), &configs, a.method == Method::Pose, noise, &mut rng);
+        write(&a.out, &obs.to_csv(&nominal))?;
+    }
     if let Some(t) = &a.truth {
         let header = vec![
             format!(
@@ -389,6 +429,65 @@ fn identify(a: IdentifyArgs) -> Result<()> {
     let robot = load_robot(&a.robot)?;
     let model = robot.model();
     let orientation = a.method == Method::Pose;
+    if let Some(constraint) = a.method.constraint() {
+        let (data, source) = match &a.data {
+            Some(path) => (
+                etalon::data::Groups::read(path, model, a.method.group_column())?,
+                path.display().to_string(),
+            ),
+            None => {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+                let xi = model.xi();
+                let groups = (a.poses / 10).max(2);
+                let data = match constraint {
+                    etalon::methods::constrained::Constraint::Ball => {
+                        simulate::ball_groups(&robot, &xi, groups, 10, 0.0, &mut rng)
+                    }
+                    etalon::methods::constrained::Constraint::Plane => {
+                        simulate::plane_groups(&robot, &xi, groups, 10, 0.0, &mut rng)
+                    }
+                    etalon::methods::constrained::Constraint::Same { orientation } => simulate::same_pose_groups(
+                        &robot,
+                        &xi,
+                        a.poses / 3,
+                        3,
+                        orientation,
+                        Sigmas { pos: 0.0, rot: 0.0 },
+                        &mut rng,
+                    ),
+                }
+                .map_err(Failure::Input)?;
+                (
+                    data,
+                    format!("{} simulated configurations of the nominal robot", a.poses),
+                )
+            }
+        };
+        let (id, notes) = etalon::methods::constrained::identifiability(&robot, &data, constraint, a.rank_tolerance);
+        if a.json {
+            let mut v = report::identifiability_json(&id);
+            v["robot"] = json!(model.name);
+            v["method"] = json!(a.method.name());
+            v["source"] = json!(source);
+            v["notes"] = json!(notes);
+            println!("{}", serde_json::to_string_pretty(&v)?);
+        } else {
+            print!(
+                "{}",
+                report::identifiability_text(
+                    &id,
+                    &format!(
+                        "etalon identify: robot {}, method {}, from {source}",
+                        model.name, a.method
+                    )
+                )
+            );
+            for n in notes {
+                println!("note: {n}");
+            }
+        }
+        return Ok(());
+    }
     let (id, source) = match &a.data {
         Some(path) => {
             let obs = Observations::read(path, model, orientation)?;
@@ -449,6 +548,9 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
     let model = robot.model().clone();
     let orientation = a.method == Method::Pose;
     progress(&format!("reading {}", a.data.display()));
+    if let Some(constraint) = a.method.constraint() {
+        return calibrate_groups(&a, &robot, constraint);
+    }
     let obs = Observations::read(&a.data, &model, orientation)?;
     if !(0.0..0.9).contains(&a.holdout) {
         return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
@@ -587,9 +689,66 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
     }
 }
 
+fn calibrate_groups(
+    a: &CalibrateArgs,
+    robot: &Chain,
+    constraint: etalon::methods::constrained::Constraint,
+) -> Result<()> {
+    let model = robot.model().clone();
+    let data = etalon::data::Groups::read(&a.data, &model, a.method.group_column())?;
+    let l = model.units.to_si(Unit::Length);
+    let settings = Settings {
+        method: a.method,
+        sigma_pos: a.sigma_pos.map(|v| v * l),
+        sigma_rot: a.sigma_rot.map(f64::to_radians),
+        rank_tolerance: a.rank_tolerance,
+        ..Settings::default()
+    };
+    progress(&format!("calibrating {} on {} configurations", model.name, data.len()));
+    let cal = etalon::methods::constrained::calibrate(robot, &data, constraint, &settings)?;
+    let json = report::group_calibration_json(&cal, &model);
+    if let Some(out) = &a.out {
+        let mut header = vec![format!(
+            "Calibrated by etalon from {} ({} method, {} configurations).",
+            a.data.display(),
+            a.method,
+            data.len()
+        )];
+        header.extend(cal.notes.iter().cloned());
+        if !cal.converged() {
+            header.push(format!(
+                "WARNING: {}",
+                cal.warning.clone().unwrap_or_else(|| cal.stop.describe().into())
+            ));
+        }
+        write(out, &cal.model.to_yaml(&header))?;
+    }
+    if let Some(r) = &a.report {
+        write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        print!("{}", report::group_calibration_text(&cal, &model, data.len()));
+        if let Some(out) = &a.out {
+            println!("wrote {}", out.display());
+        }
+    }
+    if cal.converged() {
+        Ok(())
+    } else {
+        Err(Failure::NotConverged)
+    }
+}
+
 fn demo(a: DemoArgs) -> Result<()> {
-    println!("etalon demo: bundled robots with ~1 mm and ~0.1 deg errors, a tracker 2 m away and rotated,");
-    println!("noise 0.05 mm (and 0.01 deg), 50 poses fitted, 200 held-out poses compared with the truth.\n");
+    println!(
+        "etalon demo: bundled robots with ~1 mm and ~0.1 deg errors; classical methods measured by a tracker 2 m away"
+    );
+    println!(
+        "and rotated (noise 0.05 mm, 0.01 deg, 50 poses); ball, plane and self-calibration from contacts and dockings;"
+    );
+    println!("200 held-out poses compared with the truth.\n");
     let mut rows = Vec::new();
     for (i, s) in etalon::demo::scenarios().iter().enumerate() {
         progress(&format!("{} / {}", s.robot, s.method));
@@ -653,6 +812,26 @@ fn demo(a: DemoArgs) -> Result<()> {
             }
             println!("  ... ({} identified parameters in all)\n", cal.identifiability.rank());
         }
+    }
+    for (i, (robot, method)) in etalon::demo::grouped_scenarios().into_iter().enumerate() {
+        progress(&format!("{robot} / {method}"));
+        let o = etalon::demo::run_grouped(robot, method, a.seed + 100 + i as u64)?;
+        let cal = &o.calibration;
+        rows.push(format!(
+            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:>6} {:<13} {:>8.1} ms{}",
+            robot,
+            method.name(),
+            o.rows,
+            cal.identifiability.rank(),
+            cal.names.len(),
+            o.holdout.0 * 1e3,
+            o.holdout.1 * 1e3,
+            "-",
+            "",
+            "",
+            o.time.as_secs_f64() * 1e3,
+            if cal.converged() { "" } else { "  NOT CONVERGED" }
+        ));
     }
     println!("Held-out position error against the truth (mm):");
     println!(

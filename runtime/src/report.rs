@@ -343,3 +343,117 @@ pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &Err
     }
     s
 }
+
+/// JSON of a constrained or self-calibration.
+pub fn group_calibration_json(cal: &crate::methods::constrained::GroupCalibration, nominal: &Model) -> Value {
+    let params: Vec<Value> = cal
+        .names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let unit = if k < cal.p {
+                nominal.free_params().nth(k).expect("free").unit()
+            } else {
+                Unit::Length
+            };
+            let conv = |v: f64| {
+                if k < cal.p
+                    || name.ends_with(".x")
+                    || name.ends_with(".y")
+                    || name.ends_with(".z")
+                    || name.ends_with(".d")
+                {
+                    in_file_units(nominal, unit, v)
+                } else {
+                    v
+                }
+            };
+            json!({
+                "name": name,
+                "start": conv(cal.start[k]),
+                "estimate": conv(cal.estimate[k]),
+                "std": cal.std[k].map(conv),
+                "status": if cal.std[k].is_some() { "identified" } else { "held" },
+            })
+        })
+        .collect();
+    json!({
+        "robot": nominal.name,
+        "constraint": format!("{:?}", cal.constraint),
+        "converged": cal.converged(),
+        "warning": cal.warning,
+        "stop_reason": cal.stop.describe(),
+        "iterations": cal.iterations,
+        "weights": { "sigma": cal.sigmas.pos * length_scale(nominal), "sigma_orientation_deg": cal.sigmas.rot.to_degrees(), "estimated_from_data": cal.sigmas_estimated },
+        "variance_factor": finite_or_null(cal.variance_factor),
+        "residual_rms": { "start": cal.residual_rms.0, "calibrated": cal.residual_rms.1, "unit": "SI" },
+        "notes": cal.notes,
+        "identifiability": identifiability_json(&cal.identifiability),
+        "parameters": params,
+    })
+}
+
+/// The readable summary of a constrained or self-calibration.
+pub fn group_calibration_text(
+    cal: &crate::methods::constrained::GroupCalibration,
+    nominal: &Model,
+    rows: usize,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "etalon calibrate: robot {}, constraint {:?}, {} configurations",
+        nominal.name, cal.constraint, rows
+    );
+    let _ = writeln!(
+        s,
+        "  solver: {} after {} iterations; {}",
+        if cal.converged() { "converged" } else { "NOT CONVERGED" },
+        cal.iterations,
+        cal.stop.describe()
+    );
+    let _ = writeln!(
+        s,
+        "  weights: sigma {:.4e} m{}, {}; residual RMS {:.4e} -> {:.4e} (SI)",
+        cal.sigmas.pos,
+        if matches!(
+            cal.constraint,
+            crate::methods::constrained::Constraint::Same { orientation: true }
+        ) {
+            format!(", {:.4e} rad", cal.sigmas.rot)
+        } else {
+            String::new()
+        },
+        if cal.sigmas_estimated {
+            "estimated from the data"
+        } else {
+            "as given"
+        },
+        cal.residual_rms.0,
+        cal.residual_rms.1
+    );
+    s.push('\n');
+    s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
+    for n in &cal.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+    let _ = writeln!(
+        s,
+        "\nParameters (file units; group unknowns in SI)   start       estimate       std"
+    );
+    for (k, name) in cal.names.iter().enumerate() {
+        let (v, e, sd) = if k < cal.p {
+            let unit = nominal.free_params().nth(k).expect("free").unit();
+            let f = |x: f64| in_file_units(nominal, unit, x);
+            (f(cal.start[k]), f(cal.estimate[k]), cal.std[k].map(f))
+        } else {
+            (cal.start[k], cal.estimate[k], cal.std[k])
+        };
+        let sd = sd.map_or("held".to_string(), |x| format!("{x:.3e}"));
+        let _ = writeln!(s, "  {name:<18} {v:>14.6} {e:>14.6} {sd}");
+    }
+    if let Some(w) = &cal.warning {
+        let _ = writeln!(s, "WARNING: {w}");
+    }
+    s
+}

@@ -133,17 +133,24 @@ pub fn measure<R: Robot>(
 /// Readings reaching `goal` on `robot` from a random start within the
 /// limits, at least `spread` (rad or m, Euclidean) away from each of
 /// `others`; `None` after `tries` failed attempts.
+/// How hard to look for another configuration.
+struct Search {
+    target: crate::ik::Target,
+    /// Least distance from the configurations already found.
+    spread: f64,
+    tries: usize,
+}
+
 fn reach<R: Robot>(
     robot: &R,
     prep: &R::Prepared,
     goal: &Pose,
-    target: crate::ik::Target,
     others: &[Vec<f64>],
-    spread: f64,
-    tries: usize,
+    search: &Search,
     rng: &mut impl Rng,
 ) -> Option<Vec<f64>> {
     let opts = crate::ik::Options::default();
+    let Search { target, spread, tries } = *search;
     for _ in 0..tries {
         let q0 = configurations(robot.model(), 1, rng).remove(0);
         if let Ok(q) = crate::ik::solve(robot, prep, goal, &q0, target, &opts) {
@@ -180,8 +187,19 @@ pub fn ball_groups<R: Robot>(
         let mut members: Vec<Vec<f64>> = Vec::new();
         for _ in 0..per_group {
             let goal = Pose::from_parts(nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
-            let q = reach(robot, &prep, &goal, crate::ik::Target::Position, &members, 0.3, 60, rng)
-                .ok_or_else(|| format!("could not find {per_group} distinct configurations for ball {}", b + 1))?;
+            let q = reach(
+                robot,
+                &prep,
+                &goal,
+                &members,
+                &Search {
+                    target: crate::ik::Target::Position,
+                    spread: 0.3,
+                    tries: 60,
+                },
+                rng,
+            )
+            .ok_or_else(|| format!("could not find {per_group} distinct configurations for ball {}", b + 1))?;
             members.push(q);
         }
         g.labels.push((b + 1).to_string());
@@ -225,16 +243,12 @@ pub fn plane_groups<R: Robot>(
             let (s, t) = (rng.random_range(-0.15..0.15), rng.random_range(-0.15..0.15));
             let point = centre + s * u + t * v + n * gauss(rng, play);
             let goal = Pose::from_parts(nalgebra::Matrix3::identity(), point);
-            if let Some(q) = reach(
-                robot,
-                &prep,
-                &goal,
-                crate::ik::Target::Position,
-                &members,
-                0.05,
-                10,
-                rng,
-            ) {
+            let search = Search {
+                target: crate::ik::Target::Position,
+                spread: 0.05,
+                tries: 10,
+            };
+            if let Some(q) = reach(robot, &prep, &goal, &members, &search, rng) {
                 members.push(q);
             }
         }
@@ -283,7 +297,18 @@ pub fn same_pose_groups<R: Robot>(
         while members.len() < per_group {
             let dw = Vector3::new(gauss(rng, noise.rot), gauss(rng, noise.rot), gauss(rng, noise.rot));
             let goal = Pose::from_parts(exp_so3(&dw) * pose.rot, noisy_point(&pose.pos, noise.pos, rng));
-            match reach(robot, &prep, &goal, target, &members, 0.5, 40, rng) {
+            match reach(
+                robot,
+                &prep,
+                &goal,
+                &members,
+                &Search {
+                    target,
+                    spread: 0.5,
+                    tries: 40,
+                },
+                rng,
+            ) {
                 Some(q) => members.push(q),
                 None => break,
             }

@@ -347,7 +347,112 @@ fn demo_runs_with_no_argument() {
     let o = etalon(&["demo"], &std::env::temp_dir());
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
-    for needle in ["puma560", "panda", "stanford", "after RMS", "Recovered parameters"] {
+    for needle in [
+        "puma560",
+        "panda",
+        "stanford",
+        "after RMS",
+        "Recovered parameters",
+        "ball",
+        "plane",
+        "self",
+    ] {
         assert!(t.contains(needle), "{needle} missing:\n{t}");
     }
+}
+
+#[test]
+fn ball_plane_and_self_calibration_from_the_command_line() {
+    let d = tmp("grouped");
+    let robot = "name: puma_stylus\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }\n  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }\n  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }\ntool: { d: 0.05, r: 0.1 }\nfixed: [j3.d]\n";
+    std::fs::write(d.join("robot.yaml"), robot).unwrap();
+    for (method, column) in [("ball", "ball"), ("plane", "plane"), ("self", "pair")] {
+        let o = etalon(
+            &[
+                "simulate",
+                "--robot",
+                "robot.yaml",
+                "--method",
+                method,
+                "--poses",
+                "60",
+                "--out",
+                "g.csv",
+                "--truth",
+                "t.yaml",
+            ],
+            &d,
+        );
+        assert!(o.status.success(), "{method}: {}", text(&o));
+        assert!(
+            std::fs::read_to_string(d.join("g.csv"))
+                .unwrap()
+                .starts_with(&format!("{column},q1"))
+        );
+        let o = etalon(
+            &[
+                "calibrate",
+                "--robot",
+                "robot.yaml",
+                "--method",
+                method,
+                "--data",
+                "g.csv",
+                "--out",
+                "cal.yaml",
+                "--report",
+                "r.json",
+            ],
+            &d,
+        );
+        assert!(o.status.success(), "{method}: {}", text(&o));
+        assert!(
+            text(&o).contains("no external frame is measured"),
+            "{method}: {}",
+            text(&o)
+        );
+        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+        assert_eq!(r["converged"], true);
+        etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
+        let o = etalon(&["identify", "--robot", "robot.yaml", "--method", method], &d);
+        assert!(
+            o.status.success() && text(&o).contains("identifiable"),
+            "{method}: {}",
+            text(&o)
+        );
+    }
+    // A ball with a single configuration.
+    std::fs::write(
+        d.join("one.csv"),
+        "ball,q1,q2,q3,q4,q5,q6\na,0,0,0,0,0,0\na,10,0,0,0,0,0\nb,0,10,0,0,0,0\n",
+    )
+    .unwrap();
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "ball",
+            "--data",
+            "one.csv",
+        ],
+        &d,
+        2,
+        "one.csv:4: column `ball`: ball `b` has a single row",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "ball",
+            "--data",
+            "one.csv",
+        ],
+        &d,
+        2,
+        "one.csv:4",
+    );
 }

@@ -1,43 +1,22 @@
 //! Constrained (ball, plane) and self-calibration: analytic Jacobians of the
 //! residuals against central differences, and calibration on simulated data
-//! with fixed seeds.
+//! with fixed seeds (`etalon::demo::run_grouped`: ~1 mm / ~0.1 degree
+//! errors, 0.01 mm play, a stylus off the wrist and a known link length).
 
 use etalon::calibrate::Settings;
 use etalon::data::Groups;
-use etalon::methods::classical::{Sigmas, register};
+use etalon::demo;
+use etalon::methods::Method;
+use etalon::methods::classical::Sigmas;
 use etalon::methods::constrained::{self, Constraint, GroupProblem};
 use etalon::simulate::{self, ErrorLevels};
 use etalon::solve::Problem;
-use etalon::{Chain, Model, Robot};
+use etalon::{Chain, Model};
 use rand::SeedableRng;
-
-/// A bundled robot with a stylus 50 mm sideways and 100 mm out of the
-/// flange (what makes the wrist visible to contacts), its length out of the
-/// flange known (fixed).
-fn with_stylus(name: &str) -> Model {
-    with_stylus_fixing(name, "tool.r")
-}
-
-/// The same, fixing `reference` (a known length) instead of the stylus.
-fn with_stylus_fixing(name: &str, reference: &str) -> Model {
-    let mut yaml = etalon::bundled::yaml(name).unwrap().to_string();
-    let tool_line = yaml.lines().find(|l| l.starts_with("tool:")).map(str::to_string);
-    let (d, r) = match name {
-        "panda" => (0.05, 0.107 + 0.1),
-        _ => (0.05, 0.1),
-    };
-    let new = format!("tool: {{ d: {d}, r: {r} }}");
-    yaml = match tool_line {
-        Some(l) => yaml.replace(&l, &new),
-        None => format!("{yaml}{new}\n"),
-    };
-    yaml.push_str(&format!("fixed: [{reference}]\n"));
-    Model::from_yaml_str(&yaml, name).unwrap()
-}
 
 fn groups(truth: &Chain, constraint: Constraint, seed: u64) -> Groups {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let xi = truth.model().xi();
+    let xi = etalon::Robot::model(truth).xi();
     match constraint {
         Constraint::Ball => simulate::ball_groups(truth, &xi, 4, 15, 0.01e-3, &mut rng),
         Constraint::Plane => simulate::plane_groups(truth, &xi, 4, 25, 0.01e-3, &mut rng),
@@ -59,7 +38,7 @@ fn groups(truth: &Chain, constraint: Constraint, seed: u64) -> Groups {
 
 #[test]
 fn residual_jacobians_match_central_differences() {
-    let nominal = with_stylus("puma560");
+    let nominal = demo::grouped_model("puma560").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
     let robot = Chain::new(nominal.clone());
@@ -107,7 +86,8 @@ fn residual_jacobians_match_central_differences() {
             for row in 0..m {
                 let fd = (rp[row] - rm[row]) / (2.0 * h);
                 // Residuals are whitened by 1 mm: entries are O(1e3); the
-                // central difference errs by ~1e-6 relative here.
+                // central difference errs by ~1e-6 relative here, a wrong
+                // axis or sign by O(1).
                 worst = worst.max((fd - jac[row * n + c]).abs() / (1.0 + fd.abs()));
             }
         }
@@ -118,77 +98,24 @@ fn residual_jacobians_match_central_differences() {
     }
 }
 
-/// Held-out position error of `xi` against the truth, after the rigid
-/// alignment these methods cannot see (the base frame).
-fn aligned_holdout(robot: &Chain, xi: &[f64], truth: &Chain, seed: u64) -> f64 {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let configs = simulate::configurations(robot.model(), 200, &mut rng);
-    let (pm, pt) = (robot.prepare(xi), truth.prepare(&truth.model().xi()));
-    let a: Vec<_> = configs.iter().map(|q| robot.pose(&pm, q).pos).collect();
-    let b: Vec<_> = configs.iter().map(|q| truth.pose(&pt, q).pos).collect();
-    let t = register(&a, &b).expect("spread");
-    (a.iter()
-        .zip(&b)
-        .map(|(p, q)| (t.transform_point(p) - q).norm_squared())
-        .sum::<f64>()
-        / a.len() as f64)
-        .sqrt()
-}
-
-fn check(robot_name: &str, constraint: Constraint, seed: u64, bound: f64) {
-    // The length reference: a known link length (the stylus is a weak one).
-    let nominal = with_stylus_fixing(robot_name, if robot_name == "panda" { "j5.r" } else { "j3.d" });
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
-    let data = groups(&truth, constraint, seed + 100);
-    let robot = Chain::new(nominal.clone());
-    let cal = constrained::calibrate(&robot, &data, constraint, &Settings::default()).expect("calibrates");
-    // Compared on what the method can see: the gauge parameters (base frame,
-    // and for the same pose the tool) take the truth's values, the rest of
-    // the rigid placement is aligned.
-    let gauge = constrained::gauge_parameters(&nominal, constraint);
-    let mut seen = cal.estimate[..cal.p].to_vec();
-    let mut nominal_seen = nominal.xi();
-    for &k in &gauge {
-        seen[k] = truth.model().xi()[k];
-        nominal_seen[k] = truth.model().xi()[k];
-    }
-    let before = aligned_holdout(&robot, &nominal_seen, &truth, 9);
-    let after = aligned_holdout(&robot, &seen, &truth, 9);
+fn check(robot: &'static str, method: Method, seed: u64) {
+    let o = demo::run_grouped(robot, method, seed).expect("runs");
+    let cal = &o.calibration;
     println!(
-        "{robot_name} {constraint:?}: {} rows, {} of {} identifiable, held-out {:.4} mm -> {:.4} mm, residual {:.2e} -> {:.2e}",
-        data.len(),
+        "{robot} {method}: {} configurations, {} of {} identifiable, held-out {:.4} mm -> {:.4} mm",
+        o.rows,
         cal.identifiability.rank(),
         cal.names.len(),
-        before * 1e3,
-        after * 1e3,
-        cal.residual_rms.0,
-        cal.residual_rms.1
-    );
-    for n in &cal.notes {
-        println!("  note: {n}");
-    }
-    println!(
-        "  condition {:.3e}, smallest kept singular values {:?}",
-        cal.identifiability.condition(),
-        &cal.identifiability.kept_singular_values[cal.identifiability.kept_singular_values.len().saturating_sub(4)..]
-    );
-    println!(
-        "  {}",
-        cal.identifiability
-            .dropped
-            .iter()
-            .map(|d| cal.identifiability.names[d.index].clone())
-            .collect::<Vec<_>>()
-            .join(" ")
+        o.holdout.0 * 1e3,
+        o.holdout.1 * 1e3
     );
     assert!(cal.converged(), "{:?} {:?}", cal.stop, cal.warning);
-    assert!(before > 1e-3, "the nominal robot should be millimetres off");
-    assert!(
-        after < bound,
-        "{robot_name} {constraint:?}: held-out {after} m above {bound}"
-    );
-    // The base frame is invisible to all of these methods.
+    assert!(o.holdout.0 > 1e-3, "the nominal robot should be millimetres off");
+    // The play is 0.01 mm; with 60 to 150 equations for 25 to 45 unknowns
+    // the estimate's noise maps to about 0.01 to 0.04 mm of held-out error
+    // (measured), so 0.1 mm is met with margin, while a wrong Jacobian, a
+    // free gauge or an unhandled scale gives millimetres or more.
+    assert!(o.holdout.1 < 0.1e-3, "{robot} {method}: held-out {} m", o.holdout.1);
     assert!(
         cal.notes.iter().any(|n| n.contains("no external frame is measured")),
         "{:?}",
@@ -196,30 +123,29 @@ fn check(robot_name: &str, constraint: Constraint, seed: u64, bound: f64) {
     );
 }
 
-// Bounds: the seat play / docking repeatability is 0.01 mm; with 45 to 100
-// equations for ~30 unknowns the estimate's noise maps to a few hundredths
-// of a millimetre of held-out error, so 0.1 mm is a bound a correct
-// implementation meets with margin and a wrong Jacobian or an unhandled
-// scale (millimetres of error) does not.
 #[test]
 fn ball_puma560() {
-    check("puma560", Constraint::Ball, 1, 0.1e-3);
+    check("puma560", Method::Ball, 1);
 }
 #[test]
 fn ball_panda() {
-    check("panda", Constraint::Ball, 2, 0.1e-3);
+    check("panda", Method::Ball, 2);
 }
 #[test]
 fn plane_puma560() {
-    check("puma560", Constraint::Plane, 3, 0.1e-3);
+    check("puma560", Method::Plane, 3);
+}
+#[test]
+fn plane_panda() {
+    check("panda", Method::Plane, 6);
 }
 #[test]
 fn self_calibration_puma560() {
-    check("puma560", Constraint::Same { orientation: true }, 4, 0.1e-3);
+    check("puma560", Method::SelfPose, 4);
 }
 #[test]
 fn self_calibration_panda() {
-    check("panda", Constraint::Same { orientation: true }, 5, 0.1e-3);
+    check("panda", Method::SelfPose, 5);
 }
 
 #[test]
@@ -236,4 +162,17 @@ fn without_a_length_reference_one_is_chosen_and_said() {
         "{:?}",
         cal.notes
     );
+}
+
+#[test]
+fn a_group_of_one_row_is_an_error_naming_its_line() {
+    let model = Model::from_yaml_str(etalon::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
+    let t = etalon::data::Table::parse(
+        "ball,q1,q2,q3,q4,q5,q6\na,0,0,0,0,0,0\na,1,0,0,0,0,0\nb,0,1,0,0,0,0\n",
+        "b.csv",
+    )
+    .unwrap();
+    let e = Groups::from_table(&t, &model, "ball").unwrap_err();
+    assert_eq!(e.line, Some(4));
+    assert!(e.to_string().contains("ball `b` has a single row"), "{e}");
 }

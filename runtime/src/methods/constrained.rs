@@ -69,6 +69,12 @@ impl Constraint {
     }
 }
 
+/// Twist columns of a configuration and of its group's reference.
+struct Scratch {
+    cols: Vec<[f64; 6]>,
+    cref: Vec<[f64; 6]>,
+}
+
 /// The grouped least-squares problem over `[xi | extras]`; `active` indexes
 /// that combined vector.
 pub struct GroupProblem<'a, R: Robot> {
@@ -160,8 +166,7 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
         f: &[f64],
         prep: &R::Prepared,
         k: usize,
-        cols: &mut [[f64; 6]],
-        cref: &mut [[f64; 6]],
+        scratch: &mut Scratch,
         r: &mut [f64],
         j: Option<&mut [f64]>,
     ) {
@@ -170,6 +175,7 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
         let p = self.p();
         let width = f.len();
         let want = j.is_some();
+        let Scratch { cols, cref } = scratch;
         let pose = if want {
             self.robot.pose_param_jacobian(prep, &self.data.q[i], cols)
         } else {
@@ -257,7 +263,17 @@ impl<R: Robot> Problem for GroupProblem<'_, R> {
         let prep = self.robot.prepare(&f[..self.p()]);
         let b = self.block_rows();
         for k in 0..self.blocks.len() {
-            self.block(&f, &prep, k, &mut [], &mut [], &mut r[k * b..(k + 1) * b], None);
+            self.block(
+                &f,
+                &prep,
+                k,
+                &mut Scratch {
+                    cols: Vec::new(),
+                    cref: Vec::new(),
+                },
+                &mut r[k * b..(k + 1) * b],
+                None,
+            );
         }
     }
     fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
@@ -266,13 +282,15 @@ impl<R: Robot> Problem for GroupProblem<'_, R> {
         let prep = self.robot.prepare(&f[..p]);
         let b = self.block_rows();
         let width = f.len();
-        let mut cols = vec![[0.0; 6]; p];
-        let mut cref = vec![[0.0; 6]; p];
+        let mut scratch = Scratch {
+            cols: vec![[0.0; 6]; p],
+            cref: vec![[0.0; 6]; p],
+        };
         let mut r = vec![0.0; b];
         let mut jfull = vec![0.0; b * width];
         let mut j = vec![0.0; b * self.active.len()];
         for k in blocks {
-            self.block(&f, &prep, k, &mut cols, &mut cref, &mut r, Some(&mut jfull));
+            self.block(&f, &prep, k, &mut scratch, &mut r, Some(&mut jfull));
             for row in 0..b {
                 for (c, &a) in self.active.iter().enumerate() {
                     j[row * self.active.len() + c] = jfull[row * width + a];
@@ -417,6 +435,42 @@ pub fn gauge_parameters(model: &crate::model::Model, constraint: Constraint) -> 
         })
         .map(|(i, _)| i)
         .collect()
+}
+
+/// The identifiability report of grouped data at the nominal parameters
+/// (gauge and length reference excluded), with the notes on what the
+/// method cannot see.
+pub fn identifiability<R: Robot>(
+    robot: &R,
+    data: &Groups,
+    constraint: Constraint,
+    rank_tolerance: f64,
+) -> (crate::identify::Identifiability, Vec<String>) {
+    let settings = crate::calibrate::Settings {
+        rank_tolerance,
+        solver: crate::solve::Options {
+            max_iterations: 0,
+            ..Default::default()
+        },
+        sigma_pos: Some(1e-3),
+        sigma_rot: Some(1e-3),
+        ..Default::default()
+    };
+    match calibrate(robot, data, constraint, &settings) {
+        Ok(c) => (c.identifiability, c.notes),
+        Err(e) => (
+            crate::identify::Identifiability {
+                names: Vec::new(),
+                kept: Vec::new(),
+                dropped: Vec::new(),
+                singular_values: Vec::new(),
+                kept_singular_values: Vec::new(),
+                tolerance: rank_tolerance,
+                observations: data.len(),
+            },
+            vec![e.0],
+        ),
+    }
 }
 
 fn rms(v: &[f64]) -> f64 {

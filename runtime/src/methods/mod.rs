@@ -14,6 +14,14 @@ pub enum Method {
     Position,
     /// Measured end-effector position and orientation (6 rows per pose).
     Pose,
+    /// End effector held in ball joints (`ball` column).
+    Ball,
+    /// Tool tip touching planes (`plane` column).
+    Plane,
+    /// Groups of configurations reaching one pose (`pair` column).
+    SelfPose,
+    /// Groups of configurations reaching one position (`pair` column).
+    SelfPosition,
 }
 
 impl Method {
@@ -22,6 +30,7 @@ impl Method {
         match self {
             Method::Position => 3,
             Method::Pose => 6,
+            other => other.constraint().map_or(3, |c| c.rows()),
         }
     }
 
@@ -30,6 +39,31 @@ impl Method {
         match self {
             Method::Position => "position",
             Method::Pose => "pose",
+            Method::Ball => "ball",
+            Method::Plane => "plane",
+            Method::SelfPose => "self",
+            Method::SelfPosition => "self-position",
+        }
+    }
+
+    /// The constraint of a method without external measurement.
+    pub fn constraint(self) -> Option<constrained::Constraint> {
+        use constrained::Constraint;
+        match self {
+            Method::Ball => Some(Constraint::Ball),
+            Method::Plane => Some(Constraint::Plane),
+            Method::SelfPose => Some(Constraint::Same { orientation: true }),
+            Method::SelfPosition => Some(Constraint::Same { orientation: false }),
+            Method::Position | Method::Pose => None,
+        }
+    }
+
+    /// The CSV column naming each configuration's group.
+    pub fn group_column(self) -> &'static str {
+        match self {
+            Method::Ball => "ball",
+            Method::Plane => "plane",
+            _ => "pair",
         }
     }
 }
@@ -46,10 +80,12 @@ impl FromStr for Method {
         match s {
             "position" => Ok(Method::Position),
             "pose" => Ok(Method::Pose),
-            "vision" | "ball" | "plane" | "self" => Err(format!(
-                "method `{s}` is not available yet in this version; use position or pose"
-            )),
-            _ => Err(format!("unknown method `{s}`; use position or pose")),
+            "ball" => Ok(Method::Ball),
+            "plane" => Ok(Method::Plane),
+            "self" => Ok(Method::SelfPose),
+            "self-position" => Ok(Method::SelfPosition),
+            "vision" => Err("method `vision` is not available yet in this version; use position, pose, ball, plane, self or self-position".into()),
+            _ => Err(format!("unknown method `{s}`; use position, pose, ball, plane, self or self-position")),
         }
     }
 }
