@@ -321,3 +321,143 @@ pub fn grouped_scenarios() -> Vec<(&'static str, Method)> {
         ("panda", Method::SelfPose),
     ]
 }
+
+/// True intrinsics of the simulated camera (1280 x 1024 pixels).
+pub const VISION_TRUE_K: [f64; 8] = [1000.0, 1000.0, 640.0, 512.0, -0.1, 0.02, 0.0005, -0.0005];
+/// The rough guess the calibration starts from (4 % off, no distortion).
+pub const VISION_GUESS_K: [f64; 8] = [1040.0, 965.0, 655.0, 500.0, 0.0, 0.0, 0.0, 0.0];
+
+/// A vision experiment and its result.
+#[derive(Clone, Debug)]
+pub struct VisionOutcome {
+    /// The calibration.
+    pub calibration: crate::methods::vision::VisionCalibration,
+    /// Poses and observed pixels.
+    pub poses: usize,
+    /// Observed pixels.
+    pub pixels: usize,
+    /// Held-out error (RMS, m) of the target points in the camera frame,
+    /// model against truth, on 30 further poses drawn like the measured
+    /// ones, for the nominal robot with the guessed camera and target and
+    /// for the calibrated ones.
+    pub holdout: (f64, f64),
+    /// The same for the robot-only fit with camera and target known.
+    pub known_camera_holdout: f64,
+    /// Wall time of the calibration.
+    pub time: Duration,
+}
+
+/// A flat grid of 7 x 5 target points, `pitch` apart.
+fn target_grid(centre: nalgebra::Vector3<f64>, pitch: f64) -> Vec<nalgebra::Vector3<f64>> {
+    (0..7)
+        .flat_map(|i| {
+            (0..5)
+                .map(move |j| centre + nalgebra::Vector3::new((i as f64 - 3.0) * pitch, (j as f64 - 2.0) * pitch, 0.0))
+        })
+        .collect()
+}
+
+/// Runs a vision experiment: ~1 mm / ~0.1 degree robot errors, a camera
+/// 1.2 m away (fixed) or on the flange, a 7 x 5 grid (50 mm pitch on the
+/// tool, 30 mm fixed in front of the robot) with 0.5 mm flatness errors, 30
+/// poses, `noise_px` pixel noise.
+pub fn run_vision(
+    robot: &'static str,
+    mounting: crate::methods::vision::Mounting,
+    seed: u64,
+    noise_px: f64,
+) -> Result<VisionOutcome, CalibrationError> {
+    use crate::methods::vision::{self, Mounting, Setup};
+    use nalgebra::Vector3;
+    use rand::Rng;
+    let nominal = grouped_model(robot)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
+    let robot_chain = Chain::new(nominal.clone());
+    let centre = match mounting {
+        Mounting::Fixed => Vector3::zeros(),
+        Mounting::OnRobot => {
+            let prep = robot_chain.prepare(&nominal.xi());
+            let configs = simulate::configurations(&nominal, 100, &mut rng);
+            let c = configs
+                .iter()
+                .map(|q| robot_chain.pose(&prep, q).pos)
+                .sum::<Vector3<f64>>()
+                / 100.0;
+            // Horizontal, in front of the robot below its mean height.
+            Vector3::new(0.45, 0.0, c.z - 0.25)
+        }
+    };
+    if mounting == Mounting::Fixed {
+        let cam = vision::camera_for(&robot_chain, &nominal.xi(), 1.2, &mut rng);
+        for (k, v) in ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
+            truth_model.set_value(ParamRef::Base(*k), v);
+        }
+    }
+    let truth = Chain::new(truth_model.clone());
+    let flat = target_grid(centre, if mounting == Mounting::Fixed { 0.05 } else { 0.03 });
+    let setup_true = Setup {
+        image: (1280.0, 1024.0),
+        intrinsics: VISION_TRUE_K,
+        mounting,
+        points: flat
+            .iter()
+            .map(|p| p + Vector3::new(0.0, 0.0, rng.random_range(-5e-4..5e-4)))
+            .collect(),
+        fixed: Vec::new(),
+    };
+    let data =
+        vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng).map_err(CalibrationError)?;
+    let guess = Setup {
+        intrinsics: VISION_GUESS_K,
+        points: flat,
+        ..setup_true.clone()
+    };
+    let t0 = Instant::now();
+    let cal = vision::calibrate(&robot_chain, &data, &guess, &Settings::default())?;
+    let time = t0.elapsed();
+    let known = Setup {
+        fixed: vec!["intrinsics".into(), "distortion".into(), "points".into()],
+        ..setup_true.clone()
+    };
+    let oracle = vision::calibrate(&robot_chain, &data, &known, &Settings::default())?;
+    let held_poses = vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, 0.0, &mut rng)
+        .map_err(CalibrationError)?
+        .q;
+    let p = cal.p;
+    let held_out = |estimate: &[f64]| {
+        let pts: Vec<Vector3<f64>> = (0..setup_true.points.len())
+            .map(|j| {
+                Vector3::new(
+                    estimate[p + 8 + 3 * j],
+                    estimate[p + 9 + 3 * j],
+                    estimate[p + 10 + 3 * j],
+                )
+            })
+            .collect();
+        let (pm, pt) = (robot_chain.prepare(&estimate[..p]), truth.prepare(&truth_model.xi()));
+        let (mut sum, mut count) = (0.0, 0.0);
+        for q in &held_poses {
+            let (tm, tt) = (robot_chain.pose(&pm, q), truth.pose(&pt, q));
+            for (xm, xt) in pts.iter().zip(&setup_true.points) {
+                let (a, b) = match mounting {
+                    Mounting::Fixed => (tm.transform_point(xm), tt.transform_point(xt)),
+                    Mounting::OnRobot => (tm.inverse().transform_point(xm), tt.inverse().transform_point(xt)),
+                };
+                sum += (a - b).norm_squared();
+                count += 1.0;
+            }
+        }
+        (sum / count).sqrt()
+    };
+    let holdout = (held_out(&cal.start), held_out(&cal.estimate));
+    let known_camera_holdout = held_out(&oracle.estimate);
+    Ok(VisionOutcome {
+        poses: data.q.len(),
+        pixels: data.obs.len(),
+        calibration: cal,
+        holdout,
+        known_camera_holdout,
+        time,
+    })
+}

@@ -26,6 +26,7 @@ extern crate self as etalon;
 
 pub mod bundled;
 pub mod calibrate;
+pub mod camera;
 pub mod chain;
 pub mod data;
 pub mod demo;

@@ -74,7 +74,7 @@ struct FkArgs {
 struct SimulateArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position, pose, ball, plane, self or self-position.
+    /// position, pose, vision, ball, plane, self or self-position.
     #[arg(long, default_value = "pose")]
     method: Method,
     /// Number of poses (configurations).
@@ -99,6 +99,12 @@ struct SimulateArgs {
     /// Distance of the instrument from the robot (length unit); default 2 m. 0 keeps the world frame.
     #[arg(long)]
     distance: Option<f64>,
+    /// Camera and target setup (method vision): taken as the true camera and target.
+    #[arg(long, value_name = "setup.yaml")]
+    setup: Option<PathBuf>,
+    /// Pixel noise (method vision), standard deviation.
+    #[arg(long, default_value_t = 0.2)]
+    noise_px: f64,
     /// Number of balls, planes or common poses (ball, plane, self); the poses are shared among them.
     #[arg(long)]
     groups: Option<usize>,
@@ -117,7 +123,7 @@ struct SimulateArgs {
 struct IdentifyArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position, pose, ball, plane, self or self-position.
+    /// position, pose, vision, ball, plane, self or self-position.
     #[arg(long, default_value = "pose")]
     method: Method,
     /// Measurements; without them, random configurations within the joint limits.
@@ -126,6 +132,9 @@ struct IdentifyArgs {
     /// Number of random configurations without data.
     #[arg(long, default_value_t = 100)]
     poses: usize,
+    /// Camera and target setup (method vision).
+    #[arg(long, value_name = "setup.yaml")]
+    setup: Option<PathBuf>,
     /// Rank threshold relative to the largest singular value.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
@@ -138,7 +147,7 @@ struct IdentifyArgs {
 struct CalibrateArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position, pose, ball, plane, self or self-position.
+    /// position, pose, vision, ball, plane, self or self-position.
     #[arg(long, default_value = "pose")]
     method: Method,
     /// Measurements (CSV: q1..qn, x,y,z[, qw,qx,qy,qz]).
@@ -147,6 +156,12 @@ struct CalibrateArgs {
     /// Calibrated robot to write (YAML, same schema).
     #[arg(long, value_name = "calibrated.yaml")]
     out: Option<PathBuf>,
+    /// Camera and target setup with the initial guesses (method vision).
+    #[arg(long, value_name = "setup.yaml")]
+    setup: Option<PathBuf>,
+    /// Calibrated camera and target to write (method vision, setup schema).
+    #[arg(long, value_name = "camera.yaml")]
+    setup_out: Option<PathBuf>,
     /// JSON report to write.
     #[arg(long, value_name = "report.json")]
     report: Option<PathBuf>,
@@ -356,11 +371,32 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let distance = a.distance.map_or(2.0, |v| v * l);
     let instrument = simulate::instrument_frame(distance, &mut rng);
     let mut truth = simulate::perturb(&nominal, &levels, &mut rng);
-    if distance > 0.0 {
+    if distance > 0.0 && matches!(a.method, Method::Position | Method::Pose) {
         truth = simulate::in_instrument_frame(&truth, &instrument);
     }
-    let chain = Chain::new(truth.clone());
-    if let Some(constraint) = a.method.constraint() {
+    let mut chain = Chain::new(truth.clone());
+    if a.method == Method::Vision {
+        let path = a.setup.as_ref().ok_or_else(|| {
+            Failure::Input("method vision needs --setup setup.yaml (image, intrinsics, mounting, points)".into())
+        })?;
+        let setup = etalon::methods::vision::Setup::read(path, &nominal)?;
+        if setup.mounting == etalon::methods::vision::Mounting::Fixed
+            && nominal.base == etalon::model::Frame6::default()
+        {
+            // A fixed camera must look at the robot: place it 1.2 m away.
+            let cam = etalon::methods::vision::camera_for(&Chain::new(nominal.clone()), &nominal.xi(), 1.2, &mut rng);
+            for (k, v) in etalon::model::ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
+                truth.set_value(etalon::model::ParamRef::Base(*k), v);
+            }
+            chain = Chain::new(truth.clone());
+            println!(
+                "the robot file's base is the identity: the simulated camera is placed 1.2 m from the workspace (see the truth file)"
+            );
+        }
+        let data = etalon::methods::vision::simulate(&chain, &truth.xi(), &setup, a.poses, a.noise_px, &mut rng)
+            .map_err(Failure::Input)?;
+        write(&a.out, &data.to_csv(&nominal))?;
+    } else if let Some(constraint) = a.method.constraint() {
         // Contacts and dockings: the noise is the seat's play or the
         // docking's repeatability (default 0.01 mm, and 0.002 degree).
         let play = a.noise.map_or(0.01e-3, |v| v * l);
@@ -429,6 +465,51 @@ fn identify(a: IdentifyArgs) -> Result<()> {
     let robot = load_robot(&a.robot)?;
     let model = robot.model();
     let orientation = a.method == Method::Pose;
+    if a.method == Method::Vision {
+        let setup_path = a
+            .setup
+            .as_ref()
+            .ok_or_else(|| Failure::Input("method vision needs --setup setup.yaml".into()))?;
+        let data_path = a
+            .data
+            .as_ref()
+            .ok_or_else(|| Failure::Input("method vision needs --data (pose,point,u,v,q1..qn)".into()))?;
+        let setup = etalon::methods::vision::Setup::read(setup_path, model)?;
+        let data = etalon::methods::vision::VisionData::read(data_path, model, &setup)?;
+        let settings = Settings {
+            rank_tolerance: a.rank_tolerance,
+            sigma_pos: Some(1.0),
+            solver: etalon::solve::Options {
+                max_iterations: 0,
+                ..Default::default()
+            },
+            ..Settings::default()
+        };
+        let cal = etalon::methods::vision::calibrate(&robot, &data, &setup, &settings)?;
+        if a.json {
+            let mut v = report::identifiability_json(&cal.identifiability);
+            v["robot"] = json!(model.name);
+            v["method"] = json!("vision");
+            v["notes"] = json!(cal.notes);
+            println!("{}", serde_json::to_string_pretty(&v)?);
+        } else {
+            print!(
+                "{}",
+                report::identifiability_text(
+                    &cal.identifiability,
+                    &format!(
+                        "etalon identify: robot {}, method vision, from {}",
+                        model.name,
+                        data_path.display()
+                    )
+                )
+            );
+            for n in &cal.notes {
+                println!("note: {n}");
+            }
+        }
+        return Ok(());
+    }
     if let Some(constraint) = a.method.constraint() {
         let (data, source) = match &a.data {
             Some(path) => (
@@ -550,6 +631,9 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
     progress(&format!("reading {}", a.data.display()));
     if let Some(constraint) = a.method.constraint() {
         return calibrate_groups(&a, &robot, constraint);
+    }
+    if a.method == Method::Vision {
+        return calibrate_vision(&a, &robot);
     }
     let obs = Observations::read(&a.data, &model, orientation)?;
     if !(0.0..0.9).contains(&a.holdout) {
@@ -741,6 +825,57 @@ fn calibrate_groups(
     }
 }
 
+fn calibrate_vision(a: &CalibrateArgs, robot: &Chain) -> Result<()> {
+    let model = robot.model().clone();
+    let setup_path = a.setup.as_ref().ok_or_else(|| {
+        Failure::Input("method vision needs --setup setup.yaml (image, intrinsics, mounting, points)".into())
+    })?;
+    let setup = etalon::methods::vision::Setup::read(setup_path, &model)?;
+    let data = etalon::methods::vision::VisionData::read(&a.data, &model, &setup)?;
+    let settings = Settings {
+        method: Method::Vision,
+        sigma_pos: a.sigma_pos,
+        rank_tolerance: a.rank_tolerance,
+        ..Settings::default()
+    };
+    progress(&format!(
+        "calibrating {} on {} observed points",
+        model.name,
+        data.obs.len()
+    ));
+    let cal = etalon::methods::vision::calibrate(robot, &data, &setup, &settings)?;
+    let json = report::vision_calibration_json(&cal, &model);
+    let header = vec![format!(
+        "Calibrated by etalon from {} (vision, {} poses).",
+        a.data.display(),
+        data.q.len()
+    )];
+    if let Some(out) = &a.out {
+        let mut h = header.clone();
+        h.extend(cal.notes.iter().cloned());
+        write(out, &cal.model.to_yaml(&h))?;
+    }
+    if let Some(out) = &a.setup_out {
+        write(out, &setup.to_yaml(&model, &cal.intrinsics(), &cal.points(), &header))?;
+    }
+    if let Some(r) = &a.report {
+        write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        print!(
+            "{}",
+            report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len())
+        );
+    }
+    if cal.converged() {
+        Ok(())
+    } else {
+        Err(Failure::NotConverged)
+    }
+}
+
 fn demo(a: DemoArgs) -> Result<()> {
     println!(
         "etalon demo: bundled robots with ~1 mm and ~0.1 deg errors; classical methods measured by a tracker 2 m away"
@@ -829,6 +964,40 @@ fn demo(a: DemoArgs) -> Result<()> {
             "-",
             "",
             "",
+            o.time.as_secs_f64() * 1e3,
+            if cal.converged() { "" } else { "  NOT CONVERGED" }
+        ));
+    }
+    for (i, (robot, mounting)) in [
+        ("puma560", etalon::methods::vision::Mounting::Fixed),
+        ("puma560", etalon::methods::vision::Mounting::OnRobot),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        progress(&format!("{robot} / vision {mounting:?}"));
+        let o = etalon::demo::run_vision(robot, mounting, a.seed + 200 + i as u64, 0.2)?;
+        let cal = &o.calibration;
+        let k = cal.intrinsics();
+        let worst_k = (0..4)
+            .map(|j| ((k[j] - etalon::demo::VISION_TRUE_K[j]) / etalon::demo::VISION_TRUE_K[j]).abs())
+            .fold(0.0, f64::max);
+        rows.push(format!(
+            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:>6} {:<13} {:>8.1} ms{}",
+            robot,
+            if mounting == etalon::methods::vision::Mounting::Fixed {
+                "vision-f"
+            } else {
+                "vision-r"
+            },
+            o.poses,
+            cal.identifiability.rank(),
+            cal.names.len(),
+            o.holdout.0 * 1e3,
+            o.holdout.1 * 1e3,
+            "-",
+            "",
+            format!("K {:.2}%", worst_k * 100.0),
             o.time.as_secs_f64() * 1e3,
             if cal.converged() { "" } else { "  NOT CONVERGED" }
         ));

@@ -457,3 +457,96 @@ pub fn group_calibration_text(
     }
     s
 }
+
+/// JSON of a vision calibration.
+pub fn vision_calibration_json(cal: &crate::methods::vision::VisionCalibration, nominal: &Model) -> Value {
+    let k = cal.intrinsics();
+    let std_k: Vec<Value> = (0..8).map(|i| json!(cal.std[cal.p + i])).collect();
+    let l = length_scale(nominal);
+    json!({
+        "robot": nominal.name,
+        "method": "vision",
+        "converged": cal.converged(),
+        "warning": cal.warning,
+        "stop_reason": cal.stop.describe(),
+        "iterations": cal.iterations,
+        "sigma_px": cal.sigma,
+        "sigma_estimated_from_data": cal.sigma_estimated,
+        "variance_factor": finite_or_null(cal.variance_factor),
+        "reprojection_rms_px": { "start": cal.reprojection_rms.0, "calibrated": cal.reprojection_rms.1 },
+        "intrinsics": crate::camera::INTRINSICS.iter().zip(k).zip(std_k).map(|((n, v), s)| json!({"name": n, "estimate": v, "std": s})).collect::<Vec<_>>(),
+        "points": cal.points().iter().map(|p| [p.x * l, p.y * l, p.z * l]).collect::<Vec<_>>(),
+        "notes": cal.notes,
+        "identifiability": identifiability_json(&cal.identifiability),
+        "parameters": cal.names[..cal.p].iter().enumerate().map(|(i, n)| {
+            let unit = nominal.free_params().nth(i).expect("free").unit();
+            json!({"name": n, "start": in_file_units(nominal, unit, cal.start[i]), "estimate": in_file_units(nominal, unit, cal.estimate[i]), "std": cal.std[i].map(|v| in_file_units(nominal, unit, v))})
+        }).collect::<Vec<_>>(),
+    })
+}
+
+/// The readable summary of a vision calibration.
+pub fn vision_calibration_text(
+    cal: &crate::methods::vision::VisionCalibration,
+    nominal: &Model,
+    poses: usize,
+    pixels: usize,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "etalon calibrate: robot {}, method vision, {poses} poses, {pixels} observed points",
+        nominal.name
+    );
+    let _ = writeln!(
+        s,
+        "  solver: {} after {} iterations; {}",
+        if cal.converged() { "converged" } else { "NOT CONVERGED" },
+        cal.iterations,
+        cal.stop.describe()
+    );
+    let _ = writeln!(
+        s,
+        "  pixel sigma {:.3} px ({}); reprojection RMS {:.3} -> {:.3} px",
+        cal.sigma,
+        if cal.sigma_estimated {
+            "estimated from the data"
+        } else {
+            "as given"
+        },
+        cal.reprojection_rms.0,
+        cal.reprojection_rms.1
+    );
+    s.push('\n');
+    s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
+    for n in &cal.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+    let _ = writeln!(s, "\nCamera");
+    for (i, n) in crate::camera::INTRINSICS.iter().enumerate() {
+        let sd = cal.std[cal.p + i].map_or("held".to_string(), |v| format!("{v:.3e}"));
+        let _ = writeln!(
+            s,
+            "  {n:<4} {:>14.6} -> {:>14.6}  std {sd}",
+            cal.start[cal.p + i],
+            cal.estimate[cal.p + i]
+        );
+    }
+    let _ = writeln!(s, "\nRobot parameters (file units)      start       estimate     std");
+    for i in 0..cal.p {
+        let unit = nominal.free_params().nth(i).expect("free").unit();
+        let f = |v: f64| in_file_units(nominal, unit, v);
+        let sd = cal.std[i].map_or("held".to_string(), |v| format!("{:.3e}", f(v)));
+        let _ = writeln!(
+            s,
+            "  {:<14} {:>14.6} {:>14.6} {sd}",
+            cal.names[i],
+            f(cal.start[i]),
+            f(cal.estimate[i])
+        );
+    }
+    if let Some(w) = &cal.warning {
+        let _ = writeln!(s, "WARNING: {w}");
+    }
+    s
+}

@@ -456,3 +456,158 @@ fn ball_plane_and_self_calibration_from_the_command_line() {
         "one.csv:4",
     );
 }
+
+#[test]
+fn vision_from_the_command_line() {
+    let d = tmp("vision");
+    let robot = "name: arm\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }\n  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }\n  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }\ntool: { d: 0.05, r: 0.1 }\nfixed: [j3.d]\n";
+    std::fs::write(d.join("robot.yaml"), robot).unwrap();
+    let mut points = String::new();
+    for i in 0..7 {
+        for j in 0..5 {
+            points.push_str(&format!(
+                "  - [{}, {}, 0]\n",
+                (i as f64 - 3.0) * 0.05,
+                (j as f64 - 2.0) * 0.05
+            ));
+        }
+    }
+    let setup = format!(
+        "image: {{ width: 1280, height: 1024 }}\nintrinsics: {{ fx: 1000, fy: 1000, cx: 640, cy: 512, k1: -0.1, k2: 0.02 }}\nmounting: fixed\npoints:\n{points}"
+    );
+    std::fs::write(d.join("setup.yaml"), &setup).unwrap();
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "setup.yaml",
+            "--poses",
+            "25",
+            "--out",
+            "pixels.csv",
+            "--truth",
+            "t.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        std::fs::read_to_string(d.join("pixels.csv"))
+            .unwrap()
+            .starts_with("pose,point,u,v,q1")
+    );
+    // Start from a rough guess of the camera.
+    std::fs::write(
+        d.join("guess.yaml"),
+        setup.replace(
+            "fx: 1000, fy: 1000, cx: 640, cy: 512, k1: -0.1, k2: 0.02",
+            "fx: 1040, fy: 970, cx: 650, cy: 500",
+        ),
+    )
+    .unwrap();
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "guess.yaml",
+            "--data",
+            "pixels.csv",
+            "--out",
+            "cal.yaml",
+            "--setup-out",
+            "camera.yaml",
+            "--report",
+            "r.json",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+    assert_eq!(r["converged"], true);
+    let fx = r["intrinsics"][0]["estimate"].as_f64().unwrap();
+    assert!((fx - 1000.0).abs() < 5.0, "fx {fx}");
+    assert!(
+        std::fs::read_to_string(d.join("camera.yaml"))
+            .unwrap()
+            .contains("mounting: fixed")
+    );
+    etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
+    // A setup with a misspelt key, and a point that does not exist.
+    std::fs::write(d.join("bad.yaml"), setup.replace("mounting: fixed", "mountng: fixed")).unwrap();
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "bad.yaml",
+            "--data",
+            "pixels.csv",
+        ],
+        &d,
+        2,
+        "bad.yaml:",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "bad.yaml",
+            "--data",
+            "pixels.csv",
+        ],
+        &d,
+        2,
+        "unknown field `mountng`",
+    );
+    let px = std::fs::read_to_string(d.join("pixels.csv")).unwrap();
+    let mut lines: Vec<String> = px.lines().map(str::to_string).collect();
+    let mut f: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+    f[1] = "99".into();
+    lines[1] = f.join(",");
+    std::fs::write(d.join("badpx.csv"), lines.join("\n")).unwrap();
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "guess.yaml",
+            "--data",
+            "badpx.csv",
+        ],
+        &d,
+        2,
+        "badpx.csv:2: column `point`: point 99 is not in the setup (1..35)",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--data",
+            "pixels.csv",
+        ],
+        &d,
+        2,
+        "needs --setup",
+    );
+}

@@ -3,6 +3,7 @@
 
 pub mod classical;
 pub mod constrained;
+pub mod vision;
 
 use std::fmt;
 use std::str::FromStr;
@@ -22,6 +23,8 @@ pub enum Method {
     SelfPose,
     /// Groups of configurations reaching one position (`pair` column).
     SelfPosition,
+    /// Pixels of target points (`pose,point,u,v` columns, `--setup` file).
+    Vision,
 }
 
 impl Method {
@@ -30,6 +33,7 @@ impl Method {
         match self {
             Method::Position => 3,
             Method::Pose => 6,
+            Method::Vision => 2,
             other => other.constraint().map_or(3, |c| c.rows()),
         }
     }
@@ -43,6 +47,7 @@ impl Method {
             Method::Plane => "plane",
             Method::SelfPose => "self",
             Method::SelfPosition => "self-position",
+            Method::Vision => "vision",
         }
     }
 
@@ -54,7 +59,7 @@ impl Method {
             Method::Plane => Some(Constraint::Plane),
             Method::SelfPose => Some(Constraint::Same { orientation: true }),
             Method::SelfPosition => Some(Constraint::Same { orientation: false }),
-            Method::Position | Method::Pose => None,
+            Method::Position | Method::Pose | Method::Vision => None,
         }
     }
 
@@ -84,8 +89,10 @@ impl FromStr for Method {
             "plane" => Ok(Method::Plane),
             "self" => Ok(Method::SelfPose),
             "self-position" => Ok(Method::SelfPosition),
-            "vision" => Err("method `vision` is not available yet in this version; use position, pose, ball, plane, self or self-position".into()),
-            _ => Err(format!("unknown method `{s}`; use position, pose, ball, plane, self or self-position")),
+            "vision" => Ok(Method::Vision),
+            _ => Err(format!(
+                "unknown method `{s}`; use position, pose, vision, ball, plane, self or self-position"
+            )),
         }
     }
 }

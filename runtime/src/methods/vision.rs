@@ -1,0 +1,956 @@
+//! Vision-based calibration (MATH.md section 6): pixels of target points,
+//! with the camera and the target calibrated together with the robot.
+//!
+//! - Camera fixed in the world, target on the robot: the camera frame is the
+//!   measurement frame (the base parameters place the robot in it), the
+//!   target points are given in the tool frame: `P_c = mT_E(q) X`.
+//! - Camera on the robot, target fixed: the tool frame is the camera frame,
+//!   the points are given in the world frame: `P_c = mT_E(q)^-1 X`; the world
+//!   frame itself is not measured (the base is a gauge, held at nominal).
+//!
+//! Unknowns `[xi | fx fy cx cy k1 k2 p1 p2 | X_1 .. X_J]`; residual of each
+//! observed point `(uv_measured - uv) / sigma` (2 rows), Jacobian by the
+//! chain rule: `d uv / dP_c` (camera) times `dP_c/dxi` from the twist
+//! columns, `dP_c/dX` a rotation, `d uv / d intrinsics` directly.
+
+use std::path::Path;
+
+use nalgebra::{DMatrix, Matrix3, Vector3};
+use serde::Deserialize;
+
+use crate::camera::{INTRINSICS, project};
+use crate::data::{DataError, Table};
+use crate::model::{Model, ModelError, Unit};
+use crate::pose::Pose;
+use crate::robot::Robot;
+use crate::solve::{BlockVisitor, Problem};
+
+/// Where the camera is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+pub enum Mounting {
+    /// Fixed in the world, looking at a target carried by the robot.
+    #[serde(rename = "fixed")]
+    Fixed,
+    /// Carried by the robot (the tool frame), looking at a fixed target.
+    #[serde(rename = "on-robot")]
+    OnRobot,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawImage {
+    width: f64,
+    height: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawIntrinsics {
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    #[serde(default)]
+    k1: f64,
+    #[serde(default)]
+    k2: f64,
+    #[serde(default)]
+    p1: f64,
+    #[serde(default)]
+    p2: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSetup {
+    image: RawImage,
+    intrinsics: RawIntrinsics,
+    mounting: Mounting,
+    points: Vec<[f64; 3]>,
+    #[serde(default)]
+    fixed: Vec<String>,
+}
+
+/// The camera and target of a vision experiment (SI inside).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setup {
+    /// Image width and height (pixels).
+    pub image: (f64, f64),
+    /// Initial intrinsics, [`INTRINSICS`] order.
+    pub intrinsics: [f64; 8],
+    /// Camera mounting.
+    pub mounting: Mounting,
+    /// Initial target points (tool frame for a fixed camera, world frame
+    /// for a camera on the robot), metres.
+    pub points: Vec<Vector3<f64>>,
+    /// Held quantities: intrinsic names, `intrinsics` (fx fy cx cy),
+    /// `distortion` (k1 k2 p1 p2), `points`, or `point[K]`.
+    pub fixed: Vec<String>,
+}
+
+impl Setup {
+    /// Parses a setup file; lengths in the robot file's unit.
+    pub fn from_yaml_str(src: &str, file: &str, model: &Model) -> Result<Setup, ModelError> {
+        let de = serde_yaml::Deserializer::from_str(src);
+        let raw: RawSetup = serde_path_to_error::deserialize(de).map_err(|e| {
+            let inner = e.inner();
+            let loc = inner.location();
+            let text = inner.to_string();
+            let msg = text.split(" at line ").next().unwrap_or(&text).to_string();
+            ModelError {
+                file: file.to_string(),
+                line: loc.as_ref().map(|l| l.line()),
+                column: loc.as_ref().map(|l| l.column()),
+                key: e.path().to_string(),
+                message: msg,
+            }
+        })?;
+        let bad = |key: &str, message: String| ModelError {
+            file: file.into(),
+            line: None,
+            column: None,
+            key: key.into(),
+            message,
+        };
+        let i = &raw.intrinsics;
+        let intrinsics = [i.fx, i.fy, i.cx, i.cy, i.k1, i.k2, i.p1, i.p2];
+        if intrinsics.iter().any(|v| !v.is_finite()) || i.fx <= 0.0 || i.fy <= 0.0 {
+            return Err(bad(
+                "intrinsics",
+                "focal lengths must be positive and every value finite".into(),
+            ));
+        }
+        if !(raw.image.width > 0.0 && raw.image.height > 0.0) {
+            return Err(bad("image", "width and height must be positive".into()));
+        }
+        if raw.points.len() < 4 || raw.points.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(bad(
+                "points",
+                format!("at least 4 finite target points are needed, found {}", raw.points.len()),
+            ));
+        }
+        for f in &raw.fixed {
+            let ok = INTRINSICS.contains(&f.as_str())
+                || ["intrinsics", "distortion", "points"].contains(&f.as_str())
+                || f.strip_prefix("point[")
+                    .and_then(|r| r.strip_suffix(']'))
+                    .and_then(|k| k.parse::<usize>().ok())
+                    .is_some_and(|k| k >= 1 && k <= raw.points.len());
+            if !ok {
+                return Err(bad(
+                    "fixed",
+                    format!(
+                        "`{f}` is not fx, fy, cx, cy, k1, k2, p1, p2, intrinsics, distortion, points or point[K] (1..{})",
+                        raw.points.len()
+                    ),
+                ));
+            }
+        }
+        let l = model.units.to_si(Unit::Length);
+        Ok(Setup {
+            image: (raw.image.width, raw.image.height),
+            intrinsics,
+            mounting: raw.mounting,
+            points: raw.points.iter().map(|p| Vector3::new(p[0], p[1], p[2]) * l).collect(),
+            fixed: raw.fixed,
+        })
+    }
+
+    /// Reads a setup file.
+    pub fn read(path: &Path, model: &Model) -> Result<Setup, ModelError> {
+        let label = path.display().to_string();
+        let src = std::fs::read_to_string(path).map_err(|e| ModelError {
+            file: label.clone(),
+            line: None,
+            column: None,
+            key: String::new(),
+            message: format!("cannot read the setup file: {e}"),
+        })?;
+        Setup::from_yaml_str(&src, &label, model)
+    }
+
+    /// The setup as YAML (lengths in `model`'s unit), with `intrinsics` and
+    /// `points` replaced, e.g. by calibrated values.
+    pub fn to_yaml(&self, model: &Model, intrinsics: &[f64; 8], points: &[Vector3<f64>], header: &[String]) -> String {
+        let l = 1.0 / model.units.to_si(Unit::Length);
+        let mut s: String = header.iter().map(|h| format!("# {h}\n")).collect();
+        s.push_str(&format!(
+            "image: {{ width: {:?}, height: {:?} }}\n",
+            self.image.0, self.image.1
+        ));
+        let k: Vec<String> = INTRINSICS
+            .iter()
+            .zip(intrinsics)
+            .map(|(n, v)| format!("{n}: {v:?}"))
+            .collect();
+        s.push_str(&format!("intrinsics: {{ {} }}\n", k.join(", ")));
+        s.push_str(&format!(
+            "mounting: {}\n",
+            match self.mounting {
+                Mounting::Fixed => "fixed",
+                Mounting::OnRobot => "on-robot",
+            }
+        ));
+        s.push_str("points:\n");
+        for p in points {
+            s.push_str(&format!("  - [{:?}, {:?}, {:?}]\n", p.x * l, p.y * l, p.z * l));
+        }
+        if !self.fixed.is_empty() {
+            s.push_str(&format!("fixed: [{}]\n", self.fixed.join(", ")));
+        }
+        s
+    }
+
+    /// Whether unknown `k` of `[intrinsics | points]` (0-based) is held.
+    fn held(&self, k: usize) -> bool {
+        let has = |s: &str| self.fixed.iter().any(|f| f == s);
+        if k < 8 {
+            has(INTRINSICS[k]) || (k < 4 && has("intrinsics")) || (k >= 4 && has("distortion"))
+        } else {
+            has("points") || has(&format!("point[{}]", (k - 8) / 3 + 1))
+        }
+    }
+}
+
+/// Observed pixels of target points.
+#[derive(Clone, Debug, Default)]
+pub struct VisionData {
+    /// Readings of each pose (SI).
+    pub q: Vec<Vec<f64>>,
+    /// Label of each pose.
+    pub labels: Vec<String>,
+    /// (pose, point, pixel, line) of each observation.
+    pub obs: Vec<(usize, usize, [f64; 2], usize)>,
+}
+
+impl VisionData {
+    /// Reads `pose,point,u,v,q1..qn` rows; the rows of a pose share its
+    /// readings; points are numbered 1..J as in the setup.
+    pub fn read(path: &Path, model: &Model, setup: &Setup) -> Result<VisionData, DataError> {
+        let t = Table::read(path)?;
+        let q = t.readings(model)?;
+        let (cp, ck, cu, cv) = (
+            t.require("pose", "the pose each row belongs to")?,
+            t.require("point", "the target point, 1..J")?,
+            t.require("u", "pixel column")?,
+            t.require("v", "pixel row")?,
+        );
+        let mut d = VisionData::default();
+        #[allow(clippy::needless_range_loop)] // r indexes the table's rows and the readings alike
+        for r in 0..t.rows.len() {
+            let err = |col: usize, m: String| DataError {
+                file: t.file.clone(),
+                line: Some(t.line(r)),
+                column: Some(t.headers[col].clone()),
+                message: m,
+            };
+            let label = t.text(r, cp).to_string();
+            let pose = match d.labels.iter().position(|l| *l == label) {
+                Some(i) => {
+                    if d.q[i] != q[r] {
+                        return Err(err(
+                            cp,
+                            format!("the rows of pose `{label}` must share one set of readings"),
+                        ));
+                    }
+                    i
+                }
+                None => {
+                    d.labels.push(label);
+                    d.q.push(q[r].clone());
+                    d.labels.len() - 1
+                }
+            };
+            let k: usize = t
+                .text(r, ck)
+                .parse()
+                .map_err(|_| err(ck, format!("`{}` is not a point number", t.text(r, ck))))?;
+            if k == 0 || k > setup.points.len() {
+                return Err(err(
+                    ck,
+                    format!("point {k} is not in the setup (1..{})", setup.points.len()),
+                ));
+            }
+            let (u, v) = (t.number(r, cu)?, t.number(r, cv)?);
+            d.obs.push((pose, k - 1, [u, v], t.line(r)));
+        }
+        if d.obs.is_empty() {
+            return Err(DataError {
+                file: t.file.clone(),
+                line: None,
+                column: None,
+                message: "no observations".into(),
+            });
+        }
+        Ok(d)
+    }
+
+    /// The observations as CSV in the robot file's units.
+    pub fn to_csv(&self, model: &Model) -> String {
+        let mut s = String::from("pose,point,u,v");
+        for k in 1..=model.n_readings() {
+            s.push_str(&format!(",q{k}"));
+        }
+        s.push('\n');
+        for &(p, k, uv, _) in &self.obs {
+            s.push_str(&format!("{},{},{:?},{:?}", self.labels[p], k + 1, uv[0], uv[1]));
+            for v in model.readings_from_si(&self.q[p]) {
+                s.push_str(&format!(",{v:?}"));
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+/// The vision least-squares problem.
+pub struct VisionProblem<'a, R: Robot> {
+    /// The robot.
+    pub robot: &'a R,
+    /// The pixels.
+    pub data: &'a VisionData,
+    /// Mounting.
+    pub mounting: Mounting,
+    /// Indices of the unknowns in `[xi | intrinsics | points]`.
+    pub active: Vec<usize>,
+    /// The full vector.
+    pub full: Vec<f64>,
+    /// Pixel standard deviation.
+    pub sigma: f64,
+}
+
+impl<R: Robot> VisionProblem<'_, R> {
+    fn combined(&self, x: &[f64]) -> Vec<f64> {
+        let mut f = self.full.clone();
+        for (&k, &v) in self.active.iter().zip(x) {
+            f[k] = v;
+        }
+        f
+    }
+
+    /// The unknowns' current values.
+    pub fn x0(&self) -> Vec<f64> {
+        self.active.iter().map(|&k| self.full[k]).collect()
+    }
+
+    /// Camera-frame point and its derivatives (3 x width, column-major by
+    /// unknown) of observation `o`.
+    fn point(
+        &self,
+        f: &[f64],
+        pose: &Pose,
+        cols: Option<&[[f64; 6]]>,
+        k: usize,
+        dp: Option<&mut [Vector3<f64>]>,
+    ) -> Vector3<f64> {
+        let p = self.robot.n_params();
+        let base = p + 8 + 3 * k;
+        let x = Vector3::new(f[base], f[base + 1], f[base + 2]);
+        match self.mounting {
+            Mounting::Fixed => {
+                let pc = pose.transform_point(&x);
+                if let (Some(cols), Some(dp)) = (cols, dp) {
+                    for (i, c) in cols.iter().enumerate() {
+                        let w = Vector3::new(c[3], c[4], c[5]);
+                        dp[i] = Vector3::new(c[0], c[1], c[2]) + w.cross(&(pc - pose.pos));
+                    }
+                    for a in 0..3 {
+                        dp[base + a] = pose.rot.column(a).into();
+                    }
+                }
+                pc
+            }
+            Mounting::OnRobot => {
+                let rt = pose.rot.transpose();
+                let pc = rt * (x - pose.pos);
+                if let (Some(cols), Some(dp)) = (cols, dp) {
+                    for (i, c) in cols.iter().enumerate() {
+                        let w = Vector3::new(c[3], c[4], c[5]);
+                        dp[i] = -(rt * (Vector3::new(c[0], c[1], c[2]) + w.cross(&(x - pose.pos))));
+                    }
+                    for a in 0..3 {
+                        dp[base + a] = rt.column(a).into();
+                    }
+                }
+                pc
+            }
+        }
+    }
+
+    fn intrinsics(&self, f: &[f64]) -> [f64; 8] {
+        let p = self.robot.n_params();
+        std::array::from_fn(|i| f[p + i])
+    }
+}
+
+/// A residual large enough to reject a step that puts a point behind the camera.
+const BEHIND: f64 = 1e6;
+
+impl<R: Robot> Problem for VisionProblem<'_, R> {
+    fn n_blocks(&self) -> usize {
+        self.data.obs.len()
+    }
+    fn block_rows(&self) -> usize {
+        2
+    }
+    fn n_unknowns(&self) -> usize {
+        self.active.len()
+    }
+    fn residuals(&self, x: &[f64], r: &mut [f64]) {
+        let f = self.combined(x);
+        let prep = self.robot.prepare(&f[..self.robot.n_params()]);
+        let k = self.intrinsics(&f);
+        let poses: Vec<Pose> = self.data.q.iter().map(|q| self.robot.pose(&prep, q)).collect();
+        for (i, &(pose, point, uv, _)) in self.data.obs.iter().enumerate() {
+            let pc = self.point(&f, &poses[pose], None, point, None);
+            match project(&k, &pc) {
+                Some(pr) => {
+                    r[2 * i] = (uv[0] - pr.uv[0]) / self.sigma;
+                    r[2 * i + 1] = (uv[1] - pr.uv[1]) / self.sigma;
+                }
+                None => {
+                    r[2 * i] = BEHIND;
+                    r[2 * i + 1] = BEHIND;
+                }
+            }
+        }
+    }
+    fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
+        let f = self.combined(x);
+        let p = self.robot.n_params();
+        let prep = self.robot.prepare(&f[..p]);
+        let k = self.intrinsics(&f);
+        let mut cols = vec![[0.0; 6]; p];
+        let mut dp = vec![Vector3::zeros(); f.len()];
+        let n = self.active.len();
+        let mut j = vec![0.0; 2 * n];
+        let mut last: Option<(usize, Pose)> = None;
+        for b in blocks {
+            let (pose_i, point, uv, _) = self.data.obs[b];
+            let pose = match &last {
+                Some((i, pose)) if *i == pose_i => *pose,
+                _ => {
+                    let pose = self.robot.pose_param_jacobian(&prep, &self.data.q[pose_i], &mut cols);
+                    last = Some((pose_i, pose));
+                    pose
+                }
+            };
+            dp.iter_mut().for_each(|v| *v = Vector3::zeros());
+            let pc = self.point(&f, &pose, Some(&cols), point, Some(&mut dp));
+            let Some(pr) = project(&k, &pc) else {
+                visit(b, &[BEHIND, BEHIND], &j);
+                continue;
+            };
+            let r = [(uv[0] - pr.uv[0]) / self.sigma, (uv[1] - pr.uv[1]) / self.sigma];
+            for (c, &a) in self.active.iter().enumerate() {
+                let d = if (p..p + 8).contains(&a) {
+                    pr.d_intrinsics[a - p]
+                } else {
+                    let g = pr.d_point * dp[a];
+                    [g[0], g[1]]
+                };
+                j[c] = -d[0] / self.sigma;
+                j[n + c] = -d[1] / self.sigma;
+            }
+            visit(b, &r, &j);
+        }
+    }
+}
+
+/// The rigid transform T with `project(T P) ~ (x, y)` for normalised image
+/// coordinates, by the direct linear transform on all correspondences
+/// (Hartley-normalised), projected onto a rotation.
+pub fn dlt_pose(points: &[Vector3<f64>], xy: &[(f64, f64)]) -> Option<Pose> {
+    let n = points.len();
+    if n < 6 {
+        return None;
+    }
+    let c = points.iter().sum::<Vector3<f64>>() / n as f64;
+    let s = (points.iter().map(|p| (p - c).norm()).sum::<f64>() / n as f64).max(1e-12);
+    let mut a = DMatrix::zeros(2 * n, 12);
+    for (i, (p, &(x, y))) in points.iter().zip(xy).enumerate() {
+        let q = (p - c) / s;
+        let h = [q.x, q.y, q.z, 1.0];
+        for k in 0..4 {
+            a[(2 * i, k)] = h[k];
+            a[(2 * i, 8 + k)] = -x * h[k];
+            a[(2 * i + 1, 4 + k)] = h[k];
+            a[(2 * i + 1, 8 + k)] = -y * h[k];
+        }
+    }
+    let svd = a.svd(false, true);
+    let vt = svd.v_t?;
+    let (imin, _) = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .min_by(|x, y| x.1.total_cmp(y.1))?;
+    let m = vt.row(imin);
+    let mut am = Matrix3::new(m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]);
+    let mut b = Vector3::new(m[3], m[7], m[11]);
+    if am.determinant() < 0.0 {
+        am = -am;
+        b = -b;
+    }
+    let sv = am.svd(true, true);
+    let (u, v_t) = (sv.u?, sv.v_t?);
+    let scale = sv.singular_values.mean();
+    let rot = u * v_t;
+    // For normalised points q = (p - c)/s the camera point is R q + t'
+    // (t' = b/scale), i.e. (R p + s t' - R c)/s: the same ray as R p + t with
+    // t = s t' - R c. The determinant's sign made the depth positive.
+    Some(Pose::from_parts(rot, (b / scale) * s - rot * c))
+}
+
+/// The result of a vision calibration.
+#[derive(Clone, Debug)]
+pub struct VisionCalibration {
+    /// The calibrated robot.
+    pub model: Model,
+    /// Names of `[xi | intrinsics | points]`.
+    pub names: Vec<String>,
+    /// Starting values.
+    pub start: Vec<f64>,
+    /// Estimate.
+    pub estimate: Vec<f64>,
+    /// Number of robot parameters.
+    pub p: usize,
+    /// Identifiability over the unknowns analysed.
+    pub identifiability: crate::identify::Identifiability,
+    /// Standard deviations (`None` where held).
+    pub std: Vec<Option<f64>>,
+    /// Pixel standard deviation used.
+    pub sigma: f64,
+    /// Whether it was estimated from the data.
+    pub sigma_estimated: bool,
+    /// A posteriori variance factor.
+    pub variance_factor: f64,
+    /// Why the solver stopped.
+    pub stop: crate::solve::Stop,
+    /// Iterations over all passes.
+    pub iterations: usize,
+    /// Reprojection RMS (pixels) at the start (after initialisation) and at the end.
+    pub reprojection_rms: (f64, f64),
+    /// Notes for the report.
+    pub notes: Vec<String>,
+    /// Set when the result cannot be trusted.
+    pub warning: Option<String>,
+}
+
+impl VisionCalibration {
+    /// Whether the solve converged to a plausible result.
+    pub fn converged(&self) -> bool {
+        self.stop.converged() && self.warning.is_none()
+    }
+
+    /// The estimated intrinsics.
+    pub fn intrinsics(&self) -> [f64; 8] {
+        std::array::from_fn(|i| self.estimate[self.p + i])
+    }
+
+    /// The estimated target points.
+    pub fn points(&self) -> Vec<Vector3<f64>> {
+        let base = self.p + 8;
+        (0..(self.estimate.len() - base) / 3)
+            .map(|j| {
+                Vector3::new(
+                    self.estimate[base + 3 * j],
+                    self.estimate[base + 3 * j + 1],
+                    self.estimate[base + 3 * j + 2],
+                )
+            })
+            .collect()
+    }
+}
+
+/// Calibrates robot, camera and target together.
+pub fn calibrate<R: Robot>(
+    robot: &R,
+    data: &VisionData,
+    setup: &Setup,
+    settings: &crate::calibrate::Settings,
+) -> Result<VisionCalibration, crate::calibrate::CalibrationError> {
+    use crate::calibrate::CalibrationError;
+    use crate::methods::constrained::{Constraint, gauge_parameters, has_length_reference};
+    use crate::model::{ParamKind, ParamRef};
+    use crate::solve::{Loss, Triangular, levenberg_marquardt};
+    let model = robot.model();
+    let p = model.n_free();
+    let mut xi = model.xi();
+    let mut notes = Vec::new();
+    // Every pose needs a visible point.
+    for (i, label) in data.labels.iter().enumerate() {
+        if !data.obs.iter().any(|o| o.0 == i) {
+            return Err(CalibrationError(format!("pose `{label}` has no visible point")));
+        }
+    }
+    // Start: the camera placement by DLT over all observations, with the
+    // initial intrinsics (distortion ignored for the start), where the
+    // nominal placement reprojects worse than 5 % of the image width:
+    // rewriting a good nominal camera mount as a new six-tuple would put its
+    // alpha near 0, where the tuple is nearly singular.
+    let k0 = setup.intrinsics;
+    let nominal_rms = {
+        let start0: Vec<f64> = xi
+            .iter()
+            .copied()
+            .chain(setup.intrinsics)
+            .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
+            .collect();
+        let pr = VisionProblem {
+            robot,
+            data,
+            mounting: setup.mounting,
+            active: Vec::new(),
+            full: start0,
+            sigma: 1.0,
+        };
+        let mut r = vec![0.0; pr.n_residuals()];
+        pr.residuals(&[], &mut r);
+        (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
+    };
+    let place = nominal_rms > 0.05 * setup.image.0;
+    let xy: Vec<(f64, f64)> = data
+        .obs
+        .iter()
+        .map(|o| ((o.2[0] - k0[2]) / k0[0], (o.2[1] - k0[3]) / k0[1]))
+        .collect();
+    match setup.mounting {
+        _ if !place => {}
+        Mounting::Fixed => {
+            let base: Option<Vec<usize>> = ParamKind::FRAME6
+                .iter()
+                .map(|k| model.free_params().position(|q| q.at == ParamRef::Base(*k)))
+                .collect();
+            if let Some(bi) = base {
+                let mut x0 = xi.clone();
+                for &k in &bi {
+                    x0[k] = 0.0;
+                }
+                let prep = robot.prepare(&x0);
+                let pts: Vec<Vector3<f64>> = data
+                    .obs
+                    .iter()
+                    .map(|o| robot.pose(&prep, &data.q[o.0]).transform_point(&setup.points[o.1]))
+                    .collect();
+                let t = dlt_pose(&pts, &xy)
+                    .ok_or_else(|| CalibrationError("cannot place the camera: fewer than 6 observations".into()))?;
+                for (i, v) in t.to_khalil().iter().enumerate() {
+                    xi[bi[i]] = *v;
+                }
+            } else {
+                notes.push("some base parameters are fixed: the camera placement is not initialised".into());
+            }
+        }
+        Mounting::OnRobot => {
+            let tool: Option<Vec<usize>> = ParamKind::FRAME6
+                .iter()
+                .map(|k| model.free_params().position(|q| q.at == ParamRef::Tool(*k)))
+                .collect();
+            if let Some(ti) = tool {
+                let mut x0 = xi.clone();
+                for &k in &ti {
+                    x0[k] = 0.0;
+                }
+                let prep = robot.prepare(&x0);
+                // Points in the flange frame of each pose; camera = flange * tool.
+                let pts: Vec<Vector3<f64>> = data
+                    .obs
+                    .iter()
+                    .map(|o| {
+                        robot
+                            .pose(&prep, &data.q[o.0])
+                            .inverse()
+                            .transform_point(&setup.points[o.1])
+                    })
+                    .collect();
+                let t = dlt_pose(&pts, &xy)
+                    .ok_or_else(|| CalibrationError("cannot place the camera: fewer than 6 observations".into()))?;
+                for (i, v) in t.inverse().to_khalil().iter().enumerate() {
+                    xi[ti[i]] = *v;
+                }
+            } else {
+                notes.push("some tool parameters are fixed: the camera mount is not initialised".into());
+            }
+        }
+    }
+    let mut names = model.free_names();
+    names.extend(INTRINSICS.iter().map(|s| s.to_string()));
+    for k in 1..=setup.points.len() {
+        names.extend(["x", "y", "z"].iter().map(|c| format!("point[{k}].{c}")));
+    }
+    let start: Vec<f64> = xi
+        .iter()
+        .copied()
+        .chain(setup.intrinsics)
+        .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
+        .collect();
+    let mut candidates: Vec<usize> = (0..names.len()).filter(|&k| k < p || !setup.held(k - p)).collect();
+    let points_fixed = (0..setup.points.len() * 3).all(|k| setup.held(8 + k));
+    if setup.mounting == Mounting::OnRobot && !points_fixed {
+        let gauge = gauge_parameters(model, Constraint::Ball);
+        candidates.retain(|k| !gauge.contains(k));
+        notes.push(format!(
+            "the world frame is not measured: {} only move the robot with the target and are held at their nominal values",
+            gauge.iter().map(|&k| names[k].as_str()).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    if !points_fixed
+        && !has_length_reference(model, Constraint::Ball)
+        && let Some(k) = model
+            .free_params()
+            .enumerate()
+            .filter(|(_, q)| matches!(q.at, ParamRef::Joint(_, ParamKind::D | ParamKind::R)))
+            .fold(None::<(usize, f64)>, |b, (k, q)| match b {
+                Some((_, v)) if q.nominal.abs() <= v => b,
+                _ => Some((k, q.nominal.abs())),
+            })
+            .map(|(k, _)| k)
+    {
+        candidates.retain(|&c| c != k);
+        notes.push(format!(
+                "a camera sees directions, not lengths: with free target points the robot's scale is invisible; {} is held at its nominal value as the length reference (fix the target points or a known length)",
+                names[k]
+            ));
+    }
+    let mut sigma = settings.sigma_pos.unwrap_or(1.0);
+    let estimate_sigma = settings.sigma_pos.is_none();
+    let make = |active: Vec<usize>, full: Vec<f64>, sigma: f64| VisionProblem {
+        robot,
+        data,
+        mounting: setup.mounting,
+        active,
+        full,
+        sigma,
+    };
+    // Every observation in front of the camera at the start.
+    {
+        let pr = make(Vec::new(), start.clone(), 1.0);
+        let mut r = vec![0.0; pr.n_residuals()];
+        pr.residuals(&[], &mut r);
+        if let Some(i) = (0..data.obs.len()).find(|&i| r[2 * i] == BEHIND) {
+            let o = data.obs[i];
+            return Err(CalibrationError(format!(
+                "pose `{}` point {} (line {}) is behind the camera with the initial model: check the mounting and the point coordinates",
+                data.labels[o.0],
+                o.1 + 1,
+                o.3
+            )));
+        }
+    }
+    let analyse = |sigma: f64| {
+        let pr = make(candidates.clone(), start.clone(), sigma);
+        let mut t = Triangular::new(candidates.len());
+        pr.linearize(&pr.x0(), 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
+        t.finish();
+        let cand: Vec<String> = candidates.iter().map(|&c| names[c].clone()).collect();
+        crate::identify::analyse(&t.r(), &cand, data.q.len(), settings.rank_tolerance)
+    };
+    let id = analyse(sigma);
+    if 2 * data.obs.len() <= id.rank() {
+        return Err(CalibrationError(format!(
+            "too few observations: {} pixels for {} identifiable unknowns",
+            2 * data.obs.len(),
+            id.rank()
+        )));
+    }
+    let active: Vec<usize> = id.kept.iter().map(|&k| candidates[k]).collect();
+    let mut full = start.clone();
+    let mut iterations = 0;
+    let mut passes = 0;
+    let sol = loop {
+        passes += 1;
+        let pr = make(active.clone(), full.clone(), sigma);
+        let mut options = settings.solver;
+        if estimate_sigma && passes == 1 {
+            options.cost_tolerance = options.cost_tolerance.max(1e-4);
+        }
+        let sol = levenberg_marquardt(&pr, &pr.x0(), Loss::Squared, &options);
+        iterations += sol.iterations;
+        full = pr.combined(&sol.x);
+        if !estimate_sigma || passes >= 5 || !sol.stop.converged() {
+            break sol;
+        }
+        let unit = make(Vec::new(), full.clone(), 1.0);
+        let mut r = vec![0.0; unit.n_residuals()];
+        unit.residuals(&[], &mut r);
+        let mut a: Vec<f64> = r.iter().map(|v| v.abs()).collect();
+        a.sort_by(f64::total_cmp);
+        let new = (1.4826 * a[a.len() / 2]).max(1e-9);
+        let change = (new / sigma).ln().abs();
+        sigma = new;
+        if passes > 1 && change < 0.05 {
+            break sol;
+        }
+    };
+    let m = 2 * data.obs.len();
+    let variance_factor = if m > active.len() {
+        2.0 * sol.cost / (m - active.len()) as f64
+    } else {
+        f64::NAN
+    };
+    let mut std = vec![None; names.len()];
+    if let Some(rinv) = sol.r.clone().try_inverse() {
+        let cov = &rinv * rinv.transpose() * variance_factor;
+        for (a, &k) in active.iter().enumerate() {
+            std[k] = Some(cov[(a, a)].max(0.0).sqrt());
+        }
+    }
+    let rms_px = |f: &[f64]| {
+        let pr = make(Vec::new(), f.to_vec(), 1.0);
+        let mut r = vec![0.0; pr.n_residuals()];
+        pr.residuals(&[], &mut r);
+        (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
+    };
+    let reprojection_rms = (rms_px(&start), rms_px(&full));
+    let implausible = crate::calibrate::implausible_parameters(model, &model.xi(), &full[..p]);
+    let warning = (!implausible.is_empty()).then(|| {
+        format!(
+            "parameters moved far from their nominal values ({})",
+            implausible.join("; ")
+        )
+    });
+    let mut id_named = id.clone();
+    id_named.names = candidates.iter().map(|&c| names[c].clone()).collect();
+    Ok(VisionCalibration {
+        model: model.with_xi(&full[..p]),
+        names,
+        start,
+        estimate: full,
+        p,
+        identifiability: id_named,
+        std,
+        sigma,
+        sigma_estimated: estimate_sigma,
+        variance_factor,
+        stop: sol.stop,
+        iterations,
+        reprojection_rms,
+        notes,
+        warning,
+    })
+}
+
+/// A frame at `origin` whose z axis is `z` (unit), turned by `roll` about it.
+fn frame_z(origin: Vector3<f64>, z: Vector3<f64>, roll: f64) -> Pose {
+    let helper = if z.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let x0 = z.cross(&helper).normalize();
+    let y0 = z.cross(&x0);
+    let (s, c) = roll.sin_cos();
+    let x = c * x0 + s * y0;
+    let y = z.cross(&x);
+    Pose::from_parts(Matrix3::from_columns(&[x, y, z]), origin)
+}
+
+/// A unit vector within `max` radians of `d`.
+fn tilted(d: Vector3<f64>, max: f64, rng: &mut impl rand::Rng) -> Vector3<f64> {
+    let f = frame_z(Vector3::zeros(), d, rng.random_range(0.0..std::f64::consts::TAU));
+    let t = rng.random_range(0.0..max);
+    (f.rot * Vector3::new(t.sin(), 0.0, t.cos())).normalize()
+}
+
+/// Where a fixed camera looks at the robot from: `camera_T_0`, the camera
+/// `distance` from the centre of the workspace (mean tool position over
+/// random configurations), from the front, above and to the side.
+pub fn camera_for<R: Robot>(robot: &R, xi_without_base: &[f64], distance: f64, rng: &mut impl rand::Rng) -> Pose {
+    let prep = robot.prepare(xi_without_base);
+    let configs = crate::simulate::configurations(robot.model(), 100, rng);
+    let c0 = configs.iter().map(|q| robot.pose(&prep, q).pos).sum::<Vector3<f64>>() / configs.len() as f64;
+    let dir = Vector3::new(0.6, 0.5, 0.62).normalize();
+    let cam = c0 + dir * distance;
+    let z = (c0 - cam).normalize();
+    frame_z(cam, z, 0.0).inverse()
+}
+
+/// Simulated pixels of `setup_true`'s points for `n` poses of the true
+/// robot: target poses facing the fixed camera, or camera poses looking at
+/// the fixed target, reached by inverse kinematics; points behind the
+/// camera, outside the image or on the target's back are dropped; poses
+/// with fewer than 6 visible points are not kept. Noise `noise_px`.
+pub fn simulate<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    setup_true: &Setup,
+    n: usize,
+    noise_px: f64,
+    rng: &mut impl rand::Rng,
+) -> Result<VisionData, String> {
+    let prep = robot.prepare(xi);
+    let k = setup_true.intrinsics;
+    let centre = setup_true.points.iter().sum::<Vector3<f64>>() / setup_true.points.len() as f64;
+    let mut d = VisionData::default();
+    let opts = crate::ik::Options::default();
+    let mut attempts = 0;
+    while d.q.len() < n {
+        attempts += 1;
+        if attempts > 50 * n {
+            return Err(format!("could only find {} of {n} poses seeing the target", d.q.len()));
+        }
+        // The goal pose of the end effector (measurement frame).
+        let goal = match setup_true.mounting {
+            Mounting::Fixed => {
+                // Target 0.8 to 1.5 m in front of the camera, facing it,
+                // tilted up to 40 degrees: depth and tilt variety separate
+                // the focal length from the distance.
+                let pos = Vector3::new(
+                    rng.random_range(-0.25..0.25),
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(0.8..1.5),
+                );
+                let z = tilted(-pos.normalize(), 40f64.to_radians(), rng);
+                frame_z(pos, z, rng.random_range(0.0..std::f64::consts::TAU))
+                    .compose(&Pose::translation(-centre.x, -centre.y, -centre.z))
+            }
+            Mounting::OnRobot => {
+                // Camera 0.3 to 0.6 m above the target, looking at it from
+                // up to 35 degrees off the vertical.
+                let pos = centre
+                    + Vector3::new(
+                        rng.random_range(-0.2..0.2),
+                        rng.random_range(-0.2..0.2),
+                        rng.random_range(0.3..0.6),
+                    );
+                let aim = centre + Vector3::new(rng.random_range(-0.03..0.03), rng.random_range(-0.03..0.03), 0.0);
+                let z = tilted((aim - pos).normalize(), 10f64.to_radians(), rng);
+                frame_z(pos, z, rng.random_range(0.0..std::f64::consts::TAU))
+            }
+        };
+        let q0 = crate::simulate::configurations(robot.model(), 1, rng).remove(0);
+        let Ok(q) = crate::ik::solve(robot, &prep, &goal, &q0, crate::ik::Target::Pose, &opts) else {
+            continue;
+        };
+        let pose = robot.pose(&prep, &q);
+        let mut seen = Vec::new();
+        for (j, x) in setup_true.points.iter().enumerate() {
+            let (pc, facing) = match setup_true.mounting {
+                Mounting::Fixed => {
+                    let pc = pose.transform_point(x);
+                    (pc, (pose.rot * Vector3::z()).dot(&pc) < 0.0)
+                }
+                Mounting::OnRobot => {
+                    let pc = pose.inverse().transform_point(x);
+                    (pc, pose.pos.z > x.z)
+                }
+            };
+            let Some(pr) = project(&k, &pc) else { continue };
+            let g = |rng: &mut dyn rand::RngCore| {
+                use rand_distr::Distribution;
+                rand_distr::Normal::new(0.0, noise_px.max(1e-300)).map_or(0.0, |n| n.sample(rng))
+            };
+            let uv = [pr.uv[0] + g(rng), pr.uv[1] + g(rng)];
+            if facing && uv[0] >= 0.0 && uv[1] >= 0.0 && uv[0] < setup_true.image.0 && uv[1] < setup_true.image.1 {
+                seen.push((j, uv));
+            }
+        }
+        if seen.len() < 6 {
+            continue;
+        }
+        let p = d.q.len();
+        d.labels.push((p + 1).to_string());
+        d.q.push(q);
+        for (j, uv) in seen {
+            d.obs.push((p, j, uv, 0));
+        }
+    }
+    Ok(d)
+}

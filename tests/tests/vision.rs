@@ -1,0 +1,85 @@
+//! Vision-based calibration: camera fixed in the world looking at a target
+//! on the robot, and camera on the robot looking at a fixed target; the
+//! robot, the intrinsics (with distortion) and the target points estimated
+//! together, from rough guesses (intrinsics off by 4 %, no distortion, a
+//! flat grid for the points, the fixed camera's placement unknown).
+
+use etalon::demo;
+use etalon::methods::vision::{self, Mounting};
+
+const TRUE_K: [f64; 8] = demo::VISION_TRUE_K;
+
+fn run(robot: &'static str, mounting: Mounting, seed: u64, noise_px: f64) -> (vision::VisionCalibration, f64, f64) {
+    let o = demo::run_vision(robot, mounting, seed, noise_px).expect("runs");
+    (o.calibration, o.holdout.1, o.known_camera_holdout)
+}
+
+fn check(robot: &'static str, mounting: Mounting, seed: u64) {
+    let (cal, held, reference) = run(robot, mounting, seed, 0.2);
+    let k = cal.intrinsics();
+    println!(
+        "{robot} {mounting:?}: {} of {} identifiable, reprojection {:.2} -> {:.3} px, held-out {:.4} mm (camera and target known: {:.4} mm), fx {:.2} fy {:.2} cx {:.2} cy {:.2} k1 {:.4}",
+        cal.identifiability.rank(),
+        cal.names.len(),
+        cal.reprojection_rms.0,
+        cal.reprojection_rms.1,
+        held * 1e3,
+        reference * 1e3,
+        k[0],
+        k[1],
+        k[2],
+        k[3],
+        k[4]
+    );
+    assert!(cal.converged(), "{:?} {:?}", cal.stop, cal.warning);
+    for i in 0..4 {
+        assert!(
+            (k[i] - TRUE_K[i]).abs() < 0.005 * TRUE_K[i],
+            "{} = {} against {}",
+            etalon::camera::INTRINSICS[i],
+            k[i],
+            TRUE_K[i]
+        );
+    }
+    assert!(
+        (cal.reprojection_rms.1 - 0.2).abs() < 0.05,
+        "final reprojection RMS {} px against 0.2 px noise",
+        cal.reprojection_rms.1
+    );
+    // Near the noise-limited optimum: least squares is that optimum when it
+    // reaches the global minimum without bias. Without noise the truth comes
+    // back: within 10 micrometres, against millimetres of nominal error (a
+    // parameter dropped as redundant that is only nearly so, j3.r beside
+    // j2.r on the PUMA's nearly parallel axes with the true beta, leaves ~2
+    // um; the Panda comes back to 1e-8 mm). With noise the error scales with
+    // it (halving the noise roughly halves the error), which a bias or a
+    // local minimum would not.
+    let (_, exact, _) = run(robot, mounting, seed, 0.0);
+    let (_, half, _) = run(robot, mounting, seed, 0.1);
+    println!(
+        "  held-out without noise {:.2e} mm, with 0.1 px {:.4} mm",
+        exact * 1e3,
+        half * 1e3
+    );
+    assert!(exact < 1e-5, "noise-free held-out {exact} m");
+    let ratio = held / half;
+    assert!((1.3..3.0).contains(&ratio), "held-out at 0.2 px / at 0.1 px = {ratio}");
+    assert!(held < 2e-3, "held-out {held} m");
+}
+
+#[test]
+fn fixed_camera_puma560() {
+    check("puma560", Mounting::Fixed, 1);
+}
+#[test]
+fn fixed_camera_panda() {
+    check("panda", Mounting::Fixed, 2);
+}
+#[test]
+fn camera_on_puma560() {
+    check("puma560", Mounting::OnRobot, 3);
+}
+#[test]
+fn camera_on_panda() {
+    check("panda", Mounting::OnRobot, 4);
+}
