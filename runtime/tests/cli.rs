@@ -241,13 +241,13 @@ fn bad_input_is_a_clear_error_with_status_2() {
             "--robot",
             "puma560",
             "--method",
-            "vision",
+            "sonar",
             "--data",
             "good.csv",
         ],
         &d,
         2,
-        "method `vision`",
+        "unknown method `sonar`",
     );
     fails_with(&["calibrate", "--robot", "puma560"], &d, 2, "--data");
 }
