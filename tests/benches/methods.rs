@@ -1,11 +1,14 @@
 //! Solve time of each calibration method at 30, 300 and 3,000 poses
 //! (configurations) on the PUMA 560: classical pose, ball, plane,
 //! self-calibration and vision (fixed camera). Data are simulated once per
-//! size; the benchmark times `calibrate` alone.
+//! size; the benchmark times `calibrate` alone. Each benchmark is labelled
+//! with its number of configurations (planes need at least 75 contacts:
+//! one equation each).
 
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use etalon::Chain;
 use etalon::calibrate::{self, Settings};
 use etalon::demo;
 use etalon::methods::classical::Sigmas;
@@ -14,7 +17,6 @@ use etalon::methods::vision::{self, Mounting, Setup};
 use etalon::model::{ParamKind, ParamRef};
 use etalon::nalgebra::Vector3;
 use etalon::simulate::{self, ErrorLevels};
-use etalon::Chain;
 use rand::SeedableRng;
 
 fn methods(c: &mut Criterion) {
@@ -26,20 +28,55 @@ fn methods(c: &mut Criterion) {
     let xi = truth_model.xi();
     let settings = Settings::default();
     let mut g = c.benchmark_group("puma560_methods");
-    g.sample_size(10).measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_millis(500));
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_millis(500));
     for n in [30usize, 300, 3000] {
-        let noise = Sigmas { pos: 0.05e-3, rot: 0.01f64.to_radians() };
+        let noise = Sigmas {
+            pos: 0.05e-3,
+            rot: 0.01f64.to_radians(),
+        };
         let configs = simulate::configurations(&nominal, n, &mut rng);
         let obs = simulate::measure(&truth, &xi, &configs, true, noise, &mut rng);
-        g.bench_with_input(BenchmarkId::new("pose", n), &obs, |b, o| b.iter(|| calibrate::calibrate(&robot, o, &Settings { method: etalon::methods::Method::Pose, ..Settings::default() }).unwrap()));
-        for (name, constraint) in [("ball", Constraint::Ball), ("plane", Constraint::Plane), ("self", Constraint::Same { orientation: true })] {
+        g.bench_with_input(BenchmarkId::new("pose", n), &obs, |b, o| {
+            b.iter(|| {
+                calibrate::calibrate(
+                    &robot,
+                    o,
+                    &Settings {
+                        method: etalon::methods::Method::Pose,
+                        ..Settings::default()
+                    },
+                )
+                .unwrap()
+            })
+        });
+        for (name, constraint) in [
+            ("ball", Constraint::Ball),
+            ("plane", Constraint::Plane),
+            ("self", Constraint::Same { orientation: true }),
+        ] {
             let data = match constraint {
                 Constraint::Ball => simulate::ball_groups(&truth, &xi, (n / 15).max(2), 15, 0.01e-3, &mut rng),
-                Constraint::Plane => simulate::plane_groups(&truth, &xi, (n / 25).max(2), 25.min(n / 2), 0.01e-3, &mut rng),
-                Constraint::Same { orientation } => simulate::same_pose_groups(&truth, &xi, n / 3, 3, orientation, Sigmas { pos: 0.01e-3, rot: 0.002f64.to_radians() }, &mut rng),
+                // One row per contact: planes need at least ~60 contacts.
+                Constraint::Plane => simulate::plane_groups(&truth, &xi, (n / 25).max(3), 25, 0.01e-3, &mut rng),
+                Constraint::Same { orientation } => simulate::same_pose_groups(
+                    &truth,
+                    &xi,
+                    n / 3,
+                    3,
+                    orientation,
+                    Sigmas {
+                        pos: 0.01e-3,
+                        rot: 0.002f64.to_radians(),
+                    },
+                    &mut rng,
+                ),
             }
             .unwrap();
-            g.bench_with_input(BenchmarkId::new(name, n), &data, |b, d| b.iter(|| constrained::calibrate(&robot, d, constraint, &settings).unwrap()));
+            g.bench_with_input(BenchmarkId::new(name, data.len()), &data, |b, d| {
+                b.iter(|| constrained::calibrate(&robot, d, constraint, &settings).unwrap())
+            });
         }
         // Vision, fixed camera: the target on the tool.
         let mut vt = truth_model.clone();
@@ -48,11 +85,24 @@ fn methods(c: &mut Criterion) {
             vt.set_value(ParamRef::Base(*k), v);
         }
         let vtruth = Chain::new(vt.clone());
-        let points: Vec<Vector3<f64>> = (0..7).flat_map(|i| (0..5).map(move |j| Vector3::new((i as f64 - 3.0) * 0.05, (j as f64 - 2.0) * 0.05, 0.0))).collect();
-        let setup = Setup { image: (1280.0, 1024.0), intrinsics: demo::VISION_TRUE_K, mounting: Mounting::Fixed, points, fixed: Vec::new() };
+        let points: Vec<Vector3<f64>> = (0..7)
+            .flat_map(|i| (0..5).map(move |j| Vector3::new((i as f64 - 3.0) * 0.05, (j as f64 - 2.0) * 0.05, 0.0)))
+            .collect();
+        let setup = Setup {
+            image: (1280.0, 1024.0),
+            intrinsics: demo::VISION_TRUE_K,
+            mounting: Mounting::Fixed,
+            points,
+            fixed: Vec::new(),
+        };
         let data = vision::simulate(&vtruth, &vt.xi(), &setup, n, 0.2, &mut rng).unwrap();
-        let guess = Setup { intrinsics: demo::VISION_GUESS_K, ..setup.clone() };
-        g.bench_with_input(BenchmarkId::new("vision", n), &data, |b, d| b.iter(|| vision::calibrate(&robot, d, &guess, &settings).unwrap()));
+        let guess = Setup {
+            intrinsics: demo::VISION_GUESS_K,
+            ..setup.clone()
+        };
+        g.bench_with_input(BenchmarkId::new("vision", n), &data, |b, d| {
+            b.iter(|| vision::calibrate(&robot, d, &guess, &settings).unwrap())
+        });
     }
     g.finish();
 }

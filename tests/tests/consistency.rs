@@ -53,8 +53,7 @@ fn check<R: Robot>(robot: &R, seed: u64) {
                 d <= REF_TOL,
                 "{name} pair {pair} {pname}: generated vs reference column differ by {d}"
             );
-            // Finite differences on a subset of the pairs keep the run short.
-            if pair % 10 == 0 {
+            {
                 let fd = fd_param_column(robot, &xi, &q, k, FD_STEP);
                 let d = max_diff(&jg[k], &fd);
                 assert!(

@@ -83,3 +83,86 @@ fn camera_on_puma560() {
 fn camera_on_panda() {
     check("panda", Mounting::OnRobot, 4);
 }
+
+/// The full residual Jacobian (robot, intrinsics and points, both
+/// mountings) against central differences.
+#[test]
+fn residual_jacobian_matches_central_differences() {
+    use etalon::methods::vision::{Setup, VisionProblem};
+    use etalon::nalgebra::Vector3;
+    use etalon::solve::Problem;
+    use etalon::{Chain, Robot};
+    use rand::SeedableRng;
+    let nominal = demo::grouped_model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    for mounting in [Mounting::Fixed, Mounting::OnRobot] {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut model = nominal.clone();
+        let centre = if mounting == Mounting::Fixed {
+            let cam = vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
+            for (k, v) in etalon::model::ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
+                model.set_value(etalon::model::ParamRef::Base(*k), v);
+            }
+            Vector3::zeros()
+        } else {
+            Vector3::new(0.45, 0.0, -0.4)
+        };
+        let placed = Chain::new(model.clone());
+        let points: Vec<Vector3<f64>> = (0..7)
+            .flat_map(|i| {
+                (0..5).map(move |j| centre + Vector3::new((i as f64 - 3.0) * 0.04, (j as f64 - 2.0) * 0.04, 0.0))
+            })
+            .collect();
+        let setup = Setup {
+            image: (1280.0, 1024.0),
+            intrinsics: demo::VISION_TRUE_K,
+            mounting,
+            points: points.clone(),
+            fixed: Vec::new(),
+        };
+        let data = vision::simulate(&placed, &model.xi(), &setup, 4, 0.2, &mut rng).expect("simulated");
+        let full: Vec<f64> = model
+            .xi()
+            .into_iter()
+            .chain(demo::VISION_TRUE_K)
+            .chain(points.iter().flat_map(|p| [p.x + 1e-3, p.y, p.z - 1e-3]))
+            .collect();
+        let pr = VisionProblem {
+            robot: &placed,
+            data: &data,
+            mounting,
+            active: (0..full.len()).collect(),
+            full: full.clone(),
+            sigma: 0.5,
+        };
+        let (m, n) = (pr.n_residuals(), pr.n_unknowns());
+        let mut jac = vec![0.0; m * n];
+        pr.linearize(&pr.x0(), 0..pr.n_blocks(), &mut |k, _, j| {
+            jac[2 * k * n..(2 * k + 2) * n].copy_from_slice(j);
+        });
+        let mut worst: f64 = 0.0;
+        for c in 0..n {
+            // Steps relative to the unknown's size (focal lengths are ~1000).
+            let h = 1e-6 * full[c].abs().max(1e-2);
+            let mut x = pr.x0();
+            x[c] += h;
+            let mut rp = vec![0.0; m];
+            pr.residuals(&x, &mut rp);
+            x[c] -= 2.0 * h;
+            let mut rm = vec![0.0; m];
+            pr.residuals(&x, &mut rm);
+            for row in 0..m {
+                let fd = (rp[row] - rm[row]) / (2.0 * h);
+                worst = worst.max((fd - jac[row * n + c]).abs() / (1.0 + fd.abs()));
+            }
+        }
+        // Whitened residuals reach ~1e3 and the smallest steps are 1e-8, so
+        // rounding alone gives eps |r| / h ~ 2e-5 (relative); a wrong axis,
+        // sign or chain-rule term gives O(1).
+        let _ = robot.n_params();
+        assert!(
+            worst < 1e-4,
+            "{mounting:?}: Jacobian differs from central differences by {worst:e}"
+        );
+    }
+}
