@@ -216,6 +216,42 @@ pub struct GroupOutcome {
     pub holdout: (f64, f64),
     /// Wall time of the calibration.
     pub time: Duration,
+    /// The true parameter vector.
+    pub truth: Vec<f64>,
+}
+
+impl GroupOutcome {
+    /// `(name, (estimate - truth) / std)` of every identified robot
+    /// parameter, the truth taken in identifiable form: the offset of each
+    /// dropped parameter from where it is held is moved onto the parameters
+    /// that absorb it (exact for sums, first order otherwise; the gauge
+    /// moves only the group unknowns, which are not compared).
+    pub fn z_scores(&self) -> Vec<(String, f64)> {
+        let cal = &self.calibration;
+        let id = &cal.identifiability;
+        let index = |name: &str| cal.names.iter().position(|n| n == name).expect("a known unknown");
+        let mut truth_id: Vec<f64> = cal
+            .estimate
+            .iter()
+            .enumerate()
+            .map(|(k, v)| if k < cal.p { self.truth[k] } else { *v })
+            .collect();
+        for d in &id.dropped {
+            let dk = index(&id.names[d.index]);
+            if dk >= cal.p {
+                continue;
+            }
+            if let crate::identify::Absorbed::By(list) = &d.absorbed {
+                for &(kept, c) in list {
+                    let kk = index(&id.names[kept]);
+                    truth_id[kk] += c * (self.truth[dk] - cal.estimate[dk]);
+                }
+            }
+        }
+        (0..cal.p)
+            .filter_map(|k| cal.std[k].map(|sd| (cal.names[k].clone(), (cal.estimate[k] - truth_id[k]) / sd)))
+            .collect()
+    }
 }
 
 /// The robot file of a grouped experiment: a bundled robot with a stylus
@@ -309,6 +345,7 @@ pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<Gro
         calibration: cal,
         holdout,
         time,
+        truth: xi_true,
     })
 }
 

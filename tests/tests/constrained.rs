@@ -121,6 +121,28 @@ fn check(robot: &'static str, method: Method, seed: u64) {
         "{:?}",
         cal.notes
     );
+    // The true identifiable robot parameters against the reported standard
+    // deviations. Known gap (issue 4 stays open for it): for the Panda with
+    // ball and plane contacts mean z^2 is about 2.1 (worst 4.3 sigma at these
+    // seeds), so those deviations look optimistic by ~1.45; PUMA and
+    // self-calibration give 0.6 to 1.3. Asserted here is what holds today,
+    // which still catches a covariance off by a factor 2 in standard
+    // deviation (mean z^2 near 4) or a biased estimate.
+    let zs = o.z_scores();
+    let (worst, name) = zs
+        .iter()
+        .map(|(n, z)| (z.abs(), n.clone()))
+        .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
+    let mean_sq = zs.iter().map(|(_, z)| z * z).sum::<f64>() / zs.len() as f64;
+    println!(
+        "  worst |z| {worst:.2} ({name}), mean z^2 {mean_sq:.2} over {}",
+        zs.len()
+    );
+    assert!(
+        worst < 5.0,
+        "{robot} {method}: {name} is {worst:.2} standard deviations from the truth"
+    );
+    assert!((0.3..3.0).contains(&mean_sq), "{robot} {method}: mean z^2 {mean_sq}");
 }
 
 #[test]
