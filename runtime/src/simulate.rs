@@ -183,24 +183,26 @@ pub fn ball_groups<R: Robot>(
     let prep = robot.prepare(xi);
     let mut g = crate::data::Groups::default();
     for b in 0..n_groups {
-        let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
+        // A centre near the edge of the workspace may not have enough
+        // distinct configurations: draw another one.
         let mut members: Vec<Vec<f64>> = Vec::new();
-        for _ in 0..per_group {
-            let goal = Pose::from_parts(nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
-            let q = reach(
-                robot,
-                &prep,
-                &goal,
-                &members,
-                &Search {
-                    target: crate::ik::Target::Position,
-                    spread: 0.3,
-                    tries: 60,
-                },
-                rng,
-            )
-            .ok_or_else(|| format!("could not find {per_group} distinct configurations for ball {}", b + 1))?;
-            members.push(q);
+        for _centre_try in 0..20 {
+            let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
+            members.clear();
+            let search = Search { target: crate::ik::Target::Position, spread: 0.3, tries: 60 };
+            while members.len() < per_group {
+                let goal = Pose::from_parts(nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
+                match reach(robot, &prep, &goal, &members, &search, rng) {
+                    Some(q) => members.push(q),
+                    None => break,
+                }
+            }
+            if members.len() == per_group {
+                break;
+            }
+        }
+        if members.len() < per_group {
+            return Err(format!("could not find {per_group} distinct configurations for ball {}", b + 1));
         }
         g.labels.push((b + 1).to_string());
         for q in members {
