@@ -189,7 +189,11 @@ pub fn ball_groups<R: Robot>(
         for _centre_try in 0..20 {
             let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
             members.clear();
-            let search = Search { target: crate::ik::Target::Position, spread: 0.3, tries: 60 };
+            let search = Search {
+                target: crate::ik::Target::Position,
+                spread: 0.3,
+                tries: 60,
+            };
             while members.len() < per_group {
                 let goal = Pose::from_parts(nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
                 match reach(robot, &prep, &goal, &members, &search, rng) {
@@ -202,7 +206,10 @@ pub fn ball_groups<R: Robot>(
             }
         }
         if members.len() < per_group {
-            return Err(format!("could not find {per_group} distinct configurations for ball {}", b + 1));
+            return Err(format!(
+                "could not find {per_group} distinct configurations for ball {}",
+                b + 1
+            ));
         }
         g.labels.push((b + 1).to_string());
         for q in members {
