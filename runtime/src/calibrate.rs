@@ -426,7 +426,7 @@ pub fn refit<R: Robot>(
 }
 
 /// Robust standard deviation: 1.4826 times the median absolute value.
-fn robust_sigma(v: &mut [f64]) -> f64 {
+pub fn robust_sigma(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
     }

@@ -260,14 +260,8 @@ impl GroupOutcome {
 pub fn grouped_model(robot: &str) -> Result<Model, CalibrationError> {
     let yaml = crate::bundled::yaml(robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{robot}`")))?;
     let base = Model::from_yaml_str(yaml, robot).map_err(|e| CalibrationError(e.to_string()))?;
-    let reference = base
-        .free_params()
-        .filter(|p| matches!(p.at, ParamRef::Joint(_, ParamKind::D | ParamKind::R)))
-        .fold(None::<&crate::model::Param>, |best, p| match best {
-            Some(b) if p.nominal.abs() <= b.nominal.abs() => best,
-            _ => Some(p),
-        })
-        .map(|p| p.name.clone())
+    let reference = crate::methods::constrained::longest_joint_length(&base)
+        .map(|k| base.free_names()[k].clone())
         .ok_or_else(|| CalibrationError("no link length to serve as the length reference".into()))?;
     let mut text: String = yaml
         .lines()

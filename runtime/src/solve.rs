@@ -372,6 +372,20 @@ pub fn factor<P: Problem>(problem: &P, x: &[f64], loss: Loss) -> (Triangular, f6
     (t, cost + b.1, weights, finite && b.3)
 }
 
+/// Standard deviations `sqrt(diag(s^2 (R^T R)^-1))` of the unknowns
+/// `active` (indices into a vector of `n`), `None` elsewhere or where R is
+/// singular.
+pub fn standard_deviations(r: &DMatrix<f64>, variance_factor: f64, active: &[usize], n: usize) -> Vec<Option<f64>> {
+    let mut std = vec![None; n];
+    if let Some(rinv) = r.clone().try_inverse() {
+        let cov = &rinv * rinv.transpose() * variance_factor;
+        for (a, &k) in active.iter().enumerate() {
+            std[k] = Some(cov[(a, a)].max(0.0).sqrt());
+        }
+    }
+    std
+}
+
 /// The R factor of a tall matrix and `Q^T b` (first p entries).
 pub fn qr_r_qtb(a: DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
     let p = a.ncols();

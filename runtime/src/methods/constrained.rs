@@ -473,6 +473,21 @@ pub fn identifiability<R: Robot>(
     }
 }
 
+/// Index in xi of the longest free joint length (d or r), the earliest
+/// among equals: the length reference held where the file gives none.
+pub fn longest_joint_length(model: &crate::model::Model) -> Option<usize> {
+    use crate::model::{ParamKind, ParamRef};
+    model
+        .free_params()
+        .enumerate()
+        .filter(|(_, q)| matches!(q.at, ParamRef::Joint(_, ParamKind::D | ParamKind::R)))
+        .fold(None::<(usize, f64)>, |best, (k, q)| match best {
+            Some((_, v)) if q.nominal.abs() <= v => best,
+            _ => Some((k, q.nominal.abs())),
+        })
+        .map(|(k, _)| k)
+}
+
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
@@ -485,7 +500,6 @@ pub fn calibrate<R: Robot>(
     settings: &crate::calibrate::Settings,
 ) -> Result<GroupCalibration, crate::calibrate::CalibrationError> {
     use crate::calibrate::CalibrationError;
-    use crate::model::{ParamKind, ParamRef, Unit};
     use crate::solve::{Loss, Triangular, levenberg_marquardt};
     let model = robot.model();
     let p = model.n_free();
@@ -512,18 +526,7 @@ pub fn calibrate<R: Robot>(
         ));
     }
     if !has_length_reference(model, constraint) {
-        // The longest joint length; the earliest among equals.
-        let held = model
-            .free_params()
-            .enumerate()
-            .filter(|(_, q)| {
-                matches!(q.at, ParamRef::Joint(_, ParamKind::D | ParamKind::R)) && q.unit() == Unit::Length
-            })
-            .fold(None::<(usize, f64)>, |best, (k, q)| match best {
-                Some((_, v)) if q.nominal.abs() <= v => best,
-                _ => Some((k, q.nominal.abs())),
-            })
-            .map(|(k, _)| k);
+        let held = longest_joint_length(model);
         match held {
             Some(k) => {
                 candidates.retain(|&c| c != k);
@@ -596,10 +599,7 @@ pub fn calibrate<R: Robot>(
             pos.extend(blk.iter().take(3).map(|v| v.abs()));
             rot.extend(blk.iter().skip(3).map(|v| v.abs()));
         }
-        let med = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            if v.is_empty() { 0.0 } else { 1.4826 * v[v.len() / 2] }
-        };
+        let med = |v: &mut Vec<f64>| crate::calibrate::robust_sigma(v);
         let new = Sigmas {
             pos: settings.sigma_pos.unwrap_or(med(&mut pos).max(1e-12)),
             rot: if orientation {
@@ -622,13 +622,7 @@ pub fn calibrate<R: Robot>(
     } else {
         f64::NAN
     };
-    let mut std = vec![None; names.len()];
-    if let Some(rinv) = sol.r.clone().try_inverse() {
-        let cov = &rinv * rinv.transpose() * variance_factor;
-        for (a, &k) in active.iter().enumerate() {
-            std[k] = Some(cov[(a, a)].max(0.0).sqrt());
-        }
-    }
+    let std = crate::solve::standard_deviations(&sol.r, variance_factor, &active, names.len());
     let raw = |f: &[f64]| {
         let pr = problem_at(Vec::new(), f.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
         let mut res = vec![0.0; pr.n_residuals()];

@@ -697,15 +697,7 @@ pub fn calibrate<R: Robot>(
     }
     if !points_fixed
         && !has_length_reference(model, Constraint::Ball)
-        && let Some(k) = model
-            .free_params()
-            .enumerate()
-            .filter(|(_, q)| matches!(q.at, ParamRef::Joint(_, ParamKind::D | ParamKind::R)))
-            .fold(None::<(usize, f64)>, |b, (k, q)| match b {
-                Some((_, v)) if q.nominal.abs() <= v => b,
-                _ => Some((k, q.nominal.abs())),
-            })
-            .map(|(k, _)| k)
+        && let Some(k) = crate::methods::constrained::longest_joint_length(model)
     {
         candidates.retain(|&c| c != k);
         notes.push(format!(
@@ -774,9 +766,7 @@ pub fn calibrate<R: Robot>(
         let unit = make(Vec::new(), full.clone(), 1.0);
         let mut r = vec![0.0; unit.n_residuals()];
         unit.residuals(&[], &mut r);
-        let mut a: Vec<f64> = r.iter().map(|v| v.abs()).collect();
-        a.sort_by(f64::total_cmp);
-        let new = (1.4826 * a[a.len() / 2]).max(1e-9);
+        let new = crate::calibrate::robust_sigma(&mut r).max(1e-9);
         let change = (new / sigma).ln().abs();
         sigma = new;
         if passes > 1 && change < 0.05 {
@@ -789,13 +779,7 @@ pub fn calibrate<R: Robot>(
     } else {
         f64::NAN
     };
-    let mut std = vec![None; names.len()];
-    if let Some(rinv) = sol.r.clone().try_inverse() {
-        let cov = &rinv * rinv.transpose() * variance_factor;
-        for (a, &k) in active.iter().enumerate() {
-            std[k] = Some(cov[(a, a)].max(0.0).sqrt());
-        }
-    }
+    let std = crate::solve::standard_deviations(&sol.r, variance_factor, &active, names.len());
     let rms_px = |f: &[f64]| {
         let pr = make(Vec::new(), f.to_vec(), 1.0);
         let mut r = vec![0.0; pr.n_residuals()];
