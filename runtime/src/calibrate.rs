@@ -64,6 +64,9 @@ pub struct Settings {
     pub correlation_threshold: f64,
     /// Solver options.
     pub solver: Options,
+    /// A known distance (m) between the centres of two balls, by their
+    /// labels: the length reference of ball calibration.
+    pub ball_distance: Option<(String, String, f64)>,
 }
 
 impl Default for Settings {
@@ -79,6 +82,7 @@ impl Default for Settings {
             rank_tolerance: 1e-8,
             correlation_threshold: 0.9,
             solver: Options::default(),
+            ball_distance: None,
         }
     }
 }

@@ -279,11 +279,30 @@ pub fn grouped_model(robot: &str) -> Result<Model, CalibrationError> {
 /// or 25 poses x 3 configurations; 0.01 mm play (and 0.002 degree for the
 /// same pose); ~1 mm / ~0.1 degree errors.
 pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<GroupOutcome, CalibrationError> {
+    run_grouped_with(robot, method, seed, grouped_model(robot)?, false)
+}
+
+/// Ball calibration whose length reference is the known distance between
+/// the first two balls' centres (the robot file fixes no length).
+pub fn run_ball_distance(robot: &'static str, seed: u64) -> Result<GroupOutcome, CalibrationError> {
+    let mut nominal = grouped_model(robot)?;
+    for p in nominal.params.iter_mut() {
+        p.fixed = false;
+    }
+    run_grouped_with(robot, Method::Ball, seed, nominal, true)
+}
+
+fn run_grouped_with(
+    robot: &'static str,
+    method: Method,
+    seed: u64,
+    nominal: Model,
+    ball_distance: bool,
+) -> Result<GroupOutcome, CalibrationError> {
     use crate::methods::constrained::{self, Constraint};
     let constraint = method
         .constraint()
         .ok_or_else(|| CalibrationError(format!("{method} is not a grouped method")))?;
-    let nominal = grouped_model(robot)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let truth = Chain::new(truth_model.clone());
@@ -307,8 +326,19 @@ pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<Gro
     }
     .map_err(CalibrationError)?;
     let robot_chain = Chain::new(nominal.clone());
+    let mut settings = Settings::default();
+    if ball_distance {
+        // The true centres (to the seat's play) from the true robot.
+        let pt = truth.prepare(&xi_true);
+        let centre = |g: usize| truth.pose(&pt, &data.q[data.members(g)[0]]).pos;
+        settings.ball_distance = Some((
+            data.labels[0].clone(),
+            data.labels[1].clone(),
+            (centre(0) - centre(1)).norm(),
+        ));
+    }
     let t0 = Instant::now();
-    let cal = constrained::calibrate(&robot_chain, &data, constraint, &Settings::default())?;
+    let cal = constrained::calibrate(&robot_chain, &data, constraint, &settings)?;
     let time = t0.elapsed();
     let gauge = constrained::gauge_parameters(&nominal, constraint);
     let seen = |xi: &[f64]| {

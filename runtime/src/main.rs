@@ -156,6 +156,9 @@ struct CalibrateArgs {
     /// Calibrated robot to write (YAML, same schema).
     #[arg(long, value_name = "calibrated.yaml")]
     out: Option<PathBuf>,
+    /// Known distance between two balls' centres (method ball), the length reference: A,B,D (D in the length unit).
+    #[arg(long, value_name = "A,B,D")]
+    ball_distance: Option<String>,
     /// Camera and target setup with the initial guesses (method vision).
     #[arg(long, value_name = "setup.yaml")]
     setup: Option<PathBuf>,
@@ -781,11 +784,27 @@ fn calibrate_groups(
     let model = robot.model().clone();
     let data = etalon::data::Groups::read(&a.data, &model, a.method.group_column())?;
     let l = model.units.to_si(Unit::Length);
+    let ball_distance = match &a.ball_distance {
+        None => None,
+        Some(text) => {
+            let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+            match parts.as_slice() {
+                [x, y, d] => {
+                    let d: f64 = d
+                        .parse()
+                        .map_err(|_| Failure::Input(format!("--ball-distance: `{d}` is not a number")))?;
+                    Some((x.to_string(), y.to_string(), d * l))
+                }
+                _ => return Err(Failure::Input(format!("--ball-distance takes A,B,D, not `{text}`"))),
+            }
+        }
+    };
     let settings = Settings {
         method: a.method,
         sigma_pos: a.sigma_pos.map(|v| v * l),
         sigma_rot: a.sigma_rot.map(f64::to_radians),
         rank_tolerance: a.rank_tolerance,
+        ball_distance,
         ..Settings::default()
     };
     progress(&format!("calibrating {} on {} configurations", model.name, data.len()));

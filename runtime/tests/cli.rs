@@ -421,6 +421,57 @@ fn ball_plane_and_self_calibration_from_the_command_line() {
             text(&o)
         );
     }
+    // A known ball distance names balls that must exist.
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "ball",
+            "--poses",
+            "60",
+            "--out",
+            "b.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "ball",
+            "--data",
+            "b.csv",
+            "--ball-distance",
+            "1,9,0.3",
+        ],
+        &d,
+        2,
+        "no ball `9` in the data",
+    );
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "ball",
+            "--data",
+            "b.csv",
+            "--ball-distance",
+            "1,2,0.3",
+        ],
+        &d,
+    );
+    assert!(
+        text(&o).contains("length reference: the distance 0.3 m"),
+        "{}",
+        text(&o)
+    );
     // A ball with a single configuration.
     std::fs::write(
         d.join("one.csv"),

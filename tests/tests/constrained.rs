@@ -198,3 +198,29 @@ fn a_group_of_one_row_is_an_error_naming_its_line() {
     assert_eq!(e.line, Some(4));
     assert!(e.to_string().contains("ball `b` has a single row"), "{e}");
 }
+
+/// The length reference as a known distance between two ball centres: no
+/// length is fixed in the robot file, and the scale comes out right.
+#[test]
+fn a_known_ball_distance_sets_the_scale() {
+    let o = demo::run_ball_distance("puma560", 1).expect("runs");
+    let cal = &o.calibration;
+    println!(
+        "ball distance: held-out {:.4} mm -> {:.4} mm",
+        o.holdout.0 * 1e3,
+        o.holdout.1 * 1e3
+    );
+    assert!(cal.converged(), "{:?} {:?}", cal.stop, cal.warning);
+    assert!(
+        !cal.notes.iter().any(|n| n.contains("cannot see the robot's scale")),
+        "{:?}",
+        cal.notes
+    );
+    assert!(
+        cal.notes.iter().any(|n| n.contains("length reference: the distance")),
+        "{:?}",
+        cal.notes
+    );
+    // The same bound as with a known link length.
+    assert!(o.holdout.1 < 0.1e-3, "held-out {} m", o.holdout.1);
+}

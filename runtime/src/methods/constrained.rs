@@ -94,6 +94,9 @@ pub struct GroupProblem<'a, R: Robot> {
     pub sigmas: Sigmas,
     /// Configuration of each residual block, and its group's reference.
     blocks: Vec<(usize, usize)>,
+    /// A known distance between two ball centres (groups a, b, metres): one
+    /// more block, `(|c_a - c_b| - D) / sigma` in its first row.
+    pub distance: Option<(usize, usize, f64)>,
 }
 
 impl<'a, R: Robot> GroupProblem<'a, R> {
@@ -126,6 +129,7 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
             plane_frames,
             sigmas,
             blocks,
+            distance: None,
         }
     }
 
@@ -170,6 +174,9 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
         r: &mut [f64],
         j: Option<&mut [f64]>,
     ) {
+        if k >= self.blocks.len() {
+            return self.distance_block(f, r, j);
+        }
         let (i, i0) = self.blocks[k];
         let g = self.data.group[i];
         let p = self.p();
@@ -248,9 +255,31 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
     }
 }
 
+impl<R: Robot> GroupProblem<'_, R> {
+    /// The known-distance block (rows after the first are zero).
+    fn distance_block(&self, f: &[f64], r: &mut [f64], j: Option<&mut [f64]>) {
+        r.fill(0.0);
+        let Some((a, b, dist)) = self.distance else { return };
+        let p = self.p();
+        let centre = |g: usize| Vector3::new(f[p + 3 * g], f[p + 3 * g + 1], f[p + 3 * g + 2]);
+        let d = centre(a) - centre(b);
+        let n = d.norm().max(f64::MIN_POSITIVE);
+        let sp = 1.0 / self.sigmas.pos;
+        r[0] = (n - dist) * sp;
+        if let Some(j) = j {
+            j.fill(0.0);
+            let u = d / n;
+            for c in 0..3 {
+                j[p + 3 * a + c] = u[c] * sp;
+                j[p + 3 * b + c] = -u[c] * sp;
+            }
+        }
+    }
+}
+
 impl<R: Robot> Problem for GroupProblem<'_, R> {
     fn n_blocks(&self) -> usize {
-        self.blocks.len()
+        self.blocks.len() + usize::from(self.distance.is_some())
     }
     fn block_rows(&self) -> usize {
         self.constraint.rows()
@@ -262,7 +291,7 @@ impl<R: Robot> Problem for GroupProblem<'_, R> {
         let f = self.combined(x);
         let prep = self.robot.prepare(&f[..self.p()]);
         let b = self.block_rows();
-        for k in 0..self.blocks.len() {
+        for k in 0..self.n_blocks() {
             self.block(
                 &f,
                 &prep,
@@ -525,7 +554,35 @@ pub fn calibrate<R: Robot>(
             }
         ));
     }
-    if !has_length_reference(model, constraint) {
+    let distance = match &settings.ball_distance {
+        None => None,
+        Some((a, b, d)) => {
+            if constraint != Constraint::Ball {
+                return Err(CalibrationError(
+                    "a distance between two balls is a reference for the ball method only".into(),
+                ));
+            }
+            let find = |l: &str| {
+                data.labels.iter().position(|x| x == l).ok_or_else(|| {
+                    CalibrationError(format!(
+                        "--ball-distance: no ball `{l}` in the data (balls: {})",
+                        data.labels.join(", ")
+                    ))
+                })
+            };
+            let (ga, gb) = (find(a)?, find(b)?);
+            if ga == gb || !(d.is_finite() && *d > 0.0) {
+                return Err(CalibrationError(
+                    "--ball-distance needs two different balls and a positive distance".into(),
+                ));
+            }
+            notes.push(format!(
+                "length reference: the distance {d} m between the centres of balls {a} and {b}"
+            ));
+            Some((ga, gb, *d))
+        }
+    };
+    if distance.is_none() && !has_length_reference(model, constraint) {
         let held = longest_joint_length(model);
         match held {
             Some(k) => {
@@ -550,7 +607,9 @@ pub fn calibrate<R: Robot>(
     let estimate_weights = settings.sigma_pos.is_none() || (orientation && settings.sigma_rot.is_none());
     let rows = constraint.rows();
     let problem_at = |active: Vec<usize>, full: Vec<f64>, sigmas: Sigmas| {
-        GroupProblem::new(robot, data, constraint, active, full, frames.clone(), sigmas)
+        let mut pr = GroupProblem::new(robot, data, constraint, active, full, frames.clone(), sigmas);
+        pr.distance = distance;
+        pr
     };
     let analyse = |sigmas: Sigmas| {
         let pr = problem_at(candidates.clone(), start.clone(), sigmas);
