@@ -3,8 +3,8 @@
 
 use std::fmt::Write;
 
-use crate::model::{Frame6, Model};
-use crate::params::{ParamKind, ParamRef, Unit};
+use crate::model::Model;
+use crate::params::{ParamKind, ParamRef};
 
 /// Shortest text that reads back to exactly `v`.
 fn num(v: f64) -> String {
@@ -40,16 +40,15 @@ impl Model {
             self.units.length_name(),
             self.units.angle_name()
         );
-        let frame = |s: &mut String, key: &str, f: &Frame6, mk: fn(ParamKind) -> ParamRef| {
-            let _ = f;
+        let frame = |s: &mut String, key: &str, mk: fn(ParamKind) -> ParamRef| {
             let parts: Vec<String> = ParamKind::FRAME6
                 .iter()
                 .map(|&k| format!("{}: {}", k.key(), num(self.value_in_file_units(mk(k)))))
                 .collect();
             let _ = writeln!(s, "{key}: {{ {} }}", parts.join(", "));
         };
-        frame(&mut s, "base", &self.base, ParamRef::Base);
-        frame(&mut s, "tool", &self.tool, ParamRef::Tool);
+        frame(&mut s, "base", ParamRef::Base);
+        frame(&mut s, "tool", ParamRef::Tool);
         let _ = writeln!(s, "joints:");
         for (j, jt) in self.joints.iter().enumerate() {
             let v = |k| num(self.value_in_file_units(ParamRef::Joint(j, k)));
@@ -121,11 +120,6 @@ fn yaml_str(s: &str) -> String {
     } else {
         format!("{s:?}")
     }
-}
-
-#[allow(dead_code)]
-fn unit_of(k: ParamKind) -> Unit {
-    k.unit()
 }
 
 #[cfg(test)]

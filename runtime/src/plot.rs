@@ -16,11 +16,7 @@ pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> String {
     let bw = (w - 2.0 * pad) / n as f64;
     let y = |v: f64| h - pad - (v / top) * (h - 2.0 * pad);
     let mut s = header(w, h, title);
-    for (i, (series, colour, off)) in [(before, "#d95f02", 0.0), (after, "#1b9e77", 0.5)]
-        .into_iter()
-        .enumerate()
-    {
-        let _ = i;
+    for (series, colour, off) in [(before, "#d95f02", 0.0), (after, "#1b9e77", 0.5)] {
         for (k, v) in series.iter().enumerate() {
             let x = pad + k as f64 * bw + off * bw;
             let _ = writeln!(
