@@ -79,3 +79,31 @@ pub fn fd_joint_column<R: Robot>(r: &R, xi: &[f64], q: &[f64], k: usize, h: f64)
     let minus = r.pose(&prep, &y);
     central_twist(&plus, &minus, &at, h)
 }
+
+/// Largest relative difference `|fd - J| / (1 + |fd|)` over all entries
+/// between the analytic Jacobian of a least-squares problem at `x` (from
+/// `linearize`) and central differences of its residuals, with step
+/// `step(unknown, value)`.
+pub fn worst_jacobian_error<P: etalon::solve::Problem>(pr: &P, x: &[f64], step: impl Fn(usize, f64) -> f64) -> f64 {
+    let (m, n, b) = (pr.n_residuals(), pr.n_unknowns(), pr.block_rows());
+    let mut jac = vec![0.0; m * n];
+    pr.linearize(x, 0..pr.n_blocks(), &mut |k, _, j| {
+        jac[k * b * n..(k + 1) * b * n].copy_from_slice(&j[..b * n]);
+    });
+    let mut worst: f64 = 0.0;
+    for c in 0..n {
+        let h = step(c, x[c]);
+        let mut xs = x.to_vec();
+        xs[c] += h;
+        let mut rp = vec![0.0; m];
+        pr.residuals(&xs, &mut rp);
+        xs[c] -= 2.0 * h;
+        let mut rm = vec![0.0; m];
+        pr.residuals(&xs, &mut rm);
+        for row in 0..m {
+            let fd = (rp[row] - rm[row]) / (2.0 * h);
+            worst = worst.max((fd - jac[row * n + c]).abs() / (1.0 + fd.abs()));
+        }
+    }
+    worst
+}

@@ -10,7 +10,6 @@ use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
 use etalon::methods::constrained::{self, Constraint, GroupProblem};
 use etalon::simulate::{self, ErrorLevels};
-use etalon::solve::Problem;
 use etalon::{Chain, Model};
 use rand::SeedableRng;
 
@@ -65,32 +64,9 @@ fn residual_jacobians_match_central_differences() {
             frames,
             Sigmas { pos: 1e-3, rot: 1e-3 },
         );
-        let (m, n) = (pr.n_residuals(), pr.n_unknowns());
-        let mut jac = vec![0.0; m * n];
-        let b = pr.block_rows();
-        pr.linearize(&pr.x0(), 0..pr.n_blocks(), &mut |k, _, j| {
-            for row in 0..b {
-                jac[(k * b + row) * n..(k * b + row + 1) * n].copy_from_slice(&j[row * n..(row + 1) * n]);
-            }
-        });
-        let h = 1e-6;
-        let mut worst: f64 = 0.0;
-        for c in 0..n {
-            let mut x = pr.x0();
-            x[c] += h;
-            let mut rp = vec![0.0; m];
-            pr.residuals(&x, &mut rp);
-            x[c] -= 2.0 * h;
-            let mut rm = vec![0.0; m];
-            pr.residuals(&x, &mut rm);
-            for row in 0..m {
-                let fd = (rp[row] - rm[row]) / (2.0 * h);
-                // Residuals are whitened by 1 mm: entries are O(1e3); the
-                // central difference errs by ~1e-6 relative here, a wrong
-                // axis or sign by O(1).
-                worst = worst.max((fd - jac[row * n + c]).abs() / (1.0 + fd.abs()));
-            }
-        }
+        // Residuals are whitened by 1 mm: entries are O(1e3); the central
+        // difference errs by ~1e-6 relative here, a wrong axis or sign by O(1).
+        let worst = etalon_tests::worst_jacobian_error(&pr, &pr.x0(), |_, _| 1e-6);
         assert!(
             worst < 1e-5,
             "{constraint:?}: Jacobian differs from central differences by {worst:e}"

@@ -88,10 +88,9 @@ fn camera_on_panda() {
 /// mountings) against central differences.
 #[test]
 fn residual_jacobian_matches_central_differences() {
+    use etalon::Chain;
     use etalon::methods::vision::{Setup, VisionProblem};
     use etalon::nalgebra::Vector3;
-    use etalon::solve::Problem;
-    use etalon::{Chain, Robot};
     use rand::SeedableRng;
     let nominal = demo::grouped_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
@@ -135,31 +134,11 @@ fn residual_jacobian_matches_central_differences() {
             full: full.clone(),
             sigma: 0.5,
         };
-        let (m, n) = (pr.n_residuals(), pr.n_unknowns());
-        let mut jac = vec![0.0; m * n];
-        pr.linearize(&pr.x0(), 0..pr.n_blocks(), &mut |k, _, j| {
-            jac[2 * k * n..(2 * k + 2) * n].copy_from_slice(j);
-        });
-        let mut worst: f64 = 0.0;
-        for c in 0..n {
-            // Steps relative to the unknown's size (focal lengths are ~1000).
-            let h = 1e-6 * full[c].abs().max(1e-2);
-            let mut x = pr.x0();
-            x[c] += h;
-            let mut rp = vec![0.0; m];
-            pr.residuals(&x, &mut rp);
-            x[c] -= 2.0 * h;
-            let mut rm = vec![0.0; m];
-            pr.residuals(&x, &mut rm);
-            for row in 0..m {
-                let fd = (rp[row] - rm[row]) / (2.0 * h);
-                worst = worst.max((fd - jac[row * n + c]).abs() / (1.0 + fd.abs()));
-            }
-        }
+        // Steps relative to the unknown's size (focal lengths are ~1000).
+        let worst = etalon_tests::worst_jacobian_error(&pr, &pr.x0(), |_, v| 1e-6 * v.abs().max(1e-2));
         // Whitened residuals reach ~1e3 and the smallest steps are 1e-8, so
         // rounding alone gives eps |r| / h ~ 2e-5 (relative); a wrong axis,
         // sign or chain-rule term gives O(1).
-        let _ = robot.n_params();
         assert!(
             worst < 1e-4,
             "{mounting:?}: Jacobian differs from central differences by {worst:e}"
