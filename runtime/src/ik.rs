@@ -16,7 +16,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use crate::pose::{Pose, vee};
+use crate::pose::{Pose, log_so3};
 use crate::robot::Robot;
 
 /// What must be reached.
@@ -97,7 +97,9 @@ pub fn solve<R: Robot>(
     for _ in 0..opts.max_iterations {
         let pose = robot.pose_joint_jacobian(prep, &q, &mut jac);
         let dp: Vector3<f64> = goal.pos - pose.pos;
-        let dw = vee(&(goal.rot * pose.rot.transpose()));
+        // The log map, not the antisymmetric part: that one vanishes at a
+        // half turn, where a flipped tool would pass for the goal.
+        let dw = log_so3(&(goal.rot * pose.rot.transpose()));
         last = IkError {
             position_error: dp.norm(),
             orientation_error: if rows == 6 { dw.norm() } else { 0.0 },
@@ -118,4 +120,28 @@ pub fn solve<R: Robot>(
         }
     }
     Err(last)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Chain, Model, pose::rotation_angle};
+
+    /// A start whose tool is turned half a turn from the goal, at the goal's
+    /// position: the antisymmetric part of the error vanishes there, so an
+    /// error measure built on it would call the start a solution.
+    #[test]
+    fn a_half_turn_is_not_a_solution() {
+        let m = Model::from_yaml_str(crate::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
+        let robot = Chain::new(m);
+        let prep = robot.prepare(&robot.model().xi());
+        let q0 = [0.3, -0.5, 0.8, 0.1, 0.6, -0.2];
+        let start = robot.pose(&prep, &q0);
+        let flip = crate::pose::exp_so3(&(Vector3::new(0.2, -0.4, 1.0).normalize() * std::f64::consts::PI));
+        let goal = Pose::from_parts(start.rot * flip, start.pos);
+        let q = solve(&robot, &prep, &goal, &q0, Target::Pose, &Options::default()).expect("reachable");
+        let reached = robot.pose(&prep, &q);
+        assert!(rotation_angle(&(reached.rot.transpose() * goal.rot)) < 1e-9);
+        assert!((reached.pos - goal.pos).norm() < 1e-9);
+    }
 }

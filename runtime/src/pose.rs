@@ -164,6 +164,13 @@ pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
     0.5 * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)])
 }
 
+/// Rotation vector (axis times angle in [0, pi]) of a rotation matrix: the
+/// inverse of [`exp_so3`]. Through the quaternion, so that it holds up to a
+/// half turn, where the antisymmetric part [`vee`] vanishes.
+pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
+    UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*r)).scaled_axis()
+}
+
 /// Rotation matrix of a rotation vector (Rodrigues).
 pub fn exp_so3(w: &Vector3<f64>) -> Matrix3<f64> {
     *nalgebra::Rotation3::new(*w).matrix()
@@ -172,6 +179,21 @@ pub fn exp_so3(w: &Vector3<f64>) -> Matrix3<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn log_inverts_exp_up_to_a_half_turn() {
+        for w in [
+            Vector3::new(1e-9, -2e-9, 0.5e-9),
+            Vector3::new(0.3, -0.2, 0.1),
+            Vector3::new(0.0, 0.0, 3.0),
+            Vector3::new(1.0, 2.0, -2.0).normalize() * (std::f64::consts::PI - 1e-7),
+        ] {
+            let back = log_so3(&exp_so3(&w));
+            assert!((back - w).norm() < 1e-9, "{w} -> {back}");
+            // vee loses a half turn: what the log is for.
+            assert!(w.norm() < 3.1 || vee(&exp_so3(&w)).norm() < 1e-3);
+        }
+    }
 
     #[test]
     fn khalil_round_trip() {
