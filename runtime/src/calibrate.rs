@@ -220,6 +220,8 @@ pub struct Calibration {
     pub identifiability: Identifiability,
     /// Standard deviation of each free parameter (`None` if not identified).
     pub std: Vec<Option<f64>>,
+    /// Covariance of the identified parameters (`None` where singular).
+    pub covariance: Option<solve::Covariance>,
     /// Correlations above the threshold: (i, j, r).
     pub correlations: Vec<(usize, usize, f64)>,
     /// Measurement standard deviations used (SI).
@@ -682,22 +684,19 @@ pub fn calibrate_split<R: Robot>(
     } else {
         f64::NAN
     };
-    let mut std = vec![None; names.len()];
+    let covariance = solve::Covariance::from_factor(&solution.r, variance_factor, &active);
     let mut correlations = Vec::new();
-    if let Some(rinv) = solution.r.clone().try_inverse() {
-        let cov = &rinv * rinv.transpose() * variance_factor;
-        for (a, &k) in active.iter().enumerate() {
-            std[k] = Some(cov[(a, a)].max(0.0).sqrt());
-        }
+    if let Some(cov) = &covariance {
         for a in 0..r {
             for b in a + 1..r {
-                let c = cov[(a, b)] / (cov[(a, a)] * cov[(b, b)]).sqrt();
+                let c = cov.correlation(a, b);
                 if c.abs() > settings.correlation_threshold {
                     correlations.push((active[a], active[b], c));
                 }
             }
         }
     }
+    let std = solve::standard_deviations(covariance.as_ref(), names.len());
     // Outliers: blocks the robust loss down-weighted.
     let mut outliers = Vec::new();
     if let Some(k) = loss.threshold() {
@@ -758,6 +757,7 @@ pub fn calibrate_split<R: Robot>(
         start,
         identifiability,
         std,
+        covariance,
         correlations,
         sigmas,
         sigmas_estimated: estimate,

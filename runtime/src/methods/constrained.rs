@@ -391,6 +391,8 @@ pub struct GroupCalibration {
     pub identifiability: crate::identify::Identifiability,
     /// Standard deviations (`None` where not identified).
     pub std: Vec<Option<f64>>,
+    /// Covariance of the identified unknowns (`None` where singular).
+    pub covariance: Option<crate::solve::Covariance>,
     /// Weights used (SI).
     pub sigmas: Sigmas,
     /// Whether they were estimated from the data.
@@ -681,7 +683,8 @@ pub fn calibrate<R: Robot>(
     } else {
         f64::NAN
     };
-    let std = crate::solve::standard_deviations(&sol.r, variance_factor, &active, names.len());
+    let covariance = crate::solve::Covariance::from_factor(&sol.r, variance_factor, &active);
+    let std = crate::solve::standard_deviations(covariance.as_ref(), names.len());
     let raw = |f: &[f64]| {
         let pr = problem_at(Vec::new(), f.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
         let mut res = vec![0.0; pr.n_residuals()];
@@ -721,6 +724,7 @@ pub fn calibrate<R: Robot>(
         p,
         identifiability: id_full,
         std: std_out,
+        covariance,
         sigmas,
         sigmas_estimated: estimate_weights,
         variance_factor,

@@ -519,6 +519,8 @@ pub struct VisionCalibration {
     pub identifiability: crate::identify::Identifiability,
     /// Standard deviations (`None` where held).
     pub std: Vec<Option<f64>>,
+    /// Covariance of the identified unknowns (`None` where singular).
+    pub covariance: Option<crate::solve::Covariance>,
     /// Pixel standard deviation used.
     pub sigma: f64,
     /// Whether it was estimated from the data.
@@ -779,7 +781,8 @@ pub fn calibrate<R: Robot>(
     } else {
         f64::NAN
     };
-    let std = crate::solve::standard_deviations(&sol.r, variance_factor, &active, names.len());
+    let covariance = crate::solve::Covariance::from_factor(&sol.r, variance_factor, &active);
+    let std = crate::solve::standard_deviations(covariance.as_ref(), names.len());
     let rms_px = |f: &[f64]| {
         let pr = make(Vec::new(), f.to_vec(), 1.0);
         let mut r = vec![0.0; pr.n_residuals()];
@@ -804,6 +807,7 @@ pub fn calibrate<R: Robot>(
         p,
         identifiability: id_named,
         std,
+        covariance,
         sigma,
         sigma_estimated: estimate_sigma,
         variance_factor,
