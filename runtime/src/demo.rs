@@ -78,6 +78,16 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// `(d^2, unknowns)`: the squared Mahalanobis distance of the estimate
+    /// from the identifiable truth under the reported covariance.
+    pub fn chi_square(&self) -> Option<(f64, usize)> {
+        chi_square(
+            self.calibration.covariance.as_ref()?,
+            &self.calibration.xi,
+            &self.truth_identifiable,
+        )
+    }
+
     /// Held-out position (RMS, max) against the truth of a parameter vector.
     pub fn holdout_errors(&self, xi: &[f64]) -> (f64, f64) {
         let robot = Chain::new(self.calibration.model.clone());
@@ -193,9 +203,13 @@ pub fn z_scores(o: &Outcome) -> Vec<(String, f64)> {
 
 /// Largest |estimate - truth| / std over the identified parameters.
 pub fn worst_z(o: &Outcome) -> (f64, String) {
-    z_scores(o)
-        .into_iter()
-        .map(|(n, z)| (z.abs(), n))
+    worst(&z_scores(o))
+}
+
+/// The largest |z| of a list of `(name, z)` and its name.
+pub fn worst(zs: &[(String, f64)]) -> (f64, String) {
+    zs.iter()
+        .map(|(n, z)| (z.abs(), n.clone()))
         .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a })
 }
 
@@ -218,40 +232,118 @@ pub struct GroupOutcome {
     pub time: Duration,
     /// The true parameter vector.
     pub truth: Vec<f64>,
+    /// The truth `[xi | extras]` in the identified unknowns: the same fit
+    /// on a noise-free copy of the data.
+    pub truth_identifiable: Vec<f64>,
 }
 
 impl GroupOutcome {
     /// `(name, (estimate - truth) / std)` of every identified robot
-    /// parameter, the truth taken in identifiable form: the offset of each
-    /// dropped parameter from where it is held is moved onto the parameters
-    /// that absorb it (exact for sums, first order otherwise; the gauge
-    /// moves only the group unknowns, which are not compared).
+    /// parameter, the truth taken in identifiable form (see
+    /// [`GroupOutcome::truth_identifiable`]).
     pub fn z_scores(&self) -> Vec<(String, f64)> {
         let cal = &self.calibration;
-        let id = &cal.identifiability;
-        let index = |name: &str| cal.names.iter().position(|n| n == name).expect("a known unknown");
-        let mut truth_id: Vec<f64> = cal
-            .estimate
-            .iter()
-            .enumerate()
-            .map(|(k, v)| if k < cal.p { self.truth[k] } else { *v })
-            .collect();
-        for d in &id.dropped {
-            let dk = index(&id.names[d.index]);
-            if dk >= cal.p {
-                continue;
-            }
-            if let crate::identify::Absorbed::By(list) = &d.absorbed {
-                for &(kept, c) in list {
-                    let kk = index(&id.names[kept]);
-                    truth_id[kk] += c * (self.truth[dk] - cal.estimate[dk]);
-                }
-            }
-        }
         (0..cal.p)
-            .filter_map(|k| cal.std[k].map(|sd| (cal.names[k].clone(), (cal.estimate[k] - truth_id[k]) / sd)))
+            .filter_map(|k| {
+                cal.std[k].map(|sd| {
+                    (
+                        cal.names[k].clone(),
+                        (cal.estimate[k] - self.truth_identifiable[k]) / sd,
+                    )
+                })
+            })
             .collect()
     }
+
+    /// `(d^2, unknowns)`: the squared Mahalanobis distance of the estimate
+    /// from the truth over all identified unknowns under the reported
+    /// covariance, chi-square with `unknowns` degrees of freedom when that
+    /// covariance is right.
+    pub fn chi_square(&self) -> Option<(f64, usize)> {
+        chi_square(
+            self.calibration.covariance.as_ref()?,
+            &self.calibration.estimate,
+            &self.truth_identifiable,
+        )
+    }
+}
+
+fn chi_square(cov: &crate::solve::Covariance, estimate: &[f64], truth: &[f64]) -> Option<(f64, usize)> {
+    let delta: Vec<f64> = estimate.iter().zip(truth).map(|(a, b)| a - b).collect();
+    Some((cov.mahalanobis_sq(&delta)?, cov.index.len()))
+}
+
+/// The truth in the unknowns a grouped calibration identifies: the same
+/// fit (same unknowns, dropped parameters held where the estimate holds
+/// them, same weights) on noise-free data of the same configurations, moved
+/// by inverse kinematics on the true robot onto the true seats (ball
+/// centres, planes; for the same pose the first member's pose). Exact
+/// also where a dropped parameter is absorbed other than as a sum (a tool
+/// tilt becomes a joint offset through the stylus' lever), which a
+/// first-order mapping gets wrong by more than the noise-limited spread.
+fn grouped_truth_identifiable(
+    robot: &Chain,
+    truth: &Chain,
+    data: &crate::data::Groups,
+    seats: &[simulate::Seat],
+    cal: &crate::methods::constrained::GroupCalibration,
+    distance: Option<(usize, usize, f64)>,
+) -> Result<Vec<f64>, CalibrationError> {
+    use crate::methods::constrained::{Constraint, GroupProblem};
+    let prep = truth.prepare(&truth.model().xi());
+    let target = match cal.constraint {
+        Constraint::Same { orientation: true } => crate::ik::Target::Pose,
+        _ => crate::ik::Target::Position,
+    };
+    // The copies are micrometres from their start: little damping, and
+    // enough iterations for a start near a singular wrist.
+    let ik = crate::ik::Options {
+        position_tolerance: 1e-12,
+        orientation_tolerance: 1e-12,
+        damping: 1e-6,
+        max_iterations: 1000,
+        ..Default::default()
+    };
+    let mut exact = data.clone();
+    for g in 0..data.n_groups() {
+        let members = data.members(g);
+        let tips: Vec<crate::pose::Pose> = members.iter().map(|&i| truth.pose(&prep, &data.q[i])).collect();
+        for (&i, tip) in members.iter().zip(&tips) {
+            let goal = match seats.get(g) {
+                Some(simulate::Seat::Ball(c)) => crate::pose::Pose::from_parts(tip.rot, *c),
+                Some(simulate::Seat::Plane { point, normal }) => {
+                    crate::pose::Pose::from_parts(tip.rot, tip.pos - normal * normal.dot(&(tip.pos - point)))
+                }
+                None => tips[0],
+            };
+            exact.q[i] = crate::ik::solve(truth, &prep, &goal, &data.q[i], target, &ik)
+                .map_err(|e| CalibrationError(format!("noise-free copy of configuration {}: {e}", i + 1)))?;
+        }
+    }
+    let id = &cal.identifiability;
+    let active: Vec<usize> = id
+        .kept
+        .iter()
+        .filter_map(|&k| cal.names.iter().position(|n| *n == id.names[k]))
+        .collect();
+    let mut pr = GroupProblem::new(
+        robot,
+        &exact,
+        cal.constraint,
+        active,
+        cal.estimate.clone(),
+        cal.plane_frames.clone(),
+        cal.sigmas,
+    );
+    pr.distance = distance;
+    let sol = crate::solve::levenberg_marquardt(&pr, &pr.x0(), crate::solve::Loss::Squared, &Default::default());
+    if std::env::var_os("ETALON_DEBUG").is_some() {
+        eprintln!(
+            "identifiable truth: {:?} cost {:e} from {:e}",
+            sol.stop, sol.cost, sol.initial_cost
+        );
+    }
+    Ok(pr.combined(&sol.x))
 }
 
 /// The robot file of a grouped experiment: a bundled robot with a stylus
@@ -308,7 +400,7 @@ fn run_grouped_with(
     let truth = Chain::new(truth_model.clone());
     let xi_true = truth_model.xi();
     let play = 0.01e-3;
-    let data = match constraint {
+    let (data, seats) = match constraint {
         Constraint::Ball => simulate::ball_groups(&truth, &xi_true, 4, 15, play, &mut rng),
         Constraint::Plane => simulate::plane_groups(&truth, &xi_true, 4, 25, play, &mut rng),
         Constraint::Same { orientation } => simulate::same_pose_groups(
@@ -322,20 +414,21 @@ fn run_grouped_with(
                 rot: 0.002f64.to_radians(),
             },
             &mut rng,
-        ),
+        )
+        .map(|g| (g, Vec::new())),
     }
     .map_err(CalibrationError)?;
     let robot_chain = Chain::new(nominal.clone());
     let mut settings = Settings::default();
+    let mut distance = None;
     if ball_distance {
-        // The true centres (to the seat's play) from the true robot.
-        let pt = truth.prepare(&xi_true);
-        let centre = |g: usize| truth.pose(&pt, &data.q[data.members(g)[0]]).pos;
-        settings.ball_distance = Some((
-            data.labels[0].clone(),
-            data.labels[1].clone(),
-            (centre(0) - centre(1)).norm(),
-        ));
+        // The distance between the true centres of the first two balls.
+        let d = match (seats[0], seats[1]) {
+            (simulate::Seat::Ball(a), simulate::Seat::Ball(b)) => (a - b).norm(),
+            _ => return Err(CalibrationError("ball seats expected".into())),
+        };
+        settings.ball_distance = Some((data.labels[0].clone(), data.labels[1].clone(), d));
+        distance = Some((0, 1, d));
     }
     let t0 = Instant::now();
     let cal = constrained::calibrate(&robot_chain, &data, constraint, &settings)?;
@@ -362,6 +455,7 @@ fn run_grouped_with(
             .sqrt()
     };
     let holdout = (aligned(&seen(&nominal.xi())), aligned(&seen(&cal.estimate[..cal.p])));
+    let truth_identifiable = grouped_truth_identifiable(&robot_chain, &truth, &data, &seats, &cal, distance)?;
     Ok(GroupOutcome {
         robot,
         method,
@@ -370,6 +464,7 @@ fn run_grouped_with(
         holdout,
         time,
         truth: xi_true,
+        truth_identifiable,
     })
 }
 
@@ -406,6 +501,40 @@ pub struct VisionOutcome {
     pub known_camera_holdout: f64,
     /// Wall time of the calibration.
     pub time: Duration,
+    /// The truth `[xi | intrinsics | points]` in the identified unknowns:
+    /// the same fit (same unknowns and weight, the held ones where the
+    /// estimate holds them) on the true pixels of the same observations.
+    pub truth_identifiable: Vec<f64>,
+}
+
+impl VisionOutcome {
+    /// `(name, (estimate - truth) / std)` of every identified unknown (robot,
+    /// intrinsics, target points).
+    pub fn z_scores(&self) -> Vec<(String, f64)> {
+        let cal = &self.calibration;
+        (0..cal.names.len())
+            .filter_map(|k| {
+                cal.std[k].map(|sd| {
+                    (
+                        cal.names[k].clone(),
+                        (cal.estimate[k] - self.truth_identifiable[k]) / sd,
+                    )
+                })
+            })
+            .collect()
+    }
+
+    /// `(d^2, unknowns)`: the squared Mahalanobis distance of the estimate
+    /// from the truth over all identified unknowns under the reported
+    /// covariance, chi-square with `unknowns` degrees of freedom when that
+    /// covariance is right.
+    pub fn chi_square(&self) -> Option<(f64, usize)> {
+        chi_square(
+            self.calibration.covariance.as_ref()?,
+            &self.calibration.estimate,
+            &self.truth_identifiable,
+        )
+    }
 }
 
 /// A flat grid of 7 x 5 target points, `pitch` apart.
@@ -513,6 +642,52 @@ pub fn run_vision(
     };
     let holdout = (held_out(&cal.start), held_out(&cal.estimate));
     let known_camera_holdout = held_out(&oracle.estimate);
+    // The true pixels of the same observations: each residual of the truth
+    // is (observed - true) / sigma.
+    let truth_full: Vec<f64> = truth_model
+        .xi()
+        .into_iter()
+        .chain(VISION_TRUE_K)
+        .chain(setup_true.points.iter().flat_map(|x| [x.x, x.y, x.z]))
+        .collect();
+    let mut exact = data.clone();
+    let unit = vision::VisionProblem {
+        robot: &robot_chain,
+        data: &data,
+        mounting,
+        active: Vec::new(),
+        full: truth_full,
+        sigma: 1.0,
+    };
+    let mut r = vec![0.0; crate::solve::Problem::n_residuals(&unit)];
+    crate::solve::Problem::residuals(&unit, &[], &mut r);
+    for (o, d) in exact.obs.iter_mut().zip(r.chunks(2)) {
+        o.2 = [o.2[0] - d[0], o.2[1] - d[1]];
+    }
+    let id = &cal.identifiability;
+    let refit = vision::VisionProblem {
+        robot: &robot_chain,
+        data: &exact,
+        mounting,
+        active: id
+            .kept
+            .iter()
+            .filter_map(|&k| cal.names.iter().position(|n| *n == id.names[k]))
+            .collect(),
+        full: cal.estimate.clone(),
+        sigma: cal.sigma,
+    };
+    let sol = crate::solve::levenberg_marquardt(&refit, &refit.x0(), crate::solve::Loss::Squared, &Default::default());
+    if std::env::var_os("ETALON_DEBUG").is_some() {
+        eprintln!(
+            "vision identifiable truth: {:?} cost {:e} from {:e}",
+            sol.stop, sol.cost, sol.initial_cost
+        );
+    }
+    let mut truth_identifiable = cal.estimate.clone();
+    for (&k, &v) in refit.active.iter().zip(&sol.x) {
+        truth_identifiable[k] = v;
+    }
     Ok(VisionOutcome {
         poses: data.q.len(),
         pixels: data.obs.len(),
@@ -520,5 +695,6 @@ pub fn run_vision(
         holdout,
         known_camera_holdout,
         time,
+        truth_identifiable,
     })
 }

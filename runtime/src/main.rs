@@ -416,10 +416,10 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         let xi = truth.xi();
         let data = match constraint {
             etalon::methods::constrained::Constraint::Ball => {
-                simulate::ball_groups(&chain, &xi, groups, per, play, &mut rng)
+                simulate::ball_groups(&chain, &xi, groups, per, play, &mut rng).map(|(g, _)| g)
             }
             etalon::methods::constrained::Constraint::Plane => {
-                simulate::plane_groups(&chain, &xi, groups, per, play, &mut rng)
+                simulate::plane_groups(&chain, &xi, groups, per, play, &mut rng).map(|(g, _)| g)
             }
             etalon::methods::constrained::Constraint::Same { orientation } => simulate::same_pose_groups(
                 &chain,
@@ -525,10 +525,10 @@ fn identify(a: IdentifyArgs) -> Result<()> {
                 let groups = (a.poses / 10).max(2);
                 let data = match constraint {
                     etalon::methods::constrained::Constraint::Ball => {
-                        simulate::ball_groups(&robot, &xi, groups, 10, 0.0, &mut rng)
+                        simulate::ball_groups(&robot, &xi, groups, 10, 0.0, &mut rng).map(|(g, _)| g)
                     }
                     etalon::methods::constrained::Constraint::Plane => {
-                        simulate::plane_groups(&robot, &xi, groups, 10, 0.0, &mut rng)
+                        simulate::plane_groups(&robot, &xi, groups, 10, 0.0, &mut rng).map(|(g, _)| g)
                     }
                     etalon::methods::constrained::Constraint::Same { orientation } => simulate::same_pose_groups(
                         &robot,
@@ -911,7 +911,7 @@ fn demo(a: DemoArgs) -> Result<()> {
         let (before, after, max) = o.holdout_truth;
         let (z, zname) = etalon::demo::worst_z(&o);
         rows.push(format!(
-            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9.4} {:>6.2} ({zname}) {:>8.1} ms{}",
+            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9.4} {:<21} {:>8.1} ms{}",
             s.robot,
             s.method.name(),
             s.poses,
@@ -920,7 +920,7 @@ fn demo(a: DemoArgs) -> Result<()> {
             before * 1e3,
             after * 1e3,
             max * 1e3,
-            z,
+            format!("{z:.2} ({zname})"),
             o.time.as_secs_f64() * 1e3,
             if cal.converged() { "" } else { "  NOT CONVERGED" }
         ));
@@ -971,8 +971,9 @@ fn demo(a: DemoArgs) -> Result<()> {
         progress(&format!("{robot} / {method}"));
         let o = etalon::demo::run_grouped(robot, method, a.seed + 100 + i as u64)?;
         let cal = &o.calibration;
+        let (z, zname) = etalon::demo::worst(&o.z_scores());
         rows.push(format!(
-            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:>6} {:<13} {:>8.1} ms{}",
+            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:<21} {:>8.1} ms{}",
             robot,
             method.name(),
             o.rows,
@@ -981,8 +982,7 @@ fn demo(a: DemoArgs) -> Result<()> {
             o.holdout.0 * 1e3,
             o.holdout.1 * 1e3,
             "-",
-            "",
-            "",
+            format!("{z:.2} ({zname})"),
             o.time.as_secs_f64() * 1e3,
             if cal.converged() { "" } else { "  NOT CONVERGED" }
         ));
@@ -1001,8 +1001,9 @@ fn demo(a: DemoArgs) -> Result<()> {
         let worst_k = (0..4)
             .map(|j| ((k[j] - etalon::demo::VISION_TRUE_K[j]) / etalon::demo::VISION_TRUE_K[j]).abs())
             .fold(0.0, f64::max);
+        let (z, zname) = etalon::demo::worst(&o.z_scores());
         rows.push(format!(
-            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:>6} {:<13} {:>8.1} ms{}",
+            "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:<21} {:>8.1} ms  K {:.2} %{}",
             robot,
             if mounting == etalon::methods::vision::Mounting::Fixed {
                 "vision-f"
@@ -1015,22 +1016,22 @@ fn demo(a: DemoArgs) -> Result<()> {
             o.holdout.0 * 1e3,
             o.holdout.1 * 1e3,
             "-",
-            "",
-            format!("K {:.2}%", worst_k * 100.0),
+            format!("{z:.2} ({zname})"),
             o.time.as_secs_f64() * 1e3,
+            worst_k * 100.0,
             if cal.converged() { "" } else { "  NOT CONVERGED" }
         ));
     }
     println!("Held-out position error against the truth (mm):");
     println!(
-        "  {:<10} {:<9} {:>5} {:>10} {:>10} {:>10} {:>9} {:>14} {:>11}",
+        "  {:<10} {:<9} {:>5} {:>10} {:>10} {:>10} {:>9} {:<21} {:>11}",
         "robot", "method", "poses", "identified", "before RMS", "after RMS", "after max", "worst |z|", "time"
     );
     for r in rows {
         println!("{r}");
     }
     println!(
-        "\n'before' is the nominal robot with its base registered on the tracker; |z| is |estimate - truth| / std."
+        "\n'before' is the nominal robot with its base registered on the tracker (for the other methods: aligned on\nwhat they can see); |z| is |estimate - truth| / std over the identified unknowns, the truth in identifiable\nform; K is the worst of fx, fy, cx, cy against the true camera."
     );
     Ok(())
 }

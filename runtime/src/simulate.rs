@@ -169,6 +169,21 @@ fn noisy_point(p: &Vector3<f64>, sigma: f64, rng: &mut impl Rng) -> Vector3<f64>
     p + Vector3::new(gauss(rng, sigma), gauss(rng, sigma), gauss(rng, sigma))
 }
 
+/// The true constraint a simulated group was drawn on (what the seat's play
+/// scatters the tool around).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Seat {
+    /// A ball joint's centre.
+    Ball(Vector3<f64>),
+    /// A plane through `point` with unit `normal`.
+    Plane {
+        /// A point of the plane.
+        point: Vector3<f64>,
+        /// Its unit normal.
+        normal: Vector3<f64>,
+    },
+}
+
 /// Configurations of `robot` (the truth) holding its end effector in
 /// `n_groups` ball joints, `per_group` each; the seat of the ball has a
 /// play of `play` (m, Gaussian per coordinate).
@@ -179,15 +194,17 @@ pub fn ball_groups<R: Robot>(
     per_group: usize,
     play: f64,
     rng: &mut impl Rng,
-) -> Result<crate::data::Groups, String> {
+) -> Result<(crate::data::Groups, Vec<Seat>), String> {
     let prep = robot.prepare(xi);
     let mut g = crate::data::Groups::default();
+    let mut seats = Vec::new();
     for b in 0..n_groups {
         // A centre near the edge of the workspace may not have enough
         // distinct configurations: draw another one.
         let mut members: Vec<Vec<f64>> = Vec::new();
+        let mut centre = Vector3::zeros();
         for _centre_try in 0..20 {
-            let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
+            centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
             members.clear();
             let search = Search {
                 target: crate::ik::Target::Position,
@@ -212,13 +229,14 @@ pub fn ball_groups<R: Robot>(
             ));
         }
         g.labels.push((b + 1).to_string());
+        seats.push(Seat::Ball(centre));
         for q in members {
             g.group.push(b);
             g.q.push(q);
             g.lines.push(0);
         }
     }
-    Ok(g)
+    Ok((g, seats))
 }
 
 /// Configurations touching `n_groups` planes with the tool tip, `per_group`
@@ -231,9 +249,10 @@ pub fn plane_groups<R: Robot>(
     per_group: usize,
     play: f64,
     rng: &mut impl Rng,
-) -> Result<crate::data::Groups, String> {
+) -> Result<(crate::data::Groups, Vec<Seat>), String> {
     let prep = robot.prepare(xi);
     let mut g = crate::data::Groups::default();
+    let mut seats = Vec::new();
     for k in 0..n_groups {
         let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
         let n: [f64; 3] = UnitSphere.sample(rng);
@@ -262,13 +281,17 @@ pub fn plane_groups<R: Robot>(
             }
         }
         g.labels.push((k + 1).to_string());
+        seats.push(Seat::Plane {
+            point: centre,
+            normal: n,
+        });
         for q in members {
             g.group.push(k);
             g.q.push(q);
             g.lines.push(0);
         }
     }
-    Ok(g)
+    Ok((g, seats))
 }
 
 /// Groups of configurations reaching one end-effector pose (or position):

@@ -57,9 +57,13 @@ fn methods(c: &mut Criterion) {
             ("self", Constraint::Same { orientation: true }),
         ] {
             let data = match constraint {
-                Constraint::Ball => simulate::ball_groups(&truth, &xi, (n / 15).max(2), 15, 0.01e-3, &mut rng),
+                Constraint::Ball => {
+                    simulate::ball_groups(&truth, &xi, (n / 15).max(2), 15, 0.01e-3, &mut rng).map(|(g, _)| g)
+                }
                 // One row per contact: planes need at least ~60 contacts.
-                Constraint::Plane => simulate::plane_groups(&truth, &xi, (n / 25).max(3), 25, 0.01e-3, &mut rng),
+                Constraint::Plane => {
+                    simulate::plane_groups(&truth, &xi, (n / 25).max(3), 25, 0.01e-3, &mut rng).map(|(g, _)| g)
+                }
                 Constraint::Same { orientation } => simulate::same_pose_groups(
                     &truth,
                     &xi,

@@ -129,20 +129,27 @@ fn stanford_pose() {
 }
 
 /// Over 20 seeds the z-scores of all identified parameters have mean square
-/// near 1 (measured 1.01 to 1.09 over 40 seeds): the reported standard
+/// near 1 (measured 1.01 to 1.09 over 40 seeds), and so has d^2/k, the
+/// squared Mahalanobis distance per unknown: the reported standard
 /// deviations are neither optimistic nor pessimistic. A covariance off by a
 /// factor 2 in variance gives 0.5 or 2.
 #[test]
 fn standard_deviations_are_calibrated() {
     let mut sum = 0.0;
     let mut count = 0usize;
+    let mut chi = 0.0;
     for seed in 200..220 {
         let o = demo::run(&Scenario::standard("puma560", Method::Pose), seed).expect("runs");
         for (_, z) in demo::z_scores(&o) {
             sum += z * z;
             count += 1;
         }
+        let (d2, dof) = o.chi_square().expect("a covariance");
+        chi += d2 / dof as f64 / 20.0;
     }
     let mean_sq = sum / count as f64;
+    println!("mean z^2 {mean_sq:.3}, mean d^2/k {chi:.3}");
     assert!((0.8..1.25).contains(&mean_sq), "mean z^2 over 20 seeds = {mean_sq:.3}");
+    // The whole estimate through the full covariance (correlations included).
+    assert!((0.8..1.25).contains(&chi), "mean d^2/k over 20 seeds = {chi:.3}");
 }

@@ -17,8 +17,8 @@ fn groups(truth: &Chain, constraint: Constraint, seed: u64) -> Groups {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let xi = etalon::Robot::model(truth).xi();
     match constraint {
-        Constraint::Ball => simulate::ball_groups(truth, &xi, 4, 15, 0.01e-3, &mut rng),
-        Constraint::Plane => simulate::plane_groups(truth, &xi, 4, 25, 0.01e-3, &mut rng),
+        Constraint::Ball => simulate::ball_groups(truth, &xi, 4, 15, 0.01e-3, &mut rng).map(|(g, _)| g),
+        Constraint::Plane => simulate::plane_groups(truth, &xi, 4, 25, 0.01e-3, &mut rng).map(|(g, _)| g),
         Constraint::Same { orientation } => simulate::same_pose_groups(
             truth,
             &xi,
@@ -98,27 +98,36 @@ fn check(robot: &'static str, method: Method, seed: u64) {
         cal.notes
     );
     // The true identifiable robot parameters against the reported standard
-    // deviations. Known gap (issue 4 stays open for it): for the Panda with
-    // ball and plane contacts mean z^2 is about 2.1 (worst 4.3 sigma at these
-    // seeds), so those deviations look optimistic by ~1.45; PUMA and
-    // self-calibration give 0.6 to 1.3. Asserted here is what holds today,
-    // which still catches a covariance off by a factor 2 in standard
-    // deviation (mean z^2 near 4) or a biased estimate.
+    // deviations, the truth in identifiable form (the same fit on a
+    // noise-free copy of the data). With 23 to 31 correlated parameters a
+    // correct implementation has one beyond 3 sigma for about one seed in
+    // ten (measured over seeds 100..130: 0 to 3 of 30 per case, none beyond
+    // 4.0), so the fixed seeds here are held to 4;
+    // `grouped_standard_deviations_are_calibrated` checks the deviations
+    // over many seeds.
     let zs = o.z_scores();
     let (worst, name) = zs
         .iter()
         .map(|(n, z)| (z.abs(), n.clone()))
         .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
     let mean_sq = zs.iter().map(|(_, z)| z * z).sum::<f64>() / zs.len() as f64;
+    let (d2, dof) = o.chi_square().expect("a covariance");
     println!(
-        "  worst |z| {worst:.2} ({name}), mean z^2 {mean_sq:.2} over {}",
-        zs.len()
+        "  worst |z| {worst:.2} ({name}), mean z^2 {mean_sq:.2} over {}, d^2/k {:.3} (k = {dof})",
+        zs.len(),
+        d2 / dof as f64
     );
     assert!(
-        worst < 5.0,
+        worst < 4.0,
         "{robot} {method}: {name} is {worst:.2} standard deviations from the truth"
     );
     assert!((0.3..3.0).contains(&mean_sq), "{robot} {method}: mean z^2 {mean_sq}");
+    // The whole estimate (robot and centres or planes) through the reported
+    // covariance: d^2 is chi-square with k degrees of freedom when it is
+    // right (mean d^2/k 0.95 to 1.12 over seeds 100..120 per case; 2.5 is
+    // beyond the 0.9999 quantile for k = 23). Truth centres taken from the
+    // data instead of the seats gave 4 to 5.5.
+    assert!(d2 / (dof as f64) < 2.5, "{robot} {method}: d^2/k = {}", d2 / dof as f64);
 }
 
 #[test]
@@ -144,6 +153,52 @@ fn self_calibration_puma560() {
 #[test]
 fn self_calibration_panda() {
     check("panda", Method::SelfPose, 5);
+}
+
+/// Over 10 seeds each of the Panda with ball and plane contacts (the cases
+/// with the longest stylus lever on the last joint) the z-scores have mean
+/// square near 1 and no tail: measured 0.98 and 1.20 (seeds 300..310), 4 of
+/// 620 beyond 3 sigma, none beyond 4.0. A covariance off by 2 in variance
+/// gives 0.5 or 2; a truth mapped to first order only through the tool
+/// tilt's absorption (the first version) gave 1.26 with |z| up to 7.4.
+#[test]
+fn grouped_standard_deviations_are_calibrated() {
+    let mut zs = Vec::new();
+    let mut chi = Vec::new();
+    for method in [Method::Ball, Method::Plane] {
+        for seed in 300..310 {
+            let o = demo::run_grouped("panda", method, seed).expect("runs");
+            zs.extend(
+                o.z_scores()
+                    .into_iter()
+                    .map(|(n, z)| (format!("{method} seed {seed} {n}"), z)),
+            );
+            let (d2, dof) = o.chi_square().expect("a covariance");
+            chi.push(d2 / dof as f64);
+        }
+    }
+    let mean_chi = chi.iter().sum::<f64>() / chi.len() as f64;
+    let mean_sq = zs.iter().map(|(_, z)| z * z).sum::<f64>() / zs.len() as f64;
+    let beyond3 = zs.iter().filter(|(_, z)| z.abs() > 3.0).count();
+    let (worst, name) = zs
+        .iter()
+        .map(|(n, z)| (z.abs(), n.as_str()))
+        .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a });
+    println!(
+        "mean z^2 {mean_sq:.3} over {}, {beyond3} beyond 3, worst {worst:.2} ({name}); mean d^2/k {mean_chi:.3}",
+        zs.len()
+    );
+    // 20 draws of d^2/k with k = 43: the mean has a standard deviation of 0.05.
+    assert!((0.8..1.25).contains(&mean_chi), "mean d^2/k {mean_chi:.3}");
+    assert!((0.7..1.4).contains(&mean_sq), "mean z^2 {mean_sq:.3}");
+    // Expected under a correct covariance: 0.27 % beyond 3, 0.2 % of
+    // seeds-sets with any beyond 4.5.
+    assert!(
+        beyond3 * 100 <= 2 * zs.len(),
+        "{beyond3} of {} beyond 3 sigma",
+        zs.len()
+    );
+    assert!(worst < 4.5, "{name}: {worst:.2} standard deviations from the truth");
 }
 
 #[test]

@@ -15,7 +15,9 @@ fn run(robot: &'static str, mounting: Mounting, seed: u64, noise_px: f64) -> (vi
 }
 
 fn check(robot: &'static str, mounting: Mounting, seed: u64) {
-    let (cal, held, reference) = run(robot, mounting, seed, 0.2);
+    let o = demo::run_vision(robot, mounting, seed, 0.2).expect("runs");
+    let (held, reference) = (o.holdout.1, o.known_camera_holdout);
+    let cal = &o.calibration;
     let k = cal.intrinsics();
     println!(
         "{robot} {mounting:?}: {} of {} identifiable, reprojection {:.2} -> {:.3} px, held-out {:.4} mm (camera and target known: {:.4} mm), fx {:.2} fy {:.2} cx {:.2} cy {:.2} k1 {:.4}",
@@ -54,6 +56,30 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
     // um; the Panda comes back to 1e-8 mm). With noise the error scales with
     // it (halving the noise roughly halves the error), which a bias or a
     // local minimum would not.
+    // Every identified unknown (robot, intrinsics, target points) against
+    // the truth in identifiable form (the same fit on the true pixels),
+    // and the whole estimate through the reported covariance: its squared
+    // Mahalanobis distance over k ~ 140 unknowns has mean k and standard
+    // deviation sqrt(2k) when the covariance is right (measured d^2/k 0.94
+    // to 1.03 over seeds 100..110 in each setup). With ~140 z-scores one
+    // beyond 3 is common, so the single z is held to 4 (0.9 % by chance).
+    let zs = o.z_scores();
+    let (worst, name) = zs
+        .iter()
+        .map(|(n, z)| (z.abs(), n.as_str()))
+        .fold((0.0, ""), |a, b| if b.0 > a.0 { b } else { a });
+    let (d2, dof) = o.chi_square().expect("a covariance");
+    println!(
+        "  worst |z| {worst:.2} ({name}) over {}, d^2/k {:.3} (k = {dof})",
+        zs.len(),
+        d2 / dof as f64
+    );
+    assert!(worst < 4.0, "{name} is {worst:.2} standard deviations from the truth");
+    assert!(
+        (0.6..1.5).contains(&(d2 / dof as f64)),
+        "d^2/k = {}: the covariance is off",
+        d2 / dof as f64
+    );
     let (_, exact, _) = run(robot, mounting, seed, 0.0);
     let (_, half, _) = run(robot, mounting, seed, 0.1);
     println!(
