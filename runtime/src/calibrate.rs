@@ -303,6 +303,10 @@ pub fn regressor<R: Robot>(
 pub struct RegressorParts {
     pos: DMatrix<f64>,
     rot: Option<DMatrix<f64>>,
+    /// `Q^T r` and the rest of `|r|^2` of the position and orientation rows
+    /// (unit weights), for the first factor of the fit at the same point.
+    rhs: [(Vec<f64>, f64); 2],
+    xi: Vec<f64>,
 }
 
 impl RegressorParts {
@@ -349,7 +353,35 @@ impl RegressorParts {
         RegressorParts {
             pos: tp.r(),
             rot: orientation.then(|| to.r()),
+            rhs: [
+                (tp.qtb().as_slice().to_vec(), tp.rest()),
+                (to.qtb().as_slice().to_vec(), to.rest()),
+            ],
+            xi: xi.to_vec(),
         }
+    }
+
+    /// The factor and cost of the fit over the parameters `active` at the
+    /// point the parts were linearised at, whitened by `sigmas`: the first
+    /// factor of that fit without linearising again (the column subset of a
+    /// factor of `[J | r]` is a factor of `[J_active | r]`).
+    pub fn first_factor(&self, active: &[usize], sigmas: Sigmas) -> (solve::Triangular, f64) {
+        let p = self.pos.ncols();
+        let mut t = solve::Triangular::new(active.len());
+        let mut rest = 0.0;
+        let parts = [(Some(&self.pos), sigmas.pos), (self.rot.as_ref(), sigmas.rot)];
+        for ((m, sigma), (qtb, r)) in parts.into_iter().zip(&self.rhs) {
+            let Some(m) = m else { continue };
+            let rows: Vec<f64> = (0..p)
+                .flat_map(|row| active.iter().map(move |&c| (row, c)))
+                .map(|(row, c)| m[(row, c)])
+                .collect();
+            t.add(&rows, qtb, 1.0 / sigma);
+            rest += r / (sigma * sigma);
+        }
+        t.finish();
+        let cost = 0.5 * (t.qtb().norm_squared() + t.rest() + rest);
+        (t, cost)
     }
 
     /// The factor of the regressor whitened by `sigmas`.
@@ -419,6 +451,18 @@ pub fn refit<R: Robot>(
     active: &[usize],
     spec: &FitSpec,
 ) -> (Vec<f64>, solve::Solution) {
+    refit_from(robot, obs, xi, active, spec, None)
+}
+
+/// [`refit`] with the first factor given (see [`RegressorParts::first_factor`]).
+fn refit_from<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    active: &[usize],
+    spec: &FitSpec,
+    first: Option<(solve::Triangular, f64)>,
+) -> (Vec<f64>, solve::Solution) {
     let problem = PoseProblem {
         robot,
         obs,
@@ -427,7 +471,7 @@ pub fn refit<R: Robot>(
         xi: xi.to_vec(),
         sigmas: spec.sigmas,
     };
-    let sol = solve::levenberg_marquardt(&problem, &problem.x0(), spec.loss, &spec.options);
+    let sol = solve::levenberg_marquardt_from(&problem, &problem.x0(), spec.loss, &spec.options, first);
     (problem.full(&sol.x), sol)
 }
 
@@ -641,7 +685,10 @@ pub fn calibrate_split<R: Robot>(
             loss,
             options,
         };
-        let (x, sol) = refit(robot, &train, &xi, &identifiability.kept, &spec);
+        // The first fit starts where the regressor was linearised.
+        let first = (passes == 1 && loss == Loss::Squared && xi == parts.xi)
+            .then(|| parts.first_factor(&identifiability.kept, sigmas));
+        let (x, sol) = refit_from(robot, &train, &xi, &identifiability.kept, &spec, first);
         iterations += sol.iterations;
         evaluations += sol.evaluations;
         xi = x;
@@ -771,4 +818,51 @@ pub fn calibrate_split<R: Robot>(
         settings: settings.clone(),
         warning,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// The first factor taken from the regressor's parts is the factor the
+    /// solver would build at that point: same normal matrix, gradient and
+    /// cost, for a subset of the columns and unequal weights.
+    #[test]
+    fn the_first_factor_from_the_parts_is_the_solvers() {
+        let model = crate::Model::from_yaml_str(crate::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
+        let robot = crate::Chain::new(model.clone());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let truth = crate::simulate::perturb(&model, &crate::simulate::ErrorLevels::default(), &mut rng);
+        let configs = crate::simulate::configurations(&model, 40, &mut rng);
+        let noise = Sigmas { pos: 1e-4, rot: 1e-4 };
+        let obs = crate::simulate::measure(
+            &crate::Chain::new(truth.clone()),
+            &truth.xi(),
+            &configs,
+            true,
+            noise,
+            &mut rng,
+        );
+        let xi = model.xi();
+        let parts = RegressorParts::new(&robot, &obs, &xi, true);
+        let active: Vec<usize> = (0..xi.len()).filter(|k| k % 3 != 1).collect();
+        let sigmas = Sigmas { pos: 2e-4, rot: 7e-4 };
+        let (t, cost) = parts.first_factor(&active, sigmas);
+        let problem = PoseProblem {
+            robot: &robot,
+            obs: &obs,
+            orientation: true,
+            active: active.clone(),
+            xi: xi.clone(),
+            sigmas,
+        };
+        let (u, ucost, _, _) = solve::factor(&problem, &problem.x0(), Loss::Squared);
+        let (r, ur) = (t.r(), u.r());
+        let scale = (ur.transpose() * &ur).abs().max();
+        assert!((r.transpose() * &r - ur.transpose() * &ur).abs().max() < 1e-10 * scale);
+        let (g, ug) = (r.transpose() * t.qtb(), ur.transpose() * u.qtb());
+        assert!((g - &ug).abs().max() < 1e-10 * ug.abs().max());
+        assert!((cost - ucost).abs() < 1e-10 * ucost, "{cost} against {ucost}");
+    }
 }

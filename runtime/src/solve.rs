@@ -434,11 +434,31 @@ pub fn qr_r_qtb(a: DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>, DVector<f64
 
 /// Minimises `1/2 sum rho(|r_i(x)|^2)` from `x0`.
 pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts: &Options) -> Solution {
+    levenberg_marquardt_from(problem, x0, loss, opts, None)
+}
+
+/// [`levenberg_marquardt`] from a factor of the system at `x0` the caller
+/// already has (`R`, `Q^T r` of the whitened rows, and the cost): saves
+/// the first linearisation. Only for [`Loss::Squared`] (no IRLS weights at
+/// the start); with another loss the factor is ignored.
+pub fn levenberg_marquardt_from<P: Problem>(
+    problem: &P,
+    x0: &[f64],
+    loss: Loss,
+    opts: &Options,
+    first: Option<(Triangular, f64)>,
+) -> Solution {
     let p = problem.n_unknowns();
     let b = problem.block_rows().max(1);
     let mut x = x0.to_vec();
     let mut r_new = vec![0.0; problem.n_residuals()];
-    let (mut tri, initial_cost, weights, finite) = factor(problem, &x, loss);
+    let (mut tri, initial_cost, weights, finite) = match first {
+        Some((t, cost)) if loss == Loss::Squared && t.p == p => {
+            let finite = cost.is_finite() && t.r.iter().chain(&t.qtb).all(|v| v.is_finite());
+            (t, cost, vec![1.0; problem.n_blocks()], finite)
+        }
+        _ => factor(problem, &x, loss),
+    };
     let mut sol = Solution {
         x: x.clone(),
         cost: initial_cost,
