@@ -118,11 +118,26 @@ impl<R: Robot> Problem for PoseProblem<'_, R> {
         self.rows()
     }
     fn residuals(&self, x: &[f64], r: &mut [f64]) {
-        let prep = self.robot.prepare(&self.full(x));
+        let full = self.full(x);
         let b = self.rows();
-        for i in 0..self.obs.len() {
-            let pose = self.robot.pose(&prep, &self.obs.q[i]);
-            self.block(i, &pose, None, &mut r[i * b..(i + 1) * b], &mut []);
+        let n = self.obs.len();
+        let part = |blocks: std::ops::Range<usize>, r: &mut [f64]| {
+            let prep = self.robot.prepare(&full);
+            for (k, i) in blocks.enumerate() {
+                let pose = self.robot.pose(&prep, &self.obs.q[i]);
+                self.block(i, &pose, None, &mut r[k * b..(k + 1) * b], &mut []);
+            }
+        };
+        // Large data sets over two threads, as the linearisation; each
+        // block is computed alone, so the result does not depend on it.
+        if n < crate::solve::PARALLEL_BLOCKS {
+            part(0..n, r);
+        } else {
+            let (a, z) = r[..n * b].split_at_mut(n / 2 * b);
+            std::thread::scope(|s| {
+                s.spawn(|| part(n / 2..n, z));
+                part(0..n / 2, a);
+            });
         }
     }
     fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
