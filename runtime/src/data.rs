@@ -46,8 +46,12 @@ pub struct Table {
     pub file: String,
     /// Column names.
     pub headers: Vec<String>,
-    /// (1-based line, fields).
-    pub rows: Vec<(usize, csv::StringRecord)>,
+    /// Every field, trimmed, one after the other.
+    text: String,
+    /// Where each field lies in `text`.
+    cells: Vec<(usize, usize)>,
+    /// (1-based line, first cell, number of cells) of each row.
+    rows: Vec<(usize, usize, usize)>,
 }
 
 impl Table {
@@ -72,31 +76,91 @@ impl Table {
             message,
         };
         let mut rdr = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
             .comment(Some(b'#'))
             .from_reader(text.as_bytes());
         let headers: Vec<String> = rdr
             .headers()
             .map_err(|e| err(Some(1), format!("cannot read the header row: {e}")))?
             .iter()
-            .map(str::to_string)
+            .map(|h| h.trim().to_string())
             .collect();
         if headers.iter().all(|h| h.is_empty()) {
             return Err(err(Some(1), "the file is empty: a header row is needed".into()));
         }
-        let mut rows = Vec::new();
-        for rec in rdr.records() {
-            let rec = rec.map_err(|e| {
-                let line = e.position().map(|p| p.line() as usize);
-                err(line, format!("malformed row: {e}"))
-            })?;
-            let line = rec.position().map_or(0, |p| p.line() as usize);
-            rows.push((line, rec));
-        }
-        Ok(Table {
+        // One reused byte record and one buffer for all fields: no
+        // allocation per row (a record per row cost half the read time).
+        let mut table = Table {
             file: file.into(),
             headers,
-            rows,
+            text: String::with_capacity(text.len()),
+            cells: Vec::new(),
+            rows: Vec::new(),
+        };
+        let mut rec = csv::ByteRecord::new();
+        // Lines from byte offsets: a record's position is where the reader
+        // began to look for it, before the comment and blank lines it
+        // skipped (and its line count leaves comments out).
+        let (mut counted, mut line) = (0, 1);
+        let mut line_at = |byte: usize| {
+            let mut byte = byte.min(text.len());
+            while byte < text.len() {
+                let rest = &text[byte..];
+                let end = rest.find('\n').map_or(rest.len(), |e| e + 1);
+                let l = rest[..end].trim_end_matches(['\n', '\r']);
+                if !(l.is_empty() || l.starts_with('#')) {
+                    break;
+                }
+                byte += end;
+            }
+            if byte >= counted {
+                line += text.as_bytes()[counted..byte].iter().filter(|&&b| b == b'\n').count();
+                counted = byte;
+            }
+            line
+        };
+        loop {
+            match rdr.read_byte_record(&mut rec) {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(e) => {
+                    let line = e.position().map(|p| line_at(p.byte() as usize));
+                    return Err(err(line, format!("malformed row: {e}")));
+                }
+            }
+            let line = rec.position().map_or(0, |p| line_at(p.byte() as usize));
+            table.rows.push((line, table.cells.len(), rec.len()));
+            // The input is text and the separators are ASCII: the record's
+            // fields, one after the other, are text too.
+            let all =
+                std::str::from_utf8(rec.as_slice()).map_err(|_| err(Some(line), "the row is not UTF-8 text".into()))?;
+            let base = table.text.len();
+            table.text.push_str(all);
+            for i in 0..rec.len() {
+                let range = rec.range(i).unwrap_or(0..0);
+                let f = &all[range.clone()];
+                let lead = f.len() - f.trim_ascii_start().len();
+                let start = base + range.start + lead;
+                table.cells.push((start, start + f.trim_ascii().len()));
+            }
+        }
+        Ok(table)
+    }
+
+    /// Number of data rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether there are no data rows.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    fn field(&self, row: usize, col: usize) -> Option<&str> {
+        let (_, first, count) = self.rows[row];
+        (col < count).then(|| {
+            let (a, b) = self.cells[first + col];
+            &self.text[a..b]
         })
     }
 
@@ -117,14 +181,16 @@ impl Table {
 
     /// A finite number in row `row`, column `col`.
     pub fn number(&self, row: usize, col: usize) -> Result<f64, DataError> {
-        let (line, fields) = &self.rows[row];
+        let line = self.rows[row].0;
         let e = |m: String| DataError {
             file: self.file.clone(),
-            line: Some(*line),
+            line: Some(line),
             column: Some(self.headers[col].clone()),
             message: m,
         };
-        let text = fields.get(col).ok_or_else(|| e("the row has no value here".into()))?;
+        let text = self
+            .field(row, col)
+            .ok_or_else(|| e("the row has no value here".into()))?;
         let v: f64 = text.parse().map_err(|_| e(format!("`{text}` is not a number")))?;
         if v.is_finite() {
             Ok(v)
@@ -135,7 +201,7 @@ impl Table {
 
     /// A text field.
     pub fn text(&self, row: usize, col: usize) -> &str {
-        self.rows[row].1.get(col).unwrap_or("")
+        self.field(row, col).unwrap_or("")
     }
 
     /// The line of row `row`.
@@ -160,7 +226,7 @@ impl Table {
                 ),
             });
         }
-        (0..self.rows.len())
+        (0..self.len())
             .map(|r| {
                 let q: Vec<f64> = cols.iter().map(|&c| self.number(r, c)).collect::<Result<_, _>>()?;
                 Ok(model.readings_to_si(&q))
@@ -239,7 +305,7 @@ impl Observations {
             q,
             ..Default::default()
         };
-        for r in 0..t.rows.len() {
+        for r in 0..t.len() {
             let p = [t.number(r, xyz[0])?, t.number(r, xyz[1])?, t.number(r, xyz[2])?];
             obs.pos.push(Vector3::new(p[0], p[1], p[2]) * ls);
             if let Some(qc) = quat {
@@ -356,6 +422,24 @@ mod tests {
     }
 
     #[test]
+    fn fields_are_trimmed_quoted_and_placed_on_their_lines() {
+        let t = Table::parse(" a , b ,c\n# a comment\n 1 ,\" x, y \", 2\n\n3,4,\n", "t.csv").unwrap();
+        assert_eq!(t.headers, ["a", "b", "c"]);
+        assert_eq!(t.len(), 2);
+        assert_eq!((t.line(0), t.line(1)), (3, 5));
+        assert_eq!(t.text(0, 1), "x, y");
+        assert_eq!(t.number(0, 0).unwrap(), 1.0);
+        assert_eq!(t.number(0, 2).unwrap(), 2.0);
+        // An empty field names its line and column.
+        let e = t.number(1, 2).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(5), Some("c")));
+        assert!(e.message.contains("is not a number"), "{e}");
+        // A short row too.
+        let e = Table::parse("a,b\n1,2\n\n3\n", "t.csv").unwrap_err();
+        assert_eq!(e.line, Some(4), "{e}");
+    }
+
+    #[test]
     fn csv_round_trips() {
         let o = read("q1,q2,x,y,z,qw,qx,qy,qz\n10,20,1,2,3,0.5,0.5,0.5,0.5\n", true).unwrap();
         let back = read(&o.to_csv(&model()), true).unwrap();
@@ -414,7 +498,7 @@ impl Groups {
             q,
             ..Default::default()
         };
-        for r in 0..t.rows.len() {
+        for r in 0..t.len() {
             let label = t.text(r, c).to_string();
             if label.is_empty() {
                 return Err(DataError {
