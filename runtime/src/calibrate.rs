@@ -240,6 +240,9 @@ pub struct Calibration {
     pub fit: Comparison,
     /// Held-out poses, if any were kept out.
     pub holdout: Option<Comparison>,
+    /// The calibrated model's own position uncertainty (1 sigma, from the
+    /// covariance) over the fitted configurations: what to expect of it.
+    pub predicted: Option<Prediction>,
     /// Down-weighted observations.
     pub outliers: Vec<Outlier>,
     /// Settings used.
@@ -473,6 +476,41 @@ fn refit_from<R: Robot>(
     };
     let sol = solve::levenberg_marquardt_from(&problem, &problem.x0(), spec.loss, &spec.options, first);
     (problem.full(&sol.x), sol)
+}
+
+/// The standard deviation of a calibrated model's predicted tool position
+/// (m): the square root of the trace of its 3 x 3 covariance `J C J^T`, at
+/// each configuration, from the covariance `cov` of the parameters.
+pub fn position_std<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, configs: &[Vec<f64>]) -> Vec<f64> {
+    let prep = robot.prepare(xi);
+    let mut cols = vec![[0.0; 6]; xi.len()];
+    configs
+        .iter()
+        .map(|q| {
+            robot.pose_param_jacobian(&prep, q, &mut cols);
+            let j = DMatrix::from_fn(3, cov.index.len(), |a, c| cols[cov.index[c]][a]);
+            (&j * &cov.matrix * j.transpose()).trace().max(0.0).sqrt()
+        })
+        .collect()
+}
+
+/// RMS and largest predicted position standard deviation (m).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction {
+    /// RMS over the configurations.
+    pub rms: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Prediction {
+    /// Of per-configuration standard deviations.
+    pub fn of(std: &[f64]) -> Prediction {
+        Prediction {
+            rms: (std.iter().map(|v| v * v).sum::<f64>() / std.len().max(1) as f64).sqrt(),
+            max: std.iter().cloned().fold(0.0, f64::max),
+        }
+    }
 }
 
 /// Robust standard deviation: 1.4826 times the median absolute value.
@@ -795,6 +833,13 @@ pub fn calibrate_split<R: Robot>(
         )
     }));
     let holdout = (!test_idx.is_empty()).then(|| compare(&obs.subset(test_idx)));
+    // At most 200 configurations spread over the data: the summary needs
+    // no more, and it stays a small part of the run.
+    let step = train.len().div_ceil(200).max(1);
+    let sample: Vec<Vec<f64>> = train.q.iter().step_by(step).cloned().collect();
+    let predicted = covariance
+        .as_ref()
+        .map(|c| Prediction::of(&position_std(robot, &xi, c, &sample)));
     Ok(Calibration {
         model: model.with_xi(&xi),
         xi_nominal,
@@ -814,6 +859,7 @@ pub fn calibrate_split<R: Robot>(
         evaluations,
         fit,
         holdout,
+        predicted,
         outliers,
         settings: settings.clone(),
         warning,

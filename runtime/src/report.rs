@@ -176,6 +176,7 @@ pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
         "correlations": cal.correlations.iter().map(|(a, b, r)| json!({"a": cal.names[*a], "b": cal.names[*b], "r": r})).collect::<Vec<_>>(),
         "fit": comparison_json(nominal, &cal.fit),
         "holdout": cal.holdout.as_ref().map(|h| comparison_json(nominal, h)),
+        "predicted_position_std": cal.predicted.map(|p| json!({"rms": p.rms * length_scale(nominal), "max": p.max * length_scale(nominal), "unit": nominal.units.length_name()})),
         "outliers": cal.outliers.iter().map(|o| json!({"index": o.index, "line": o.line, "whitened_norm": o.norm, "weight": o.weight})).collect::<Vec<_>>(),
     })
 }
@@ -261,6 +262,14 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         stats_row(&mut s, "nominal", &h.nominal, l, lu, orientation);
         stats_row(&mut s, "nominal, registered", &h.initial, l, lu, orientation);
         stats_row(&mut s, "calibrated", &h.calibrated, l, lu, orientation);
+    }
+    if let Some(p) = cal.predicted {
+        let _ = writeln!(
+            s,
+            "  predicted position uncertainty of the calibrated model (1 sigma, from the covariance): RMS {:.6}, max {:.6} {lu}",
+            p.rms * l,
+            p.max * l
+        );
     }
     s.push('\n');
     let _ = writeln!(

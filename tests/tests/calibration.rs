@@ -130,7 +130,9 @@ fn stanford_pose() {
 
 /// Over 20 seeds the z-scores of all identified parameters have mean square
 /// near 1 (measured 1.01 to 1.09 over 40 seeds), and so has d^2/k, the
-/// squared Mahalanobis distance per unknown: the reported standard
+/// squared Mahalanobis distance per unknown, and the predicted position
+/// uncertainty matches the true error of the calibrated model on held-out
+/// configurations: the reported standard
 /// deviations are neither optimistic nor pessimistic. A covariance off by a
 /// factor 2 in variance gives 0.5 or 2.
 #[test]
@@ -138,8 +140,24 @@ fn standard_deviations_are_calibrated() {
     let mut sum = 0.0;
     let mut count = 0usize;
     let mut chi = 0.0;
+    let (mut actual, mut predicted) = (0.0, 0.0);
     for seed in 200..220 {
         let o = demo::run(&Scenario::standard("puma560", Method::Pose), seed).expect("runs");
+        // The predicted position uncertainty against the true error of the
+        // calibrated model on the 200 held-out configurations.
+        let cal = &o.calibration;
+        let robot = Chain::new(cal.model.clone());
+        let sd = etalon::calibrate::position_std(
+            &robot,
+            &cal.xi,
+            cal.covariance.as_ref().expect("a covariance"),
+            &o.test.0,
+        );
+        let prep = etalon::Robot::prepare(&robot, &cal.xi);
+        for ((q, t), s) in o.test.0.iter().zip(&o.test.1).zip(&sd) {
+            actual += (etalon::Robot::pose(&robot, &prep, q).pos - t).norm_squared();
+            predicted += s * s;
+        }
         for (_, z) in demo::z_scores(&o) {
             sum += z * z;
             count += 1;
@@ -152,4 +170,12 @@ fn standard_deviations_are_calibrated() {
     assert!((0.8..1.25).contains(&mean_sq), "mean z^2 over 20 seeds = {mean_sq:.3}");
     // The whole estimate through the full covariance (correlations included).
     assert!((0.8..1.25).contains(&chi), "mean d^2/k over 20 seeds = {chi:.3}");
+    // And what a user reads in the report: the predicted uncertainty of the
+    // calibrated model's positions matches its true error (mean squares).
+    let ratio = actual / predicted;
+    println!("true / predicted mean square position error {ratio:.3}");
+    assert!(
+        (0.7..1.4).contains(&ratio),
+        "true / predicted position variance {ratio:.3}"
+    );
 }

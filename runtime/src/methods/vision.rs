@@ -237,7 +237,7 @@ impl VisionData {
         );
         let mut d = VisionData::default();
         #[allow(clippy::needless_range_loop)] // r indexes the table's rows and the readings alike
-        for r in 0..t.rows.len() {
+        for r in 0..t.len() {
             let err = |col: usize, m: String| DataError {
                 file: t.file.clone(),
                 line: Some(t.line(r)),
