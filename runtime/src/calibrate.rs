@@ -715,7 +715,7 @@ pub fn calibrate_split<R: Robot>(
         // Before the weights are known, a loose fit is enough to estimate them.
         let mut options = settings.solver;
         if estimate && passes == 1 {
-            options.cost_tolerance = options.cost_tolerance.max(1e-4);
+            options.cost_tolerance = options.cost_tolerance.max(1e-2);
         }
         let spec = FitSpec {
             method: settings.method,

@@ -757,7 +757,7 @@ pub fn calibrate<R: Robot>(
         let pr = make(active.clone(), full.clone(), sigma);
         let mut options = settings.solver;
         if estimate_sigma && passes == 1 {
-            options.cost_tolerance = options.cost_tolerance.max(1e-4);
+            options.cost_tolerance = options.cost_tolerance.max(1e-2);
         }
         let sol = levenberg_marquardt(&pr, &pr.x0(), Loss::Squared, &options);
         iterations += sol.iterations;
