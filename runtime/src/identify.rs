@@ -121,8 +121,9 @@ pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, toleranc
     for (i, &c) in seen.iter().enumerate() {
         ws.column_mut(i).copy_from(&(w.column(c) / norms[c]));
     }
-    // The triangular factor carries all the column geometry of W.
-    let r = if ws.nrows() >= ws.ncols() { ws.qr().r() } else { ws };
+    // Only the column geometry of W matters: a tall W is reduced to its
+    // triangular factor; a factor already (a few rows per column) is kept.
+    let r = if ws.nrows() > 2 * ws.ncols() { ws.qr().r() } else { ws };
     let sv = sorted_singular_values(&r);
     let smax = sv.first().cloned().unwrap_or(0.0);
     let rank = sv.iter().filter(|&&s| s > tolerance * smax).count();
@@ -217,11 +218,14 @@ pub fn norm_pivoted_columns(m: &DMatrix<f64>, count: usize) -> Vec<usize> {
     order
 }
 
-/// Least-squares solution X of A X = B (A tall or square, full column rank).
+/// Least-squares solution X of A X = B (A tall or square, full column
+/// rank: the kept columns, conditioned within the rank tolerance), by QR.
 fn least_squares(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
-    let svd = a.clone().svd(true, true);
-    svd.solve(b, 1e-14)
-        .unwrap_or_else(|_| DMatrix::zeros(a.ncols(), b.ncols()))
+    let qr = a.clone().qr();
+    let qtb = qr.q().transpose() * b;
+    qr.r()
+        .solve_upper_triangular(&qtb)
+        .unwrap_or_else(|| DMatrix::zeros(a.ncols(), b.ncols()))
 }
 
 #[cfg(test)]
