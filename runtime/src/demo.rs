@@ -194,11 +194,13 @@ pub fn scenarios() -> Vec<Scenario> {
 /// (estimate - truth) / std of every identified parameter, with its name.
 pub fn z_scores(o: &Outcome) -> Vec<(String, f64)> {
     let cal = &o.calibration;
-    cal.identifiability
-        .kept
-        .iter()
-        .filter_map(|&k| cal.std[k].map(|sd| (cal.names[k].clone(), (cal.xi[k] - o.truth_identifiable[k]) / sd)))
-        .collect()
+    z_of(
+        &cal.names,
+        &cal.xi,
+        &o.truth_identifiable,
+        &cal.std,
+        cal.identifiability.kept.iter().copied(),
+    )
 }
 
 /// Largest |estimate - truth| / std over the identified parameters.
@@ -243,16 +245,7 @@ impl GroupOutcome {
     /// [`GroupOutcome::truth_identifiable`]).
     pub fn z_scores(&self) -> Vec<(String, f64)> {
         let cal = &self.calibration;
-        (0..cal.p)
-            .filter_map(|k| {
-                cal.std[k].map(|sd| {
-                    (
-                        cal.names[k].clone(),
-                        (cal.estimate[k] - self.truth_identifiable[k]) / sd,
-                    )
-                })
-            })
-            .collect()
+        z_of(&cal.names, &cal.estimate, &self.truth_identifiable, &cal.std, 0..cal.p)
     }
 
     /// `(d^2, unknowns)`: the squared Mahalanobis distance of the estimate
@@ -266,6 +259,19 @@ impl GroupOutcome {
             &self.truth_identifiable,
         )
     }
+}
+
+/// `(name, (estimate - truth) / std)` of the unknowns `ks` that have a std.
+fn z_of(
+    names: &[String],
+    estimate: &[f64],
+    truth: &[f64],
+    std: &[Option<f64>],
+    ks: impl IntoIterator<Item = usize>,
+) -> Vec<(String, f64)> {
+    ks.into_iter()
+        .filter_map(|k| std[k].map(|sd| (names[k].clone(), (estimate[k] - truth[k]) / sd)))
+        .collect()
 }
 
 fn chi_square(cov: &crate::solve::Covariance, estimate: &[f64], truth: &[f64]) -> Option<(f64, usize)> {
@@ -512,16 +518,13 @@ impl VisionOutcome {
     /// intrinsics, target points).
     pub fn z_scores(&self) -> Vec<(String, f64)> {
         let cal = &self.calibration;
-        (0..cal.names.len())
-            .filter_map(|k| {
-                cal.std[k].map(|sd| {
-                    (
-                        cal.names[k].clone(),
-                        (cal.estimate[k] - self.truth_identifiable[k]) / sd,
-                    )
-                })
-            })
-            .collect()
+        z_of(
+            &cal.names,
+            &cal.estimate,
+            &self.truth_identifiable,
+            &cal.std,
+            0..cal.names.len(),
+        )
     }
 
     /// `(d^2, unknowns)`: the squared Mahalanobis distance of the estimate
