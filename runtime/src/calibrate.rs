@@ -494,6 +494,15 @@ pub fn position_std<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, co
         .collect()
 }
 
+/// The predicted position uncertainty over (at most 200, evenly spread of)
+/// `configs`: the summary needs no more, and it stays a small part of the
+/// run. `cov` covers robot parameters only.
+pub fn predict<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, configs: &[Vec<f64>]) -> Prediction {
+    let step = configs.len().div_ceil(200).max(1);
+    let sample: Vec<Vec<f64>> = configs.iter().step_by(step).cloned().collect();
+    Prediction::of(&position_std(robot, xi, cov, &sample))
+}
+
 /// RMS and largest predicted position standard deviation (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {
@@ -833,13 +842,7 @@ pub fn calibrate_split<R: Robot>(
         )
     }));
     let holdout = (!test_idx.is_empty()).then(|| compare(&obs.subset(test_idx)));
-    // At most 200 configurations spread over the data: the summary needs
-    // no more, and it stays a small part of the run.
-    let step = train.len().div_ceil(200).max(1);
-    let sample: Vec<Vec<f64>> = train.q.iter().step_by(step).cloned().collect();
-    let predicted = covariance
-        .as_ref()
-        .map(|c| Prediction::of(&position_std(robot, &xi, c, &sample)));
+    let predicted = covariance.as_ref().map(|c| predict(robot, &xi, c, &train.q));
     Ok(Calibration {
         model: model.with_xi(&xi),
         xi_nominal,

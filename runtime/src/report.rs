@@ -176,9 +176,29 @@ pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
         "correlations": cal.correlations.iter().map(|(a, b, r)| json!({"a": cal.names[*a], "b": cal.names[*b], "r": r})).collect::<Vec<_>>(),
         "fit": comparison_json(nominal, &cal.fit),
         "holdout": cal.holdout.as_ref().map(|h| comparison_json(nominal, h)),
-        "predicted_position_std": cal.predicted.map(|p| json!({"rms": p.rms * length_scale(nominal), "max": p.max * length_scale(nominal), "unit": nominal.units.length_name()})),
+        "predicted_position_std": prediction_json(cal.predicted, nominal),
         "outliers": cal.outliers.iter().map(|o| json!({"index": o.index, "line": o.line, "whitened_norm": o.norm, "weight": o.weight})).collect::<Vec<_>>(),
     })
+}
+
+/// The predicted position uncertainty as JSON (file length unit).
+fn prediction_json(p: Option<crate::calibrate::Prediction>, nominal: &Model) -> Value {
+    let l = length_scale(nominal);
+    json!(p.map(|p| json!({"rms": p.rms * l, "max": p.max * l, "unit": nominal.units.length_name()})))
+}
+
+/// The predicted position uncertainty as a report line; `what` says where.
+fn prediction_line(s: &mut String, p: Option<crate::calibrate::Prediction>, nominal: &Model, what: &str) {
+    if let Some(p) = p {
+        let l = length_scale(nominal);
+        let _ = writeln!(
+            s,
+            "  predicted position uncertainty of the calibrated model (1 sigma, from the covariance{what}): RMS {:.6}, max {:.6} {}",
+            p.rms * l,
+            p.max * l,
+            nominal.units.length_name()
+        );
+    }
 }
 
 fn stats_row(s: &mut String, label: &str, e: &ErrorStats, l: f64, unit: &str, orientation: bool) {
@@ -263,14 +283,7 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         stats_row(&mut s, "nominal, registered", &h.initial, l, lu, orientation);
         stats_row(&mut s, "calibrated", &h.calibrated, l, lu, orientation);
     }
-    if let Some(p) = cal.predicted {
-        let _ = writeln!(
-            s,
-            "  predicted position uncertainty of the calibrated model (1 sigma, from the covariance): RMS {:.6}, max {:.6} {lu}",
-            p.rms * l,
-            p.max * l
-        );
-    }
+    prediction_line(&mut s, cal.predicted, nominal, "");
     s.push('\n');
     let _ = writeln!(
         s,
@@ -395,6 +408,7 @@ pub fn group_calibration_json(cal: &crate::methods::constrained::GroupCalibratio
         "iterations": cal.iterations,
         "weights": { "sigma": cal.sigmas.pos * length_scale(nominal), "sigma_orientation_deg": cal.sigmas.rot.to_degrees(), "estimated_from_data": cal.sigmas_estimated },
         "variance_factor": finite_or_null(cal.variance_factor),
+        "predicted_position_std": prediction_json(cal.predicted, nominal),
         "residual_rms": { "start": cal.residual_rms.0, "calibrated": cal.residual_rms.1, "unit": "SI" },
         "notes": cal.notes,
         "identifiability": identifiability_json(&cal.identifiability),
@@ -441,6 +455,7 @@ pub fn group_calibration_text(
         cal.residual_rms.0,
         cal.residual_rms.1
     );
+    prediction_line(&mut s, cal.predicted, nominal, ", up to the placement the method cannot see");
     s.push('\n');
     s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
     for n in &cal.notes {
@@ -482,6 +497,7 @@ pub fn vision_calibration_json(cal: &crate::methods::vision::VisionCalibration, 
         "sigma_px": cal.sigma,
         "sigma_estimated_from_data": cal.sigma_estimated,
         "variance_factor": finite_or_null(cal.variance_factor),
+        "predicted_position_std": prediction_json(cal.predicted, nominal),
         "reprojection_rms_px": { "start": cal.reprojection_rms.0, "calibrated": cal.reprojection_rms.1 },
         "intrinsics": crate::camera::INTRINSICS.iter().zip(k).zip(std_k).map(|((n, v), s)| json!({"name": n, "estimate": v, "std": s})).collect::<Vec<_>>(),
         "points": cal.points().iter().map(|p| [p.x * l, p.y * l, p.z * l]).collect::<Vec<_>>(),
@@ -525,6 +541,12 @@ pub fn vision_calibration_text(
         },
         cal.reprojection_rms.0,
         cal.reprojection_rms.1
+    );
+    prediction_line(
+        &mut s,
+        cal.predicted,
+        nominal,
+        ", in the frame of the fixed camera or target",
     );
     s.push('\n');
     s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));

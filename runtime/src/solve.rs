@@ -392,6 +392,16 @@ impl Covariance {
         })
     }
 
+    /// The marginal covariance of the covered entries `keep` accepts (a
+    /// principal submatrix); `None` when it accepts none.
+    pub fn restricted(&self, keep: impl Fn(usize) -> bool) -> Option<Covariance> {
+        let rows: Vec<usize> = (0..self.index.len()).filter(|&a| keep(self.index[a])).collect();
+        (!rows.is_empty()).then(|| Covariance {
+            index: rows.iter().map(|&a| self.index[a]).collect(),
+            matrix: DMatrix::from_fn(rows.len(), rows.len(), |i, j| self.matrix[(rows[i], rows[j])]),
+        })
+    }
+
     /// Standard deviations over a full vector of `n` (`None` where not covered).
     pub fn std(&self, n: usize) -> Vec<Option<f64>> {
         let mut std = vec![None; n];

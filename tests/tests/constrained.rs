@@ -165,6 +165,7 @@ fn self_calibration_panda() {
 fn grouped_standard_deviations_are_calibrated() {
     let mut zs = Vec::new();
     let mut chi = Vec::new();
+    let (mut actual, mut predicted) = (0.0, 0.0);
     for method in [Method::Ball, Method::Plane] {
         for seed in 300..310 {
             let o = demo::run_grouped("panda", method, seed).expect("runs");
@@ -175,8 +176,30 @@ fn grouped_standard_deviations_are_calibrated() {
             );
             let (d2, dof) = o.chi_square().expect("a covariance");
             chi.push(d2 / dof as f64);
+            // The predicted position uncertainty against the true error of
+            // the calibrated robot, both with the unseen placement held.
+            let cal = &o.calibration;
+            let robot = Chain::new(cal.model.clone());
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let configs = simulate::configurations(&cal.model, 50, &mut rng);
+            let cov = cal
+                .covariance
+                .as_ref()
+                .and_then(|c| c.restricted(|k| k < cal.p))
+                .expect("a covariance");
+            let sd = etalon::calibrate::position_std(&robot, &cal.estimate[..cal.p], &cov, &configs);
+            let (pe, pt) = (
+                etalon::Robot::prepare(&robot, &cal.estimate[..cal.p]),
+                etalon::Robot::prepare(&robot, &o.truth_identifiable[..cal.p]),
+            );
+            for (q, s) in configs.iter().zip(&sd) {
+                let d = etalon::Robot::pose(&robot, &pe, q).pos - etalon::Robot::pose(&robot, &pt, q).pos;
+                actual += d.norm_squared();
+                predicted += s * s;
+            }
         }
     }
+    let position_ratio = actual / predicted;
     let mean_chi = chi.iter().sum::<f64>() / chi.len() as f64;
     let mean_sq = zs.iter().map(|(_, z)| z * z).sum::<f64>() / zs.len() as f64;
     let beyond3 = zs.iter().filter(|(_, z)| z.abs() > 3.0).count();
@@ -190,6 +213,11 @@ fn grouped_standard_deviations_are_calibrated() {
     );
     // 20 draws of d^2/k with k = 43: the mean has a standard deviation of 0.05.
     assert!((0.8..1.25).contains(&mean_chi), "mean d^2/k {mean_chi:.3}");
+    println!("true / predicted mean square position error {position_ratio:.3}");
+    assert!(
+        (0.6..1.6).contains(&position_ratio),
+        "true / predicted position variance {position_ratio:.3}"
+    );
     assert!((0.7..1.4).contains(&mean_sq), "mean z^2 {mean_sq:.3}");
     // Expected under a correct covariance: 0.27 % beyond 3, 0.2 % of
     // seeds-sets with any beyond 4.5.

@@ -393,6 +393,10 @@ pub struct GroupCalibration {
     pub std: Vec<Option<f64>>,
     /// Covariance of the identified unknowns (`None` where singular).
     pub covariance: Option<crate::solve::Covariance>,
+    /// The calibrated robot's own position uncertainty (1 sigma, from the
+    /// robot part of the covariance) over the measured configurations,
+    /// with what the method cannot see held as it is.
+    pub predicted: Option<crate::calibrate::Prediction>,
     /// Weights used (SI).
     pub sigmas: Sigmas,
     /// Whether they were estimated from the data.
@@ -715,6 +719,10 @@ pub fn calibrate<R: Robot>(
     for (k, s) in std.iter().enumerate() {
         std_out[k] = *s;
     }
+    let predicted = covariance
+        .as_ref()
+        .and_then(|c| c.restricted(|k| k < p))
+        .map(|c| crate::calibrate::predict(robot, &full[..p], &c, &data.q));
     Ok(GroupCalibration {
         model: model.with_xi(&full[..p]),
         constraint,
@@ -724,6 +732,7 @@ pub fn calibrate<R: Robot>(
         p,
         identifiability: id_full,
         std: std_out,
+        predicted,
         covariance,
         sigmas,
         sigmas_estimated: estimate_weights,

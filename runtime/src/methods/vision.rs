@@ -521,6 +521,10 @@ pub struct VisionCalibration {
     pub std: Vec<Option<f64>>,
     /// Covariance of the identified unknowns (`None` where singular).
     pub covariance: Option<crate::solve::Covariance>,
+    /// The calibrated robot's own position uncertainty (1 sigma, from the
+    /// robot part of the covariance) over the measured configurations,
+    /// with what the method cannot see held as it is.
+    pub predicted: Option<crate::calibrate::Prediction>,
     /// Pixel standard deviation used.
     pub sigma: f64,
     /// Whether it was estimated from the data.
@@ -799,6 +803,10 @@ pub fn calibrate<R: Robot>(
     });
     let mut id_named = id.clone();
     id_named.names = candidates.iter().map(|&c| names[c].clone()).collect();
+    let predicted = covariance
+        .as_ref()
+        .and_then(|c| c.restricted(|k| k < p))
+        .map(|c| crate::calibrate::predict(robot, &full[..p], &c, &data.q));
     Ok(VisionCalibration {
         model: model.with_xi(&full[..p]),
         names,
@@ -807,6 +815,7 @@ pub fn calibrate<R: Robot>(
         p,
         identifiability: id_named,
         std,
+        predicted,
         covariance,
         sigma,
         sigma_estimated: estimate_sigma,
