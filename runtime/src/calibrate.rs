@@ -484,12 +484,24 @@ fn refit_from<R: Robot>(
 pub fn position_std<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, configs: &[Vec<f64>]) -> Vec<f64> {
     let prep = robot.prepare(xi);
     let mut cols = vec![[0.0; 6]; xi.len()];
+    let k = cov.index.len();
+    let mut j = vec![0.0; k];
     configs
         .iter()
         .map(|q| {
             robot.pose_param_jacobian(&prep, q, &mut cols);
-            let j = DMatrix::from_fn(3, cov.index.len(), |a, c| cols[cov.index[c]][a]);
-            (&j * &cov.matrix * j.transpose()).trace().max(0.0).sqrt()
+            // sum over x, y, z of j^T C j, C symmetric (no temporaries).
+            let mut var = 0.0;
+            for a in [0, 1, 2] {
+                for (jc, &c) in j.iter_mut().zip(&cov.index) {
+                    *jc = cols[c][a];
+                }
+                for (r, jr) in j.iter().enumerate() {
+                    let cj: f64 = cov.matrix.column(r).iter().zip(&j).map(|(m, v)| m * v).sum();
+                    var += jr * cj;
+                }
+            }
+            var.max(0.0).sqrt()
         })
         .collect()
 }
