@@ -248,6 +248,62 @@ fn progress(msg: &str) {
     }
 }
 
+/// The shipped robots, compiled by the macro: a robot file equal to one of
+/// them (by name and content) runs on generated code.
+mod compiled {
+    #[etalon::robot("../robots/puma560.yaml")]
+    pub struct Puma560;
+    #[etalon::robot("../robots/rx90.yaml")]
+    pub struct Rx90;
+    #[etalon::robot("../robots/panda.yaml")]
+    pub struct Panda;
+    #[etalon::robot("../robots/iiwa7.yaml")]
+    pub struct Iiwa7;
+    #[etalon::robot("../robots/irb120.yaml")]
+    pub struct Irb120;
+    #[etalon::robot("../robots/meca500.yaml")]
+    pub struct Meca500;
+    #[etalon::robot("../robots/ur5e.yaml")]
+    pub struct Ur5e;
+    #[etalon::robot("../robots/scara.yaml")]
+    pub struct Scara;
+    #[etalon::robot("../robots/stanford.yaml")]
+    pub struct Stanford;
+    #[etalon::robot("../robots/positioner_2axis.yaml")]
+    pub struct Positioner2Axis;
+}
+
+/// `$body` with `$r` bound to the compiled shipped robot equal to `$model`
+/// where there is one (the name is compared first, so only that robot's
+/// table is parsed), else to `$chain`; `$g` says which.
+macro_rules! on_compiled {
+    ($model:expr, $chain:expr, |$r:ident, $g:ident| $body:expr) => {{
+        let model: &Model = $model;
+        macro_rules! try_robot {
+            ($t:ident, $name:literal) => {
+                if model.name == $name && compiled::$t.model() == model {
+                    let ($r, $g) = (&compiled::$t, true);
+                    return $body;
+                }
+            };
+        }
+        (|| {
+            try_robot!(Puma560, "puma560");
+            try_robot!(Rx90, "rx90");
+            try_robot!(Panda, "panda");
+            try_robot!(Iiwa7, "iiwa7");
+            try_robot!(Irb120, "irb120");
+            try_robot!(Meca500, "meca500");
+            try_robot!(Ur5e, "ur5e");
+            try_robot!(Scara, "scara");
+            try_robot!(Stanford, "stanford");
+            try_robot!(Positioner2Axis, "positioner_2axis");
+            let ($r, $g) = ($chain, false);
+            $body
+        })()
+    }};
+}
+
 fn load_robot(arg: &RobotArg) -> Result<Chain> {
     let path = Path::new(&arg.robot);
     let model = if path.exists() || arg.robot.ends_with(".yaml") || arg.robot.ends_with(".yml") {
@@ -629,8 +685,6 @@ fn identify(a: IdentifyArgs) -> Result<()> {
 fn calibrate(a: CalibrateArgs) -> Result<()> {
     let t0 = Instant::now();
     let robot = load_robot(&a.robot)?;
-    let model = robot.model().clone();
-    let orientation = a.method == Method::Pose;
     progress(&format!("reading {}", a.data.display()));
     if let Some(constraint) = a.method.constraint() {
         return calibrate_groups(&a, &robot, constraint);
@@ -638,6 +692,16 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
     if a.method == Method::Vision {
         return calibrate_vision(&a, &robot);
     }
+    on_compiled!(robot.model(), &robot, |r, generated| calibrate_classical(
+        &a, r, generated, t0
+    ))
+}
+
+/// Classical calibration (position or pose) on `robot`: the generated code
+/// of a shipped robot, or the interpreted chain.
+fn calibrate_classical<R: Robot>(a: &CalibrateArgs, robot: &R, generated: bool, t0: Instant) -> Result<()> {
+    let model = robot.model().clone();
+    let orientation = a.method == Method::Pose;
     let obs = Observations::read(&a.data, &model, orientation)?;
     if !(0.0..0.9).contains(&a.holdout) {
         return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
@@ -666,7 +730,7 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
         ..Settings::default()
     };
     progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
-    let cal = calibrate::calibrate(&robot, &obs, &settings)?;
+    let cal = calibrate::calibrate(robot, &obs, &settings)?;
     let cv = match a.folds {
         Some(k) if k < 2 || k > obs.len() => {
             return Err(Failure::Input(format!(
@@ -676,7 +740,7 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
         }
         Some(k) => {
             progress(&format!("{k}-fold cross-validation"));
-            Some((k, calibrate::cross_validate(&robot, &obs, &settings, k)?))
+            Some((k, calibrate::cross_validate(robot, &obs, &settings, k)?))
         }
         None => None,
     };
@@ -685,6 +749,7 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
         json["cross_validation"] = json!({ "folds": k, "errors": report::stats_json(&model, s) });
     }
     json["data"] = json!(a.data.display().to_string());
+    json["kinematics"] = json!(if generated { "generated" } else { "interpreted" });
     json["seconds"] = json!(t0.elapsed().as_secs_f64());
     if let Some(out) = &a.out {
         let mut header = vec![

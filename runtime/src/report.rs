@@ -455,7 +455,12 @@ pub fn group_calibration_text(
         cal.residual_rms.0,
         cal.residual_rms.1
     );
-    prediction_line(&mut s, cal.predicted, nominal, ", up to the placement the method cannot see");
+    prediction_line(
+        &mut s,
+        cal.predicted,
+        nominal,
+        ", up to the placement the method cannot see",
+    );
     s.push('\n');
     s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
     for n in &cal.notes {

@@ -662,3 +662,54 @@ fn vision_from_the_command_line() {
         "needs --setup",
     );
 }
+
+/// A shipped robot, by name or as an identical file, runs on the generated
+/// code; any other file on the interpreted chain; both give one answer.
+#[test]
+fn shipped_robots_calibrate_on_generated_code() {
+    let d = tmp("generated");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "pose", "--poses", "40", "--out", "data.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let yaml = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/puma560.yaml")).unwrap();
+    std::fs::write(d.join("same.yaml"), &yaml).unwrap();
+    std::fs::write(d.join("renamed.yaml"), yaml.replace("name: puma560", "name: my_puma")).unwrap();
+    let run = |robot: &str| -> serde_json::Value {
+        let o = etalon(
+            &[
+                "calibrate",
+                "--robot",
+                robot,
+                "--method",
+                "pose",
+                "--data",
+                "data.csv",
+                "--json",
+            ],
+            &d,
+        );
+        assert!(o.status.success(), "{robot}: {}", text(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let (named, same, renamed) = (run("puma560"), run("same.yaml"), run("renamed.yaml"));
+    assert_eq!(named["kinematics"], "generated");
+    assert_eq!(same["kinematics"], "generated");
+    assert_eq!(renamed["kinematics"], "interpreted");
+    for (a, b) in named["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(renamed["parameters"].as_array().unwrap())
+    {
+        let (x, y) = (a["estimate"].as_f64().unwrap(), b["estimate"].as_f64().unwrap());
+        assert!(
+            (x - y).abs() <= 1e-9 * x.abs().max(1.0),
+            "{}: {x} against {y}",
+            a["name"]
+        );
+    }
+}
