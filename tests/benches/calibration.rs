@@ -1,7 +1,8 @@
 //! Classical calibration of the PUMA 560 (full pose, tracker 2 m away,
 //! 0.05 mm / 0.01 degree noise) at 50, 1,000 and 10,000 poses, with the
-//! interpreted chain (what the command-line tool uses) and with the
-//! generated code. The whole-process time of `etalon calibrate` is measured
+//! interpreted chain (what the command-line tool uses for robot files it
+//! does not ship) and with the generated code (what it uses for the
+//! shipped robots). The whole-process time of `etalon calibrate` is measured
 //! outside (see README, "Performance").
 
 use std::hint::black_box;
