@@ -604,29 +604,7 @@ fn identify(a: IdentifyArgs) -> Result<()> {
             }
         };
         let (id, notes) = etalon::methods::constrained::identifiability(&robot, &data, constraint, a.rank_tolerance);
-        if a.json {
-            let mut v = report::identifiability_json(&id);
-            v["robot"] = json!(model.name);
-            v["method"] = json!(a.method.name());
-            v["source"] = json!(source);
-            v["notes"] = json!(notes);
-            println!("{}", serde_json::to_string_pretty(&v)?);
-        } else {
-            print!(
-                "{}",
-                report::identifiability_text(
-                    &id,
-                    &format!(
-                        "etalon identify: robot {}, method {}, from {source}",
-                        model.name, a.method
-                    )
-                )
-            );
-            for n in notes {
-                println!("note: {n}");
-            }
-        }
-        return Ok(());
+        return print_identifiability(&a, model, &id, &source, &notes, None);
     }
     let (id, source) = match &a.data {
         Some(path) => {
@@ -657,27 +635,45 @@ fn identify(a: IdentifyArgs) -> Result<()> {
             )
         }
     };
+    let notes = report::method_notes(&id);
+    print_identifiability(
+        &a,
+        model,
+        &id,
+        &source,
+        &notes,
+        Some("weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component"),
+    )
+}
+
+/// The identifiability report, as JSON or text with its notes.
+fn print_identifiability(
+    a: &IdentifyArgs,
+    model: &Model,
+    id: &etalon::identify::Identifiability,
+    source: &str,
+    notes: &[String],
+    weights: Option<&str>,
+) -> Result<()> {
     if a.json {
-        let mut v = report::identifiability_json(&id);
+        let mut v = report::identifiability_json(id);
         v["robot"] = json!(model.name);
         v["method"] = json!(a.method.name());
         v["source"] = json!(source);
+        v["notes"] = json!(notes);
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!(
-            "{}",
-            report::identifiability_text(
-                &id,
-                &format!(
-                    "etalon identify: robot {}, method {}, from {source}",
-                    model.name, a.method
-                )
-            )
+        let title = format!(
+            "etalon identify: robot {}, method {}, from {source}",
+            model.name, a.method
         );
-        for n in report::method_notes(&id) {
+        print!("{}", report::identifiability_text(id, &title));
+        for n in notes {
             println!("note: {n}");
         }
-        println!("weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component");
+        if let Some(w) = weights {
+            println!("{w}");
+        }
     }
     Ok(())
 }
