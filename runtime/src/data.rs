@@ -480,6 +480,17 @@ impl Groups {
         self.labels.len()
     }
 
+    /// Appends a group of configurations (SI readings, no file line).
+    pub fn push_group(&mut self, label: String, configs: Vec<Vec<f64>>) {
+        let g = self.labels.len();
+        self.labels.push(label);
+        for q in configs {
+            self.group.push(g);
+            self.q.push(q);
+            self.lines.push(0);
+        }
+    }
+
     /// Rows of group `g`.
     pub fn members(&self, g: usize) -> Vec<usize> {
         (0..self.len()).filter(|&i| self.group[i] == g).collect()

@@ -228,13 +228,8 @@ pub fn ball_groups<R: Robot>(
                 b + 1
             ));
         }
-        g.labels.push((b + 1).to_string());
+        g.push_group((b + 1).to_string(), members);
         seats.push(Seat::Ball(centre));
-        for q in members {
-            g.group.push(b);
-            g.q.push(q);
-            g.lines.push(0);
-        }
     }
     Ok((g, seats))
 }
@@ -280,16 +275,11 @@ pub fn plane_groups<R: Robot>(
                 members.push(q);
             }
         }
-        g.labels.push((k + 1).to_string());
+        g.push_group((k + 1).to_string(), members);
         seats.push(Seat::Plane {
             point: centre,
             normal: n,
         });
-        for q in members {
-            g.group.push(k);
-            g.q.push(q);
-            g.lines.push(0);
-        }
     }
     Ok((g, seats))
 }
@@ -348,12 +338,7 @@ pub fn same_pose_groups<R: Robot>(
         if members.len() < per_group {
             continue;
         }
-        g.labels.push((k + 1).to_string());
-        for q in members {
-            g.group.push(k);
-            g.q.push(q);
-            g.lines.push(0);
-        }
+        g.push_group((k + 1).to_string(), members);
         k += 1;
     }
     Ok(g)
