@@ -372,55 +372,29 @@ pub fn initial_extras<R: Robot>(
     (extras, frames)
 }
 
-/// The result of a constrained or self-calibration.
+/// The result of a constrained or self-calibration: the common
+/// [`Estimated`](super::Estimated) (reached through `Deref`: `cal.estimate`)
+/// and what is particular to the groups.
 #[derive(Clone, Debug)]
 pub struct GroupCalibration {
-    /// The calibrated model.
-    pub model: crate::model::Model,
+    /// Estimate, uncertainty, identifiability, notes.
+    pub fit: super::Estimated,
     /// The constraint.
     pub constraint: Constraint,
-    /// Names of `[xi | extras]`.
-    pub names: Vec<String>,
-    /// Starting `[xi | extras]`.
-    pub start: Vec<f64>,
-    /// Estimated `[xi | extras]`.
-    pub estimate: Vec<f64>,
-    /// Number of robot parameters at the front of `names`.
-    pub p: usize,
-    /// Identifiability over `[xi | extras]`.
-    pub identifiability: crate::identify::Identifiability,
-    /// Standard deviations (`None` where not identified).
-    pub std: Vec<Option<f64>>,
-    /// Covariance of the identified unknowns (`None` where singular).
-    pub covariance: Option<crate::solve::Covariance>,
-    /// The calibrated robot's own position uncertainty (1 sigma, from the
-    /// robot part of the covariance) over the measured configurations,
-    /// with what the method cannot see held as it is.
-    pub predicted: Option<crate::calibrate::Prediction>,
     /// Weights used (SI).
     pub sigmas: Sigmas,
     /// Whether they were estimated from the data.
     pub sigmas_estimated: bool,
-    /// A posteriori variance factor.
-    pub variance_factor: f64,
-    /// Why the solver stopped.
-    pub stop: crate::solve::Stop,
-    /// Iterations over all passes.
-    pub iterations: usize,
     /// RMS of the unweighted residual rows before and after (m, or m and rad mixed for the same pose).
     pub residual_rms: (f64, f64),
-    /// What the method cannot see, and the length reference, in words.
-    pub notes: Vec<String>,
-    /// Set when the result cannot be trusted.
-    pub warning: Option<String>,
     /// Plane frames (for planes).
     pub plane_frames: Vec<Matrix3<f64>>,
 }
 
-impl GroupCalibration {
-    /// Whether the solve converged to a plausible result.
-    pub fn converged(&self) -> bool {
-        self.stop.converged() && self.warning.is_none()
+impl std::ops::Deref for GroupCalibration {
+    type Target = super::Estimated;
+    fn deref(&self) -> &super::Estimated {
+        &self.fit
     }
 }
 
@@ -492,7 +466,7 @@ pub fn identifiability<R: Robot>(
         ..Default::default()
     };
     match calibrate(robot, data, constraint, &settings) {
-        Ok(c) => (c.identifiability, c.notes),
+        Ok(c) => (c.fit.identifiability, c.fit.notes),
         Err(e) => (
             crate::identify::Identifiability {
                 names: Vec::new(),
@@ -724,24 +698,26 @@ pub fn calibrate<R: Robot>(
         .and_then(|c| c.restricted(|k| k < p))
         .map(|c| crate::calibrate::predict(robot, &full[..p], &c, &data.q));
     Ok(GroupCalibration {
-        model: model.with_xi(&full[..p]),
+        fit: super::Estimated {
+            model: model.with_xi(&full[..p]),
+            names,
+            start,
+            estimate: full,
+            p,
+            identifiability: id_full,
+            std: std_out,
+            predicted,
+            covariance,
+            variance_factor,
+            stop: sol.stop,
+            iterations,
+            notes,
+            warning,
+        },
         constraint,
-        names,
-        start,
-        estimate: full,
-        p,
-        identifiability: id_full,
-        std: std_out,
-        predicted,
-        covariance,
         sigmas,
         sigmas_estimated: estimate_weights,
-        variance_factor,
-        stop: sol.stop,
-        iterations,
         residual_rms,
-        notes,
-        warning,
         plane_frames: frames,
     })
 }

@@ -502,53 +502,29 @@ pub fn dlt_pose(points: &[Vector3<f64>], xy: &[(f64, f64)]) -> Option<Pose> {
     Some(Pose::from_parts(rot, (b / scale) * s - rot * c))
 }
 
-/// The result of a vision calibration.
+/// The result of a vision calibration: the common
+/// [`Estimated`](super::Estimated) over `[xi | intrinsics | points]`
+/// (reached through `Deref`) and the pixel weight.
 #[derive(Clone, Debug)]
 pub struct VisionCalibration {
-    /// The calibrated robot.
-    pub model: Model,
-    /// Names of `[xi | intrinsics | points]`.
-    pub names: Vec<String>,
-    /// Starting values.
-    pub start: Vec<f64>,
-    /// Estimate.
-    pub estimate: Vec<f64>,
-    /// Number of robot parameters.
-    pub p: usize,
-    /// Identifiability over the unknowns analysed.
-    pub identifiability: crate::identify::Identifiability,
-    /// Standard deviations (`None` where held).
-    pub std: Vec<Option<f64>>,
-    /// Covariance of the identified unknowns (`None` where singular).
-    pub covariance: Option<crate::solve::Covariance>,
-    /// The calibrated robot's own position uncertainty (1 sigma, from the
-    /// robot part of the covariance) over the measured configurations,
-    /// with what the method cannot see held as it is.
-    pub predicted: Option<crate::calibrate::Prediction>,
+    /// Estimate, uncertainty, identifiability, notes.
+    pub fit: super::Estimated,
     /// Pixel standard deviation used.
     pub sigma: f64,
     /// Whether it was estimated from the data.
     pub sigma_estimated: bool,
-    /// A posteriori variance factor.
-    pub variance_factor: f64,
-    /// Why the solver stopped.
-    pub stop: crate::solve::Stop,
-    /// Iterations over all passes.
-    pub iterations: usize,
     /// Reprojection RMS (pixels) at the start (after initialisation) and at the end.
     pub reprojection_rms: (f64, f64),
-    /// Notes for the report.
-    pub notes: Vec<String>,
-    /// Set when the result cannot be trusted.
-    pub warning: Option<String>,
+}
+
+impl std::ops::Deref for VisionCalibration {
+    type Target = super::Estimated;
+    fn deref(&self) -> &super::Estimated {
+        &self.fit
+    }
 }
 
 impl VisionCalibration {
-    /// Whether the solve converged to a plausible result.
-    pub fn converged(&self) -> bool {
-        self.stop.converged() && self.warning.is_none()
-    }
-
     /// The estimated intrinsics.
     pub fn intrinsics(&self) -> [f64; 8] {
         std::array::from_fn(|i| self.estimate[self.p + i])
@@ -808,23 +784,25 @@ pub fn calibrate<R: Robot>(
         .and_then(|c| c.restricted(|k| k < p))
         .map(|c| crate::calibrate::predict(robot, &full[..p], &c, &data.q));
     Ok(VisionCalibration {
-        model: model.with_xi(&full[..p]),
-        names,
-        start,
-        estimate: full,
-        p,
-        identifiability: id_named,
-        std,
-        predicted,
-        covariance,
+        fit: super::Estimated {
+            model: model.with_xi(&full[..p]),
+            names,
+            start,
+            estimate: full,
+            p,
+            identifiability: id_named,
+            std,
+            predicted,
+            covariance,
+            variance_factor,
+            stop: sol.stop,
+            iterations,
+            notes,
+            warning,
+        },
         sigma,
         sigma_estimated: estimate_sigma,
-        variance_factor,
-        stop: sol.stop,
-        iterations,
         reprojection_rms,
-        notes,
-        warning,
     })
 }
 
