@@ -193,7 +193,7 @@ fn prediction_line(s: &mut String, p: Option<crate::calibrate::Prediction>, nomi
         let l = length_scale(nominal);
         let _ = writeln!(
             s,
-            "  predicted position uncertainty of the calibrated model (1 sigma, from the covariance{what}): RMS {:.6}, max {:.6} {}",
+            "  predicted position uncertainty of the calibrated model's tool point (1 sigma, from the covariance{what}): RMS {:.6}, max {:.6} {}",
             p.rms * l,
             p.max * l,
             nominal.units.length_name()

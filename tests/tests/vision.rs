@@ -80,6 +80,24 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
         "d^2/k = {}: the covariance is off",
         d2 / dof as f64
     );
+    // A camera on the robot: the predicted uncertainty of the calibrated
+    // camera position against the held-out error of the target points seen
+    // from it (RMS). That error adds the camera's turn times the distance
+    // and the points' own error, so it may be a few times the prediction
+    // (measured 1.0 and 2.3) but not far below it. A fixed camera sees the
+    // target, not the tool point: no prediction.
+    match (mounting, cal.predicted) {
+        (Mounting::OnRobot, Some(p)) => {
+            println!("  predicted {:.4} mm, held-out {:.4} mm", p.rms * 1e3, held * 1e3);
+            assert!(
+                (0.4..4.0).contains(&(held / p.rms)),
+                "held-out {held} m against predicted {} m",
+                p.rms
+            );
+        }
+        (Mounting::Fixed, None) => {}
+        (m, p) => panic!("{m:?}: prediction {p:?}"),
+    }
     let (_, exact, _) = run(robot, mounting, seed, 0.0);
     let (_, half, _) = run(robot, mounting, seed, 0.1);
     println!(

@@ -779,9 +779,12 @@ pub fn calibrate<R: Robot>(
     });
     let mut id_named = id.clone();
     id_named.names = candidates.iter().map(|&c| names[c].clone()).collect();
-    let predicted = covariance
-        .as_ref()
-        .and_then(|c| c.restricted(|k| k < p))
+    // The tool point of a camera on the robot is the camera, which the fit
+    // places; a fixed camera sees the target points instead, and the tool
+    // frame they hang from is held (the points absorb it): no prediction.
+    let predicted = (setup.mounting == Mounting::OnRobot)
+        .then(|| covariance.as_ref().and_then(|c| c.restricted(|k| k < p)))
+        .flatten()
         .map(|c| crate::calibrate::predict(robot, &full[..p], &c, &data.q));
     Ok(VisionCalibration {
         fit: super::Estimated {
