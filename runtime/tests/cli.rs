@@ -131,14 +131,30 @@ fn simulate_calibrate_and_recompile_the_result() {
 }
 
 fn fails_with(args: &[&str], dir: &Path, code: i32, needle: &str) {
+    fails_with_all(args, dir, code, &[needle]);
+}
+
+/// The command fails with `code`, and its message holds every one of `needles`.
+fn fails_with_all(args: &[&str], dir: &Path, code: i32, needles: &[&str]) {
     let o = etalon(args, dir);
     assert_eq!(o.status.code(), Some(code), "{args:?}: {}", text(&o));
-    assert!(
-        text(&o).contains(needle),
-        "{args:?}: expected `{needle}` in:\n{}",
-        text(&o)
-    );
+    for needle in needles {
+        assert!(
+            text(&o).contains(needle),
+            "{args:?}: expected `{needle}` in:\n{}",
+            text(&o)
+        );
+    }
     assert!(!text(&o).contains("panicked"), "{}", text(&o));
+}
+
+/// `csv` with field `field` of line `line` (0 = the header) set to `value`.
+fn edited(csv: &str, line: usize, field: usize, value: &str) -> String {
+    let mut lines: Vec<String> = csv.lines().map(str::to_string).collect();
+    let mut f: Vec<&str> = lines[line].split(',').collect();
+    f[field] = value;
+    lines[line] = f.join(",");
+    lines.join("\n")
 }
 
 #[test]
@@ -150,23 +166,15 @@ fn bad_input_is_a_clear_error_with_status_2() {
     );
     assert!(o.status.success());
     let good = std::fs::read_to_string(d.join("good.csv")).unwrap();
-    let mut lines: Vec<String> = good.lines().map(str::to_string).collect();
     // NaN on line 4, text on line 5.
-    let mut with_nan = lines.clone();
-    let mut f: Vec<&str> = with_nan[3].split(',').collect();
-    f[2] = "NaN";
-    with_nan[3] = f.join(",");
-    std::fs::write(d.join("nan.csv"), with_nan.join("\n")).unwrap();
+    std::fs::write(d.join("nan.csv"), edited(&good, 3, 2, "NaN")).unwrap();
     fails_with(
         &["calibrate", "--robot", "puma560", "--data", "nan.csv"],
         &d,
         2,
         "nan.csv:4: column `q2`: `NaN` is not a finite number",
     );
-    let mut f: Vec<String> = lines[4].split(',').map(str::to_string).collect();
-    f[8] = "abc".into();
-    lines[4] = f.join(",");
-    std::fs::write(d.join("text.csv"), lines.join("\n")).unwrap();
+    std::fs::write(d.join("text.csv"), edited(&good, 4, 8, "abc")).unwrap();
     fails_with(
         &["calibrate", "--robot", "puma560", "--data", "text.csv"],
         &d,
@@ -181,11 +189,7 @@ fn bad_input_is_a_clear_error_with_status_2() {
         "column `q7`: missing column",
     );
     // Non-unit quaternion.
-    let mut l: Vec<String> = good.lines().map(str::to_string).collect();
-    let mut f: Vec<String> = l[2].split(',').map(str::to_string).collect();
-    f[10] = "0.5".into();
-    l[2] = f.join(",");
-    std::fs::write(d.join("quat.csv"), l.join("\n")).unwrap();
+    std::fs::write(d.join("quat.csv"), edited(&good, 2, 10, "0.5")).unwrap();
     fails_with(
         &["calibrate", "--robot", "puma560", "--data", "quat.csv"],
         &d,
@@ -593,7 +597,7 @@ fn vision_from_the_command_line() {
     etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
     // A setup with a misspelt key, and a point that does not exist.
     std::fs::write(d.join("bad.yaml"), setup.replace("mounting: fixed", "mountng: fixed")).unwrap();
-    fails_with(
+    fails_with_all(
         &[
             "calibrate",
             "--robot",
@@ -607,30 +611,10 @@ fn vision_from_the_command_line() {
         ],
         &d,
         2,
-        "bad.yaml:",
-    );
-    fails_with(
-        &[
-            "calibrate",
-            "--robot",
-            "robot.yaml",
-            "--method",
-            "vision",
-            "--setup",
-            "bad.yaml",
-            "--data",
-            "pixels.csv",
-        ],
-        &d,
-        2,
-        "unknown field `mountng`",
+        &["bad.yaml:", "unknown field `mountng`"],
     );
     let px = std::fs::read_to_string(d.join("pixels.csv")).unwrap();
-    let mut lines: Vec<String> = px.lines().map(str::to_string).collect();
-    let mut f: Vec<String> = lines[1].split(',').map(str::to_string).collect();
-    f[1] = "99".into();
-    lines[1] = f.join(",");
-    std::fs::write(d.join("badpx.csv"), lines.join("\n")).unwrap();
+    std::fs::write(d.join("badpx.csv"), edited(&px, 1, 1, "99")).unwrap();
     fails_with(
         &[
             "calibrate",
