@@ -534,6 +534,20 @@ impl Prediction {
     }
 }
 
+/// How much re-estimated weights differ from those a fit used, as far as
+/// the fit is concerned: with the plain loss only the ratio of position to
+/// orientation weights moves the estimate (a common factor scales the cost,
+/// not its minimum, nor the reported deviations), so one weight never calls
+/// for a refit; a robust loss's threshold is in whitened units, so there
+/// each weight counts.
+pub fn weight_change(used: Sigmas, new: Sigmas, two_weights: bool, plain_loss: bool) -> f64 {
+    match (plain_loss, two_weights) {
+        (true, false) => 0.0,
+        (true, true) => ((new.pos / new.rot) / (used.pos / used.rot)).ln().abs(),
+        (false, _) => (new.pos / used.pos).ln().abs().max((new.rot / used.rot).ln().abs()),
+    }
+}
+
 /// Robust standard deviation: 1.4826 times the median absolute value.
 pub fn robust_sigma(v: &mut [f64]) -> f64 {
     if v.is_empty() {
@@ -763,7 +777,7 @@ pub fn calibrate_split<R: Robot>(
                 sigmas.rot
             },
         };
-        let change = (new.pos / sigmas.pos).ln().abs().max((new.rot / sigmas.rot).ln().abs());
+        let change = weight_change(sigmas, new, orientation, loss == Loss::Squared);
         sigmas = new;
         if passes == 1 {
             let settled = analyse(sigmas);
@@ -925,5 +939,63 @@ mod tests {
         let (g, ug) = (r.transpose() * t.qtb(), ur.transpose() * u.qtb());
         assert!((g - &ug).abs().max() < 1e-10 * ug.abs().max());
         assert!((cost - ucost).abs() < 1e-10 * ucost, "{cost} against {ucost}");
+    }
+
+    /// What `weight_change` relies on: a common factor of the weights does
+    /// not move the plain least-squares estimate nor its deviations, their
+    /// ratio does.
+    #[test]
+    fn only_the_ratio_of_the_weights_moves_the_estimate() {
+        let model = crate::Model::from_yaml_str(crate::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
+        let robot = crate::Chain::new(model.clone());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let truth = crate::simulate::perturb(&model, &crate::simulate::ErrorLevels::default(), &mut rng);
+        let configs = crate::simulate::configurations(&model, 40, &mut rng);
+        let noise = Sigmas { pos: 1e-4, rot: 1e-3 };
+        let obs = crate::simulate::measure(
+            &crate::Chain::new(truth.clone()),
+            &truth.xi(),
+            &configs,
+            true,
+            noise,
+            &mut rng,
+        );
+        let xi = truth.xi();
+        let parts = RegressorParts::new(&robot, &obs, &xi, true);
+        let names = model.free_names();
+        let active = identify::analyse(&parts.weighted(noise), &names, obs.len(), 1e-8).kept;
+        let fit = |sigmas: Sigmas| {
+            let spec = FitSpec {
+                method: Method::Pose,
+                sigmas,
+                loss: Loss::Squared,
+                options: solve::Options::default(),
+            };
+            let (x, sol) = refit(&robot, &obs, &xi, &active, &spec);
+            let vf = 2.0 * sol.cost / (6 * obs.len() - active.len()) as f64;
+            let std =
+                solve::standard_deviations(solve::Covariance::from_factor(&sol.r, vf, &active).as_ref(), xi.len());
+            (x, std)
+        };
+        let (a, sa) = fit(Sigmas { pos: 1e-4, rot: 1e-3 });
+        let (b, sb) = fit(Sigmas { pos: 3e-4, rot: 3e-3 });
+        let (c, _) = fit(Sigmas { pos: 1e-4, rot: 3e-3 });
+        let moved = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(
+            moved(&a, &b) < 1e-9,
+            "a common factor moved the estimate by {}",
+            moved(&a, &b)
+        );
+        for (p, q) in sa.iter().zip(&sb) {
+            if let (Some(p), Some(q)) = (p, q) {
+                assert!((p - q).abs() < 1e-6 * p, "{p} against {q}");
+            }
+        }
+        assert!(moved(&a, &c) > 1e-7, "the ratio did not move the estimate");
+        let used = Sigmas { pos: 1e-4, rot: 1e-3 };
+        assert_eq!(weight_change(used, Sigmas { pos: 2e-4, rot: 2e-3 }, true, true), 0.0);
+        assert!((weight_change(used, Sigmas { pos: 2e-4, rot: 1e-3 }, true, true) - 2f64.ln()).abs() < 1e-12);
+        assert_eq!(weight_change(used, Sigmas { pos: 5e-4, rot: 1e-3 }, false, true), 0.0);
+        assert!((weight_change(used, Sigmas { pos: 2e-4, rot: 2e-3 }, true, false) - 2f64.ln()).abs() < 1e-12);
     }
 }

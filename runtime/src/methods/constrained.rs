@@ -647,7 +647,7 @@ pub fn calibrate<R: Robot>(
                 sigmas.rot
             },
         };
-        let change = (new.pos / sigmas.pos).ln().abs().max((new.rot / sigmas.rot).ln().abs());
+        let change = crate::calibrate::weight_change(sigmas, new, orientation, true);
         sigmas = new;
         if passes == 1 {
             id = analyse(sigmas).0;

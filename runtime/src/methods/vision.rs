@@ -748,10 +748,11 @@ pub fn calibrate<R: Robot>(
         let unit = make(Vec::new(), full.clone(), 1.0);
         let mut r = vec![0.0; unit.n_residuals()];
         unit.residuals(&[], &mut r);
-        let new = crate::calibrate::robust_sigma(&mut r).max(1e-9);
-        let change = (new / sigma).ln().abs();
-        sigma = new;
-        if passes > 1 && change < 0.05 {
+        // One weight scales the cost, not its minimum: after the tight
+        // second pass the estimate is final, the weight is re-estimated
+        // for the report.
+        sigma = crate::calibrate::robust_sigma(&mut r).max(1e-9);
+        if passes > 1 {
             break sol;
         }
     };
