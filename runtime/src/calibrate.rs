@@ -515,6 +515,26 @@ pub fn predict<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, configs
     Prediction::of(&position_std(robot, xi, cov, &sample))
 }
 
+/// The position uncertainty a classical calibration on the configurations
+/// of `obs` would leave for measurement noise `noise` (SI), before any
+/// measuring: the covariance of the identifiable parameters `kept` of the
+/// regressor at `xi` whitened by that noise, propagated to the tool
+/// position over those configurations. For planning an experiment (how many
+/// poses, which instrument); `None` where the kept columns are singular.
+pub fn expected_accuracy<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    orientation: bool,
+    kept: &[usize],
+    noise: Sigmas,
+) -> Option<Prediction> {
+    let w = regressor(robot, obs, xi, orientation, noise);
+    let wk = DMatrix::from_fn(w.nrows(), kept.len(), |r, c| w[(r, kept[c])]);
+    let cov = solve::Covariance::from_factor(&wk.qr().r(), 1.0, kept)?;
+    Some(predict(robot, xi, &cov, &obs.q))
+}
+
 /// RMS and largest predicted position standard deviation (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {

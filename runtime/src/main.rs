@@ -138,6 +138,14 @@ struct IdentifyArgs {
     /// Rank threshold relative to the largest singular value.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
+    /// Position noise of the planned measurements (position, pose: for the
+    /// expected accuracy), standard deviation per coordinate in the robot
+    /// file's length unit; default 0.05 mm.
+    #[arg(long)]
+    noise: Option<f64>,
+    /// Orientation noise of the planned measurements, degrees.
+    #[arg(long, default_value_t = 0.01)]
+    noise_rot: f64,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -604,17 +612,23 @@ fn identify(a: IdentifyArgs) -> Result<()> {
             }
         };
         let (id, notes) = etalon::methods::constrained::identifiability(&robot, &data, constraint, a.rank_tolerance);
-        return print_identifiability(&a, model, &id, &source, &notes, None);
+        return print_identifiability(&a, model, &id, &source, &notes, &[], json!({}));
     }
-    let (id, source) = match &a.data {
+    let l = model.units.to_si(Unit::Length);
+    let noise = Sigmas {
+        pos: a.noise.map_or(0.05e-3, |v| v * l),
+        rot: a.noise_rot.to_radians(),
+    };
+    if !(noise.pos.is_finite() && noise.pos > 0.0 && noise.rot.is_finite() && noise.rot > 0.0) {
+        return Err(Failure::Input(
+            "--noise and --noise-rot must be positive numbers".into(),
+        ));
+    }
+    let (obs, xi, source) = match &a.data {
         Some(path) => {
             let obs = Observations::read(path, model, orientation)?;
             let (xi, _) = etalon::methods::classical::initial_xi(&robot, &obs, &model.xi());
-            let w = calibrate::regressor(&robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
-            (
-                etalon::identify::analyse(&w, &model.free_names(), obs.len(), a.rank_tolerance),
-                path.display().to_string(),
-            )
+            (obs, xi, path.display().to_string())
         }
         None => {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -628,22 +642,42 @@ fn identify(a: IdentifyArgs) -> Result<()> {
                 Sigmas { pos: 0.0, rot: 0.0 },
                 &mut rng,
             );
-            let w = calibrate::regressor(&robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
             (
-                etalon::identify::analyse(&w, &model.free_names(), obs.len(), a.rank_tolerance),
+                obs,
+                xi,
                 format!("{} random configurations within the joint limits", a.poses.max(1)),
             )
         }
     };
+    let w = calibrate::regressor(&robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
+    let id = etalon::identify::analyse(&w, &model.free_names(), obs.len(), a.rank_tolerance);
+    let expected = calibrate::expected_accuracy(&robot, &obs, &xi, orientation, &id.kept, noise);
     let notes = report::method_notes(&id);
-    print_identifiability(
-        &a,
-        model,
-        &id,
-        &source,
-        &notes,
-        Some("weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component"),
-    )
+    let mut lines =
+        vec!["weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component".to_string()];
+    let noise_words = if orientation {
+        format!(
+            "{} {} and {} deg",
+            noise.pos / l,
+            model.units.length_name(),
+            a.noise_rot
+        )
+    } else {
+        format!("{} {}", noise.pos / l, model.units.length_name())
+    };
+    if let Some(e) = expected {
+        lines.push(format!(
+            "expected position uncertainty after calibrating on these poses with noise {noise_words} (1 sigma): RMS {:.6}, max {:.6} {}",
+            e.rms / l,
+            e.max / l,
+            model.units.length_name()
+        ));
+    }
+    let extra = json!({
+        "expected_position_std": expected.map(|e| json!({"rms": e.rms / l, "max": e.max / l, "unit": model.units.length_name()})),
+        "planned_noise": { "position": noise.pos / l, "orientation_deg": a.noise_rot },
+    });
+    print_identifiability(&a, model, &id, &source, &notes, &lines, extra)
 }
 
 /// The identifiability report, as JSON or text with its notes.
@@ -653,7 +687,8 @@ fn print_identifiability(
     id: &etalon::identify::Identifiability,
     source: &str,
     notes: &[String],
-    weights: Option<&str>,
+    lines: &[String],
+    extra: serde_json::Value,
 ) -> Result<()> {
     if a.json {
         let mut v = report::identifiability_json(id);
@@ -661,6 +696,11 @@ fn print_identifiability(
         v["method"] = json!(a.method.name());
         v["source"] = json!(source);
         v["notes"] = json!(notes);
+        if let serde_json::Value::Object(fields) = extra {
+            for (k, x) in fields {
+                v[k] = x;
+            }
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         let title = format!(
@@ -671,8 +711,8 @@ fn print_identifiability(
         for n in notes {
             println!("note: {n}");
         }
-        if let Some(w) = weights {
-            println!("{w}");
+        for line in lines {
+            println!("{line}");
         }
     }
     Ok(())

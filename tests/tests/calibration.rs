@@ -179,3 +179,42 @@ fn standard_deviations_are_calibrated() {
         "true / predicted position variance {ratio:.3}"
     );
 }
+
+/// Planning: the accuracy expected from the design (configurations and
+/// noise, before measuring) is what the calibration then reports, and both
+/// follow the noise.
+#[test]
+fn expected_accuracy_before_measuring_matches_the_calibration() {
+    for (robot, method) in [("puma560", Method::Pose), ("panda", Method::Position)] {
+        let s = Scenario::standard(robot, method);
+        let o = demo::run(&s, 31).expect("runs");
+        let cal = &o.calibration;
+        let chain = Chain::new(cal.model.clone());
+        let orientation = method == Method::Pose;
+        let expect = |noise: etalon::methods::classical::Sigmas| {
+            etalon::calibrate::expected_accuracy(
+                &chain,
+                &o.observations,
+                &cal.xi,
+                orientation,
+                &cal.identifiability.kept,
+                noise,
+            )
+            .expect("identifiable")
+        };
+        let planned = expect(s.noise);
+        let reported = cal.predicted.expect("a prediction");
+        println!(
+            "{robot} {method}: expected {:.4} mm, reported {:.4} mm",
+            planned.rms * 1e3,
+            reported.rms * 1e3
+        );
+        // The calibration estimates the noise (to ~10 % from 50 poses).
+        assert!((0.75..1.33).contains(&(reported.rms / planned.rms)));
+        let half = expect(etalon::methods::classical::Sigmas {
+            pos: s.noise.pos / 2.0,
+            rot: s.noise.rot / 2.0,
+        });
+        assert!((half.rms / planned.rms - 0.5).abs() < 1e-9);
+    }
+}
