@@ -687,10 +687,7 @@ pub fn run_vision(
             sol.stop, sol.cost, sol.initial_cost
         );
     }
-    let mut truth_identifiable = cal.estimate.clone();
-    for (&k, &v) in refit.active.iter().zip(&sol.x) {
-        truth_identifiable[k] = v;
-    }
+    let truth_identifiable = refit.combined(&sol.x);
     Ok(VisionOutcome {
         poses: data.q.len(),
         pixels: data.obs.len(),

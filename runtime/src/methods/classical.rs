@@ -58,16 +58,12 @@ pub struct PoseProblem<'a, R: Robot> {
 impl<R: Robot> PoseProblem<'_, R> {
     /// The full parameter vector for unknowns `x`.
     pub fn full(&self, x: &[f64]) -> Vec<f64> {
-        let mut xi = self.xi.clone();
-        for (&k, &v) in self.active.iter().zip(x) {
-            xi[k] = v;
-        }
-        xi
+        super::with_unknowns(&self.xi, &self.active, x)
     }
 
     /// The unknowns' current values.
     pub fn x0(&self) -> Vec<f64> {
-        self.active.iter().map(|&k| self.xi[k]).collect()
+        super::unknowns_of(&self.xi, &self.active)
     }
 
     fn rows(&self) -> usize {

@@ -140,16 +140,12 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
 
     /// The combined vector for unknowns `x`.
     pub fn combined(&self, x: &[f64]) -> Vec<f64> {
-        let mut f = self.full.clone();
-        for (&k, &v) in self.active.iter().zip(x) {
-            f[k] = v;
-        }
-        f
+        super::with_unknowns(&self.full, &self.active, x)
     }
 
     /// The unknowns' current values.
     pub fn x0(&self) -> Vec<f64> {
-        self.active.iter().map(|&k| self.full[k]).collect()
+        super::unknowns_of(&self.full, &self.active)
     }
 
     /// Unit normal of plane `g` and its derivatives by a and b.

@@ -320,17 +320,14 @@ pub struct VisionProblem<'a, R: Robot> {
 }
 
 impl<R: Robot> VisionProblem<'_, R> {
-    fn combined(&self, x: &[f64]) -> Vec<f64> {
-        let mut f = self.full.clone();
-        for (&k, &v) in self.active.iter().zip(x) {
-            f[k] = v;
-        }
-        f
+    /// The full vector for unknowns `x`.
+    pub fn combined(&self, x: &[f64]) -> Vec<f64> {
+        super::with_unknowns(&self.full, &self.active, x)
     }
 
     /// The unknowns' current values.
     pub fn x0(&self) -> Vec<f64> {
-        self.active.iter().map(|&k| self.full[k]).collect()
+        super::unknowns_of(&self.full, &self.active)
     }
 
     /// Camera-frame point and its derivatives (3 x width, column-major by
