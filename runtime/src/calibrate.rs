@@ -920,17 +920,14 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
-    /// The first factor taken from the regressor's parts is the factor the
-    /// solver would build at that point: same normal matrix, gradient and
-    /// cost, for a subset of the columns and unequal weights.
-    #[test]
-    fn the_first_factor_from_the_parts_is_the_solvers() {
+    /// The PUMA's nominal model and chain, a perturbed truth and 40 poses
+    /// measured on it with `noise`.
+    fn measured_puma(seed: u64, noise: Sigmas) -> (crate::Model, crate::Chain, crate::Model, Observations) {
         let model = crate::Model::from_yaml_str(crate::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
         let robot = crate::Chain::new(model.clone());
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let truth = crate::simulate::perturb(&model, &crate::simulate::ErrorLevels::default(), &mut rng);
         let configs = crate::simulate::configurations(&model, 40, &mut rng);
-        let noise = Sigmas { pos: 1e-4, rot: 1e-4 };
         let obs = crate::simulate::measure(
             &crate::Chain::new(truth.clone()),
             &truth.xi(),
@@ -939,6 +936,15 @@ mod tests {
             noise,
             &mut rng,
         );
+        (model, robot, truth, obs)
+    }
+
+    /// The first factor taken from the regressor's parts is the factor the
+    /// solver would build at that point: same normal matrix, gradient and
+    /// cost, for a subset of the columns and unequal weights.
+    #[test]
+    fn the_first_factor_from_the_parts_is_the_solvers() {
+        let (model, robot, _, obs) = measured_puma(4, Sigmas { pos: 1e-4, rot: 1e-4 });
         let xi = model.xi();
         let parts = RegressorParts::new(&robot, &obs, &xi, true);
         let active: Vec<usize> = (0..xi.len()).filter(|k| k % 3 != 1).collect();
@@ -966,20 +972,8 @@ mod tests {
     /// ratio does.
     #[test]
     fn only_the_ratio_of_the_weights_moves_the_estimate() {
-        let model = crate::Model::from_yaml_str(crate::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
-        let robot = crate::Chain::new(model.clone());
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
-        let truth = crate::simulate::perturb(&model, &crate::simulate::ErrorLevels::default(), &mut rng);
-        let configs = crate::simulate::configurations(&model, 40, &mut rng);
         let noise = Sigmas { pos: 1e-4, rot: 1e-3 };
-        let obs = crate::simulate::measure(
-            &crate::Chain::new(truth.clone()),
-            &truth.xi(),
-            &configs,
-            true,
-            noise,
-            &mut rng,
-        );
+        let (model, robot, truth, obs) = measured_puma(6, noise);
         let xi = truth.xi();
         let parts = RegressorParts::new(&robot, &obs, &xi, true);
         let names = model.free_names();
