@@ -856,25 +856,39 @@ fn calibrate_classical<R: Robot>(a: &CalibrateArgs, robot: &R, generated: bool, 
             )?;
         }
     }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&json)?);
-    } else {
-        print!("{}", report::calibration_text(&cal, &model));
+    print_result(a, &json, cal.converged(), || {
+        let mut text = report::calibration_text(&cal, &model);
         if let Some((k, s)) = &cv {
-            println!(
-                "{}",
-                report::cross_validation_text(&model, *k, s, &cal.fit.calibrated, orientation)
-            );
+            text.push_str(&report::cross_validation_text(
+                &model,
+                *k,
+                s,
+                &cal.fit.calibrated,
+                orientation,
+            ));
+            text.push('\n');
         }
+        text
+    })
+}
+
+/// The result on standard output (the JSON report or the readable text,
+/// then the file written), and the exit status of a calibration.
+fn print_result(
+    a: &CalibrateArgs,
+    json: &serde_json::Value,
+    converged: bool,
+    text: impl FnOnce() -> String,
+) -> Result<()> {
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(json)?);
+    } else {
+        print!("{}", text());
         if let Some(out) = &a.out {
             println!("wrote {}", out.display());
         }
     }
-    if cal.converged() {
-        Ok(())
-    } else {
-        Err(Failure::NotConverged)
-    }
+    if converged { Ok(()) } else { Err(Failure::NotConverged) }
 }
 
 fn calibrate_groups(
@@ -930,19 +944,9 @@ fn calibrate_groups(
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
     }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&json)?);
-    } else {
-        print!("{}", report::group_calibration_text(&cal, &model, data.len()));
-        if let Some(out) = &a.out {
-            println!("wrote {}", out.display());
-        }
-    }
-    if cal.converged() {
-        Ok(())
-    } else {
-        Err(Failure::NotConverged)
-    }
+    print_result(a, &json, cal.converged(), || {
+        report::group_calibration_text(&cal, &model, data.len())
+    })
 }
 
 fn calibrate_vision(a: &CalibrateArgs, robot: &Chain) -> Result<()> {
