@@ -326,17 +326,11 @@ fn grouped_truth_identifiable(
                 .map_err(|e| CalibrationError(format!("noise-free copy of configuration {}: {e}", i + 1)))?;
         }
     }
-    let id = &cal.identifiability;
-    let active: Vec<usize> = id
-        .kept
-        .iter()
-        .filter_map(|&k| cal.names.iter().position(|n| *n == id.names[k]))
-        .collect();
     let mut pr = GroupProblem::new(
         robot,
         &exact,
         cal.constraint,
-        active,
+        cal.identified(),
         cal.estimate.clone(),
         cal.plane_frames.clone(),
         cal.sigmas,
@@ -667,16 +661,11 @@ pub fn run_vision(
     for (o, d) in exact.obs.iter_mut().zip(r.chunks(2)) {
         o.2 = [o.2[0] - d[0], o.2[1] - d[1]];
     }
-    let id = &cal.identifiability;
     let refit = vision::VisionProblem {
         robot: &robot_chain,
         data: &exact,
         mounting,
-        active: id
-            .kept
-            .iter()
-            .filter_map(|&k| cal.names.iter().position(|n| *n == id.names[k]))
-            .collect(),
+        active: cal.identified(),
         full: cal.estimate.clone(),
         sigma: cal.sigma,
     };

@@ -64,6 +64,16 @@ impl Estimated {
     pub fn converged(&self) -> bool {
         self.stop.converged() && self.warning.is_none()
     }
+
+    /// The identified unknowns as indices into `names` (the
+    /// identifiability analysis names only the unknowns it was given).
+    pub fn identified(&self) -> Vec<usize> {
+        let id = &self.identifiability;
+        id.kept
+            .iter()
+            .filter_map(|&k| self.names.iter().position(|n| *n == id.names[k]))
+            .collect()
+    }
 }
 
 /// What the measurements are.
