@@ -107,3 +107,24 @@ pub fn worst_jacobian_error<P: etalon::solve::Problem>(pr: &P, x: &[f64], step: 
     }
     worst
 }
+
+/// `(true, predicted)` sums over `configs` of the squared position error of
+/// the calibrated `xi` against `truth(q)` and of its predicted variance from
+/// `cov`: equal in expectation when the covariance is right.
+pub fn position_error_and_prediction<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    cov: &etalon::solve::Covariance,
+    configs: &[Vec<f64>],
+    truth: impl Fn(usize, &[f64]) -> Vector3<f64>,
+) -> (f64, f64) {
+    let sd = etalon::calibrate::position_std(robot, xi, cov, configs);
+    let prep = robot.prepare(xi);
+    configs
+        .iter()
+        .zip(&sd)
+        .enumerate()
+        .fold((0.0, 0.0), |(a, p), (i, (q, s))| {
+            (a + (robot.pose(&prep, q).pos - truth(i, q)).norm_squared(), p + s * s)
+        })
+}

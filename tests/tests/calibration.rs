@@ -147,17 +147,15 @@ fn standard_deviations_are_calibrated() {
         // calibrated model on the 200 held-out configurations.
         let cal = &o.calibration;
         let robot = Chain::new(cal.model.clone());
-        let sd = etalon::calibrate::position_std(
+        let (a, p) = etalon_tests::position_error_and_prediction(
             &robot,
             &cal.xi,
             cal.covariance.as_ref().expect("a covariance"),
             &o.test.0,
+            |i, _| o.test.1[i],
         );
-        let prep = etalon::Robot::prepare(&robot, &cal.xi);
-        for ((q, t), s) in o.test.0.iter().zip(&o.test.1).zip(&sd) {
-            actual += (etalon::Robot::pose(&robot, &prep, q).pos - t).norm_squared();
-            predicted += s * s;
-        }
+        actual += a;
+        predicted += p;
         for (_, z) in demo::z_scores(&o) {
             sum += z * z;
             count += 1;

@@ -187,16 +187,13 @@ fn grouped_standard_deviations_are_calibrated() {
                 .as_ref()
                 .and_then(|c| c.restricted(|k| k < cal.p))
                 .expect("a covariance");
-            let sd = etalon::calibrate::position_std(&robot, &cal.estimate[..cal.p], &cov, &configs);
-            let (pe, pt) = (
-                etalon::Robot::prepare(&robot, &cal.estimate[..cal.p]),
-                etalon::Robot::prepare(&robot, &o.truth_identifiable[..cal.p]),
-            );
-            for (q, s) in configs.iter().zip(&sd) {
-                let d = etalon::Robot::pose(&robot, &pe, q).pos - etalon::Robot::pose(&robot, &pt, q).pos;
-                actual += d.norm_squared();
-                predicted += s * s;
-            }
+            let pt = etalon::Robot::prepare(&robot, &o.truth_identifiable[..cal.p]);
+            let (a, p) =
+                etalon_tests::position_error_and_prediction(&robot, &cal.estimate[..cal.p], &cov, &configs, |_, q| {
+                    etalon::Robot::pose(&robot, &pt, q).pos
+                });
+            actual += a;
+            predicted += p;
         }
     }
     let position_ratio = actual / predicted;
