@@ -685,10 +685,6 @@ pub fn calibrate<R: Robot>(
     // Identifiability indices refer to the candidate list; map to names.
     let mut id_full = id.clone();
     id_full.names = candidates.iter().map(|&c| names[c].clone()).collect();
-    let mut std_out = vec![None; names.len()];
-    for (k, s) in std.iter().enumerate() {
-        std_out[k] = *s;
-    }
     let predicted = covariance
         .as_ref()
         .and_then(|c| c.restricted(|k| k < p))
@@ -701,7 +697,7 @@ pub fn calibrate<R: Robot>(
             estimate: full,
             p,
             identifiability: id_full,
-            std: std_out,
+            std,
             predicted,
             covariance,
             variance_factor,
