@@ -387,6 +387,26 @@ impl RegressorParts {
         (t, cost)
     }
 
+    /// The position uncertainty a classical calibration on these
+    /// configurations (`configs`, those the parts were built from) would
+    /// leave for measurement noise `noise` (SI), before any measuring: the
+    /// covariance of the identifiable parameters `kept` of the regressor
+    /// whitened by that noise, propagated to the tool position. For planning
+    /// an experiment (how many poses, which instrument); `None` where the
+    /// kept columns are singular.
+    pub fn expected_accuracy<R: Robot>(
+        &self,
+        robot: &R,
+        configs: &[Vec<f64>],
+        kept: &[usize],
+        noise: Sigmas,
+    ) -> Option<Prediction> {
+        let w = self.weighted(noise);
+        let wk = DMatrix::from_fn(w.nrows(), kept.len(), |r, c| w[(r, kept[c])]);
+        let cov = solve::Covariance::from_factor(&wk.qr().r(), 1.0, kept)?;
+        Some(predict(robot, &self.xi, &cov, configs))
+    }
+
     /// The factor of the regressor whitened by `sigmas`.
     pub fn weighted(&self, sigmas: Sigmas) -> DMatrix<f64> {
         let p = self.pos.ncols();
@@ -513,26 +533,6 @@ pub fn predict<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, configs
     let step = configs.len().div_ceil(200).max(1);
     let sample: Vec<Vec<f64>> = configs.iter().step_by(step).cloned().collect();
     Prediction::of(&position_std(robot, xi, cov, &sample))
-}
-
-/// The position uncertainty a classical calibration on the configurations
-/// of `obs` would leave for measurement noise `noise` (SI), before any
-/// measuring: the covariance of the identifiable parameters `kept` of the
-/// regressor at `xi` whitened by that noise, propagated to the tool
-/// position over those configurations. For planning an experiment (how many
-/// poses, which instrument); `None` where the kept columns are singular.
-pub fn expected_accuracy<R: Robot>(
-    robot: &R,
-    obs: &Observations,
-    xi: &[f64],
-    orientation: bool,
-    kept: &[usize],
-    noise: Sigmas,
-) -> Option<Prediction> {
-    let w = regressor(robot, obs, xi, orientation, noise);
-    let wk = DMatrix::from_fn(w.nrows(), kept.len(), |r, c| w[(r, kept[c])]);
-    let cov = solve::Covariance::from_factor(&wk.qr().r(), 1.0, kept)?;
-    Some(predict(robot, xi, &cov, &obs.q))
 }
 
 /// RMS and largest predicted position standard deviation (m).

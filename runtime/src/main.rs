@@ -649,9 +649,11 @@ fn identify(a: IdentifyArgs) -> Result<()> {
             )
         }
     };
-    let w = calibrate::regressor(&robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
+    // One linearisation serves the analysis and the expected accuracy.
+    let parts = calibrate::RegressorParts::new(&robot, &obs, &xi, orientation);
+    let w = parts.weighted(Sigmas { pos: 1e-3, rot: 1e-3 });
     let id = etalon::identify::analyse(&w, &model.free_names(), obs.len(), a.rank_tolerance);
-    let expected = calibrate::expected_accuracy(&robot, &obs, &xi, orientation, &id.kept, noise);
+    let expected = parts.expected_accuracy(&robot, &obs.q, &id.kept, noise);
     let notes = report::method_notes(&id);
     let mut lines =
         vec!["weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component".to_string()];

@@ -188,17 +188,11 @@ fn expected_accuracy_before_measuring_matches_the_calibration() {
         let o = demo::run(&s, 31).expect("runs");
         let cal = &o.calibration;
         let chain = Chain::new(cal.model.clone());
-        let orientation = method == Method::Pose;
+        let parts = etalon::calibrate::RegressorParts::new(&chain, &o.observations, &cal.xi, method == Method::Pose);
         let expect = |noise: etalon::methods::classical::Sigmas| {
-            etalon::calibrate::expected_accuracy(
-                &chain,
-                &o.observations,
-                &cal.xi,
-                orientation,
-                &cal.identifiability.kept,
-                noise,
-            )
-            .expect("identifiable")
+            parts
+                .expected_accuracy(&chain, &o.observations.q, &cal.identifiability.kept, noise)
+                .expect("identifiable")
         };
         let planned = expect(s.noise);
         let reported = cal.predicted.expect("a prediction");
