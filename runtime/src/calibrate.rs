@@ -604,6 +604,53 @@ fn estimate_sigmas<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientat
     }
 }
 
+/// The weights estimated at the solution of the linear model at the
+/// regressor's point (`parts`) over the parameters `kept`, iterated until
+/// they reproduce themselves: solution and residuals for given weights cost
+/// one small triangular solve and one pose per observation, where a refit
+/// costs linearisations. Given weights (`settings`) stay as given. The fit
+/// that follows re-estimates the weights at its end (the linear model is
+/// not the robot), so a poor linear model costs a pass, not accuracy.
+fn settle_weights<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    parts: &RegressorParts,
+    kept: &[usize],
+    start: Sigmas,
+    settings: &Settings,
+    orientation: bool,
+) -> Sigmas {
+    let mut sigmas = start;
+    for _ in 0..10 {
+        let (t, _) = parts.first_factor(kept, sigmas);
+        let Some(dx) = t.r().solve_upper_triangular(&-t.qtb()) else {
+            break;
+        };
+        let mut xi = parts.xi.clone();
+        for (k, &c) in kept.iter().enumerate() {
+            xi[c] += dx[k];
+        }
+        if xi.iter().any(|v| !v.is_finite()) {
+            break;
+        }
+        let est = estimate_sigmas(robot, obs, &xi, orientation);
+        let new = Sigmas {
+            pos: settings.sigma_pos.unwrap_or(est.pos.max(1e-12)),
+            rot: if orientation {
+                settings.sigma_rot.unwrap_or(est.rot.max(1e-12))
+            } else {
+                sigmas.rot
+            },
+        };
+        let change = weight_change(sigmas, new, orientation, true);
+        sigmas = new;
+        if change < 0.01 {
+            break;
+        }
+    }
+    sigmas
+}
+
 /// Moves the offset of each dropped parameter from its nominal value onto
 /// the kept parameters that absorb it (exact where they act as a sum, first
 /// order otherwise; the solve polishes), so that the calibrated robot keeps
@@ -738,14 +785,16 @@ pub fn calibrate_split<R: Robot>(
             }
         }
     };
-    // Pass 1 fits with the given (or default) weights; where the weights are
-    // estimated, the identifiable set is settled once with the estimated
-    // weights, the dropped parameters go back to their starting values, and
-    // the fit is repeated until the weights settle.
+    // Where the weights are estimated, they and the identifiable set with
+    // them are settled before the first fit (on the linear model with the
+    // plain loss; after a loose first pass with a robust one), the dropped
+    // parameters go back to their starting values, and the fit is repeated
+    // until the weights estimated at its end agree with those it used.
     let parts = RegressorParts::new(robot, &train, &xi_initial, orientation);
-    let analyse =
-        |sigmas: Sigmas| identify::analyse(&parts.weighted(sigmas), &names, train.len(), settings.rank_tolerance);
-    let mut identifiability = analyse(sigmas);
+    let analyse = |parts: &RegressorParts, sigmas: Sigmas| {
+        identify::analyse(&parts.weighted(sigmas), &names, train.len(), settings.rank_tolerance)
+    };
+    let mut identifiability = analyse(&parts, sigmas);
     // Where unidentifiable parameters are held: their nominal values, but
     // for the base its registration (the nominal base is not even in the
     // instrument's frame).
@@ -762,6 +811,31 @@ pub fn calibrate_split<R: Robot>(
         .collect();
     let mut xi = xi_initial.clone();
     dropped_to_nominal(&identifiability, &mut xi, &reference);
+    // With the plain loss the weights settle on the linearisation already
+    // made (no refit per estimate), and the identifiable set with them; a
+    // robust loss reweights the blocks, so there the passes refit.
+    let settled = estimate && loss == Loss::Squared && xi == parts.xi;
+    if settled {
+        let used = sigmas;
+        sigmas = settle_weights(
+            robot,
+            &train,
+            &parts,
+            &identifiability.kept,
+            sigmas,
+            settings,
+            orientation,
+        );
+        if weight_change(used, sigmas, orientation, true) > 0.0 {
+            let again = analyse(&parts, sigmas);
+            if again.kept != identifiability.kept {
+                dropped_to_nominal(&again, &mut xi, &reference);
+                // The weights settled over the parameters then kept.
+                sigmas = settle_weights(robot, &train, &parts, &again.kept, sigmas, settings, orientation);
+            }
+            identifiability = again;
+        }
+    }
     let mut iterations = 0;
     let mut evaluations = 0;
     let mut passes = 0;
@@ -769,7 +843,7 @@ pub fn calibrate_split<R: Robot>(
         passes += 1;
         // Before the weights are known, a loose fit is enough to estimate them.
         let mut options = settings.solver;
-        if estimate && passes == 1 {
+        if estimate && !settled && passes == 1 {
             options.cost_tolerance = options.cost_tolerance.max(1e-2);
         }
         let spec = FitSpec {
@@ -799,12 +873,12 @@ pub fn calibrate_split<R: Robot>(
         };
         let change = weight_change(sigmas, new, orientation, loss == Loss::Squared);
         sigmas = new;
-        if passes == 1 {
-            let settled = analyse(sigmas);
-            if settled.kept != identifiability.kept {
-                dropped_to_nominal(&settled, &mut xi, &reference);
+        if passes == 1 && !settled {
+            let again = analyse(&parts, sigmas);
+            if again.kept != identifiability.kept {
+                dropped_to_nominal(&again, &mut xi, &reference);
             }
-            identifiability = settled;
+            identifiability = again;
         } else if change < 0.05 {
             // The weights have settled: this fit used them.
             break sol;
@@ -1011,5 +1085,45 @@ mod tests {
         assert!((weight_change(used, Sigmas { pos: 2e-4, rot: 1e-3 }, true, true) - 2f64.ln()).abs() < 1e-12);
         assert_eq!(weight_change(used, Sigmas { pos: 5e-4, rot: 1e-3 }, false, true), 0.0);
         assert!((weight_change(used, Sigmas { pos: 2e-4, rot: 2e-3 }, true, false) - 2f64.ln()).abs() < 1e-12);
+    }
+
+    /// The weights settled on the first linearisation are, to within the
+    /// sampling spread of a robust scale, those the full fit converges to,
+    /// and far from the default they start at (which weights orientation
+    /// ~6 times too little here); the fit that uses them needs one pass.
+    #[test]
+    fn weights_settle_on_the_first_linearisation() {
+        let noise = Sigmas {
+            pos: 5e-5,
+            rot: 0.01f64.to_radians(),
+        };
+        let (model, robot, _, obs) = measured_puma(11, noise);
+        let (xi0, _) = classical::initial_xi(&robot, &obs, &model.xi());
+        let parts = RegressorParts::new(&robot, &obs, &xi0, true);
+        let start = Sigmas { pos: 1e-3, rot: 1e-3 };
+        let kept = identify::analyse(&parts.weighted(start), &model.free_names(), obs.len(), 1e-8).kept;
+        let settings = Settings {
+            method: Method::Pose,
+            ..Settings::default()
+        };
+        let settled = settle_weights(&robot, &obs, &parts, &kept, start, &settings, true);
+        let cal = calibrate(&robot, &obs, &settings).unwrap();
+        let ratio = |s: Sigmas| s.pos / s.rot;
+        let off = (ratio(settled) / ratio(cal.sigmas)).ln().abs();
+        assert!(off < 0.15, "settled {settled:?} against {:?}", cal.sigmas);
+        assert!((ratio(start) / ratio(cal.sigmas)).ln().abs() > 1.0);
+        // The estimate with estimated weights is the estimate with those
+        // weights given.
+        let given = Settings {
+            sigma_pos: Some(cal.sigmas.pos),
+            sigma_rot: Some(cal.sigmas.rot),
+            ..settings.clone()
+        };
+        let fixed = calibrate(&robot, &obs, &given).unwrap();
+        for k in 0..cal.xi.len() {
+            if let Some(sd) = cal.std[k] {
+                assert!((cal.xi[k] - fixed.xi[k]).abs() < 0.05 * sd, "{}", cal.names[k]);
+            }
+        }
     }
 }

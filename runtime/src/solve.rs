@@ -496,6 +496,13 @@ pub fn levenberg_marquardt_from<P: Problem>(
             let n = rmat.column(c).norm();
             diag[c] = diag[c].max(if n > 0.0 { n } else { 1.0 });
         }
+        // The Gauss-Newton step would lower the cost by |Q^T r|^2 / 2: where
+        // that is below the tolerance, no step can matter (saves trials
+        // that only see rounding).
+        if 0.5 * qtr.norm_squared() <= opts.cost_tolerance * cost {
+            sol.stop = Stop::CostConverged;
+            break;
+        }
         let g = rmat.tr_mul(&qtr);
         let gmax = (0..p).map(|c| (g[c] / diag[c]).abs()).fold(0.0, f64::max);
         if gmax <= opts.gradient_tolerance * (2.0 * cost).sqrt().max(f64::MIN_POSITIVE) {
@@ -642,6 +649,23 @@ mod tests {
                 visit(i, &[y - (x[0] + x[1] * t)], &[-1.0, -t]);
             }
         }
+    }
+
+    /// A linear problem is solved in a step or two (the start's damping
+    /// is small, not zero); the factor at the solution predicts no decrease,
+    /// so the solver stops there without damping trials that would only see
+    /// rounding.
+    #[test]
+    fn a_linear_problem_stops_after_one_step() {
+        let pts: Vec<(f64, f64)> = (0..30)
+            .map(|i| (i as f64 * 0.1, 1.0 + 0.3 * i as f64 + 0.01 * (i as f64).sin()))
+            .collect();
+        let s = levenberg_marquardt(&Line(pts), &[0.0, 0.0], Loss::Squared, &Options::default());
+        assert_eq!(s.stop, Stop::CostConverged);
+        assert!(s.iterations <= 4, "{} iterations", s.iterations);
+        // Every iteration but the last: one accepted trial and a factor at
+        // the new point; the last stops on the factor's prediction.
+        assert_eq!(s.evaluations, 2 * s.iterations - 1);
     }
 
     #[test]
