@@ -505,21 +505,28 @@ pub fn position_std<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, co
     let prep = robot.prepare(xi);
     let mut cols = vec![[0.0; 6]; xi.len()];
     let k = cov.index.len();
-    let mut j = vec![0.0; k];
+    let mut j = [vec![0.0; k], vec![0.0; k], vec![0.0; k]];
+    let c = cov.matrix.as_slice();
     configs
         .iter()
         .map(|q| {
             robot.pose_param_jacobian(&prep, q, &mut cols);
-            // sum over x, y, z of j^T C j, C symmetric (no temporaries).
+            for (a, ja) in j.iter_mut().enumerate() {
+                for (jc, &i) in ja.iter_mut().zip(&cov.index) {
+                    *jc = cols[i][a];
+                }
+            }
+            // sum over x, y, z of j^T C j: each column of C is read once
+            // for the three rows, in contiguous memory.
             let mut var = 0.0;
-            for a in [0, 1, 2] {
-                for (jc, &c) in j.iter_mut().zip(&cov.index) {
-                    *jc = cols[c][a];
+            for (r, col) in c.chunks_exact(k).enumerate() {
+                let (mut sx, mut sy, mut sz) = (0.0, 0.0, 0.0);
+                for (((m, x), y), z) in col.iter().zip(&j[0]).zip(&j[1]).zip(&j[2]) {
+                    sx += m * x;
+                    sy += m * y;
+                    sz += m * z;
                 }
-                for (r, jr) in j.iter().enumerate() {
-                    let cj: f64 = cov.matrix.column(r).iter().zip(&j).map(|(m, v)| m * v).sum();
-                    var += jr * cj;
-                }
+                var += j[0][r] * sx + j[1][r] * sy + j[2][r] * sz;
             }
             var.max(0.0).sqrt()
         })
@@ -794,7 +801,6 @@ pub fn calibrate_split<R: Robot>(
     let analyse = |parts: &RegressorParts, sigmas: Sigmas| {
         identify::analyse(&parts.weighted(sigmas), &names, train.len(), settings.rank_tolerance)
     };
-    let mut identifiability = analyse(&parts, sigmas);
     // Where unidentifiable parameters are held: their nominal values, but
     // for the base its registration (the nominal base is not even in the
     // instrument's frame).
@@ -810,32 +816,28 @@ pub fn calibrate_split<R: Robot>(
         })
         .collect();
     let mut xi = xi_initial.clone();
-    dropped_to_nominal(&identifiability, &mut xi, &reference);
     // With the plain loss the weights settle on the linearisation already
     // made (no refit per estimate), and the identifiable set with them; a
-    // robust loss reweights the blocks, so there the passes refit.
-    let settled = estimate && loss == Loss::Squared && xi == parts.xi;
-    if settled {
-        let used = sigmas;
-        sigmas = settle_weights(
-            robot,
-            &train,
-            &parts,
-            &identifiability.kept,
-            sigmas,
-            settings,
-            orientation,
-        );
-        if weight_change(used, sigmas, orientation, true) > 0.0 {
-            let again = analyse(&parts, sigmas);
-            if again.kept != identifiability.kept {
-                dropped_to_nominal(&again, &mut xi, &reference);
-                // The weights settled over the parameters then kept.
-                sigmas = settle_weights(robot, &train, &parts, &again.kept, sigmas, settings, orientation);
-            }
-            identifiability = again;
+    // robust loss reweights the blocks, so there the passes refit. One
+    // weight alone (position data) does not move the estimate: nothing to
+    // settle.
+    let settled = estimate && loss == Loss::Squared;
+    let identifiability = if settled && orientation {
+        // The identifiable set under the starting weights only serves to
+        // settle them.
+        let first = identify::identifiable_columns(&parts.weighted(sigmas), settings.rank_tolerance);
+        sigmas = settle_weights(robot, &train, &parts, &first, sigmas, settings, orientation);
+        let id = analyse(&parts, sigmas);
+        if id.kept != first {
+            // The weights settled over the parameters now kept.
+            sigmas = settle_weights(robot, &train, &parts, &id.kept, sigmas, settings, orientation);
         }
-    }
+        id
+    } else {
+        analyse(&parts, sigmas)
+    };
+    let mut identifiability = identifiability;
+    dropped_to_nominal(&identifiability, &mut xi, &reference);
     let mut iterations = 0;
     let mut evaluations = 0;
     let mut passes = 0;
@@ -1124,6 +1126,31 @@ mod tests {
             if let Some(sd) = cal.std[k] {
                 assert!((cal.xi[k] - fixed.xi[k]).abs() < 0.05 * sd, "{}", cal.names[k]);
             }
+        }
+    }
+
+    /// The predicted position deviation is sqrt(trace(J C J^T)) over the
+    /// position rows of the parameter Jacobian and the covariance's
+    /// parameters, computed here with plain matrix products.
+    #[test]
+    fn position_std_is_the_trace_of_the_propagated_covariance() {
+        let (model, robot, _, obs) = measured_puma(3, Sigmas { pos: 1e-4, rot: 1e-4 });
+        let xi = model.xi();
+        let index: Vec<usize> = (0..xi.len()).filter(|k| k % 4 != 2).collect();
+        let k = index.len();
+        let a = DMatrix::from_fn(k, k, |r, c| ((r * 13 + c * 7) as f64 * 0.31).sin());
+        let cov = solve::Covariance {
+            index: index.clone(),
+            matrix: &a * a.transpose() * 1e-8,
+        };
+        let got = position_std(&robot, &xi, &cov, &obs.q[..5]);
+        let prep = robot.prepare(&xi);
+        let mut cols = vec![[0.0; 6]; xi.len()];
+        for (q, g) in obs.q[..5].iter().zip(&got) {
+            robot.pose_param_jacobian(&prep, q, &mut cols);
+            let j = DMatrix::from_fn(3, k, |r, c| cols[index[c]][r]);
+            let want = (&j * &cov.matrix * j.transpose()).trace().sqrt();
+            assert!((g - want).abs() < 1e-12 * want, "{g} against {want}");
         }
     }
 }

@@ -100,22 +100,24 @@ impl Identifiability {
     }
 }
 
-/// Analyses regressor `w` whose columns are the parameters `names`, from
-/// `observations` poses. `tolerance` is the rank threshold relative to the
-/// largest singular value.
-pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
+/// The columns of `w` with an effect, scaled to unit norm and reduced to
+/// a triangular factor where `w` is tall (only the column geometry
+/// matters), with the norms and the indices of those columns.
+struct Scaled {
+    seen: Vec<usize>,
+    norms: Vec<f64>,
+    r: DMatrix<f64>,
+    singular_values: Vec<f64>,
+    /// The identifiable columns, indices into `seen`, ascending.
+    kept: Vec<usize>,
+}
+
+fn scaled(w: &DMatrix<f64>, tolerance: f64) -> Scaled {
     let p = w.ncols();
     let norms: Vec<f64> = (0..p).map(|c| w.column(c).norm()).collect();
     let nmax = norms.iter().cloned().fold(0.0, f64::max);
     let seen: Vec<usize> = (0..p)
         .filter(|&c| norms[c] > 1e-12 * nmax.max(f64::MIN_POSITIVE))
-        .collect();
-    let mut dropped: Vec<Dropped> = (0..p)
-        .filter(|c| !seen.contains(c))
-        .map(|index| Dropped {
-            index,
-            absorbed: Absorbed::NoEffect,
-        })
         .collect();
     let mut ws = DMatrix::zeros(w.nrows(), seen.len());
     for (i, &c) in seen.iter().enumerate() {
@@ -128,8 +130,43 @@ pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, toleranc
     let smax = sv.first().cloned().unwrap_or(0.0);
     let rank = sv.iter().filter(|&&s| s > tolerance * smax).count();
     let order = norm_pivoted_columns(&r, rank);
-    let mut kept_local: Vec<usize> = order[..rank].to_vec();
-    kept_local.sort_unstable();
+    let mut kept: Vec<usize> = order[..rank].to_vec();
+    kept.sort_unstable();
+    Scaled {
+        seen,
+        norms,
+        r,
+        singular_values: sv,
+        kept,
+    }
+}
+
+/// The identifiable columns of regressor `w` (what [`analyse`] keeps),
+/// without the absorption of the others and the kept set's singular values.
+pub fn identifiable_columns(w: &DMatrix<f64>, tolerance: f64) -> Vec<usize> {
+    let s = scaled(w, tolerance);
+    s.kept.iter().map(|&k| s.seen[k]).collect()
+}
+
+/// Analyses regressor `w` whose columns are the parameters `names`, from
+/// `observations` poses. `tolerance` is the rank threshold relative to the
+/// largest singular value.
+pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
+    let p = w.ncols();
+    let Scaled {
+        seen,
+        norms,
+        r,
+        singular_values: sv,
+        kept: kept_local,
+    } = scaled(w, tolerance);
+    let mut dropped: Vec<Dropped> = (0..p)
+        .filter(|c| !seen.contains(c))
+        .map(|index| Dropped {
+            index,
+            absorbed: Absorbed::NoEffect,
+        })
+        .collect();
     let rest: Vec<usize> = (0..seen.len()).filter(|c| !kept_local.contains(c)).collect();
     // B from least squares of the dropped on the kept columns (scaled).
     let rk = select(&r, &kept_local);
