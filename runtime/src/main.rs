@@ -720,8 +720,44 @@ fn print_identifiability(
     Ok(())
 }
 
+/// Options a method does not take are an error, not silently ignored.
+fn check_method_options(a: &CalibrateArgs) -> Result<()> {
+    let m = a.method;
+    let classical = matches!(m, Method::Position | Method::Pose);
+    let checks: [(&str, bool, bool, &str); 9] = [
+        ("--plot", a.plot.is_some(), classical, "position and pose"),
+        ("--holdout", a.holdout != 0.0, classical, "position and pose"),
+        ("--folds", a.folds.is_some(), classical, "position and pose"),
+        ("--loss", a.loss != LossKind::None, classical, "position and pose"),
+        (
+            "--loss-threshold",
+            a.loss_threshold.is_some(),
+            classical,
+            "position and pose",
+        ),
+        ("--setup", a.setup.is_some(), m == Method::Vision, "vision"),
+        ("--setup-out", a.setup_out.is_some(), m == Method::Vision, "vision"),
+        ("--ball-distance", a.ball_distance.is_some(), m == Method::Ball, "ball"),
+        (
+            "--sigma-rot",
+            a.sigma_rot.is_some(),
+            matches!(m, Method::Pose | Method::SelfPose),
+            "pose and self",
+        ),
+    ];
+    for (option, given, taken, methods) in checks {
+        if given && !taken {
+            return Err(Failure::Input(format!(
+                "{option} is not an option of method {m} (only of {methods})"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn calibrate(a: CalibrateArgs) -> Result<()> {
     let t0 = Instant::now();
+    check_method_options(&a)?;
     let robot = load_robot(&a.robot)?;
     progress(&format!("reading {}", a.data.display()));
     if let Some(constraint) = a.method.constraint() {
@@ -875,7 +911,7 @@ fn calibrate_classical<R: Robot>(a: &CalibrateArgs, robot: &R, generated: bool, 
 }
 
 /// The result on standard output (the JSON report or the readable text,
-/// then the file written), and the exit status of a calibration.
+/// then the files written), and the exit status of a calibration.
 fn print_result(
     a: &CalibrateArgs,
     json: &serde_json::Value,
@@ -886,8 +922,11 @@ fn print_result(
         println!("{}", serde_json::to_string_pretty(json)?);
     } else {
         print!("{}", text());
-        if let Some(out) = &a.out {
-            println!("wrote {}", out.display());
+        for path in [&a.out, &a.setup_out, &a.report].into_iter().flatten() {
+            println!("wrote {}", path.display());
+        }
+        if let Some(dir) = &a.plot {
+            println!("wrote plots in {}", dir.display());
         }
     }
     if converged { Ok(()) } else { Err(Failure::NotConverged) }
@@ -987,19 +1026,9 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Chain) -> Result<()> {
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
     }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&json)?);
-    } else {
-        print!(
-            "{}",
-            report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len())
-        );
-    }
-    if cal.converged() {
-        Ok(())
-    } else {
-        Err(Failure::NotConverged)
-    }
+    print_result(a, &json, cal.converged(), || {
+        report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len())
+    })
 }
 
 fn demo(a: DemoArgs) -> Result<()> {

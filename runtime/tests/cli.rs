@@ -415,6 +415,35 @@ fn ball_plane_and_self_calibration_from_the_command_line() {
             "{method}: {}",
             text(&o)
         );
+        assert!(
+            text(&o).contains("wrote cal.yaml") && text(&o).contains("wrote r.json"),
+            "{method}: {}",
+            text(&o)
+        );
+        // What the method does not take is an error, not silently ignored.
+        for (option, value) in [
+            ("--folds", "5"),
+            ("--plot", "plots"),
+            ("--loss", "huber"),
+            ("--setup", "s.yaml"),
+        ] {
+            fails_with_all(
+                &[
+                    "calibrate",
+                    "--robot",
+                    "robot.yaml",
+                    "--method",
+                    method,
+                    "--data",
+                    "g.csv",
+                    option,
+                    value,
+                ],
+                &d,
+                2,
+                &[option, &format!("not an option of method {method}")],
+            );
+        }
         let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
         assert_eq!(r["converged"], true);
         etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
@@ -585,6 +614,9 @@ fn vision_from_the_command_line() {
         &d,
     );
     assert!(o.status.success(), "{}", text(&o));
+    for file in ["cal.yaml", "camera.yaml", "r.json"] {
+        assert!(text(&o).contains(&format!("wrote {file}")), "{}", text(&o));
+    }
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
     assert_eq!(r["converged"], true);
     let fx = r["intrinsics"][0]["estimate"].as_f64().unwrap();
