@@ -76,6 +76,43 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Rows folded at once.
 const BATCH: usize = 96;
 
+/// Folds `k` buffered rows (`y` column-major with stride [`BATCH`], right
+/// side `z`) into the row-major triangle `r` and `qtb` by Householder
+/// reflections; returns the squared norm left in `z`. Compiled also for
+/// AVX2 and chosen at run time: wider vectors, the same operations in the
+/// same order (Rust does not contract `a * b + c` into a fused multiply-add),
+/// so the same bits on every machine.
+#[multiversion::multiversion(targets("x86_64+avx2+avx"))]
+fn fold(p: usize, k: usize, r: &mut [f64], qtb: &mut [f64], y: &mut [f64], z: &mut [f64]) -> f64 {
+    for c in 0..p {
+        let (head, tail) = y.split_at_mut((c + 1) * BATCH);
+        let v = &mut head[c * BATCH..c * BATCH + k];
+        let sigma = dot(v, v);
+        if sigma == 0.0 {
+            continue;
+        }
+        // Reflection taking (r_cc, v) to (beta, 0) (LAPACK dlarfg).
+        let alpha = r[c * p + c];
+        let norm = (alpha * alpha + sigma).sqrt();
+        let beta = if alpha >= 0.0 { -norm } else { norm };
+        let tau = (beta - alpha) / beta;
+        let inv = 1.0 / (alpha - beta);
+        v.iter_mut().for_each(|x| *x *= inv);
+        r[c * p + c] = beta;
+        let rrow = &mut r[c * p + c + 1..(c + 1) * p];
+        for (j, rj) in rrow.iter_mut().enumerate() {
+            let yj = &mut tail[j * BATCH..j * BATCH + k];
+            let w = tau * (*rj + dot(v, yj));
+            *rj -= w;
+            yj.iter_mut().zip(v.iter()).for_each(|(y, a)| *y -= w * a);
+        }
+        let w = tau * (qtb[c] + dot(v, z));
+        qtb[c] -= w;
+        z.iter_mut().zip(v.iter()).for_each(|(y, a)| *y -= w * a);
+    }
+    z.iter().map(|v| v * v).sum::<f64>()
+}
+
 impl Triangular {
     /// An empty factor for `p` unknowns.
     pub fn new(p: usize) -> Triangular {
@@ -114,34 +151,7 @@ impl Triangular {
         if k == 0 {
             return;
         }
-        let z = &mut self.z[..k];
-        for c in 0..p {
-            let (head, tail) = self.y.split_at_mut((c + 1) * BATCH);
-            let v = &mut head[c * BATCH..c * BATCH + k];
-            let sigma = dot(v, v);
-            if sigma == 0.0 {
-                continue;
-            }
-            // Reflection taking (r_cc, v) to (beta, 0) (LAPACK dlarfg).
-            let alpha = self.r[c * p + c];
-            let norm = (alpha * alpha + sigma).sqrt();
-            let beta = if alpha >= 0.0 { -norm } else { norm };
-            let tau = (beta - alpha) / beta;
-            let inv = 1.0 / (alpha - beta);
-            v.iter_mut().for_each(|x| *x *= inv);
-            self.r[c * p + c] = beta;
-            let rrow = &mut self.r[c * p + c + 1..(c + 1) * p];
-            for (j, rj) in rrow.iter_mut().enumerate() {
-                let yj = &mut tail[j * BATCH..j * BATCH + k];
-                let w = tau * (*rj + dot(v, yj));
-                *rj -= w;
-                yj.iter_mut().zip(v.iter()).for_each(|(y, a)| *y -= w * a);
-            }
-            let w = tau * (self.qtb[c] + dot(v, z));
-            self.qtb[c] -= w;
-            z.iter_mut().zip(v.iter()).for_each(|(y, a)| *y -= w * a);
-        }
-        self.rest += z.iter().map(|v| v * v).sum::<f64>();
+        self.rest += fold(p, k, &mut self.r, &mut self.qtb, &mut self.y, &mut self.z[..k]);
         self.pending = 0;
     }
 
