@@ -1,5 +1,6 @@
 //! Output files are written whole or not at all: to a temporary file in the
-//! same folder, synced, then renamed over the target.
+//! same folder, its data synced to the disk (so that a system crash cannot
+//! leave the new name on an empty file), then renamed over the target.
 
 use std::io::Write;
 use std::path::Path;
@@ -15,7 +16,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        f.sync_data()?;
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
