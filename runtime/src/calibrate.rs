@@ -583,12 +583,14 @@ pub fn robust_sigma(v: &mut [f64]) -> f64 {
     for x in v.iter_mut() {
         *x = x.abs();
     }
-    v.sort_by(f64::total_cmp);
-    let mid = v.len() / 2;
-    let med = if v.len().is_multiple_of(2) {
-        0.5 * (v[mid - 1] + v[mid])
+    // The median by selection (linear time), not by sorting.
+    let (n, mid) = (v.len(), v.len() / 2);
+    let (below, &mut upper, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    let med = if n.is_multiple_of(2) {
+        let lower = below.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + upper)
     } else {
-        v[mid]
+        upper
     };
     1.4826 * med
 }
@@ -1152,5 +1154,19 @@ mod tests {
             let want = (&j * &cov.matrix * j.transpose()).trace().sqrt();
             assert!((g - want).abs() < 1e-12 * want, "{g} against {want}");
         }
+    }
+
+    /// The robust scale is 1.4826 times the median absolute value, for odd
+    /// and even counts (the mean of the two middle values), whatever the
+    /// order of the input.
+    #[test]
+    fn robust_sigma_is_the_scaled_median_absolute_value() {
+        let mut odd = vec![3.0, -1.0, 7.0, -2.0, 5.0];
+        assert_eq!(robust_sigma(&mut odd), 1.4826 * 3.0);
+        let mut even = vec![-4.0, 1.0, 10.0, -2.0, 3.0, -8.0];
+        assert_eq!(robust_sigma(&mut even), 1.4826 * 3.5);
+        let mut many: Vec<f64> = (0..1001).map(|i| ((i * 7919) % 1001) as f64 - 500.0).collect();
+        assert_eq!(robust_sigma(&mut many), 1.4826 * 250.0);
+        assert_eq!(robust_sigma(&mut []), 0.0);
     }
 }
