@@ -613,6 +613,28 @@ fn estimate_sigmas<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientat
     }
 }
 
+/// The weights for the next fit: estimated from the residuals at `xi`,
+/// except those the settings give; without orientation rows the orientation
+/// weight stays as it was.
+fn reestimated<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    orientation: bool,
+    settings: &Settings,
+    sigmas: Sigmas,
+) -> Sigmas {
+    let est = estimate_sigmas(robot, obs, xi, orientation);
+    Sigmas {
+        pos: settings.sigma_pos.unwrap_or(est.pos.max(1e-12)),
+        rot: if orientation {
+            settings.sigma_rot.unwrap_or(est.rot.max(1e-12))
+        } else {
+            sigmas.rot
+        },
+    }
+}
+
 /// The weights estimated at the solution of the linear model at the
 /// regressor's point (`parts`) over the parameters `kept`, iterated until
 /// they reproduce themselves: solution and residuals for given weights cost
@@ -642,15 +664,7 @@ fn settle_weights<R: Robot>(
         if xi.iter().any(|v| !v.is_finite()) {
             break;
         }
-        let est = estimate_sigmas(robot, obs, &xi, orientation);
-        let new = Sigmas {
-            pos: settings.sigma_pos.unwrap_or(est.pos.max(1e-12)),
-            rot: if orientation {
-                settings.sigma_rot.unwrap_or(est.rot.max(1e-12))
-            } else {
-                sigmas.rot
-            },
-        };
+        let new = reestimated(robot, obs, &xi, orientation, settings, sigmas);
         let change = weight_change(sigmas, new, orientation, true);
         sigmas = new;
         if change < 0.01 {
@@ -866,15 +880,7 @@ pub fn calibrate_split<R: Robot>(
         if !estimate || passes >= 5 || !sol.stop.converged() {
             break sol;
         }
-        let est = estimate_sigmas(robot, &train, &xi, orientation);
-        let new = Sigmas {
-            pos: settings.sigma_pos.unwrap_or(est.pos.max(1e-12)),
-            rot: if orientation {
-                settings.sigma_rot.unwrap_or(est.rot.max(1e-12))
-            } else {
-                sigmas.rot
-            },
-        };
+        let new = reestimated(robot, &train, &xi, orientation, settings, sigmas);
         let change = weight_change(sigmas, new, orientation, loss == Loss::Squared);
         sigmas = new;
         if passes == 1 && !settled {
