@@ -507,12 +507,10 @@ pub fn levenberg_marquardt_from<P: Problem>(
             diag[c] = diag[c].max(if n > 0.0 { n } else { 1.0 });
         }
         // The Gauss-Newton step would lower the cost by |Q^T r|^2 / 2: where
-        // that is below the tolerance, no step can matter (saves trials
-        // that only see rounding).
-        if 0.5 * qtr.norm_squared() <= opts.cost_tolerance * cost {
-            sol.stop = Stop::CostConverged;
-            break;
-        }
+        // that is below the tolerance, this is the last iteration: one
+        // trial, kept if it lowers the cost, and no more trials (they would
+        // only see rounding) nor a new factor.
+        let last = 0.5 * qtr.norm_squared() <= opts.cost_tolerance * cost;
         let g = rmat.tr_mul(&qtr);
         let gmax = (0..p).map(|c| (g[c] / diag[c]).abs()).fold(0.0, f64::max);
         if gmax <= opts.gradient_tolerance * (2.0 * cost).sqrt().max(f64::MIN_POSITIVE) {
@@ -532,7 +530,7 @@ pub fn levenberg_marquardt_from<P: Problem>(
         let rd: Vec<f64> = (0..p * p).map(|i| rmat[(i / p, i % p)] / diag[i % p]).collect();
         let neg_qtr: Vec<f64> = qtr.iter().map(|v| -v).collect();
         let mut damping = vec![0.0; p * p];
-        for _trial in 0..60 {
+        for _trial in 0..if last { 1 } else { 60 } {
             // min |[R D^-1; sqrt(l) I] y + [Q^T r; 0]|, dx = D^-1 y: the
             // triangle plus p diagonal rows, folded by the same updater.
             let mut t = Triangular::new(p);
@@ -577,6 +575,10 @@ pub fn levenberg_marquardt_from<P: Problem>(
                 break;
             }
             *lam *= 4.0;
+        }
+        if last {
+            sol.stop = Stop::CostConverged;
+            break;
         }
         // Relinearise at the new point, unless the solve has converged on a
         // step too small to change R (the uncertainties use R).
@@ -662,20 +664,21 @@ mod tests {
     }
 
     /// A linear problem is solved in a step or two (the start's damping
-    /// is small, not zero); the factor at the solution predicts no decrease,
-    /// so the solver stops there without damping trials that would only see
-    /// rounding.
+    /// is small, not zero); at the solution the factor predicts no
+    /// decrease, so the solver makes one last trial and stops, instead of
+    /// damping trials that only see rounding. The data sit far from zero
+    /// (1e6) so that the cost's rounding dwarfs what is left to gain.
     #[test]
     fn a_linear_problem_stops_after_one_step() {
         let pts: Vec<(f64, f64)> = (0..30)
-            .map(|i| (i as f64 * 0.1, 1.0 + 0.3 * i as f64 + 0.01 * (i as f64).sin()))
+            .map(|i| (i as f64 * 0.1, 1e6 + 0.3 * i as f64 + (i as f64).sin()))
             .collect();
         let s = levenberg_marquardt(&Line(pts), &[0.0, 0.0], Loss::Squared, &Options::default());
         assert_eq!(s.stop, Stop::CostConverged);
         assert!(s.iterations <= 4, "{} iterations", s.iterations);
-        // Every iteration but the last: one accepted trial and a factor at
-        // the new point; the last stops on the factor's prediction.
-        assert_eq!(s.evaluations, 2 * s.iterations - 1);
+        // Every iteration: one trial, and but for the last a factor at the
+        // new point (the first factor counts one evaluation).
+        assert_eq!(s.evaluations, 2 * s.iterations, "{} iterations", s.iterations);
     }
 
     #[test]
