@@ -3,7 +3,8 @@
 //! robot and the JSON report, at 50, 1,000 and 10,000 poses; beside it the
 //! floor of any process on this machine (`/bin/true`) and of this binary
 //! (`etalon --version`). The same work without the process start is the
-//! `pipeline` of `cargo bench -p etalon-tests --bench calibration`.
+//! `pipeline` of `cargo bench -p etalon-tests --bench calibration`. The
+//! binary is the bench profile's: the release build plus line tables.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
