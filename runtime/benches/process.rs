@@ -11,9 +11,9 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use etalon::Model;
 use etalon::methods::classical::Sigmas;
 use etalon::simulate::{self, ErrorLevels};
-use etalon::{Chain, Model};
 use rand::SeedableRng;
 
 const ETALON: &str = env!("CARGO_BIN_EXE_etalon");
@@ -30,18 +30,12 @@ fn run(program: &str, args: &[&str]) {
 
 fn write_data(nominal: &Model, n: usize, path: &Path) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let instrument = simulate::instrument_frame(2.0, &mut rng);
-    let truth = simulate::in_instrument_frame(
-        &simulate::perturb(nominal, &ErrorLevels::default(), &mut rng),
-        &instrument,
-    );
-    let configs = simulate::configurations(nominal, n, &mut rng);
     let noise = Sigmas {
         pos: 0.05e-3,
         rot: 0.01f64.to_radians(),
     };
-    let obs = simulate::measure(&Chain::new(truth.clone()), &truth.xi(), &configs, true, noise, &mut rng);
-    std::fs::write(path, obs.to_csv(nominal)).unwrap();
+    let e = simulate::experiment(nominal, &ErrorLevels::default(), 2.0, n, true, noise, &mut rng);
+    std::fs::write(path, e.obs.to_csv(nominal)).unwrap();
 }
 
 fn process(c: &mut Criterion) {

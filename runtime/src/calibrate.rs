@@ -87,6 +87,22 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// The weights for the next fit from robust estimates `est`: the weights
+    /// these settings give stay as given, estimates are kept off zero, and
+    /// without orientation rows the orientation weight stays `current`'s.
+    pub fn weights_from(&self, est: Sigmas, orientation: bool, current: Sigmas) -> Sigmas {
+        Sigmas {
+            pos: self.sigma_pos.unwrap_or(est.pos.max(1e-12)),
+            rot: if orientation {
+                self.sigma_rot.unwrap_or(est.rot.max(1e-12))
+            } else {
+                current.rot
+            },
+        }
+    }
+}
+
 /// Why a calibration cannot run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CalibrationError(pub String);
@@ -613,28 +629,6 @@ fn estimate_sigmas<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientat
     }
 }
 
-/// The weights for the next fit: estimated from the residuals at `xi`,
-/// except those the settings give; without orientation rows the orientation
-/// weight stays as it was.
-fn reestimated<R: Robot>(
-    robot: &R,
-    obs: &Observations,
-    xi: &[f64],
-    orientation: bool,
-    settings: &Settings,
-    sigmas: Sigmas,
-) -> Sigmas {
-    let est = estimate_sigmas(robot, obs, xi, orientation);
-    Sigmas {
-        pos: settings.sigma_pos.unwrap_or(est.pos.max(1e-12)),
-        rot: if orientation {
-            settings.sigma_rot.unwrap_or(est.rot.max(1e-12))
-        } else {
-            sigmas.rot
-        },
-    }
-}
-
 /// The weights estimated at the solution of the linear model at the
 /// regressor's point (`parts`) over the parameters `kept`, iterated until
 /// they reproduce themselves: solution and residuals for given weights cost
@@ -664,7 +658,7 @@ fn settle_weights<R: Robot>(
         if xi.iter().any(|v| !v.is_finite()) {
             break;
         }
-        let new = reestimated(robot, obs, &xi, orientation, settings, sigmas);
+        let new = settings.weights_from(estimate_sigmas(robot, obs, &xi, orientation), orientation, sigmas);
         let change = weight_change(sigmas, new, orientation, true);
         sigmas = new;
         if change < 0.01 {
@@ -838,7 +832,7 @@ pub fn calibrate_split<R: Robot>(
     // weight alone (position data) does not move the estimate: nothing to
     // settle.
     let settled = estimate && loss == Loss::Squared;
-    let identifiability = if settled && orientation {
+    let mut identifiability = if settled && orientation {
         // The identifiable set under the starting weights only serves to
         // settle them.
         let first = identify::identifiable_columns(&parts.weighted(sigmas), settings.rank_tolerance);
@@ -852,7 +846,6 @@ pub fn calibrate_split<R: Robot>(
     } else {
         analyse(&parts, sigmas)
     };
-    let mut identifiability = identifiability;
     dropped_to_nominal(&identifiability, &mut xi, &reference);
     let mut iterations = 0;
     let mut evaluations = 0;
@@ -880,7 +873,7 @@ pub fn calibrate_split<R: Robot>(
         if !estimate || passes >= 5 || !sol.stop.converged() {
             break sol;
         }
-        let new = reestimated(robot, &train, &xi, orientation, settings, sigmas);
+        let new = settings.weights_from(estimate_sigmas(robot, &train, &xi, orientation), orientation, sigmas);
         let change = weight_change(sigmas, new, orientation, loss == Loss::Squared);
         sigmas = new;
         if passes == 1 && !settled {

@@ -123,12 +123,10 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
     nominal.tool.d += s.target.0;
     nominal.tool.r += s.target.1;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let instrument = simulate::instrument_frame(s.distance, &mut rng);
-    let truth = simulate::in_instrument_frame(&simulate::perturb(&nominal, &s.errors, &mut rng), &instrument);
-    let truth_chain = Chain::new(truth.clone());
     let orientation = s.method == Method::Pose;
-    let configs = simulate::configurations(&nominal, s.poses, &mut rng);
-    let obs = simulate::measure(&truth_chain, &truth.xi(), &configs, orientation, s.noise, &mut rng);
+    let simulate::Experiment { truth, configs, obs } =
+        simulate::experiment(&nominal, &s.errors, s.distance, s.poses, orientation, s.noise, &mut rng);
+    let truth_chain = Chain::new(truth.clone());
     let robot = Chain::new(nominal);
     let settings = Settings {
         method: s.method,

@@ -343,3 +343,39 @@ pub fn same_pose_groups<R: Robot>(
     }
     Ok(g)
 }
+/// A simulated classical experiment: the true robot and what was measured.
+pub struct Experiment {
+    /// The true robot, expressed in the instrument's frame.
+    pub truth: Model,
+    /// The measured configurations (SI readings).
+    pub configs: Vec<Vec<f64>>,
+    /// The measurements of the truth at `configs`.
+    pub obs: Observations,
+}
+
+/// A true robot perturbed from `nominal` by `errors`, seen from an
+/// instrument `distance` away ([`instrument_frame`]), measured at `n`
+/// configurations within the limits with `noise` (positions, and
+/// orientations where `orientation`). Draws from `rng` in that order.
+pub fn experiment(
+    nominal: &Model,
+    errors: &ErrorLevels,
+    distance: f64,
+    n: usize,
+    orientation: bool,
+    noise: Sigmas,
+    rng: &mut impl Rng,
+) -> Experiment {
+    let instrument = instrument_frame(distance, rng);
+    let truth = in_instrument_frame(&perturb(nominal, errors, rng), &instrument);
+    let configs = configurations(nominal, n, rng);
+    let obs = measure(
+        &crate::Chain::new(truth.clone()),
+        &truth.xi(),
+        &configs,
+        orientation,
+        noise,
+        rng,
+    );
+    Experiment { truth, configs, obs }
+}

@@ -393,20 +393,17 @@ fn ball_plane_and_self_calibration_from_the_command_line() {
                 .unwrap()
                 .starts_with(&format!("{column},q1"))
         );
+        let calibrate = [
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            method,
+            "--data",
+            "g.csv",
+        ];
         let o = etalon(
-            &[
-                "calibrate",
-                "--robot",
-                "robot.yaml",
-                "--method",
-                method,
-                "--data",
-                "g.csv",
-                "--out",
-                "cal.yaml",
-                "--report",
-                "r.json",
-            ],
+            &[&calibrate[..], &["--out", "cal.yaml", "--report", "r.json"]].concat(),
             &d,
         );
         assert!(o.status.success(), "{method}: {}", text(&o));
@@ -428,17 +425,7 @@ fn ball_plane_and_self_calibration_from_the_command_line() {
             ("--setup", "s.yaml"),
         ] {
             fails_with_all(
-                &[
-                    "calibrate",
-                    "--robot",
-                    "robot.yaml",
-                    "--method",
-                    method,
-                    "--data",
-                    "g.csv",
-                    option,
-                    value,
-                ],
+                &[&calibrate[..], &[option, value]].concat(),
                 &d,
                 2,
                 &[option, &format!("not an option of method {method}")],

@@ -24,19 +24,12 @@ use etalon_robots::Puma560;
 use rand::SeedableRng;
 
 fn data(n: usize) -> etalon::data::Observations {
-    let nominal = Puma560.model().clone();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let instrument = simulate::instrument_frame(2.0, &mut rng);
-    let truth = simulate::in_instrument_frame(
-        &simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng),
-        &instrument,
-    );
-    let configs = simulate::configurations(&nominal, n, &mut rng);
     let noise = Sigmas {
         pos: 0.05e-3,
         rot: 0.01f64.to_radians(),
     };
-    simulate::measure(&Chain::new(truth.clone()), &truth.xi(), &configs, true, noise, &mut rng)
+    simulate::experiment(Puma560.model(), &ErrorLevels::default(), 2.0, n, true, noise, &mut rng).obs
 }
 
 fn calibration(c: &mut Criterion) {

@@ -634,15 +634,11 @@ pub fn calibrate<R: Robot>(
             pos.extend(blk.iter().take(3).map(|v| v.abs()));
             rot.extend(blk.iter().skip(3).map(|v| v.abs()));
         }
-        let med = |v: &mut Vec<f64>| crate::calibrate::robust_sigma(v);
-        let new = Sigmas {
-            pos: settings.sigma_pos.unwrap_or(med(&mut pos).max(1e-12)),
-            rot: if orientation {
-                settings.sigma_rot.unwrap_or(med(&mut rot).max(1e-12))
-            } else {
-                sigmas.rot
-            },
+        let est = Sigmas {
+            pos: crate::calibrate::robust_sigma(&mut pos),
+            rot: crate::calibrate::robust_sigma(&mut rot),
         };
+        let new = settings.weights_from(est, orientation, sigmas);
         let change = crate::calibrate::weight_change(sigmas, new, orientation, true);
         sigmas = new;
         if passes == 1 {
