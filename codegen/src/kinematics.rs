@@ -3,7 +3,7 @@
 //! The same walk as the interpreted reference (`etalon::Chain`), but over
 //! symbolic scalars: constants fold, and every elementary motion's twist is
 //! recorded as it passes, so that the parameter Jacobian comes out of the
-//! same pass as the pose (MATH.md section 4).
+//! same pass as the pose (`docs/kinematics.md`, section 5).
 
 use std::collections::HashMap;
 

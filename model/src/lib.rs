@@ -28,4 +28,4 @@ pub mod write;
 
 pub use error::ModelError;
 pub use model::{AngleUnit, Frame6, Joint, LengthUnit, Model, Sigma, Units};
-pub use params::{JointParam, Param, ParamKind, ParamRef, Unit};
+pub use params::{Param, ParamKind, ParamRef, Unit};

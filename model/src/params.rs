@@ -74,9 +74,6 @@ pub enum Unit {
     Ratio,
 }
 
-/// A joint's parameter.
-pub type JointParam = ParamKind;
-
 /// Where a parameter lives in the chain.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ParamRef {

@@ -144,7 +144,7 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
         Sigmas { pos: 0.0, rot: 0.0 },
         &mut rng,
     );
-    let (truth_identifiable, exact_sol) = calibrate::refit(
+    let (truth_identifiable, _) = calibrate::refit(
         &robot,
         &exact,
         &cal.xi,
@@ -156,12 +156,6 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
             options: settings.solver,
         },
     );
-    if std::env::var_os("ETALON_DEBUG").is_some() {
-        eprintln!(
-            "exact refit: {:?} cost {:e} from {:e} in {} iterations",
-            exact_sol.stop, exact_sol.cost, exact_sol.initial_cost, exact_sol.iterations
-        );
-    }
     let test = simulate::configurations(robot.model(), 200, &mut rng);
     let prep = truth_chain.prepare(&truth.xi());
     let truth_pos: Vec<_> = test.iter().map(|q| truth_chain.pose(&prep, q).pos).collect();
@@ -335,12 +329,6 @@ fn grouped_truth_identifiable(
     );
     pr.distance = distance;
     let sol = crate::solve::levenberg_marquardt(&pr, &pr.x0(), crate::solve::Loss::Squared, &Default::default());
-    if std::env::var_os("ETALON_DEBUG").is_some() {
-        eprintln!(
-            "identifiable truth: {:?} cost {:e} from {:e}",
-            sol.stop, sol.cost, sol.initial_cost
-        );
-    }
     Ok(pr.combined(&sol.x))
 }
 
@@ -668,12 +656,6 @@ pub fn run_vision(
         sigma: cal.sigma,
     };
     let sol = crate::solve::levenberg_marquardt(&refit, &refit.x0(), crate::solve::Loss::Squared, &Default::default());
-    if std::env::var_os("ETALON_DEBUG").is_some() {
-        eprintln!(
-            "vision identifiable truth: {:?} cost {:e} from {:e}",
-            sol.stop, sol.cost, sol.initial_cost
-        );
-    }
     let truth_identifiable = refit.combined(&sol.x);
     Ok(VisionOutcome {
         poses: data.q.len(),

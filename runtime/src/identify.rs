@@ -5,7 +5,7 @@
 //! R (W = QR), the kept columns from a QR with pivoting on the column norm
 //! (Businger-Golub; not nalgebra's `ColPivQR`, which pivots on the largest
 //! entry), and each dropped column is written as a combination of the kept
-//! ones, W_2 = W_1 B (MATH.md section 9).
+//! ones, W_2 = W_1 B (`docs/methods.md`, identifiability).
 
 use nalgebra::DMatrix;
 

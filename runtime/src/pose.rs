@@ -83,12 +83,6 @@ impl Pose {
         Pose::from_parts(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c), Vector3::zeros())
     }
 
-    /// Rotation about y.
-    pub fn rot_y(a: f64) -> Pose {
-        let (s, c) = a.sin_cos();
-        Pose::from_parts(Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c), Vector3::zeros())
-    }
-
     /// Rotation about z.
     pub fn rot_z(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
@@ -108,11 +102,6 @@ impl Pose {
             .compose(&Pose::translation(d, 0.0, 0.0))
             .compose(&Pose::rot_z(theta))
             .compose(&Pose::translation(0.0, 0.0, r))
-    }
-
-    /// Rotation angle (radians) of `self^-1 * other`, in [0, pi].
-    pub fn angle_to(&self, other: &Pose) -> f64 {
-        rotation_angle(&(self.rot.transpose() * other.rot))
     }
 
     /// The exact inverse of [`Pose::khalil`]: a Khalil six-tuple

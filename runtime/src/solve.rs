@@ -442,16 +442,6 @@ pub fn standard_deviations(covariance: Option<&Covariance>, n: usize) -> Vec<Opt
     covariance.map_or_else(|| vec![None; n], |c| c.std(n))
 }
 
-/// The R factor of a tall matrix and `Q^T b` (first p entries).
-pub fn qr_r_qtb(a: DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
-    let p = a.ncols();
-    let qr = a.qr();
-    let mut qtb = b.clone();
-    qr.q_tr_mul(&mut qtb);
-    let r = qr.r();
-    (r, qtb.rows(0, p).into_owned())
-}
-
 /// Minimises `1/2 sum rho(|r_i(x)|^2)` from `x0`.
 pub fn levenberg_marquardt<P: Problem>(problem: &P, x0: &[f64], loss: Loss, opts: &Options) -> Solution {
     levenberg_marquardt_from(problem, x0, loss, opts, None)
@@ -701,8 +691,11 @@ mod tests {
         // Same normal matrix and same least-squares solution as a full QR.
         assert!((r.transpose() * &r - a.transpose() * &a).abs().max() < 1e-10);
         let x = r.solve_upper_triangular(&t.qtb()).unwrap();
-        let (rf, qf) = qr_r_qtb(a.clone(), &b);
-        let xf = rf.solve_upper_triangular(&qf).unwrap();
+        let qr = a.clone().qr();
+        let mut qb = b.clone();
+        qr.q_tr_mul(&mut qb);
+        let qf = qb.rows(0, 5).into_owned();
+        let xf = qr.r().solve_upper_triangular(&qf).unwrap();
         assert!((x - xf).abs().max() < 1e-10);
         // Two halves merged give the same factor.
         let mut h1 = Triangular::new(5);

@@ -1,4 +1,4 @@
-//! Classical calibration (MATH.md section 5): measured position, or position
+//! Classical calibration (`docs/methods.md`, classical): measured position, or position
 //! and orientation, of the end effector in the instrument's frame.
 //!
 //! Residual of pose i, whitened by the measurement standard deviations:

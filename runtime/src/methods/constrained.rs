@@ -1,5 +1,5 @@
-//! Constrained calibration (MATH.md section 7) and self-calibration
-//! (section 8): no external measurement, only configurations that share a
+//! Constrained calibration (`docs/methods.md`) and self-calibration
+//! (same pose): no external measurement, only configurations that share a
 //! constraint.
 //!
 //! - Ball joint: the end effector sits at one unknown centre `c_g` per ball;

@@ -1,4 +1,4 @@
-//! Vision-based calibration (MATH.md section 6): pixels of target points,
+//! Vision-based calibration (`docs/methods.md`, vision): pixels of target points,
 //! with the camera and the target calibrated together with the robot.
 //!
 //! - Camera fixed in the world, target on the robot: the camera frame is the
