@@ -23,15 +23,15 @@
 //! ```
 
 mod doc;
-mod kinematics;
 pub mod sym;
+mod walk;
 
 use proc_macro2::{Ident, Span, TokenStream};
 use quote::{format_ident, quote};
 
 use etalon_model::Model;
 
-pub use kinematics::Stats;
+pub use walk::Stats;
 
 /// What the user wrote around the robot file.
 pub struct Spec {
@@ -62,7 +62,7 @@ impl Spec {
 
 /// The generated items for one robot.
 pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
-    let generated = kinematics::Generated::new(model);
+    let generated = walk::Generated::new(model);
     let Spec {
         name,
         vis,
@@ -73,12 +73,12 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
     let prepared = format_ident!("{}Prepared", name);
     let n = model.n_readings();
     let p = model.n_free();
-    let k = generated.slots;
     let names = model.free_params().map(|p| p.name.as_str());
     let nominal = model.free_params().map(|p| sym::lit(p.nominal));
     let table_doc = doc::table(model, file_label);
     let prepare_body = &generated.prepare;
-    let fk_body = &generated.fk;
+    let field_names = &generated.fields;
+    let fk_body = &generated.pose;
     let jac_body = &generated.param_jacobian;
     let joint_body = &generated.joint_jacobian;
     let stats = generated.stats;
@@ -86,7 +86,10 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
         "Pose of the end effector in the world frame for readings `q` (SI). Costs {} sin_cos and {} bound products or sums.",
         stats.fk_sin_cos, stats.fk_ops
     );
-    let prep_doc = format!("Everything of [`{name}`] that depends on the parameters only.");
+    let prep_doc = format!(
+        "Everything of [`{name}`] that depends on the parameters only: {} values, computed once per parameter vector.",
+        stats.cached
+    );
     quote! {
         #attrs
         #[doc = #table_doc]
@@ -98,10 +101,9 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
         #vis struct #prepared {
             /// The parameter vector this was prepared for.
             pub xi: [f64; #p],
-            v: [f64; #k],
+            #(#field_names: f64,)*
         }
 
-        #[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, unused_parens)]
         impl #name {
             /// Number of joint readings.
             pub const N: usize = #n;
@@ -123,66 +125,40 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
                 })
             }
 
-            /// Precomputes what depends on `xi` only.
+            /// Precomputes what depends on the parameters `xi` only (SI).
             #[inline]
             pub fn prepare(xi: &[f64; #p]) -> #prepared {
-                let mut v = [0.0f64; #k];
                 #prepare_body
-                #prepared { xi: *xi, v }
-            }
-
-            /// Pose for parameters `xi` and readings `q` (SI).
-            #[inline]
-            pub fn fk(xi: &[f64; #p], q: &[f64; #n]) -> ::etalon::Pose {
-                Self::prepare(xi).fk(q)
-            }
-
-            /// Pose and 6 x P parameter Jacobian (world-frame twists).
-            pub fn fk_jacobian(xi: &[f64; #p], q: &[f64; #n]) -> (::etalon::Pose, ::etalon::nalgebra::SMatrix<f64, 6, #p>) {
-                let mut cols = [[0.0f64; 6]; #p];
-                let pose = Self::prepare(xi).fk_jacobian_into(q, &mut cols);
-                (pose, ::etalon::nalgebra::SMatrix::<f64, 6, #p>::from_fn(|r, c| cols[c][r]))
-            }
-
-            /// Pose and 6 x n joint Jacobian (world-frame twists).
-            pub fn joint_jacobian(xi: &[f64; #p], q: &[f64; #n]) -> (::etalon::Pose, ::etalon::nalgebra::SMatrix<f64, 6, #n>) {
-                let mut cols = [[0.0f64; 6]; #n];
-                let pose = Self::prepare(xi).joint_jacobian_into(q, &mut cols);
-                (pose, ::etalon::nalgebra::SMatrix::<f64, 6, #n>::from_fn(|r, c| cols[c][r]))
-            }
-
-            /// The 4 x 4 derivative dT/dxi_k.
-            pub fn dpose_dparam(xi: &[f64; #p], q: &[f64; #n], k: usize) -> ::etalon::nalgebra::Matrix4<f64> {
-                let mut cols = [[0.0f64; 6]; #p];
-                let pose = Self::prepare(xi).fk_jacobian_into(q, &mut cols);
-                ::etalon::robot::dpose_from_twist(&pose, &cols[k])
+                #prepared { xi: *xi, #(#field_names),* }
             }
         }
 
-        #[allow(clippy::all, clippy::pedantic, unused_variables, unused_mut, unused_parens)]
         impl #prepared {
             #[doc = #fk_doc]
             #[inline]
-            pub fn fk(&self, q: &[f64; #n]) -> ::etalon::Pose {
+            pub fn pose(&self, q: &[f64; #n]) -> ::etalon::Pose {
                 let c = self;
                 #fk_body
             }
 
-            /// Pose, and the parameter Jacobian's columns written into `jac`.
+            /// Pose, and the 6 x P parameter Jacobian's columns (world-frame
+            /// twists `[dp/dxi; dw/dxi]`) written into `jac`.
             #[inline]
-            pub fn fk_jacobian_into(&self, q: &[f64; #n], jac: &mut [[f64; 6]; #p]) -> ::etalon::Pose {
+            pub fn pose_param_jacobian(&self, q: &[f64; #n], jac: &mut [[f64; 6]; #p]) -> ::etalon::Pose {
                 let c = self;
                 #jac_body
             }
 
-            /// Pose, and the joint Jacobian's columns written into `jac`.
+            /// Pose, and the 6 x n joint Jacobian's columns (one twist per
+            /// reading) written into `jac`.
             #[inline]
-            pub fn joint_jacobian_into(&self, q: &[f64; #n], jac: &mut [[f64; 6]; #n]) -> ::etalon::Pose {
+            pub fn pose_joint_jacobian(&self, q: &[f64; #n], jac: &mut [[f64; 6]; #n]) -> ::etalon::Pose {
                 let c = self;
                 #joint_body
             }
         }
 
+        #[automatically_derived]
         impl ::etalon::Robot for #name {
             type Prepared = #prepared;
 
@@ -191,25 +167,21 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             }
 
             fn prepare(&self, xi: &[f64]) -> #prepared {
-                let xi: &[f64; #p] = xi.try_into().expect("xi must have one value per free parameter");
-                #name::prepare(xi)
+                #name::prepare(xi.try_into().expect("xi must have one value per free parameter"))
             }
 
             fn pose(&self, prep: &#prepared, q: &[f64]) -> ::etalon::Pose {
-                let q: &[f64; #n] = q.try_into().expect("one reading per moving joint");
-                prep.fk(q)
+                prep.pose(q.try_into().expect("one reading per moving joint"))
             }
 
             fn pose_param_jacobian(&self, prep: &#prepared, q: &[f64], jac: &mut [[f64; 6]]) -> ::etalon::Pose {
-                let q: &[f64; #n] = q.try_into().expect("one reading per moving joint");
-                let jac: &mut [[f64; 6]; #p] = jac.try_into().expect("one column per free parameter");
-                prep.fk_jacobian_into(q, jac)
+                let q = q.try_into().expect("one reading per moving joint");
+                prep.pose_param_jacobian(q, jac.try_into().expect("one column per free parameter"))
             }
 
             fn pose_joint_jacobian(&self, prep: &#prepared, q: &[f64], jac: &mut [[f64; 6]]) -> ::etalon::Pose {
-                let q: &[f64; #n] = q.try_into().expect("one reading per moving joint");
-                let jac: &mut [[f64; 6]; #n] = jac.try_into().expect("one column per reading");
-                prep.joint_jacobian_into(q, jac)
+                let q = q.try_into().expect("one reading per moving joint");
+                prep.pose_joint_jacobian(q, jac.try_into().expect("one column per reading"))
             }
 
             fn n_params(&self) -> usize {
@@ -225,5 +197,5 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
 
 /// Operation counts of the generated code, for the documentation and tests.
 pub fn stats(model: &Model) -> Stats {
-    kinematics::Generated::new(model).stats
+    walk::Generated::new(model).stats
 }

@@ -2,8 +2,10 @@
 //! runtime expression. Products and sums fold constants, so a fixed alpha of
 //! 90 degrees becomes an axis permutation with no arithmetic at all.
 
-use proc_macro2::{Literal, TokenStream};
-use quote::{format_ident, quote};
+use std::collections::HashSet;
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::quote;
 
 /// A scalar of the generated code.
 #[derive(Clone, Debug)]
@@ -36,12 +38,13 @@ impl Sym {
         }
     }
 
-    /// The value as an expression.
+    /// The value as an expression (a negation needs no parentheses: unary
+    /// minus binds tighter than any operator the generated code uses).
     pub fn expr(&self) -> TokenStream {
         match self {
             Sym::C(c) => lit(*c),
             Sym::V { e, neg: false } => e.clone(),
-            Sym::V { e, neg: true } => quote!((-#e)),
+            Sym::V { e, neg: true } => quote!(-#e),
         }
     }
 
@@ -55,7 +58,7 @@ impl Sym {
 pub fn lit(v: f64) -> TokenStream {
     let l = Literal::f64_suffixed(v.abs());
     if v.is_sign_negative() && v != 0.0 {
-        quote!((-#l))
+        quote!(-#l)
     } else {
         quote!(#l)
     }
@@ -69,7 +72,8 @@ pub struct Code {
     pub sin_cos_calls: usize,
     /// Number of bound arithmetic expressions emitted.
     pub ops: usize,
-    next: usize,
+    /// Names bound so far (a name asked for twice gets a numbered suffix).
+    used: HashSet<String>,
 }
 
 impl Default for Code {
@@ -85,26 +89,32 @@ impl Code {
             stmts: Vec::new(),
             sin_cos_calls: 0,
             ops: 0,
-            next: 0,
+            used: HashSet::new(),
         }
     }
 
-    fn fresh(&mut self, stem: &str) -> proc_macro2::Ident {
-        self.next += 1;
-        format_ident!("{}{}", stem, self.next)
+    /// A new local called `name` (or `name_2`, ... where taken).
+    fn fresh(&mut self, name: &str) -> Ident {
+        let mut n = name.to_string();
+        let mut k = 1;
+        while !self.used.insert(n.clone()) {
+            k += 1;
+            n = format!("{name}_{k}");
+        }
+        Ident::new(&n, Span::call_site())
     }
 
-    /// Binds an expression to a new local.
-    pub fn bind(&mut self, e: TokenStream) -> Sym {
-        let id = self.fresh("t");
+    /// Binds an expression to a new local called `name`.
+    pub fn bind(&mut self, name: &str, e: TokenStream) -> Sym {
+        let id = self.fresh(name);
         self.ops += 1;
         self.stmts.push(quote!(let #id: f64 = #e;));
         Sym::var(quote!(#id))
     }
 
-    /// `sum(a_i * b_i)` with constants folded; binds a local only where
-    /// arithmetic remains.
-    pub fn sop(&mut self, terms: &[(Sym, Sym)]) -> Sym {
+    /// `sum(a_i * b_i)` with constants folded; binds a local `name` only
+    /// where arithmetic remains.
+    pub fn sop(&mut self, name: &str, terms: &[(Sym, Sym)]) -> Sym {
         let mut konst = 0.0;
         // (coefficient, runtime factors)
         let mut parts: Vec<(f64, Vec<TokenStream>)> = Vec::new();
@@ -166,32 +176,33 @@ impl Code {
                 e.extend(quote!(+ #l))
             }
         }
-        self.bind(e)
+        self.bind(name, e)
     }
 
-    /// `a + b`.
-    pub fn add(&mut self, a: &Sym, b: &Sym) -> Sym {
-        self.sop(&[(Sym::C(1.0), a.clone()), (Sym::C(1.0), b.clone())])
+    /// `a + b`, bound to `name`.
+    pub fn add(&mut self, name: &str, a: &Sym, b: &Sym) -> Sym {
+        self.sop(name, &[(Sym::C(1.0), a.clone()), (Sym::C(1.0), b.clone())])
     }
 
-    /// `a - b`.
-    pub fn sub(&mut self, a: &Sym, b: &Sym) -> Sym {
-        self.sop(&[(Sym::C(1.0), a.clone()), (Sym::C(-1.0), b.clone())])
+    /// `a - b`, bound to `name`.
+    pub fn sub(&mut self, name: &str, a: &Sym, b: &Sym) -> Sym {
+        self.sop(name, &[(Sym::C(1.0), a.clone()), (Sym::C(-1.0), b.clone())])
     }
 
-    /// `a * b`.
-    pub fn mul(&mut self, a: &Sym, b: &Sym) -> Sym {
-        self.sop(&[(a.clone(), b.clone())])
+    /// `a * b`, bound to `name`.
+    pub fn mul(&mut self, name: &str, a: &Sym, b: &Sym) -> Sym {
+        self.sop(name, &[(a.clone(), b.clone())])
     }
 
-    /// `(sin, cos)` of a runtime angle (constants are folded by the caller).
-    pub fn sin_cos(&mut self, angle: &Sym) -> (Sym, Sym) {
+    /// `(sin, cos)` of an angle, bound to `s{name}` and `c{name}`; a
+    /// constant is folded (exactly at quarter turns).
+    pub fn sin_cos(&mut self, name: &str, angle: &Sym) -> (Sym, Sym) {
         if let Sym::C(a) = angle {
             let (s, c) = etalon_model::trig::sin_cos_exact(*a);
             return (Sym::C(s), Sym::C(c));
         }
-        let s = self.fresh("s");
-        let c = self.fresh("c");
+        let s = self.fresh(&format!("s{name}"));
+        let c = self.fresh(&format!("c{name}"));
         let e = angle.expr();
         self.sin_cos_calls += 1;
         self.stmts.push(quote!(let (#s, #c) = f64::sin_cos(#e);));
@@ -214,16 +225,19 @@ mod tests {
         let mut c = Code::new();
         let x = Sym::var(quote!(x));
         let y = Sym::var(quote!(y));
-        let r = c.sop(&[(Sym::C(0.0), x.clone()), (Sym::C(1.0), y.clone())]);
+        let r = c.sop("a", &[(Sym::C(0.0), x.clone()), (Sym::C(1.0), y.clone())]);
         assert_eq!(text(&c, &r), "y");
-        let r = c.sop(&[(Sym::C(-1.0), x.clone())]);
-        assert_eq!(r.expr().to_string(), "(- x)");
+        let r = c.sop("a", &[(Sym::C(-1.0), x.clone())]);
+        assert_eq!(r.expr().to_string(), "- x");
         assert!(c.stmts.is_empty());
-        let r = c.sop(&[(Sym::C(2.0), Sym::C(3.0)), (Sym::C(0.5), Sym::C(2.0))]);
+        let r = c.sop("a", &[(Sym::C(2.0), Sym::C(3.0)), (Sym::C(0.5), Sym::C(2.0))]);
         assert!(matches!(r, Sym::C(v) if v == 7.0));
-        let r = c.sop(&[(x.neg(), y.clone()), (Sym::C(0.5), x.clone())]);
+        let r = c.sop("a", &[(x.neg(), y.clone()), (Sym::C(0.5), x.clone())]);
         assert_eq!(c.stmts.len(), 1);
-        assert_eq!(text(&c, &r), "let t1 : f64 = - x * y + 0.5f64 * x ; t1");
+        assert_eq!(text(&c, &r), "let a : f64 = - x * y + 0.5f64 * x ; a");
+        // A name asked for again gets a suffix.
+        let r = c.sop("a", &[(x.clone(), y.clone())]);
+        assert_eq!(r.expr().to_string(), "a_2");
     }
 
     #[test]

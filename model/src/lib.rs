@@ -27,5 +27,5 @@ pub mod trig;
 pub mod write;
 
 pub use error::ModelError;
-pub use model::{AngleUnit, Frame6, Joint, LengthUnit, Model, Sigma, Units};
+pub use model::{AngleUnit, Frame6, Joint, LengthUnit, Model, Motion, Sigma, Units};
 pub use params::{Param, ParamKind, ParamRef, Unit};

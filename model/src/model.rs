@@ -226,6 +226,15 @@ impl Joint {
     }
 }
 
+/// One elementary motion of the chain (see [`Model::motions`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Motion {
+    /// The parameter whose value the motion applies.
+    pub at: ParamRef,
+    /// The reading whose effective value adds to it (the joint variable).
+    pub reading: Option<usize>,
+}
+
 /// A validated robot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -334,6 +343,29 @@ impl Model {
                 .map(|i| (0..n).map(|j| if i == j { 1.0 } else { 0.0 }).collect())
                 .collect()
         })
+    }
+
+    /// The elementary motions from the world frame to the end effector, in
+    /// chain order: the base six-tuple, for each frame `beta` (where present),
+    /// `alpha, d, theta, r`, then the tool six-tuple. The code generator and
+    /// the interpreted chain both walk this list.
+    pub fn motions(&self) -> Vec<Motion> {
+        let mut out = Vec::with_capacity(12 + 5 * self.joints.len());
+        let fixed = |at| Motion { at, reading: None };
+        out.extend(ParamKind::FRAME6.iter().map(|&k| fixed(ParamRef::Base(k))));
+        for (j, jt) in self.joints.iter().enumerate() {
+            if jt.beta.is_some() {
+                out.push(fixed(ParamRef::Joint(j, ParamKind::Beta)));
+            }
+            for k in [ParamKind::Alpha, ParamKind::D, ParamKind::Theta, ParamKind::R] {
+                out.push(Motion {
+                    at: ParamRef::Joint(j, k),
+                    reading: jt.reading.filter(|_| jt.sigma.variable() == Some(k)),
+                });
+            }
+        }
+        out.extend(ParamKind::FRAME6.iter().map(|&k| fixed(ParamRef::Tool(k))));
+        out
     }
 
     /// Indices of the joints that carry a reading, in reading order.

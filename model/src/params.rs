@@ -52,6 +52,25 @@ impl ParamKind {
         }
     }
 
+    /// Whether the motion is a rotation (gamma, alpha, theta, beta) rather
+    /// than a translation (b, d, r). A gear ratio is neither; it answers false.
+    pub fn is_rotation(self) -> bool {
+        matches!(
+            self,
+            ParamKind::Gamma | ParamKind::Alpha | ParamKind::Theta | ParamKind::Beta
+        )
+    }
+
+    /// The axis of the current frame the motion acts about or along: 0 (x)
+    /// for alpha and d, 1 (y) for beta, 2 (z) for gamma, b, theta and r.
+    pub fn axis(self) -> usize {
+        match self {
+            ParamKind::Alpha | ParamKind::D => 0,
+            ParamKind::Beta => 1,
+            _ => 2,
+        }
+    }
+
     /// The six kinds of a base or tool frame, in order.
     pub const FRAME6: [ParamKind; 6] = [
         ParamKind::Gamma,

@@ -1,48 +1,191 @@
 //! The robots etalon ships, each compiled by `#[etalon::robot]` from its YAML
-//! file in this folder (the file cites its source).
+//! file in this folder (the file cites its source), listed once: the types,
+//! [`ROBOTS`] (name and YAML of each) and [`Kinematics`], one robot type
+//! over all of them and the interpreted chain.
 //!
 //! ```
-//! use etalon_robots::Puma560;
-//! let pose = Puma560::fk(&Puma560::NOMINAL, &[0.0; 6]);
+//! use etalon::Robot;
+//! use etalon_robots::{Kinematics, Puma560};
+//! let pose = Puma560::prepare(&Puma560::NOMINAL).pose(&[0.0; 6]);
 //! assert!((pose.pos.x - 0.4521).abs() < 1e-12);
+//! // A model equal to a shipped robot runs on its generated code.
+//! let k = Kinematics::load(Puma560.model().clone());
+//! assert!(k.is_generated());
 //! ```
 
-/// Unimation PUMA 560 (Craig's table).
-#[etalon::robot("puma560.yaml")]
-pub struct Puma560;
+use etalon::{Chain, ChainPrepared, Model, Pose, Robot};
 
-/// Staubli RX-90 (Khalil and Dombre's example).
-#[etalon::robot("rx90.yaml")]
-pub struct Rx90;
+/// Declares the shipped robots, [`ROBOTS`] and [`Kinematics`] from one list.
+macro_rules! shipped {
+    ($( $(#[$doc:meta])* $ty:ident $name:literal $file:tt; )*) => {
+        $(
+            $(#[$doc])*
+            #[etalon::robot($file)]
+            pub struct $ty;
+        )*
 
-/// Franka Emika Panda (Franka's published table).
-#[etalon::robot("panda.yaml")]
-pub struct Panda;
+        /// `(name, YAML text)` of every shipped robot, in the order of this crate.
+        pub const ROBOTS: &[(&str, &str)] = &[$(($name, $ty::YAML)),*];
 
-/// KUKA LBR iiwa 7 R800.
-#[etalon::robot("iiwa7.yaml")]
-pub struct Iiwa7;
+        /// A robot's kinematics: the generated code of a shipped robot, or the
+        /// interpreted chain of any other model. Every method takes it like any
+        /// [`Robot`].
+        #[derive(Clone, Debug)]
+        pub enum Kinematics {
+            $(
+                #[doc = concat!("The generated code of `", $name, "`.")]
+                $ty($ty),
+            )*
+            /// A model that is not one of the shipped robots.
+            Interpreted(Box<Chain>),
+        }
 
-/// ABB IRB 120.
-#[etalon::robot("irb120.yaml")]
-pub struct Irb120;
+        /// What [`Kinematics`] prepares.
+        #[derive(Clone, Debug)]
+        pub enum KinematicsPrepared {
+            $(
+                #[doc = concat!("Prepared for `", $name, "`.")]
+                $ty(<$ty as Robot>::Prepared),
+            )*
+            /// Prepared for the interpreted chain.
+            Interpreted(ChainPrepared),
+        }
 
-/// Mecademic Meca500 (file in millimetres).
-#[etalon::robot("meca500.yaml")]
-pub struct Meca500;
+        impl Kinematics {
+            /// The generated code where `model` is a shipped robot (same name,
+            /// same table: only that robot's file is parsed), else the
+            /// interpreted chain.
+            pub fn load(model: Model) -> Kinematics {
+                $(
+                    if model.name == $name && $ty.model() == &model {
+                        return Kinematics::$ty($ty);
+                    }
+                )*
+                Kinematics::Interpreted(Box::new(Chain::new(model)))
+            }
 
-/// Universal Robots UR5e in modified DH form.
-#[etalon::robot("ur5e.yaml")]
-pub struct Ur5e;
+            /// Whether this runs on generated code.
+            pub fn is_generated(&self) -> bool {
+                !matches!(self, Kinematics::Interpreted(_))
+            }
+        }
 
-/// A SCARA arm with its prismatic joint (file in millimetres).
-#[etalon::robot("scara.yaml")]
-pub struct Scara;
+        impl Robot for Kinematics {
+            type Prepared = KinematicsPrepared;
 
-/// The Stanford arm, with its prismatic joint.
-#[etalon::robot("stanford.yaml")]
-pub struct Stanford;
+            fn model(&self) -> &Model {
+                match self {
+                    $(Kinematics::$ty(r) => r.model(),)*
+                    Kinematics::Interpreted(c) => c.model(),
+                }
+            }
 
-/// The two-axis positioner of the bundled real data set.
-#[etalon::robot("positioner_2axis.yaml")]
-pub struct Positioner2Axis;
+            fn prepare(&self, xi: &[f64]) -> KinematicsPrepared {
+                match self {
+                    $(Kinematics::$ty(r) => KinematicsPrepared::$ty(Robot::prepare(r, xi)),)*
+                    Kinematics::Interpreted(c) => KinematicsPrepared::Interpreted(c.prepare(xi)),
+                }
+            }
+
+            fn pose(&self, prep: &KinematicsPrepared, q: &[f64]) -> Pose {
+                match (self, prep) {
+                    $((Kinematics::$ty(r), KinematicsPrepared::$ty(p)) => Robot::pose(r, p, q),)*
+                    (Kinematics::Interpreted(c), KinematicsPrepared::Interpreted(p)) => c.pose(p, q),
+                    _ => panic!("prepared by another robot"),
+                }
+            }
+
+            fn pose_param_jacobian(&self, prep: &KinematicsPrepared, q: &[f64], jac: &mut [[f64; 6]]) -> Pose {
+                match (self, prep) {
+                    $((Kinematics::$ty(r), KinematicsPrepared::$ty(p)) => r.pose_param_jacobian(p, q, jac),)*
+                    (Kinematics::Interpreted(c), KinematicsPrepared::Interpreted(p)) => c.pose_param_jacobian(p, q, jac),
+                    _ => panic!("prepared by another robot"),
+                }
+            }
+
+            fn pose_joint_jacobian(&self, prep: &KinematicsPrepared, q: &[f64], jac: &mut [[f64; 6]]) -> Pose {
+                match (self, prep) {
+                    $((Kinematics::$ty(r), KinematicsPrepared::$ty(p)) => r.pose_joint_jacobian(p, q, jac),)*
+                    (Kinematics::Interpreted(c), KinematicsPrepared::Interpreted(p)) => c.pose_joint_jacobian(p, q, jac),
+                    _ => panic!("prepared by another robot"),
+                }
+            }
+
+            fn n_params(&self) -> usize {
+                match self {
+                    $(Kinematics::$ty(_) => $ty::P,)*
+                    Kinematics::Interpreted(c) => c.n_params(),
+                }
+            }
+
+            fn n_readings(&self) -> usize {
+                match self {
+                    $(Kinematics::$ty(_) => $ty::N,)*
+                    Kinematics::Interpreted(c) => c.n_readings(),
+                }
+            }
+        }
+    };
+}
+
+shipped! {
+    /// Unimation PUMA 560 (Craig's table).
+    Puma560 "puma560" "puma560.yaml";
+    /// Staubli RX-90 (Khalil and Dombre's example).
+    Rx90 "rx90" "rx90.yaml";
+    /// Franka Emika Panda (Franka's published table).
+    Panda "panda" "panda.yaml";
+    /// KUKA LBR iiwa 7 R800.
+    Iiwa7 "iiwa7" "iiwa7.yaml";
+    /// ABB IRB 120.
+    Irb120 "irb120" "irb120.yaml";
+    /// Mecademic Meca500 (file in millimetres).
+    Meca500 "meca500" "meca500.yaml";
+    /// Universal Robots UR5e in modified DH form.
+    Ur5e "ur5e" "ur5e.yaml";
+    /// A SCARA arm with its prismatic joint (file in millimetres).
+    Scara "scara" "scara.yaml";
+    /// The Stanford arm, with its prismatic joint.
+    Stanford "stanford" "stanford.yaml";
+    /// The two-axis positioner of the bundled real data set.
+    Positioner2Axis "positioner_2axis" "positioner_2axis.yaml";
+}
+
+/// The YAML of a shipped robot.
+pub fn yaml(name: &str) -> Option<&'static str> {
+    ROBOTS.iter().find(|(n, _)| *n == name).map(|(_, y)| *y)
+}
+
+/// The parsed model of a shipped robot.
+pub fn model(name: &str) -> Option<Model> {
+    yaml(name).map(|y| Model::from_yaml_str(y, name).expect("a shipped robot parses"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_shipped_robot_parses_under_its_name_and_loads_its_generated_code() {
+        for (name, _) in ROBOTS {
+            let m = model(name).unwrap();
+            assert_eq!(m.name, *name);
+            let k = Kinematics::load(m.clone());
+            assert!(k.is_generated(), "{name}");
+            assert_eq!(k.n_params(), m.n_free());
+            let mut other = m.clone();
+            other.name = format!("my_{name}");
+            assert!(!Kinematics::load(other).is_generated());
+        }
+    }
+
+    #[test]
+    fn the_enum_computes_what_the_type_computes() {
+        let k = Kinematics::load(Puma560.model().clone());
+        let xi = Puma560::NOMINAL;
+        let q = [0.1, -0.2, 0.3, 0.4, -0.5, 0.6];
+        let a = k.pose(&k.prepare(&xi), &q);
+        let b = Robot::pose(&Puma560, &Robot::prepare(&Puma560, &xi), &q);
+        assert_eq!(a, b);
+    }
+}

@@ -60,53 +60,22 @@ pub struct ChainPrepared {
     gears: Vec<f64>,
 }
 
-fn is_rotation(k: ParamKind) -> bool {
-    matches!(
-        k,
-        ParamKind::Gamma | ParamKind::Alpha | ParamKind::Theta | ParamKind::Beta
-    )
-}
-
-fn local_axis(k: ParamKind) -> usize {
-    match k {
-        ParamKind::Alpha | ParamKind::D => 0,
-        ParamKind::Beta => 1,
-        _ => 2,
-    }
-}
-
 impl Chain {
     /// Compiles the chain of a model.
     pub fn new(model: Model) -> Chain {
         let free_index = |at: ParamRef| model.free_params().position(|p| p.at == at);
         let fixed = |at: ParamRef| model.params.iter().any(|p| p.at == at && p.fixed);
-        let mut ops = Vec::new();
-        let mut push = |at: ParamRef, reading: Option<usize>| {
-            ops.push(Op {
-                kind: at.kind(),
-                free: free_index(at),
-                value: model.value(at),
-                exact: reading.is_none() && fixed(at),
-                reading,
+        let ops: Vec<Op> = model
+            .motions()
+            .into_iter()
+            .map(|m| Op {
+                kind: m.at.kind(),
+                free: free_index(m.at),
+                value: model.value(m.at),
+                exact: m.reading.is_none() && fixed(m.at),
+                reading: m.reading,
             })
-        };
-        for k in ParamKind::FRAME6 {
-            push(ParamRef::Base(k), None);
-        }
-        for (j, jt) in model.joints.iter().enumerate() {
-            if jt.beta.is_some() {
-                push(ParamRef::Joint(j, ParamKind::Beta), None);
-            }
-            for k in [ParamKind::Alpha, ParamKind::D, ParamKind::Theta, ParamKind::R] {
-                push(
-                    ParamRef::Joint(j, k),
-                    jt.reading.filter(|_| jt.sigma.variable() == Some(k)),
-                );
-            }
-        }
-        for k in ParamKind::FRAME6 {
-            push(ParamRef::Tool(k), None);
-        }
+            .collect();
         let moving = model.moving_joints();
         let gears = moving
             .iter()
@@ -172,13 +141,13 @@ impl Chain {
         let mut rot = Matrix3::identity();
         let mut pos = Vector3::zeros();
         for (i, op) in self.ops.iter().enumerate() {
-            let axis: Vector3<f64> = rot.column(local_axis(op.kind)).into();
+            let axis: Vector3<f64> = rot.column(op.kind.axis()).into();
             visit(i, &axis, &pos);
             let v = prep.values[i] + op.reading.map_or(0.0, |r| u[r]);
-            if is_rotation(op.kind) {
+            if op.kind.is_rotation() {
                 let (s, c) = if op.reading.is_some() { v.sin_cos() } else { prep.sc[i] };
                 // Right-multiply by the rotation about the local axis.
-                let (iu, iv) = match local_axis(op.kind) {
+                let (iu, iv) = match op.kind.axis() {
                     0 => (1, 2),
                     1 => (2, 0),
                     _ => (0, 1),
@@ -195,7 +164,7 @@ impl Chain {
     }
 
     fn twist(kind: ParamKind, axis: &Vector3<f64>, origin: &Vector3<f64>, p_e: &Vector3<f64>) -> [f64; 6] {
-        if is_rotation(kind) {
+        if kind.is_rotation() {
             let v = axis.cross(&(p_e - origin));
             [v.x, v.y, v.z, axis.x, axis.y, axis.z]
         } else {
@@ -235,7 +204,7 @@ impl Robot for Chain {
             .iter()
             .zip(&values)
             .map(|(o, &v)| {
-                if !is_rotation(o.kind) || o.reading.is_some() {
+                if !o.kind.is_rotation() || o.reading.is_some() {
                     (0.0, 1.0)
                 } else if o.exact {
                     sin_cos_exact(v)

@@ -264,6 +264,29 @@ impl Observations {
         !self.rot.is_empty()
     }
 
+    /// What a noise-free instrument would measure of `robot` at parameters
+    /// `xi` in `configs`: the positions, and the orientations where
+    /// `orientation` (the design of an experiment before any data exist).
+    pub fn exact<R: crate::robot::Robot>(
+        robot: &R,
+        xi: &[f64],
+        configs: &[Vec<f64>],
+        orientation: bool,
+    ) -> Observations {
+        let prep = robot.prepare(xi);
+        let mut obs = Observations::default();
+        for q in configs {
+            let t = robot.pose(&prep, q);
+            obs.pos.push(t.pos);
+            if orientation {
+                obs.rot.push(t.rot);
+            }
+            obs.q.push(q.clone());
+            obs.lines.push(0);
+        }
+        obs
+    }
+
     /// The observations at `idx`.
     pub fn subset(&self, idx: &[usize]) -> Observations {
         Observations {

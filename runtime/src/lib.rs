@@ -24,21 +24,18 @@
 // Generated code names this crate `::etalon`, also from inside it.
 extern crate self as etalon;
 
-pub mod bundled;
 pub mod calibrate;
 pub mod camera;
 pub mod chain;
 pub mod data;
-pub mod demo;
 pub mod identify;
 pub mod ik;
 pub mod io;
 pub mod methods;
-pub mod plot;
+pub mod plan;
 pub mod pose;
 pub mod report;
 pub mod robot;
-pub mod simulate;
 pub mod solve;
 
 pub use chain::{Chain, ChainPrepared};

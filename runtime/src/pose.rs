@@ -136,6 +136,25 @@ impl Pose {
     }
 }
 
+/// Two unit vectors that make a right-handed orthonormal basis `(n, u, v)`
+/// with the unit vector `n`: `u` along `n x x` (or `n x y` where `n` is near
+/// x), `v = n x u`.
+pub fn perpendiculars(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let u = n.cross(&helper).normalize();
+    (u, n.cross(&u))
+}
+
+/// A frame at `origin` whose z axis is the unit vector `z`, turned by `roll`
+/// about it (roll 0: x along [`perpendiculars`]' first vector).
+pub fn frame_z(origin: Vector3<f64>, z: Vector3<f64>, roll: f64) -> Pose {
+    let (x0, y0) = perpendiculars(&z);
+    let (s, c) = roll.sin_cos();
+    let x = c * x0 + s * y0;
+    let y = z.cross(&x);
+    Pose::from_parts(Matrix3::from_columns(&[x, y, z]), origin)
+}
+
 /// Angle of a rotation matrix, robust near 0 and pi.
 pub fn rotation_angle(r: &Matrix3<f64>) -> f64 {
     let s = 0.5 * Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]).norm();

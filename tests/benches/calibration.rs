@@ -6,7 +6,7 @@
 //! puma560.yaml --method pose --data D --out O --report J` after the process
 //! has started: robot file read and parsed, CSV read, identifiability,
 //! solve, reports, both files written (synced, renamed). The process start
-//! itself is measured by `cargo bench -p etalon --bench process`.
+//! itself is measured by `cargo bench -p etalon-cli --bench process`.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -18,9 +18,9 @@ use etalon::data::Observations;
 use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
 use etalon::report;
-use etalon::simulate::{self, ErrorLevels};
 use etalon::{Chain, Model, Robot};
 use etalon_robots::Puma560;
+use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
 fn data(n: usize) -> etalon::data::Observations {
@@ -76,7 +76,7 @@ fn pipeline(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("etalon-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let robot_file = dir.join("puma560.yaml");
-    std::fs::write(&robot_file, etalon::bundled::yaml("puma560").unwrap()).unwrap();
+    std::fs::write(&robot_file, etalon_robots::yaml("puma560").unwrap()).unwrap();
     let mut g = c.benchmark_group("puma560_pose_calibrate_command");
     g.measurement_time(Duration::from_secs(4)).sample_size(20);
     for n in [50usize, 1000, 10000] {

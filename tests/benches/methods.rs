@@ -10,13 +10,13 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use etalon::Chain;
 use etalon::calibrate::{self, Settings};
-use etalon::demo;
 use etalon::methods::classical::Sigmas;
 use etalon::methods::constrained::{self, Constraint};
 use etalon::methods::vision::{self, Mounting, Setup};
 use etalon::model::{ParamKind, ParamRef};
 use etalon::nalgebra::Vector3;
-use etalon::simulate::{self, ErrorLevels};
+use etalon_sim::demo;
+use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
 fn methods(c: &mut Criterion) {
@@ -36,7 +36,7 @@ fn methods(c: &mut Criterion) {
             pos: 0.05e-3,
             rot: 0.01f64.to_radians(),
         };
-        let configs = simulate::configurations(&nominal, n, &mut rng);
+        let configs = simulate::random_configurations(&nominal, n, &mut rng);
         let obs = simulate::measure(&truth, &xi, &configs, true, noise, &mut rng);
         g.bench_with_input(BenchmarkId::new("pose", n), &obs, |b, o| {
             b.iter(|| {
@@ -84,7 +84,7 @@ fn methods(c: &mut Criterion) {
         }
         // Vision, fixed camera: the target on the tool.
         let mut vt = truth_model.clone();
-        let cam = vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
+        let cam = etalon_sim::vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
         for (k, v) in ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
             vt.set_value(ParamRef::Base(*k), v);
         }
@@ -99,7 +99,7 @@ fn methods(c: &mut Criterion) {
             points,
             fixed: Vec::new(),
         };
-        let data = vision::simulate(&vtruth, &vt.xi(), &setup, n, 0.2, &mut rng).unwrap();
+        let data = etalon_sim::vision::simulate(&vtruth, &vt.xi(), &setup, n, 0.2, &mut rng).unwrap();
         let guess = Setup {
             intrinsics: demo::VISION_GUESS_K,
             ..setup.clone()

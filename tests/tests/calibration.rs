@@ -4,11 +4,11 @@
 //! and 0.01 degree noise, 50 poses.
 
 use etalon::calibrate;
-use etalon::demo::{self, Scenario, worst_z};
 use etalon::methods::Method;
 use etalon::model::Unit;
 use etalon::solve::{Loss, Options};
 use etalon::{Chain, Robot};
+use etalon_sim::demo::{self, Scenario, worst_z};
 
 fn check(robot: &'static str, method: Method, seed: u64) {
     let s = Scenario::standard(robot, method);
@@ -57,7 +57,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
     // Physically sensible: every joint and tool parameter stays near its
     // nominal value (the true errors are ~1 mm and ~0.1 degree; absorbing a
     // dropped parameter moves a kept one by at most a few of those).
-    let model = Chain::new(etalon::Model::from_yaml_str(etalon::bundled::yaml(robot).unwrap(), robot).unwrap());
+    let model = Chain::new(etalon_robots::model(robot).unwrap());
     for (k, p) in model.model().free_params().enumerate() {
         if p.name.starts_with("base.") {
             continue;
@@ -136,6 +136,10 @@ fn stanford_pose() {
 /// deviations are neither optimistic nor pessimistic. A covariance off by a
 /// factor 2 in variance gives 0.5 or 2.
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn standard_deviations_are_calibrated() {
     let mut sum = 0.0;
     let mut count = 0usize;

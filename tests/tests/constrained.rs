@@ -1,16 +1,16 @@
 //! Constrained (ball, plane) and self-calibration: analytic Jacobians of the
 //! residuals against central differences, and calibration on simulated data
-//! with fixed seeds (`etalon::demo::run_grouped`: ~1 mm / ~0.1 degree
+//! with fixed seeds (`etalon_sim::demo::run_grouped`: ~1 mm / ~0.1 degree
 //! errors, 0.01 mm play, a stylus off the wrist and a known link length).
 
+use etalon::Chain;
 use etalon::calibrate::Settings;
 use etalon::data::Groups;
-use etalon::demo;
 use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
 use etalon::methods::constrained::{self, Constraint, GroupProblem};
-use etalon::simulate::{self, ErrorLevels};
-use etalon::{Chain, Model};
+use etalon_sim::demo;
+use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
 fn groups(truth: &Chain, constraint: Constraint, seed: u64) -> Groups {
@@ -135,6 +135,10 @@ fn ball_puma560() {
     check("puma560", Method::Ball, 1);
 }
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn ball_panda() {
     check("panda", Method::Ball, 2);
 }
@@ -143,6 +147,10 @@ fn plane_puma560() {
     check("puma560", Method::Plane, 3);
 }
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn plane_panda() {
     check("panda", Method::Plane, 6);
 }
@@ -151,6 +159,10 @@ fn self_calibration_puma560() {
     check("puma560", Method::SelfPose, 4);
 }
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn self_calibration_panda() {
     check("panda", Method::SelfPose, 5);
 }
@@ -162,6 +174,10 @@ fn self_calibration_panda() {
 /// gives 0.5 or 2; a truth mapped to first order only through the tool
 /// tilt's absorption (the first version) gave 1.26 with |z| up to 7.4.
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn grouped_standard_deviations_are_calibrated() {
     let mut zs = Vec::new();
     let mut chi = Vec::new();
@@ -181,7 +197,7 @@ fn grouped_standard_deviations_are_calibrated() {
             let cal = &o.calibration;
             let robot = Chain::new(cal.model.clone());
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let configs = simulate::configurations(&cal.model, 50, &mut rng);
+            let configs = simulate::random_configurations(&cal.model, 50, &mut rng);
             let cov = cal
                 .covariance
                 .as_ref()
@@ -228,7 +244,7 @@ fn grouped_standard_deviations_are_calibrated() {
 
 #[test]
 fn without_a_length_reference_one_is_chosen_and_said() {
-    let nominal = Model::from_yaml_str(etalon::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
+    let nominal = etalon_robots::model("puma560").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
     let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
     let data = groups(&truth, Constraint::Ball, 8);
@@ -244,7 +260,7 @@ fn without_a_length_reference_one_is_chosen_and_said() {
 
 #[test]
 fn a_group_of_one_row_is_an_error_naming_its_line() {
-    let model = Model::from_yaml_str(etalon::bundled::yaml("puma560").unwrap(), "puma560").unwrap();
+    let model = etalon_robots::model("puma560").unwrap();
     let t = etalon::data::Table::parse(
         "ball,q1,q2,q3,q4,q5,q6\na,0,0,0,0,0,0\na,1,0,0,0,0,0\nb,0,1,0,0,0,0\n",
         "b.csv",

@@ -63,5 +63,6 @@ fn user_crate_outside_the_workspace_builds_and_runs() {
         "{stdout}"
     );
     assert!(stdout.contains("param_jacobian 6 x 28"), "{stdout}");
+    assert!(stdout.contains("joint_jacobian 6 x 3"), "{stdout}");
     let _ = std::fs::remove_dir_all(&dir);
 }

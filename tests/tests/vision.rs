@@ -4,8 +4,8 @@
 //! together, from rough guesses (intrinsics off by 4 %, no distortion, a
 //! flat grid for the points, the fixed camera's placement unknown).
 
-use etalon::demo;
 use etalon::methods::vision::{self, Mounting};
+use etalon_sim::demo;
 
 const TRUE_K: [f64; 8] = demo::VISION_TRUE_K;
 
@@ -112,18 +112,34 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
 }
 
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn fixed_camera_puma560() {
     check("puma560", Mounting::Fixed, 1);
 }
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn fixed_camera_panda() {
     check("panda", Mounting::Fixed, 2);
 }
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn camera_on_puma560() {
     check("puma560", Mounting::OnRobot, 3);
 }
 #[test]
+#[cfg_attr(
+    not(feature = "long"),
+    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+)]
 fn camera_on_panda() {
     check("panda", Mounting::OnRobot, 4);
 }
@@ -142,7 +158,7 @@ fn residual_jacobian_matches_central_differences() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let mut model = nominal.clone();
         let centre = if mounting == Mounting::Fixed {
-            let cam = vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
+            let cam = etalon_sim::vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
             for (k, v) in etalon::model::ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
                 model.set_value(etalon::model::ParamRef::Base(*k), v);
             }
@@ -163,7 +179,7 @@ fn residual_jacobian_matches_central_differences() {
             points: points.clone(),
             fixed: Vec::new(),
         };
-        let data = vision::simulate(&placed, &model.xi(), &setup, 4, 0.2, &mut rng).expect("simulated");
+        let data = etalon_sim::vision::simulate(&placed, &model.xi(), &setup, 4, 0.2, &mut rng).expect("simulated");
         let full: Vec<f64> = model
             .xi()
             .into_iter()

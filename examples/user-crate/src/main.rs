@@ -7,11 +7,16 @@ pub struct Arm;
 
 fn main() {
     let q = [0.1, 0.2, -0.3];
-    let (pose, jac) = Arm::fk_jacobian(&Arm::NOMINAL, &q);
-    let (_, jq) = Arm::joint_jacobian(&Arm::NOMINAL, &q);
+    // Once per parameter vector, then per configuration, with no allocation.
+    let prep = Arm::prepare(&Arm::NOMINAL);
+    let mut jac = [[0.0; 6]; Arm::P];
+    let mut jq = [[0.0; 6]; Arm::N];
+    let pose = prep.pose_param_jacobian(&q, &mut jac);
+    prep.pose_joint_jacobian(&q, &mut jq);
+    assert_eq!(prep.pose(&q), pose);
     println!("P = {} N = {}", Arm::P, Arm::N);
     println!("position {:.9} {:.9} {:.9}", pose.pos.x, pose.pos.y, pose.pos.z);
-    println!("param_jacobian {} x {}", jac.nrows(), jac.ncols());
-    println!("joint_jacobian {} x {}", jq.nrows(), jq.ncols());
+    println!("param_jacobian 6 x {}", jac.len());
+    println!("joint_jacobian 6 x {}", jq.len());
     println!("model {} with {} free parameters", Arm.model().name, Arm.model().n_free());
 }

@@ -355,10 +355,7 @@ pub fn initial_extras<R: Robot>(
                 let eig = cov.symmetric_eigen();
                 let k = eig.eigenvalues.imin();
                 let n: Vector3<f64> = eig.eigenvectors.column(k).into();
-                let u = n
-                    .cross(&if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() })
-                    .normalize();
-                let v = n.cross(&u);
+                let (u, v) = crate::pose::perpendiculars(&n);
                 frames.push(Matrix3::from_columns(&[n, u, v]));
                 extras.extend_from_slice(&[0.0, 0.0, -n.dot(&mean)]);
             }

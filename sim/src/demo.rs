@@ -6,13 +6,14 @@ use std::time::{Duration, Instant};
 
 use rand::SeedableRng;
 
-use crate::calibrate::{self, Calibration, CalibrationError, Settings};
-use crate::chain::Chain;
-use crate::methods::Method;
-use crate::methods::classical::Sigmas;
-use crate::model::{Model, ParamKind, ParamRef};
-use crate::robot::Robot;
-use crate::simulate::{self, ErrorLevels};
+use etalon::calibrate::{self, Calibration, CalibrationError, Settings};
+use etalon::methods::Method;
+use etalon::methods::classical::Sigmas;
+use etalon::model::{Model, ParamKind, ParamRef};
+use etalon::{Chain, Robot};
+
+use crate as simulate;
+use crate::ErrorLevels;
 
 /// One simulated experiment.
 #[derive(Clone, Debug)]
@@ -72,9 +73,9 @@ pub struct Outcome {
     /// Wall time of the calibration.
     pub time: Duration,
     /// The fitted measurements.
-    pub observations: crate::data::Observations,
+    pub observations: etalon::data::Observations,
     /// Held-out configurations and their true positions.
-    pub test: (Vec<Vec<f64>>, Vec<nalgebra::Vector3<f64>>),
+    pub test: (Vec<Vec<f64>>, Vec<etalon::nalgebra::Vector3<f64>>),
 }
 
 impl Outcome {
@@ -96,7 +97,12 @@ impl Outcome {
 }
 
 /// Position RMS and max of `xi` against true positions.
-fn truth_errors(robot: &Chain, xi: &[f64], configs: &[Vec<f64>], truth: &[nalgebra::Vector3<f64>]) -> (f64, f64) {
+fn truth_errors(
+    robot: &Chain,
+    xi: &[f64],
+    configs: &[Vec<f64>],
+    truth: &[etalon::nalgebra::Vector3<f64>],
+) -> (f64, f64) {
     let prep = robot.prepare(xi);
     let e: Vec<f64> = configs
         .iter()
@@ -110,7 +116,7 @@ fn truth_errors(robot: &Chain, xi: &[f64], configs: &[Vec<f64>], truth: &[nalgeb
 /// Runs one experiment with seed `seed`.
 pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
     let yaml =
-        crate::bundled::yaml(s.robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{}`", s.robot)))?;
+        etalon_robots::yaml(s.robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{}`", s.robot)))?;
     let mut nominal = Model::from_yaml_str(yaml, s.robot).map_err(|e| CalibrationError(e.to_string()))?;
     // The target's nominal place on the flange is part of the robot file.
     for p in nominal.params.iter_mut() {
@@ -152,11 +158,11 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
         &calibrate::FitSpec {
             method: s.method,
             sigmas: cal.sigmas,
-            loss: crate::solve::Loss::Squared,
+            loss: etalon::solve::Loss::Squared,
             options: settings.solver,
         },
     );
-    let test = simulate::configurations(robot.model(), 200, &mut rng);
+    let test = simulate::random_configurations(robot.model(), 200, &mut rng);
     let prep = truth_chain.prepare(&truth.xi());
     let truth_pos: Vec<_> = test.iter().map(|q| truth_chain.pose(&prep, q).pos).collect();
     let (before, _) = truth_errors(&robot, &cal.xi_initial, &test, &truth_pos);
@@ -217,7 +223,7 @@ pub struct GroupOutcome {
     /// Configurations used.
     pub rows: usize,
     /// The calibration.
-    pub calibration: crate::methods::constrained::GroupCalibration,
+    pub calibration: etalon::methods::constrained::GroupCalibration,
     /// Held-out position error (RMS, m) against the truth of the nominal
     /// and the calibrated robot, on what the method can see: the gauge
     /// parameters take the truth's values and the rigid placement is aligned.
@@ -266,7 +272,7 @@ fn z_of(
         .collect()
 }
 
-fn chi_square(cov: &crate::solve::Covariance, estimate: &[f64], truth: &[f64]) -> Option<(f64, usize)> {
+fn chi_square(cov: &etalon::solve::Covariance, estimate: &[f64], truth: &[f64]) -> Option<(f64, usize)> {
     let delta: Vec<f64> = estimate.iter().zip(truth).map(|(a, b)| a - b).collect();
     Some((cov.mahalanobis_sq(&delta)?, cov.index.len()))
 }
@@ -282,20 +288,20 @@ fn chi_square(cov: &crate::solve::Covariance, estimate: &[f64], truth: &[f64]) -
 fn grouped_truth_identifiable(
     robot: &Chain,
     truth: &Chain,
-    data: &crate::data::Groups,
+    data: &etalon::data::Groups,
     seats: &[simulate::Seat],
-    cal: &crate::methods::constrained::GroupCalibration,
+    cal: &etalon::methods::constrained::GroupCalibration,
     distance: Option<(usize, usize, f64)>,
 ) -> Result<Vec<f64>, CalibrationError> {
-    use crate::methods::constrained::{Constraint, GroupProblem};
+    use etalon::methods::constrained::{Constraint, GroupProblem};
     let prep = truth.prepare(&truth.model().xi());
     let target = match cal.constraint {
-        Constraint::Same { orientation: true } => crate::ik::Target::Pose,
-        _ => crate::ik::Target::Position,
+        Constraint::Same { orientation: true } => etalon::ik::Target::Pose,
+        _ => etalon::ik::Target::Position,
     };
     // The copies are micrometres from their start: little damping, and
     // enough iterations for a start near a singular wrist.
-    let ik = crate::ik::Options {
+    let ik = etalon::ik::Options {
         position_tolerance: 1e-12,
         orientation_tolerance: 1e-12,
         damping: 1e-6,
@@ -305,16 +311,16 @@ fn grouped_truth_identifiable(
     let mut exact = data.clone();
     for g in 0..data.n_groups() {
         let members = data.members(g);
-        let tips: Vec<crate::pose::Pose> = members.iter().map(|&i| truth.pose(&prep, &data.q[i])).collect();
+        let tips: Vec<etalon::pose::Pose> = members.iter().map(|&i| truth.pose(&prep, &data.q[i])).collect();
         for (&i, tip) in members.iter().zip(&tips) {
             let goal = match seats.get(g) {
-                Some(simulate::Seat::Ball(c)) => crate::pose::Pose::from_parts(tip.rot, *c),
+                Some(simulate::Seat::Ball(c)) => etalon::pose::Pose::from_parts(tip.rot, *c),
                 Some(simulate::Seat::Plane { point, normal }) => {
-                    crate::pose::Pose::from_parts(tip.rot, tip.pos - normal * normal.dot(&(tip.pos - point)))
+                    etalon::pose::Pose::from_parts(tip.rot, tip.pos - normal * normal.dot(&(tip.pos - point)))
                 }
                 None => tips[0],
             };
-            exact.q[i] = crate::ik::solve(truth, &prep, &goal, &data.q[i], target, &ik)
+            exact.q[i] = etalon::ik::solve(truth, &prep, &goal, &data.q[i], target, &ik)
                 .map_err(|e| CalibrationError(format!("noise-free copy of configuration {}: {e}", i + 1)))?;
         }
     }
@@ -328,7 +334,7 @@ fn grouped_truth_identifiable(
         cal.sigmas,
     );
     pr.distance = distance;
-    let sol = crate::solve::levenberg_marquardt(&pr, &pr.x0(), crate::solve::Loss::Squared, &Default::default());
+    let sol = etalon::solve::levenberg_marquardt(&pr, &pr.x0(), etalon::solve::Loss::Squared, &Default::default());
     Ok(pr.combined(&sol.x))
 }
 
@@ -336,9 +342,9 @@ fn grouped_truth_identifiable(
 /// 50 mm sideways and 100 mm out of the flange (what makes the wrist
 /// visible to contacts) and a known link length as the length reference.
 pub fn grouped_model(robot: &str) -> Result<Model, CalibrationError> {
-    let yaml = crate::bundled::yaml(robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{robot}`")))?;
+    let yaml = etalon_robots::yaml(robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{robot}`")))?;
     let base = Model::from_yaml_str(yaml, robot).map_err(|e| CalibrationError(e.to_string()))?;
-    let reference = crate::methods::constrained::longest_joint_length(&base)
+    let reference = etalon::methods::constrained::longest_joint_length(&base)
         .map(|k| base.free_names()[k].clone())
         .ok_or_else(|| CalibrationError("no link length to serve as the length reference".into()))?;
     let mut text: String = yaml
@@ -377,7 +383,7 @@ fn run_grouped_with(
     nominal: Model,
     ball_distance: bool,
 ) -> Result<GroupOutcome, CalibrationError> {
-    use crate::methods::constrained::{self, Constraint};
+    use etalon::methods::constrained::{self, Constraint};
     let constraint = method
         .constraint()
         .ok_or_else(|| CalibrationError(format!("{method} is not a grouped method")))?;
@@ -386,24 +392,17 @@ fn run_grouped_with(
     let truth = Chain::new(truth_model.clone());
     let xi_true = truth_model.xi();
     let play = 0.01e-3;
-    let (data, seats) = match constraint {
-        Constraint::Ball => simulate::ball_groups(&truth, &xi_true, 4, 15, play, &mut rng),
-        Constraint::Plane => simulate::plane_groups(&truth, &xi_true, 4, 25, play, &mut rng),
-        Constraint::Same { orientation } => simulate::same_pose_groups(
-            &truth,
-            &xi_true,
-            25,
-            3,
-            orientation,
-            Sigmas {
-                pos: play,
-                rot: 0.002f64.to_radians(),
-            },
-            &mut rng,
-        )
-        .map(|g| (g, Vec::new())),
-    }
-    .map_err(CalibrationError)?;
+    let (groups, per_group) = match constraint {
+        Constraint::Ball => (4, 15),
+        Constraint::Plane => (4, 25),
+        Constraint::Same { .. } => (25, 3),
+    };
+    let noise = Sigmas {
+        pos: play,
+        rot: 0.002f64.to_radians(),
+    };
+    let (data, seats) = simulate::grouped(&truth, &xi_true, constraint, groups, per_group, noise, &mut rng)
+        .map_err(CalibrationError)?;
     let robot_chain = Chain::new(nominal.clone());
     let mut settings = Settings::default();
     let mut distance = None;
@@ -427,12 +426,12 @@ fn run_grouped_with(
         }
         v
     };
-    let test = simulate::configurations(&nominal, 200, &mut rng);
+    let test = simulate::random_configurations(&nominal, 200, &mut rng);
     let aligned = |xi: &[f64]| {
         let (pm, pt) = (robot_chain.prepare(xi), truth.prepare(&xi_true));
         let a: Vec<_> = test.iter().map(|q| robot_chain.pose(&pm, q).pos).collect();
         let b: Vec<_> = test.iter().map(|q| truth.pose(&pt, q).pos).collect();
-        let t = crate::methods::classical::register(&a, &b).unwrap_or_default();
+        let t = etalon::methods::classical::register(&a, &b).unwrap_or_default();
         (a.iter()
             .zip(&b)
             .map(|(p, q)| (t.transform_point(p) - q).norm_squared())
@@ -473,7 +472,7 @@ pub const VISION_GUESS_K: [f64; 8] = [1040.0, 965.0, 655.0, 500.0, 0.0, 0.0, 0.0
 #[derive(Clone, Debug)]
 pub struct VisionOutcome {
     /// The calibration.
-    pub calibration: crate::methods::vision::VisionCalibration,
+    pub calibration: etalon::methods::vision::VisionCalibration,
     /// Poses and observed pixels.
     pub poses: usize,
     /// Observed pixels.
@@ -521,11 +520,12 @@ impl VisionOutcome {
 }
 
 /// A flat grid of 7 x 5 target points, `pitch` apart.
-fn target_grid(centre: nalgebra::Vector3<f64>, pitch: f64) -> Vec<nalgebra::Vector3<f64>> {
+fn target_grid(centre: etalon::nalgebra::Vector3<f64>, pitch: f64) -> Vec<etalon::nalgebra::Vector3<f64>> {
     (0..7)
         .flat_map(|i| {
-            (0..5)
-                .map(move |j| centre + nalgebra::Vector3::new((i as f64 - 3.0) * pitch, (j as f64 - 2.0) * pitch, 0.0))
+            (0..5).map(move |j| {
+                centre + etalon::nalgebra::Vector3::new((i as f64 - 3.0) * pitch, (j as f64 - 2.0) * pitch, 0.0)
+            })
         })
         .collect()
 }
@@ -536,12 +536,12 @@ fn target_grid(centre: nalgebra::Vector3<f64>, pitch: f64) -> Vec<nalgebra::Vect
 /// poses, `noise_px` pixel noise.
 pub fn run_vision(
     robot: &'static str,
-    mounting: crate::methods::vision::Mounting,
+    mounting: etalon::methods::vision::Mounting,
     seed: u64,
     noise_px: f64,
 ) -> Result<VisionOutcome, CalibrationError> {
-    use crate::methods::vision::{self, Mounting, Setup};
-    use nalgebra::Vector3;
+    use etalon::methods::vision::{self, Mounting, Setup};
+    use etalon::nalgebra::Vector3;
     use rand::Rng;
     let nominal = grouped_model(robot)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -551,7 +551,7 @@ pub fn run_vision(
         Mounting::Fixed => Vector3::zeros(),
         Mounting::OnRobot => {
             let prep = robot_chain.prepare(&nominal.xi());
-            let configs = simulate::configurations(&nominal, 100, &mut rng);
+            let configs = simulate::random_configurations(&nominal, 100, &mut rng);
             let c = configs
                 .iter()
                 .map(|q| robot_chain.pose(&prep, q).pos)
@@ -562,7 +562,7 @@ pub fn run_vision(
         }
     };
     if mounting == Mounting::Fixed {
-        let cam = vision::camera_for(&robot_chain, &nominal.xi(), 1.2, &mut rng);
+        let cam = crate::vision::camera_for(&robot_chain, &nominal.xi(), 1.2, &mut rng);
         for (k, v) in ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
             truth_model.set_value(ParamRef::Base(*k), v);
         }
@@ -579,8 +579,8 @@ pub fn run_vision(
             .collect(),
         fixed: Vec::new(),
     };
-    let data =
-        vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng).map_err(CalibrationError)?;
+    let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng)
+        .map_err(CalibrationError)?;
     let guess = Setup {
         intrinsics: VISION_GUESS_K,
         points: flat,
@@ -594,7 +594,7 @@ pub fn run_vision(
         ..setup_true.clone()
     };
     let oracle = vision::calibrate(&robot_chain, &data, &known, &Settings::default())?;
-    let held_poses = vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, 0.0, &mut rng)
+    let held_poses = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, 0.0, &mut rng)
         .map_err(CalibrationError)?
         .q;
     let p = cal.p;
@@ -642,8 +642,8 @@ pub fn run_vision(
         full: truth_full,
         sigma: 1.0,
     };
-    let mut r = vec![0.0; crate::solve::Problem::n_residuals(&unit)];
-    crate::solve::Problem::residuals(&unit, &[], &mut r);
+    let mut r = vec![0.0; etalon::solve::Problem::n_residuals(&unit)];
+    etalon::solve::Problem::residuals(&unit, &[], &mut r);
     for (o, d) in exact.obs.iter_mut().zip(r.chunks(2)) {
         o.2 = [o.2[0] - d[0], o.2[1] - d[1]];
     }
@@ -655,7 +655,8 @@ pub fn run_vision(
         full: cal.estimate.clone(),
         sigma: cal.sigma,
     };
-    let sol = crate::solve::levenberg_marquardt(&refit, &refit.x0(), crate::solve::Loss::Squared, &Default::default());
+    let sol =
+        etalon::solve::levenberg_marquardt(&refit, &refit.x0(), etalon::solve::Loss::Squared, &Default::default());
     let truth_identifiable = refit.combined(&sol.x);
     Ok(VisionOutcome {
         poses: data.q.len(),

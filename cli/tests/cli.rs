@@ -103,7 +103,7 @@ fn simulate_calibrate_and_recompile_the_result() {
     // The calibrated robot is in the same schema: it parses (as the macro
     // would) and reproduces the report's parameters.
     let cal = etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
-    let nominal = etalon::Model::from_yaml_str(etalon::bundled::yaml("puma560").unwrap(), "p").unwrap();
+    let nominal = etalon_robots::model("puma560").unwrap();
     assert_eq!(cal.free_names(), nominal.free_names());
     for f in [
         "position_per_pose.svg",

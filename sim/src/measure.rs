@@ -1,17 +1,18 @@
-//! The simulator: a "true" robot from the nominal one plus seeded random
-//! errors, configurations within the joint limits, and measurements with
-//! Gaussian noise in an instrument frame somewhere in the room. For tests,
-//! demos and for planning an experiment (how many poses, which noise).
+//! Perturbed robots and their measurements: Gaussian noise in an
+//! instrument frame somewhere in the room, contacts with balls and planes,
+//! dockings in one pose.
 
-use nalgebra::Vector3;
+use etalon::nalgebra::Vector3;
 use rand::Rng;
 use rand_distr::{Distribution, Normal, UnitSphere};
 
-use crate::data::Observations;
-use crate::methods::classical::Sigmas;
-use crate::model::{Model, ParamKind, ParamRef, Unit};
-use crate::pose::{Pose, exp_so3};
-use crate::robot::Robot;
+use etalon::Robot;
+use etalon::data::{Groups, Observations};
+use etalon::methods::classical::Sigmas;
+use etalon::methods::constrained::Constraint;
+use etalon::model::{Model, ParamKind, ParamRef, Unit};
+use etalon::plan::random_configurations as configurations;
+use etalon::pose::{Pose, exp_so3, perpendiculars};
 
 /// Standard deviations of the simulated geometric errors (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,19 +91,6 @@ pub fn in_instrument_frame(model: &Model, instrument: &Pose) -> Model {
     m
 }
 
-/// `n` readings drawn uniformly within the joint limits (SI).
-pub fn configurations(model: &Model, n: usize, rng: &mut impl Rng) -> Vec<Vec<f64>> {
-    let limits = model.reading_limits();
-    (0..n)
-        .map(|_| {
-            limits
-                .iter()
-                .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
-                .collect()
-        })
-        .collect()
-}
-
 /// Measurements of `robot` at parameters `xi` in `configs`, with Gaussian
 /// noise of `noise` on each position coordinate and each orientation
 /// component (a random world-frame rotation of the measured orientation).
@@ -114,18 +102,13 @@ pub fn measure<R: Robot>(
     noise: Sigmas,
     rng: &mut impl Rng,
 ) -> Observations {
-    let prep = robot.prepare(xi);
-    let mut obs = Observations::default();
-    for q in configs {
-        let t = robot.pose(&prep, q);
-        let dp = Vector3::new(gauss(rng, noise.pos), gauss(rng, noise.pos), gauss(rng, noise.pos));
-        obs.pos.push(t.pos + dp);
+    let mut obs = Observations::exact(robot, xi, configs, orientation);
+    for i in 0..obs.len() {
+        obs.pos[i] += Vector3::new(gauss(rng, noise.pos), gauss(rng, noise.pos), gauss(rng, noise.pos));
         if orientation {
             let dw = Vector3::new(gauss(rng, noise.rot), gauss(rng, noise.rot), gauss(rng, noise.rot));
-            obs.rot.push(exp_so3(&dw) * t.rot);
+            obs.rot[i] = exp_so3(&dw) * obs.rot[i];
         }
-        obs.q.push(q.clone());
-        obs.lines.push(0);
     }
     obs
 }
@@ -135,7 +118,7 @@ pub fn measure<R: Robot>(
 /// `others`; `None` after `tries` failed attempts.
 /// How hard to look for another configuration.
 struct Search {
-    target: crate::ik::Target,
+    target: etalon::ik::Target,
     /// Least distance from the configurations already found.
     spread: f64,
     tries: usize,
@@ -149,11 +132,11 @@ fn reach<R: Robot>(
     search: &Search,
     rng: &mut impl Rng,
 ) -> Option<Vec<f64>> {
-    let opts = crate::ik::Options::default();
+    let opts = etalon::ik::Options::default();
     let Search { target, spread, tries } = *search;
     for _ in 0..tries {
         let q0 = configurations(robot.model(), 1, rng).remove(0);
-        if let Ok(q) = crate::ik::solve(robot, prep, goal, &q0, target, &opts) {
+        if let Ok(q) = etalon::ik::solve(robot, prep, goal, &q0, target, &opts) {
             let far = others
                 .iter()
                 .all(|o| o.iter().zip(&q).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt() > spread);
@@ -194,9 +177,9 @@ pub fn ball_groups<R: Robot>(
     per_group: usize,
     play: f64,
     rng: &mut impl Rng,
-) -> Result<(crate::data::Groups, Vec<Seat>), String> {
+) -> Result<(Groups, Vec<Seat>), String> {
     let prep = robot.prepare(xi);
-    let mut g = crate::data::Groups::default();
+    let mut g = Groups::default();
     let mut seats = Vec::new();
     for b in 0..n_groups {
         // A centre near the edge of the workspace may not have enough
@@ -207,12 +190,12 @@ pub fn ball_groups<R: Robot>(
             centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
             members.clear();
             let search = Search {
-                target: crate::ik::Target::Position,
+                target: etalon::ik::Target::Position,
                 spread: 0.3,
                 tries: 60,
             };
             while members.len() < per_group {
-                let goal = Pose::from_parts(nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
+                let goal = Pose::from_parts(etalon::nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
                 match reach(robot, &prep, &goal, &members, &search, rng) {
                     Some(q) => members.push(q),
                     None => break,
@@ -244,18 +227,15 @@ pub fn plane_groups<R: Robot>(
     per_group: usize,
     play: f64,
     rng: &mut impl Rng,
-) -> Result<(crate::data::Groups, Vec<Seat>), String> {
+) -> Result<(Groups, Vec<Seat>), String> {
     let prep = robot.prepare(xi);
-    let mut g = crate::data::Groups::default();
+    let mut g = Groups::default();
     let mut seats = Vec::new();
     for k in 0..n_groups {
         let centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
         let n: [f64; 3] = UnitSphere.sample(rng);
         let n = Vector3::from(n);
-        let u = n
-            .cross(&if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() })
-            .normalize();
-        let v = n.cross(&u);
+        let (u, v) = perpendiculars(&n);
         let mut members: Vec<Vec<f64>> = Vec::new();
         let mut attempts = 0;
         while members.len() < per_group {
@@ -265,9 +245,9 @@ pub fn plane_groups<R: Robot>(
             }
             let (s, t) = (rng.random_range(-0.15..0.15), rng.random_range(-0.15..0.15));
             let point = centre + s * u + t * v + n * gauss(rng, play);
-            let goal = Pose::from_parts(nalgebra::Matrix3::identity(), point);
+            let goal = Pose::from_parts(etalon::nalgebra::Matrix3::identity(), point);
             let search = Search {
-                target: crate::ik::Target::Position,
+                target: etalon::ik::Target::Position,
                 spread: 0.05,
                 tries: 10,
             };
@@ -296,14 +276,14 @@ pub fn same_pose_groups<R: Robot>(
     orientation: bool,
     noise: Sigmas,
     rng: &mut impl Rng,
-) -> Result<crate::data::Groups, String> {
+) -> Result<Groups, String> {
     let prep = robot.prepare(xi);
     let target = if orientation {
-        crate::ik::Target::Pose
+        etalon::ik::Target::Pose
     } else {
-        crate::ik::Target::Position
+        etalon::ik::Target::Position
     };
-    let mut g = crate::data::Groups::default();
+    let mut g = Groups::default();
     let mut k = 0;
     let mut attempts = 0;
     while k < n_groups {
@@ -343,6 +323,28 @@ pub fn same_pose_groups<R: Robot>(
     }
     Ok(g)
 }
+/// Configurations of `robot` (the truth) in `n_groups` groups of
+/// `per_group` that share `constraint`: balls or planes with the seat's play
+/// `noise.pos`, or common poses docked to within `noise`; with the true
+/// seats (none for the same pose).
+pub fn grouped<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    constraint: Constraint,
+    n_groups: usize,
+    per_group: usize,
+    noise: Sigmas,
+    rng: &mut impl Rng,
+) -> Result<(Groups, Vec<Seat>), String> {
+    match constraint {
+        Constraint::Ball => ball_groups(robot, xi, n_groups, per_group, noise.pos, rng),
+        Constraint::Plane => plane_groups(robot, xi, n_groups, per_group, noise.pos, rng),
+        Constraint::Same { orientation } => {
+            same_pose_groups(robot, xi, n_groups, per_group, orientation, noise, rng).map(|g| (g, Vec::new()))
+        }
+    }
+}
+
 /// A simulated classical experiment: the true robot and what was measured.
 pub struct Experiment {
     /// The true robot, expressed in the instrument's frame.
@@ -370,7 +372,7 @@ pub fn experiment(
     let truth = in_instrument_frame(&perturb(nominal, errors, rng), &instrument);
     let configs = configurations(nominal, n, rng);
     let obs = measure(
-        &crate::Chain::new(truth.clone()),
+        &etalon::Chain::new(truth.clone()),
         &truth.xi(),
         &configs,
         orientation,

@@ -13,7 +13,7 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use etalon::Model;
 use etalon::methods::classical::Sigmas;
-use etalon::simulate::{self, ErrorLevels};
+use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
 const ETALON: &str = env!("CARGO_BIN_EXE_etalon");
@@ -41,7 +41,7 @@ fn write_data(nominal: &Model, n: usize, path: &Path) {
 fn process(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("etalon-process-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let yaml = etalon::bundled::yaml("puma560").unwrap();
+    let yaml = etalon_robots::yaml("puma560").unwrap();
     let robot_file = dir.join("puma560.yaml");
     std::fs::write(&robot_file, yaml).unwrap();
     let nominal = Model::from_yaml_str(yaml, "puma560.yaml").unwrap();

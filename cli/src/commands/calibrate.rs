@@ -1,0 +1,384 @@
+//! `etalon calibrate`: the calibrated robot and its report from measurements.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use etalon::calibrate::{self, LossKind, Settings};
+use etalon::data::Observations;
+use etalon::methods::Method;
+use etalon::model::Unit;
+use etalon::{Robot, report};
+use etalon_robots::Kinematics;
+use serde_json::json;
+
+use crate::{Failure, Result, RobotArg, load_robot, progress, write};
+
+#[derive(Args)]
+pub(crate) struct CalibrateArgs {
+    #[command(flatten)]
+    robot: RobotArg,
+    /// position, pose, vision, ball, plane, self or self-position.
+    #[arg(long, default_value = "pose")]
+    method: Method,
+    /// Measurements (CSV: q1..qn, x,y,z[, qw,qx,qy,qz]).
+    #[arg(long, value_name = "data.csv")]
+    data: PathBuf,
+    /// Calibrated robot to write (YAML, same schema).
+    #[arg(long, value_name = "calibrated.yaml")]
+    out: Option<PathBuf>,
+    /// Known distance between two balls' centres (method ball), the length reference: A,B,D (D in the length unit).
+    #[arg(long, value_name = "A,B,D")]
+    ball_distance: Option<String>,
+    /// Camera and target setup with the initial guesses (method vision).
+    #[arg(long, value_name = "setup.yaml")]
+    setup: Option<PathBuf>,
+    /// Calibrated camera and target to write (method vision, setup schema).
+    #[arg(long, value_name = "camera.yaml")]
+    setup_out: Option<PathBuf>,
+    /// JSON report to write.
+    #[arg(long, value_name = "report.json")]
+    report: Option<PathBuf>,
+    /// Folder for SVG plots of the residuals before and after.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Robust loss: none, huber or cauchy.
+    #[arg(long, default_value = "none")]
+    loss: LossKind,
+    /// Robust loss threshold on the whitened residual norm of a pose.
+    #[arg(long)]
+    loss_threshold: Option<f64>,
+    /// Position standard deviation (length unit); estimated from the data if absent.
+    #[arg(long)]
+    sigma_pos: Option<f64>,
+    /// Orientation standard deviation (degrees); estimated from the data if absent.
+    #[arg(long)]
+    sigma_rot: Option<f64>,
+    /// Fraction of the poses kept out of the fit for validation.
+    #[arg(long, default_value_t = 0.0)]
+    holdout: f64,
+    /// Seed of the held-out split and of the cross-validation folds.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also K-fold cross-validate: each pose predicted by a model calibrated without it.
+    #[arg(long, value_name = "K")]
+    folds: Option<usize>,
+    /// Rank threshold relative to the largest singular value.
+    #[arg(long, default_value_t = 1e-8)]
+    rank_tolerance: f64,
+    /// Print the report as JSON instead of the summary.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Options a method does not take are an error, not silently ignored.
+fn check_method_options(a: &CalibrateArgs) -> Result<()> {
+    let m = a.method;
+    let classical = matches!(m, Method::Position | Method::Pose);
+    let checks: [(&str, bool, bool, &str); 9] = [
+        ("--plot", a.plot.is_some(), classical, "position and pose"),
+        ("--holdout", a.holdout != 0.0, classical, "position and pose"),
+        ("--folds", a.folds.is_some(), classical, "position and pose"),
+        ("--loss", a.loss != LossKind::None, classical, "position and pose"),
+        (
+            "--loss-threshold",
+            a.loss_threshold.is_some(),
+            classical,
+            "position and pose",
+        ),
+        ("--setup", a.setup.is_some(), m == Method::Vision, "vision"),
+        ("--setup-out", a.setup_out.is_some(), m == Method::Vision, "vision"),
+        ("--ball-distance", a.ball_distance.is_some(), m == Method::Ball, "ball"),
+        (
+            "--sigma-rot",
+            a.sigma_rot.is_some(),
+            matches!(m, Method::Pose | Method::SelfPose),
+            "pose and self",
+        ),
+    ];
+    for (option, given, taken, methods) in checks {
+        if given && !taken {
+            return Err(Failure::Input(format!(
+                "{option} is not an option of method {m} (only of {methods})"
+            )));
+        }
+    }
+    Ok(())
+}
+
+pub(crate) fn run(a: CalibrateArgs) -> Result<()> {
+    let t0 = Instant::now();
+    check_method_options(&a)?;
+    let robot = Kinematics::load(load_robot(&a.robot)?);
+    progress(&format!("reading {}", a.data.display()));
+    if let Some(constraint) = a.method.constraint() {
+        return calibrate_groups(&a, &robot, constraint);
+    }
+    if a.method == Method::Vision {
+        return calibrate_vision(&a, &robot);
+    }
+    calibrate_classical(&a, &robot, t0)
+}
+
+/// Classical calibration (position or pose) on `robot`.
+fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Result<()> {
+    let model = robot.model().clone();
+    let orientation = a.method == Method::Pose;
+    let obs = Observations::read(&a.data, &model, orientation)?;
+    if !(0.0..0.9).contains(&a.holdout) {
+        return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
+    }
+    let l = model.units.to_si(Unit::Length);
+    for (name, v) in [
+        ("--sigma-pos", a.sigma_pos),
+        ("--sigma-rot", a.sigma_rot),
+        ("--loss-threshold", a.loss_threshold),
+    ] {
+        if let Some(v) = v
+            && !(v.is_finite() && v > 0.0)
+        {
+            return Err(Failure::Input(format!("{name} must be a positive number, not {v}")));
+        }
+    }
+    let settings = Settings {
+        method: a.method,
+        loss: a.loss,
+        loss_threshold: a.loss_threshold,
+        sigma_pos: a.sigma_pos.map(|v| v * l),
+        sigma_rot: a.sigma_rot.map(f64::to_radians),
+        holdout: a.holdout,
+        seed: a.seed,
+        rank_tolerance: a.rank_tolerance,
+        ..Settings::default()
+    };
+    progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
+    let cal = calibrate::calibrate(robot, &obs, &settings)?;
+    let cv = match a.folds {
+        Some(k) if k < 2 || k > obs.len() => {
+            return Err(Failure::Input(format!(
+                "--folds {k} must be between 2 and the number of poses ({})",
+                obs.len()
+            )));
+        }
+        Some(k) => {
+            progress(&format!("{k}-fold cross-validation"));
+            Some((k, calibrate::cross_validate(robot, &obs, &settings, k)?))
+        }
+        None => None,
+    };
+    let mut json = report::calibration_json(&cal, &model);
+    if let Some((k, s)) = &cv {
+        json["cross_validation"] = json!({ "folds": k, "errors": report::stats_json(&model, s) });
+    }
+    json["data"] = json!(a.data.display().to_string());
+    json["kinematics"] = json!(if robot.is_generated() {
+        "generated"
+    } else {
+        "interpreted"
+    });
+    json["seconds"] = json!(t0.elapsed().as_secs_f64());
+    if let Some(out) = &a.out {
+        let mut header = vec![
+            format!(
+                "Calibrated by etalon from {} ({} method, {} poses).",
+                a.data.display(),
+                a.method,
+                cal.fit.calibrated.n
+            ),
+            format!(
+                "Position error {:.4} {} RMS (nominal {:.4}); unidentifiable parameters kept at their nominal values.",
+                cal.fit.calibrated.pos_rms / l,
+                model.units.length_name(),
+                cal.fit.nominal.pos_rms / l
+            ),
+        ];
+        if !cal.stop.converged() {
+            header.push(format!("WARNING: the solver did not converge: {}", cal.stop.describe()));
+        }
+        if let Some(w) = &cal.warning {
+            header.push(format!("WARNING: {w}"));
+        }
+        write(out, &cal.model.to_yaml(&header))?;
+    }
+    if let Some(r) = &a.report {
+        write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("cannot create `{}`: {e}", dir.display())))?;
+        let fitted = obs.subset(&(0..obs.len()).collect::<Vec<_>>());
+        let errors = |xi: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            let prep = robot.prepare(xi);
+            let mut p = Vec::new();
+            let mut o = Vec::new();
+            for i in 0..fitted.len() {
+                let t = robot.pose(&prep, &fitted.q[i]);
+                p.push((fitted.pos[i] - t.pos).norm() / l);
+                if orientation {
+                    o.push(etalon::pose::rotation_angle(&(t.rot.transpose() * fitted.rot[i])).to_degrees());
+                }
+            }
+            (p, o)
+        };
+        let (pb, ob) = errors(&cal.xi_initial);
+        let (pa, oa) = errors(&cal.xi);
+        let lu = model.units.length_name();
+        write(
+            &dir.join("position_per_pose.svg"),
+            &crate::plot::bars(
+                "Position error per pose: registered nominal vs calibrated",
+                lu,
+                &pb,
+                &pa,
+            ),
+        )?;
+        write(
+            &dir.join("position_histogram.svg"),
+            &crate::plot::histogram("Position error histogram", lu, &pb, &pa),
+        )?;
+        if orientation {
+            write(
+                &dir.join("orientation_per_pose.svg"),
+                &crate::plot::bars("Orientation error per pose", "deg", &ob, &oa),
+            )?;
+            write(
+                &dir.join("orientation_histogram.svg"),
+                &crate::plot::histogram("Orientation error histogram", "deg", &ob, &oa),
+            )?;
+        }
+    }
+    print_result(a, &json, cal.converged(), || {
+        let mut text = report::calibration_text(&cal, &model);
+        if let Some((k, s)) = &cv {
+            text.push_str(&report::cross_validation_text(
+                &model,
+                *k,
+                s,
+                &cal.fit.calibrated,
+                orientation,
+            ));
+            text.push('\n');
+        }
+        text
+    })
+}
+
+/// The result on standard output (the JSON report or the readable text,
+/// then the files written), and the exit status of a calibration.
+fn print_result(
+    a: &CalibrateArgs,
+    json: &serde_json::Value,
+    converged: bool,
+    text: impl FnOnce() -> String,
+) -> Result<()> {
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(json)?);
+    } else {
+        print!("{}", text());
+        for path in [&a.out, &a.setup_out, &a.report].into_iter().flatten() {
+            println!("wrote {}", path.display());
+        }
+        if let Some(dir) = &a.plot {
+            println!("wrote plots in {}", dir.display());
+        }
+    }
+    if converged { Ok(()) } else { Err(Failure::NotConverged) }
+}
+
+fn calibrate_groups(
+    a: &CalibrateArgs,
+    robot: &Kinematics,
+    constraint: etalon::methods::constrained::Constraint,
+) -> Result<()> {
+    let model = robot.model().clone();
+    let data = etalon::data::Groups::read(&a.data, &model, a.method.group_column())?;
+    let l = model.units.to_si(Unit::Length);
+    let ball_distance = match &a.ball_distance {
+        None => None,
+        Some(text) => {
+            let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+            match parts.as_slice() {
+                [x, y, d] => {
+                    let d: f64 = d
+                        .parse()
+                        .map_err(|_| Failure::Input(format!("--ball-distance: `{d}` is not a number")))?;
+                    Some((x.to_string(), y.to_string(), d * l))
+                }
+                _ => return Err(Failure::Input(format!("--ball-distance takes A,B,D, not `{text}`"))),
+            }
+        }
+    };
+    let settings = Settings {
+        method: a.method,
+        sigma_pos: a.sigma_pos.map(|v| v * l),
+        sigma_rot: a.sigma_rot.map(f64::to_radians),
+        rank_tolerance: a.rank_tolerance,
+        ball_distance,
+        ..Settings::default()
+    };
+    progress(&format!("calibrating {} on {} configurations", model.name, data.len()));
+    let cal = etalon::methods::constrained::calibrate(robot, &data, constraint, &settings)?;
+    let json = report::group_calibration_json(&cal, &model);
+    if let Some(out) = &a.out {
+        let mut header = vec![format!(
+            "Calibrated by etalon from {} ({} method, {} configurations).",
+            a.data.display(),
+            a.method,
+            data.len()
+        )];
+        header.extend(cal.notes.iter().cloned());
+        if !cal.converged() {
+            header.push(format!(
+                "WARNING: {}",
+                cal.warning.clone().unwrap_or_else(|| cal.stop.describe().into())
+            ));
+        }
+        write(out, &cal.model.to_yaml(&header))?;
+    }
+    if let Some(r) = &a.report {
+        write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    print_result(a, &json, cal.converged(), || {
+        report::group_calibration_text(&cal, &model, data.len())
+    })
+}
+
+fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
+    let model = robot.model().clone();
+    let setup_path = a.setup.as_ref().ok_or_else(|| {
+        Failure::Input("method vision needs --setup setup.yaml (image, intrinsics, mounting, points)".into())
+    })?;
+    let setup = etalon::methods::vision::Setup::read(setup_path, &model)?;
+    let data = etalon::methods::vision::VisionData::read(&a.data, &model, &setup)?;
+    let settings = Settings {
+        method: Method::Vision,
+        sigma_pos: a.sigma_pos,
+        rank_tolerance: a.rank_tolerance,
+        ..Settings::default()
+    };
+    progress(&format!(
+        "calibrating {} on {} observed points",
+        model.name,
+        data.obs.len()
+    ));
+    let cal = etalon::methods::vision::calibrate(robot, &data, &setup, &settings)?;
+    let json = report::vision_calibration_json(&cal, &model);
+    let header = vec![format!(
+        "Calibrated by etalon from {} (vision, {} poses).",
+        a.data.display(),
+        data.q.len()
+    )];
+    if let Some(out) = &a.out {
+        let mut h = header.clone();
+        h.extend(cal.notes.iter().cloned());
+        write(out, &cal.model.to_yaml(&h))?;
+    }
+    if let Some(out) = &a.setup_out {
+        write(out, &setup.to_yaml(&model, &cal.intrinsics(), &cal.points(), &header))?;
+    }
+    if let Some(r) = &a.report {
+        write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    print_result(a, &json, cal.converged(), || {
+        report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len())
+    })
+}

@@ -1,0 +1,179 @@
+//! `etalon simulate`: a perturbed robot measured by a simulated instrument.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use etalon::Chain;
+use etalon::methods::Method;
+use etalon::methods::classical::Sigmas;
+use etalon::model::Unit;
+use etalon_sim::{self as simulate, ErrorLevels};
+use rand::SeedableRng;
+
+use crate::{Failure, Result, RobotArg, load_robot, write};
+
+#[derive(Args)]
+pub(crate) struct SimulateArgs {
+    #[command(flatten)]
+    robot: RobotArg,
+    /// position, pose, vision, ball, plane, self or self-position.
+    #[arg(long, default_value = "pose")]
+    method: Method,
+    /// Number of poses (configurations).
+    #[arg(long, default_value_t = 50)]
+    poses: usize,
+    /// Position noise (standard deviation per coordinate, robot file length unit); default 0.05 mm,
+    /// for ball, plane and self the play of the contact, 0.01 mm.
+    #[arg(long)]
+    noise: Option<f64>,
+    /// Orientation noise (standard deviation per component, degrees).
+    #[arg(long, default_value_t = 0.01)]
+    noise_rot: f64,
+    /// Standard deviation of length errors of the true robot (length unit); default 1 mm.
+    #[arg(long)]
+    length_error: Option<f64>,
+    /// Standard deviation of angle errors of the true robot (degrees).
+    #[arg(long, default_value_t = 0.1)]
+    angle_error: f64,
+    /// Relative standard deviation of gear-ratio errors.
+    #[arg(long, default_value_t = 1e-3)]
+    gear_error: f64,
+    /// Distance of the instrument from the robot (length unit); default 2 m. 0 keeps the world frame.
+    #[arg(long)]
+    distance: Option<f64>,
+    /// Camera and target setup (method vision): taken as the true camera and target.
+    #[arg(long, value_name = "setup.yaml")]
+    setup: Option<PathBuf>,
+    /// Pixel noise (method vision), standard deviation.
+    #[arg(long, default_value_t = 0.2)]
+    noise_px: f64,
+    /// Number of balls, planes or common poses (ball, plane, self); the poses are shared among them.
+    #[arg(long)]
+    groups: Option<usize>,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Measurement file to write (CSV).
+    #[arg(long, value_name = "data.csv")]
+    out: PathBuf,
+    /// True robot to write (YAML, same schema).
+    #[arg(long, value_name = "true.yaml")]
+    truth: Option<PathBuf>,
+}
+
+pub(crate) fn run(a: SimulateArgs) -> Result<()> {
+    let nominal = load_robot(&a.robot)?;
+    let l = nominal.units.to_si(Unit::Length);
+    if a.poses == 0 {
+        return Err(Failure::Input("--poses must be at least 1".into()));
+    }
+    let levels = ErrorLevels {
+        length: a.length_error.map_or(1e-3, |v| v * l),
+        angle: a.angle_error.to_radians(),
+        gear: a.gear_error,
+    };
+    let noise = Sigmas {
+        pos: a.noise.map_or(0.05e-3, |v| v * l),
+        rot: a.noise_rot.to_radians(),
+    };
+    if [levels.length, levels.angle, levels.gear, noise.pos, noise.rot]
+        .iter()
+        .any(|v| !v.is_finite() || *v < 0.0)
+    {
+        return Err(Failure::Input(
+            "noise and error levels must be finite and not negative".into(),
+        ));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+    let distance = a.distance.map_or(2.0, |v| v * l);
+    let instrument = simulate::instrument_frame(distance, &mut rng);
+    let mut truth = simulate::perturb(&nominal, &levels, &mut rng);
+    if distance > 0.0 && matches!(a.method, Method::Position | Method::Pose) {
+        truth = simulate::in_instrument_frame(&truth, &instrument);
+    }
+    let mut chain = Chain::new(truth.clone());
+    if a.method == Method::Vision {
+        let path = a.setup.as_ref().ok_or_else(|| {
+            Failure::Input("method vision needs --setup setup.yaml (image, intrinsics, mounting, points)".into())
+        })?;
+        let setup = etalon::methods::vision::Setup::read(path, &nominal)?;
+        if setup.mounting == etalon::methods::vision::Mounting::Fixed
+            && nominal.base == etalon::model::Frame6::default()
+        {
+            // A fixed camera must look at the robot: place it 1.2 m away.
+            let cam = etalon_sim::vision::camera_for(&Chain::new(nominal.clone()), &nominal.xi(), 1.2, &mut rng);
+            for (k, v) in etalon::model::ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
+                truth.set_value(etalon::model::ParamRef::Base(*k), v);
+            }
+            chain = Chain::new(truth.clone());
+            println!(
+                "the robot file's base is the identity: the simulated camera is placed 1.2 m from the workspace (see the truth file)"
+            );
+        }
+        let data = etalon_sim::vision::simulate(&chain, &truth.xi(), &setup, a.poses, a.noise_px, &mut rng)
+            .map_err(Failure::Input)?;
+        write(&a.out, &data.to_csv(&nominal))?;
+    } else if let Some(constraint) = a.method.constraint() {
+        // Contacts and dockings: the noise is the seat's play or the
+        // docking's repeatability (default 0.01 mm, and 0.002 degree).
+        let play = a.noise.map_or(0.01e-3, |v| v * l);
+        let rot = if a.noise_rot == 0.01 {
+            0.002f64.to_radians()
+        } else {
+            a.noise_rot.to_radians()
+        };
+        let groups = a.groups.unwrap_or(match constraint {
+            etalon::methods::constrained::Constraint::Same { .. } => (a.poses / 3).max(1),
+            _ => 4,
+        });
+        let per = (a.poses / groups).max(2);
+        let xi = truth.xi();
+        let data = match constraint {
+            etalon::methods::constrained::Constraint::Ball => {
+                simulate::ball_groups(&chain, &xi, groups, per, play, &mut rng).map(|(g, _)| g)
+            }
+            etalon::methods::constrained::Constraint::Plane => {
+                simulate::plane_groups(&chain, &xi, groups, per, play, &mut rng).map(|(g, _)| g)
+            }
+            etalon::methods::constrained::Constraint::Same { orientation } => simulate::same_pose_groups(
+                &chain,
+                &xi,
+                groups,
+                per,
+                orientation,
+                Sigmas { pos: play, rot },
+                &mut rng,
+            ),
+        }
+        .map_err(Failure::Input)?;
+        write(&a.out, &data.to_csv(&nominal, a.method.group_column()))?;
+    } else {
+        let configs = simulate::random_configurations(&nominal, a.poses, &mut rng);
+        let obs = simulate::measure(&chain, &truth.xi(), &configs, a.method == Method::Pose, noise, &mut rng);
+        write(&a.out, &obs.to_csv(&nominal))?;
+    }
+    if let Some(t) = &a.truth {
+        let header = vec![
+            format!(
+                "True robot simulated by etalon from {} (seed {}).",
+                a.robot.robot, a.seed
+            ),
+            format!(
+                "Errors: lengths {} m, angles {} deg, gear {} (standard deviations); instrument {} m away.",
+                levels.length, a.angle_error, levels.gear, distance
+            ),
+        ];
+        write(t, &truth.to_yaml(&header))?;
+    }
+    println!(
+        "simulated {} {} measurements of {} (noise {} {} , {} deg) -> {}",
+        a.poses,
+        a.method,
+        nominal.name,
+        noise.pos / l,
+        nominal.units.length_name(),
+        a.noise_rot,
+        a.out.display()
+    );
+    Ok(())
+}

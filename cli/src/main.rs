@@ -1,0 +1,109 @@
+//! `etalon`: the command-line tool. Exit status 0 on success, 1 when a solve
+//! did not converge (its report is still written, marked so), 2 for bad
+//! usage or bad input.
+
+mod commands;
+mod plot;
+
+use std::io::IsTerminal;
+use std::path::Path;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use etalon::Model;
+use etalon::io::write_atomic;
+
+use commands::{calibrate, demo, fk, identify, simulate};
+
+#[derive(Parser)]
+#[command(name = "etalon", version, about = "Geometric calibration of serial robots", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Pose (and Jacobian) of the end effector for given readings.
+    Fk(fk::FkArgs),
+    /// Simulate a perturbed robot measured by an instrument; write data and truth.
+    Simulate(simulate::SimulateArgs),
+    /// Identifiability report: what a method can identify, from data or random poses.
+    Identify(identify::IdentifyArgs),
+    /// Calibrate a robot from measurements; write the calibrated robot and a report.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Simulate and calibrate bundled robots with every available method.
+    Demo(demo::DemoArgs),
+}
+
+/// The robot every command names.
+#[derive(Args)]
+pub(crate) struct RobotArg {
+    /// Robot file (YAML), or the name of a bundled robot (puma560, panda, ...).
+    #[arg(long, value_name = "R.yaml")]
+    pub(crate) robot: String,
+}
+
+/// A failure with its exit status.
+pub(crate) enum Failure {
+    /// Bad usage or input: exit 2.
+    Input(String),
+    /// The solve did not converge: exit 1 (outputs written).
+    NotConverged,
+}
+
+impl<E: std::fmt::Display> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Input(e.to_string())
+    }
+}
+
+pub(crate) type Result<T> = std::result::Result<T, Failure>;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Fk(a) => fk::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Identify(a) => identify::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Demo(a) => demo::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::NotConverged) => ExitCode::from(1),
+        Err(Failure::Input(m)) => {
+            eprintln!("etalon: error: {m}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// A progress line, on a terminal only.
+pub(crate) fn progress(msg: &str) {
+    if std::io::stderr().is_terminal() {
+        eprintln!("etalon: {msg}");
+    }
+}
+
+/// The robot file, or a shipped robot by name.
+pub(crate) fn load_robot(arg: &RobotArg) -> Result<Model> {
+    let path = Path::new(&arg.robot);
+    if path.exists() || arg.robot.ends_with(".yaml") || arg.robot.ends_with(".yml") {
+        Ok(Model::from_file(path)?)
+    } else if let Some(yaml) = etalon_robots::yaml(&arg.robot) {
+        Ok(Model::from_yaml_str(yaml, &format!("{} (bundled)", arg.robot))?)
+    } else {
+        let names: Vec<&str> = etalon_robots::ROBOTS.iter().map(|(n, _)| *n).collect();
+        Err(Failure::Input(format!(
+            "no robot file `{}` and no bundled robot of that name (bundled: {})",
+            arg.robot,
+            names.join(", ")
+        )))
+    }
+}
+
+/// Writes an output file whole or not at all.
+pub(crate) fn write(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, text.as_bytes()).map_err(|e| Failure::Input(format!("cannot write `{}`: {e}", path.display())))
+}

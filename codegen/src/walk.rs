@@ -1,0 +1,507 @@
+//! The symbolic chain walk behind the generated functions.
+//!
+//! It walks the same elementary motions as the interpreted reference
+//! (`Model::motions`, used by `etalon::Chain` too), over symbolic scalars:
+//! constants fold, and each free motion's axis and origin are recorded as
+//! the walk passes them, so that the parameter Jacobian comes out of the same
+//! pass as the pose (`docs/kinematics.md`, section 5).
+//!
+//! Locals are named after the frame they belong to: frame 0 is the base
+//! (world to frame 0), `1..n` the joints' frames, `e` the end effector.
+//! `x3_y` is the y component of frame 3's x axis, `p3_z` the z component of
+//! its origin, `s3`, `c3` the sine and cosine of joint 3's variable angle.
+//! A suffix names the motion a value comes out of where it is not the
+//! frame's last: `a` alpha, `b` beta (or the base's and tool's b), `d` d,
+//! `g` gamma (`z3a_x` is z of frame 3 after its alpha). Sines and cosines of
+//! angles that do not move (prepared once) are `sa3`, `ca3` and so on; the
+//! twist of a rotation has its lever `l3a_*` (end effector minus the axis'
+//! origin) and linear part `v3a_*`.
+
+use std::collections::HashMap;
+
+use proc_macro2::{Ident, Span, TokenStream};
+use quote::quote;
+
+use crate::sym::{Code, Sym};
+use etalon_model::trig::sin_cos_exact;
+use etalon_model::{Model, ParamKind, ParamRef};
+
+/// Operation counts of the generated code.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// `sin_cos` calls in the pose function.
+    pub fk_sin_cos: usize,
+    /// Bound products or sums in the pose function.
+    pub fk_ops: usize,
+    /// Bound products or sums in the pose + parameter Jacobian function.
+    pub jacobian_ops: usize,
+    /// `sin_cos` calls in `prepare`.
+    pub prepare_sin_cos: usize,
+    /// Values cached by `prepare`.
+    pub cached: usize,
+}
+
+type V3 = [Sym; 3];
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+const TWIST_ROWS: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
+
+#[derive(Clone)]
+struct Frame {
+    /// Columns x, y, z of the rotation.
+    cols: [V3; 3],
+    p: V3,
+}
+
+impl Frame {
+    fn identity() -> Frame {
+        let c = |i: usize| -> V3 { std::array::from_fn(|r| Sym::C(if r == i { 1.0 } else { 0.0 })) };
+        Frame {
+            cols: [c(0), c(1), c(2)],
+            p: std::array::from_fn(|_| Sym::C(0.0)),
+        }
+    }
+}
+
+/// Where a motion acts: its axis, and for a rotation the axis' origin.
+#[derive(Clone)]
+struct Axis {
+    axis: V3,
+    origin: Option<V3>,
+}
+
+/// The frame a parameter belongs to, as it appears in names.
+fn frame_label(at: ParamRef) -> String {
+    match at {
+        ParamRef::Base(_) => "0".into(),
+        ParamRef::Joint(j, _) => (j + 1).to_string(),
+        ParamRef::Tool(_) => "e".into(),
+    }
+}
+
+/// The suffix of the values a motion produces: none for theta and r (the
+/// frame's last rotation and translation).
+fn stage(kind: ParamKind) -> &'static str {
+    match kind {
+        ParamKind::Gamma => "g",
+        ParamKind::B | ParamKind::Beta => "b",
+        ParamKind::Alpha => "a",
+        ParamKind::D => "d",
+        ParamKind::Theta | ParamKind::R | ParamKind::Gear => "",
+    }
+}
+
+/// The motion's letter in the names of its sine, cosine and twist.
+fn letter(kind: ParamKind) -> &'static str {
+    match kind {
+        ParamKind::Theta => "t",
+        ParamKind::R => "r",
+        other => stage(other),
+    }
+}
+
+fn axis_of(f: &Frame, kind: ParamKind) -> Axis {
+    Axis {
+        axis: f.cols[kind.axis()].clone(),
+        origin: kind.is_rotation().then(|| f.p.clone()),
+    }
+}
+
+/// Right-multiplies `f` by the rotation `kind` of frame `label` with sine
+/// `s` and cosine `c`.
+fn rotate(code: &mut Code, f: &mut Frame, label: &str, kind: ParamKind, s: &Sym, c: &Sym) {
+    // About axis a, the two other columns (u, v) turn: u' = c u + s v,
+    // v' = c v - s u, with (u, v) = (y, z) for x, (z, x) for y, (x, y) for z.
+    let (iu, iv) = match kind.axis() {
+        0 => (1, 2),
+        1 => (2, 0),
+        _ => (0, 1),
+    };
+    let st = stage(kind);
+    let (u, v) = (f.cols[iu].clone(), f.cols[iv].clone());
+    let nu: V3 = std::array::from_fn(|r| {
+        code.sop(
+            &format!("{}{label}{st}_{}", AXES[iu], AXES[r]),
+            &[(c.clone(), u[r].clone()), (s.clone(), v[r].clone())],
+        )
+    });
+    let nv: V3 = std::array::from_fn(|r| {
+        code.sop(
+            &format!("{}{label}{st}_{}", AXES[iv], AXES[r]),
+            &[(c.clone(), v[r].clone()), (s.neg(), u[r].clone())],
+        )
+    });
+    f.cols[iu] = nu;
+    f.cols[iv] = nv;
+}
+
+/// Moves `f` by `t` along the axis of `kind`.
+fn translate(code: &mut Code, f: &mut Frame, label: &str, kind: ParamKind, t: &Sym) {
+    let a = f.cols[kind.axis()].clone();
+    let st = stage(kind);
+    f.p = std::array::from_fn(|r| {
+        code.sop(
+            &format!("p{label}{st}_{}", AXES[r]),
+            &[(Sym::C(1.0), f.p[r].clone()), (t.clone(), a[r].clone())],
+        )
+    });
+}
+
+struct Ctx<'m> {
+    model: &'m Model,
+    free: HashMap<ParamRef, usize>,
+    moving: Vec<usize>,
+    coupling: Vec<Vec<f64>>,
+}
+
+impl Ctx<'_> {
+    fn is_free(&self, at: ParamRef) -> bool {
+        self.free.contains_key(&at)
+    }
+
+    /// The parameter's value in `prepare` (reads `xi`).
+    fn in_prepare(&self, at: ParamRef) -> Sym {
+        match self.free.get(&at) {
+            Some(&i) => Sym::var(quote!(xi[#i])),
+            None => Sym::C(self.model.value(at)),
+        }
+    }
+
+    /// The parameter's value in the per-reading functions (reads `c.xi`).
+    fn in_walk(&self, at: ParamRef) -> Sym {
+        match self.free.get(&at) {
+            Some(&i) => Sym::var(quote!(c.xi[#i])),
+            None => Sym::C(self.model.value(at)),
+        }
+    }
+}
+
+/// What `prepare` hands to the per-reading functions.
+struct Prepared {
+    code: Code,
+    /// The cached values, each a field named after the local it holds.
+    fields: Vec<Ident>,
+    by_expr: HashMap<String, Ident>,
+    base: Frame,
+    base_axes: Vec<(ParamRef, Axis)>,
+    /// (sin, cos) of every angle that does not move with a reading.
+    angles: HashMap<ParamRef, (Sym, Sym)>,
+}
+
+impl Prepared {
+    /// The value `s` as the per-reading functions see it: a constant, an
+    /// entry of `c.xi`, or a field of the prepared struct (one per value).
+    fn export(&mut self, s: &Sym) -> Sym {
+        let Sym::V { e, neg } = s else { return s.clone() };
+        let key = e.to_string();
+        let seen = if let Some(index) = key.strip_prefix("xi [").and_then(|r| r.strip_suffix(']')) {
+            let i: usize = index.trim().trim_end_matches("usize").parse().expect("an xi index");
+            quote!(c.xi[#i])
+        } else {
+            let field = self.by_expr.entry(key).or_insert_with(|| {
+                let id = Ident::new(&e.to_string(), Span::call_site());
+                self.fields.push(id.clone());
+                id
+            });
+            quote!(c.#field)
+        };
+        Sym::V { e: seen, neg: *neg }
+    }
+
+    fn export3(&mut self, v: &V3) -> V3 {
+        std::array::from_fn(|r| self.export(&v[r]))
+    }
+}
+
+fn prepare(ctx: &Ctx) -> Prepared {
+    let mut pr = Prepared {
+        code: Code::new(),
+        fields: Vec::new(),
+        by_expr: HashMap::new(),
+        base: Frame::identity(),
+        base_axes: Vec::new(),
+        angles: HashMap::new(),
+    };
+    let motions = ctx.model.motions();
+    // The base frame depends on xi only: walk it here, once.
+    let mut f = Frame::identity();
+    let mut axes = Vec::new();
+    for m in motions.iter().filter(|m| matches!(m.at, ParamRef::Base(_))) {
+        let (at, k) = (m.at, m.at.kind());
+        if ctx.is_free(at) {
+            axes.push((at, axis_of(&f, k)));
+        }
+        let v = ctx.in_prepare(at);
+        if k.is_rotation() {
+            let (s, c) = pr.code.sin_cos(&format!("{}0", letter(k)), &v);
+            rotate(&mut pr.code, &mut f, "0", k, &s, &c);
+        } else {
+            translate(&mut pr.code, &mut f, "0", k, &v);
+        }
+    }
+    pr.base = Frame {
+        cols: [pr.export3(&f.cols[0]), pr.export3(&f.cols[1]), pr.export3(&f.cols[2])],
+        p: pr.export3(&f.p),
+    };
+    pr.base_axes = axes
+        .iter()
+        .map(|(at, a)| {
+            let axis = pr.export3(&a.axis);
+            let origin = a.origin.as_ref().map(|o| pr.export3(o));
+            (*at, Axis { axis, origin })
+        })
+        .collect();
+    // Constant angles of the joints and the tool.
+    for m in motions.iter().filter(|m| !matches!(m.at, ParamRef::Base(_))) {
+        if m.at.kind().is_rotation() && m.reading.is_none() {
+            let v = ctx.in_prepare(m.at);
+            let (s, c) = pr
+                .code
+                .sin_cos(&format!("{}{}", letter(m.at.kind()), frame_label(m.at)), &v);
+            let sc = (pr.export(&s), pr.export(&c));
+            pr.angles.insert(m.at, sc);
+        }
+    }
+    pr
+}
+
+struct Walk {
+    code: Code,
+    frame: Frame,
+    axes: HashMap<ParamRef, Axis>,
+    /// The motion each reading's joint variable drives.
+    var: Vec<ParamRef>,
+    /// Twists already computed, by motion.
+    twists: HashMap<ParamRef, [Sym; 6]>,
+}
+
+impl Walk {
+    /// The twist of motion `at` at the end effector, computed once.
+    fn twist(&mut self, at: ParamRef) -> [Sym; 6] {
+        if let Some(t) = self.twists.get(&at) {
+            return t.clone();
+        }
+        let Axis { axis: a, origin } = self.axes.get(&at).cloned().expect("every moving motion is walked");
+        let t = match origin {
+            None => [
+                a[0].clone(),
+                a[1].clone(),
+                a[2].clone(),
+                Sym::C(0.0),
+                Sym::C(0.0),
+                Sym::C(0.0),
+            ],
+            Some(o) => {
+                let name = format!("{}{}", frame_label(at), letter(at.kind()));
+                let p_e = self.frame.p.clone();
+                let code = &mut self.code;
+                let d: V3 = std::array::from_fn(|r| code.sub(&format!("l{name}_{}", AXES[r]), &p_e[r], &o[r]));
+                let mut cross = |r: usize, i: usize, j: usize| {
+                    code.sop(
+                        &format!("v{name}_{}", AXES[r]),
+                        &[(a[i].clone(), d[j].clone()), (a[j].neg(), d[i].clone())],
+                    )
+                };
+                let (v0, v1, v2) = (cross(0, 1, 2), cross(1, 2, 0), cross(2, 0, 1));
+                [v0, v1, v2, a[0].clone(), a[1].clone(), a[2].clone()]
+            }
+        };
+        self.twists.insert(at, t.clone());
+        t
+    }
+
+    /// `sum_i scale_i * twist(var_i)`, bound to `{name}_{row}`.
+    fn combine(&mut self, name: &str, scale: &[Sym]) -> [Sym; 6] {
+        let vars: Vec<[Sym; 6]> = self.var.clone().into_iter().map(|at| self.twist(at)).collect();
+        std::array::from_fn(|r| {
+            let terms: Vec<(Sym, Sym)> = vars.iter().zip(scale).map(|(t, s)| (s.clone(), t[r].clone())).collect();
+            self.code.sop(&format!("{name}_{}", TWIST_ROWS[r]), &terms)
+        })
+    }
+}
+
+fn walk(ctx: &Ctx, pr: &Prepared) -> Walk {
+    let mut code = Code::new();
+    let n = ctx.moving.len();
+    // Effective readings u = C diag(K) q.
+    let geared: Vec<Sym> = (0..n)
+        .map(|k| {
+            let gear = ctx.in_walk(ParamRef::Joint(ctx.moving[k], ParamKind::Gear));
+            code.mul(&format!("g{}", k + 1), &gear, &Sym::var(quote!(q[#k])))
+        })
+        .collect();
+    let u: Vec<Sym> = (0..n)
+        .map(|i| {
+            let terms: Vec<(Sym, Sym)> = (0..n)
+                .map(|k| (Sym::C(ctx.coupling[i][k]), geared[k].clone()))
+                .collect();
+            code.sop(&format!("u{}", i + 1), &terms)
+        })
+        .collect();
+    let mut f = pr.base.clone();
+    let mut axes: HashMap<ParamRef, Axis> = pr.base_axes.iter().cloned().collect();
+    let mut var: Vec<Option<ParamRef>> = vec![None; n];
+    for m in ctx.model.motions() {
+        let (at, k) = (m.at, m.at.kind());
+        if matches!(at, ParamRef::Base(_)) {
+            continue;
+        }
+        let label = frame_label(at);
+        if let Some(i) = m.reading {
+            var[i] = Some(at);
+        }
+        if ctx.is_free(at) || m.reading.is_some() {
+            axes.insert(at, axis_of(&f, k));
+        }
+        match (k.is_rotation(), m.reading) {
+            (true, Some(i)) => {
+                let angle = code.add(&format!("th{label}"), &ctx.in_walk(at), &u[i]);
+                let (s, c) = code.sin_cos(&label, &angle);
+                rotate(&mut code, &mut f, &label, k, &s, &c);
+            }
+            (true, None) => {
+                let (s, c) = pr.angles.get(&at).cloned().unwrap_or_else(|| {
+                    let (s, c) = sin_cos_exact(ctx.model.value(at));
+                    (Sym::C(s), Sym::C(c))
+                });
+                rotate(&mut code, &mut f, &label, k, &s, &c);
+            }
+            (false, Some(i)) => {
+                let t = code.add(&format!("r{label}"), &ctx.in_walk(at), &u[i]);
+                translate(&mut code, &mut f, &label, k, &t);
+            }
+            (false, None) => translate(&mut code, &mut f, &label, k, &ctx.in_walk(at)),
+        }
+    }
+    Walk {
+        code,
+        frame: f,
+        axes,
+        var: var
+            .into_iter()
+            .map(|m| m.expect("each reading drives its joint variable"))
+            .collect(),
+        twists: HashMap::new(),
+    }
+}
+
+fn pose_expr(f: &Frame) -> TokenStream {
+    let e = |s: &Sym| s.expr();
+    let [x, y, z] = &f.cols;
+    let (x0, x1, x2, y0, y1, y2, z0, z1, z2) = (
+        e(&x[0]),
+        e(&x[1]),
+        e(&x[2]),
+        e(&y[0]),
+        e(&y[1]),
+        e(&y[2]),
+        e(&z[0]),
+        e(&z[1]),
+        e(&z[2]),
+    );
+    let (p0, p1, p2) = (e(&f.p[0]), e(&f.p[1]), e(&f.p[2]));
+    quote! {
+        ::etalon::Pose::from_parts(
+            ::etalon::nalgebra::Matrix3::new(#x0, #y0, #z0, #x1, #y1, #z1, #x2, #y2, #z2),
+            ::etalon::nalgebra::Vector3::new(#p0, #p1, #p2),
+        )
+    }
+}
+
+fn column_stmt(index: usize, col: &[Sym; 6]) -> TokenStream {
+    let e = col.iter().map(Sym::expr);
+    quote!(jac[#index] = [#(#e),*];)
+}
+
+/// The generated bodies and their statistics.
+pub(crate) struct Generated {
+    /// `prepare`'s statements.
+    pub prepare: TokenStream,
+    /// The prepared struct's cached fields (each named after its local).
+    pub fields: Vec<Ident>,
+    pub pose: TokenStream,
+    pub param_jacobian: TokenStream,
+    pub joint_jacobian: TokenStream,
+    pub stats: Stats,
+}
+
+impl Generated {
+    pub fn new(model: &Model) -> Generated {
+        let ctx = Ctx {
+            model,
+            free: model.free_params().enumerate().map(|(i, p)| (p.at, i)).collect(),
+            moving: model.moving_joints(),
+            coupling: model.coupling_matrix(),
+        };
+        let pr = prepare(&ctx);
+        let prepare_stmts = &pr.code.stmts;
+        let prepare_ts = quote!(#(#prepare_stmts)*);
+
+        // Pose only.
+        let w = walk(&ctx, &pr);
+        let (fk_sin_cos, fk_ops) = (w.code.sin_cos_calls, w.code.ops);
+        let stmts = &w.code.stmts;
+        let pose = pose_expr(&w.frame);
+        let fk = quote!(#(#stmts)* #pose);
+
+        // Pose and parameter Jacobian.
+        let mut w = walk(&ctx, &pr);
+        let mut cols = Vec::new();
+        for (index, p) in model.free_params().enumerate() {
+            let col = match p.at {
+                ParamRef::Joint(j, ParamKind::Gear) => {
+                    let k = model.joints[j].reading.expect("a gear belongs to a moving joint");
+                    let scale: Vec<Sym> = (0..ctx.moving.len())
+                        .map(|i| {
+                            w.code.mul(
+                                &format!("cq{}_{}", i + 1, k + 1),
+                                &Sym::C(ctx.coupling[i][k]),
+                                &Sym::var(quote!(q[#k])),
+                            )
+                        })
+                        .collect();
+                    w.combine(&format!("k{}", k + 1), &scale)
+                }
+                at => w.twist(at),
+            };
+            cols.push(column_stmt(index, &col));
+        }
+        let jacobian_ops = w.code.ops;
+        let stmts = &w.code.stmts;
+        let pose = pose_expr(&w.frame);
+        let param_jacobian = quote!(#(#stmts)* #(#cols)* #pose);
+
+        // Pose and joint Jacobian.
+        let mut w = walk(&ctx, &pr);
+        let mut cols = Vec::new();
+        for k in 0..ctx.moving.len() {
+            let gear = ctx.in_walk(ParamRef::Joint(ctx.moving[k], ParamKind::Gear));
+            let scale: Vec<Sym> = (0..ctx.moving.len())
+                .map(|i| {
+                    w.code
+                        .mul(&format!("ck{}_{}", i + 1, k + 1), &Sym::C(ctx.coupling[i][k]), &gear)
+                })
+                .collect();
+            let col = w.combine(&format!("jq{}", k + 1), &scale);
+            cols.push(column_stmt(k, &col));
+        }
+        let stmts = &w.code.stmts;
+        let pose = pose_expr(&w.frame);
+        let joint_jacobian = quote!(#(#stmts)* #(#cols)* #pose);
+
+        Generated {
+            prepare: prepare_ts,
+            stats: Stats {
+                fk_sin_cos,
+                fk_ops,
+                jacobian_ops,
+                prepare_sin_cos: pr.code.sin_cos_calls,
+                cached: pr.fields.len(),
+            },
+            fields: pr.fields,
+            pose: fk,
+            param_jacobian,
+            joint_jacobian,
+        }
+    }
+}

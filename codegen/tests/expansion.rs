@@ -1,0 +1,78 @@
+//! The generated code, read as a person reads it: a snapshot of a two-joint
+//! robot's expansion (reviewed when it changes: `cargo insta review`), and
+//! properties of the folding that a wrong generator would break.
+
+use etalon_codegen::{Spec, generate, stats};
+use etalon_model::Model;
+
+fn expand(yaml: &str) -> String {
+    let model = Model::from_yaml_str(yaml, "two.yaml").expect("valid");
+    let tokens = generate(&model, &Spec::new("Two", "/robots/two.yaml", "two.yaml"));
+    let file: syn::File = syn::parse2(tokens).expect("the generated code parses");
+    prettyplease::unparse(&file)
+}
+
+/// A two-joint arm with a fixed 90-degree twist in its tool, base and tool
+/// fixed and one gear held: small enough to read whole.
+const TWO: &str = "\
+name: two
+units: { length: m, angle: deg }
+joints:
+  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0.1 }
+  - { sigma: 0, alpha: 0, d: 0.5, theta: 0, r: 0, beta: false }
+tool: { alpha: 90, d: 0.25 }
+fixed: [base, j1.gear, tool]
+";
+
+#[test]
+fn a_two_joint_robot_expands_to_readable_code() {
+    insta::assert_snapshot!(expand(TWO));
+}
+
+#[test]
+fn a_fixed_quarter_turn_costs_no_sine_and_folds_to_literals() {
+    let code = expand(TWO);
+    // The fixed alpha of 90 degrees is an axis permutation: the only sin_cos
+    // calls are the two joints' variables (plus the free alphas in prepare).
+    let pose_fn = code.split("pub fn pose(").nth(1).expect("a pose function");
+    let pose_fn = pose_fn.split("pub fn pose_param_jacobian(").next().unwrap();
+    assert_eq!(pose_fn.matches("sin_cos").count(), 2, "{pose_fn}");
+    assert!(
+        !code.contains("sin_cos(1.5707963267948966"),
+        "a constant angle reached sin_cos"
+    );
+    // Folded constants appear as literals: the fixed tool d of 0.25 m.
+    assert!(pose_fn.contains("0.25f64"), "{pose_fn}");
+    let s = stats(&Model::from_yaml_str(TWO, "two.yaml").unwrap());
+    assert_eq!(s.fk_sin_cos, 2);
+}
+
+/// The PUMA 560 with every parameter free caches 36 distinct values: the
+/// base frame (9 rotation and 3 position entries; z's last entry is cos
+/// alpha itself), the base's alpha and d axis (x after gamma: cos and sin of
+/// gamma, its z is 0), the origin of its theta axis (2: its z is `base.b`,
+/// read from xi), the theta and r axes being the frame's own z; and the sine
+/// and cosine of each constant angle: six alphas, j3's beta, the tool's
+/// gamma, alpha and theta (20). A value exported twice (the first generator
+/// cached 46 slots) or a constant exported at all breaks the count.
+#[test]
+fn every_cached_value_is_cached_once() {
+    let puma = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/puma560.yaml")).unwrap();
+    let model = Model::from_yaml_str(&puma, "puma560.yaml").unwrap();
+    let code = expand(&puma);
+    let fields = code
+        .split("pub xi: [f64; 43usize],")
+        .nth(1)
+        .unwrap()
+        .split('}')
+        .next()
+        .unwrap()
+        .trim()
+        .replace('\n', " ");
+    assert_eq!(stats(&model).cached, 36, "{fields}");
+    // No generated local is a bare counter: names say their frame.
+    assert!(!code.contains("let t1:"));
+    for name in ["let (s3, c3) = f64::sin_cos(th3)", "let p4_x: f64", "ca1,"] {
+        assert!(code.contains(name), "no `{name}` in\n{code}");
+    }
+}
