@@ -86,6 +86,10 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
         "Pose of the end effector in the world frame for readings `q` (SI). Costs {} sin_cos and {} bound products or sums.",
         stats.fk_sin_cos, stats.fk_ops
     );
+    // The one lint the generated code asks to silence: the file's angles in
+    // radians (90 degrees is 1.5707963267948966) are the values written, not
+    // approximations of `FRAC_PI_2`.
+    let allow = quote!(#[allow(clippy::approx_constant)]);
     let prep_doc = format!(
         "Everything of [`{name}`] that depends on the parameters only: {} values, computed once per parameter vector.",
         stats.cached
@@ -104,6 +108,7 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             #(#field_names: f64,)*
         }
 
+        #allow
         impl #name {
             /// Number of joint readings.
             pub const N: usize = #n;
@@ -133,6 +138,7 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             }
         }
 
+        #allow
         impl #prepared {
             #[doc = #fk_doc]
             #[inline]
