@@ -7,6 +7,9 @@ use serde_json::{Value, json};
 
 use crate::calibrate::{Calibration, Comparison, ErrorStats};
 use crate::identify::Identifiability;
+use crate::methods::classical::ClassicalFit;
+use crate::methods::constrained::GroupFit;
+use crate::methods::vision::{self, VisionFit};
 use crate::model::{Model, Unit};
 
 fn length_scale(model: &Model) -> f64 {
@@ -122,8 +125,17 @@ pub fn method_notes(id: &Identifiability) -> Vec<String> {
     notes
 }
 
+/// The name of a classical calibration's method.
+fn method_name(cal: &Calibration<ClassicalFit>) -> &'static str {
+    if cal.extra.options.orientation {
+        "pose"
+    } else {
+        "position"
+    }
+}
+
 /// JSON of a calibration.
-pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
+pub fn calibration_json(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Value {
     let params: Vec<Value> = cal
         .names
         .iter()
@@ -139,9 +151,9 @@ pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
             json!({
                 "name": name,
                 "unit": unit_name(nominal, unit),
-                "nominal": in_file_units(nominal, unit, cal.xi_nominal[k]),
-                "initial": in_file_units(nominal, unit, cal.xi_initial[k]),
-                "estimate": in_file_units(nominal, unit, cal.xi[k]),
+                "nominal": in_file_units(nominal, unit, cal.nominal[k]),
+                "initial": in_file_units(nominal, unit, cal.start[k]),
+                "estimate": in_file_units(nominal, unit, cal.estimate[k]),
                 "std": cal.std[k].map(|s| in_file_units(nominal, unit, s)),
                 "status": status,
             })
@@ -155,29 +167,29 @@ pub fn calibration_json(cal: &Calibration, nominal: &Model) -> Value {
         .collect();
     json!({
         "robot": nominal.name,
-        "method": cal.settings.method.name(),
+        "method": method_name(cal),
         "converged": cal.converged(),
         "warning": cal.warning,
         "stop_reason": cal.stop.describe(),
         "iterations": cal.iterations,
         "evaluations": cal.evaluations,
-        "loss": format!("{:?}", cal.settings.loss).to_lowercase(),
+        "loss": format!("{:?}", cal.extra.options.loss).to_lowercase(),
         "weights": {
-            "sigma_position": cal.sigmas.pos * length_scale(nominal),
+            "sigma_position": cal.weights.pos * length_scale(nominal),
             "sigma_position_unit": nominal.units.length_name(),
-            "sigma_orientation_deg": cal.sigmas.rot.to_degrees(),
-            "estimated_from_data": cal.sigmas_estimated,
+            "sigma_orientation_deg": cal.weights.rot.to_degrees(),
+            "estimated_from_data": cal.weights_estimated,
         },
         "variance_factor": finite_or_null(cal.variance_factor),
-        "start": { "base_registered": cal.start.base_registered, "tool_registered": cal.start.tool_registered, "notes": cal.start.notes },
+        "start": { "base_registered": cal.extra.registration.base_registered, "tool_registered": cal.extra.registration.tool_registered, "notes": cal.extra.registration.notes },
         "fixed_in_robot_file": fixed,
         "identifiability": identifiability_json(&cal.identifiability),
         "parameters": params,
         "correlations": cal.correlations.iter().map(|(a, b, r)| json!({"a": cal.names[*a], "b": cal.names[*b], "r": r})).collect::<Vec<_>>(),
-        "fit": comparison_json(nominal, &cal.fit),
-        "holdout": cal.holdout.as_ref().map(|h| comparison_json(nominal, h)),
+        "fit": comparison_json(nominal, &cal.extra.fit),
+        "holdout": cal.extra.holdout.as_ref().map(|h| comparison_json(nominal, h)),
         "predicted_position_std": prediction_json(cal.predicted, nominal),
-        "outliers": cal.outliers.iter().map(|o| json!({"index": o.index, "line": o.line, "whitened_norm": o.norm, "weight": o.weight})).collect::<Vec<_>>(),
+        "outliers": cal.extra.outliers.iter().map(|o| json!({"index": o.index, "line": o.line, "whitened_norm": o.norm, "weight": o.weight})).collect::<Vec<_>>(),
     })
 }
 
@@ -222,18 +234,19 @@ fn stats_row(s: &mut String, label: &str, e: &ErrorStats, l: f64, unit: &str, or
 }
 
 /// The readable summary of a calibration.
-pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
+pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> String {
     let mut s = String::new();
     let l = length_scale(nominal);
     let lu = nominal.units.length_name();
-    let orientation = cal.settings.method == crate::methods::Method::Pose;
+    let orientation = cal.extra.options.orientation;
     let _ = writeln!(
         s,
         "etalon calibrate: robot {}, method {}, {} poses fitted{}",
         nominal.name,
-        cal.settings.method,
-        cal.fit.calibrated.n,
-        cal.holdout
+        method_name(cal),
+        cal.extra.fit.calibrated.n,
+        cal.extra
+            .holdout
             .as_ref()
             .map_or(String::new(), |h| format!(", {} held out", h.calibrated.n))
     );
@@ -248,13 +261,13 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
     let _ = writeln!(
         s,
         "  weights: sigma_position {:.4e} {lu}{}, {}; a posteriori variance factor {:.3}",
-        cal.sigmas.pos * l,
+        cal.weights.pos * l,
         if orientation {
-            format!(", sigma_orientation {:.4e} deg", cal.sigmas.rot.to_degrees())
+            format!(", sigma_orientation {:.4e} deg", cal.weights.rot.to_degrees())
         } else {
             String::new()
         },
-        if cal.sigmas_estimated {
+        if cal.weights_estimated {
             "estimated from the data"
         } else {
             "as given"
@@ -274,10 +287,17 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         "Errors                      position: mean       rms        max{head}"
     );
     let _ = writeln!(s, "  fitted poses");
-    stats_row(&mut s, "nominal", &cal.fit.nominal, l, lu, orientation);
-    stats_row(&mut s, "nominal, registered", &cal.fit.initial, l, lu, orientation);
-    stats_row(&mut s, "calibrated", &cal.fit.calibrated, l, lu, orientation);
-    if let Some(h) = &cal.holdout {
+    stats_row(&mut s, "nominal", &cal.extra.fit.nominal, l, lu, orientation);
+    stats_row(
+        &mut s,
+        "nominal, registered",
+        &cal.extra.fit.initial,
+        l,
+        lu,
+        orientation,
+    );
+    stats_row(&mut s, "calibrated", &cal.extra.fit.calibrated, l, lu, orientation);
+    if let Some(h) = &cal.extra.holdout {
         let _ = writeln!(s, "  held-out poses");
         stats_row(&mut s, "nominal", &h.nominal, l, lu, orientation);
         stats_row(&mut s, "nominal, registered", &h.initial, l, lu, orientation);
@@ -294,8 +314,8 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         let unit = p.unit();
         let v = |x: f64| in_file_units(nominal, unit, x);
         let delta = match unit {
-            Unit::Ratio => cal.xi[k] - cal.xi_nominal[k],
-            _ => v(cal.xi[k]) - v(cal.xi_nominal[k]),
+            Unit::Ratio => cal.estimate[k] - cal.nominal[k],
+            _ => v(cal.estimate[k]) - v(cal.nominal[k]),
         };
         let std = match cal.std[k] {
             Some(sd) => format!("{:.3e}", v(sd)),
@@ -304,8 +324,8 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
         let _ = writeln!(
             s,
             "  {name:<14} {:>14.6} {:>14.6} {:>+13.6} {std} {}",
-            v(cal.xi_nominal[k]),
-            v(cal.xi[k]),
+            v(cal.nominal[k]),
+            v(cal.estimate[k]),
             delta,
             unit_name(nominal, unit)
         );
@@ -316,9 +336,9 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
             let _ = writeln!(s, "  {} ~ {}: {:+.3}", cal.names[*a], cal.names[*b], r);
         }
     }
-    if !cal.outliers.is_empty() {
+    if !cal.extra.outliers.is_empty() {
         let _ = writeln!(s, "\nOutliers (down-weighted by the robust loss):");
-        for o in &cal.outliers {
+        for o in &cal.extra.outliers {
             let _ = writeln!(
                 s,
                 "  pose {} (line {}): whitened norm {:.2}, weight {:.3}",
@@ -329,7 +349,7 @@ pub fn calibration_text(cal: &Calibration, nominal: &Model) -> String {
             );
         }
     }
-    for n in &cal.start.notes {
+    for n in &cal.extra.registration.notes {
         let _ = writeln!(s, "note: {n}");
     }
     if let Some(w) = &cal.warning {
@@ -367,7 +387,7 @@ pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &Err
 }
 
 /// JSON of a constrained or self-calibration.
-pub fn group_calibration_json(cal: &crate::methods::constrained::GroupCalibration, nominal: &Model) -> Value {
+pub fn group_calibration_json(cal: &Calibration<GroupFit>, nominal: &Model) -> Value {
     let params: Vec<Value> = cal
         .names
         .iter()
@@ -401,15 +421,15 @@ pub fn group_calibration_json(cal: &crate::methods::constrained::GroupCalibratio
         .collect();
     json!({
         "robot": nominal.name,
-        "constraint": format!("{:?}", cal.constraint),
+        "constraint": format!("{:?}", cal.extra.constraint),
         "converged": cal.converged(),
         "warning": cal.warning,
         "stop_reason": cal.stop.describe(),
         "iterations": cal.iterations,
-        "weights": { "sigma": cal.sigmas.pos * length_scale(nominal), "sigma_orientation_deg": cal.sigmas.rot.to_degrees(), "estimated_from_data": cal.sigmas_estimated },
+        "weights": { "sigma": cal.weights.pos * length_scale(nominal), "sigma_orientation_deg": cal.weights.rot.to_degrees(), "estimated_from_data": cal.weights_estimated },
         "variance_factor": finite_or_null(cal.variance_factor),
         "predicted_position_std": prediction_json(cal.predicted, nominal),
-        "residual_rms": { "start": cal.residual_rms.0, "calibrated": cal.residual_rms.1, "unit": "SI" },
+        "residual_rms": { "start": cal.extra.residual_rms.0, "calibrated": cal.extra.residual_rms.1, "unit": "SI" },
         "notes": cal.notes,
         "identifiability": identifiability_json(&cal.identifiability),
         "parameters": params,
@@ -417,16 +437,12 @@ pub fn group_calibration_json(cal: &crate::methods::constrained::GroupCalibratio
 }
 
 /// The readable summary of a constrained or self-calibration.
-pub fn group_calibration_text(
-    cal: &crate::methods::constrained::GroupCalibration,
-    nominal: &Model,
-    rows: usize,
-) -> String {
+pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows: usize) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         "etalon calibrate: robot {}, constraint {:?}, {} configurations",
-        nominal.name, cal.constraint, rows
+        nominal.name, cal.extra.constraint, rows
     );
     let _ = writeln!(
         s,
@@ -438,22 +454,22 @@ pub fn group_calibration_text(
     let _ = writeln!(
         s,
         "  weights: sigma {:.4e} m{}, {}; residual RMS {:.4e} -> {:.4e} (SI)",
-        cal.sigmas.pos,
+        cal.weights.pos,
         if matches!(
-            cal.constraint,
+            cal.extra.constraint,
             crate::methods::constrained::Constraint::Same { orientation: true }
         ) {
-            format!(", {:.4e} rad", cal.sigmas.rot)
+            format!(", {:.4e} rad", cal.weights.rot)
         } else {
             String::new()
         },
-        if cal.sigmas_estimated {
+        if cal.weights_estimated {
             "estimated from the data"
         } else {
             "as given"
         },
-        cal.residual_rms.0,
-        cal.residual_rms.1
+        cal.extra.residual_rms.0,
+        cal.extra.residual_rms.1
     );
     prediction_line(
         &mut s,
@@ -488,8 +504,8 @@ pub fn group_calibration_text(
 }
 
 /// JSON of a vision calibration.
-pub fn vision_calibration_json(cal: &crate::methods::vision::VisionCalibration, nominal: &Model) -> Value {
-    let k = cal.intrinsics();
+pub fn vision_calibration_json(cal: &Calibration<VisionFit>, nominal: &Model) -> Value {
+    let k = vision::intrinsics(cal);
     let std_k: Vec<Value> = (0..8).map(|i| json!(cal.std[cal.p + i])).collect();
     let l = length_scale(nominal);
     json!({
@@ -499,13 +515,13 @@ pub fn vision_calibration_json(cal: &crate::methods::vision::VisionCalibration, 
         "warning": cal.warning,
         "stop_reason": cal.stop.describe(),
         "iterations": cal.iterations,
-        "sigma_px": cal.sigma,
-        "sigma_estimated_from_data": cal.sigma_estimated,
+        "sigma_px": cal.weights.pos,
+        "sigma_estimated_from_data": cal.weights_estimated,
         "variance_factor": finite_or_null(cal.variance_factor),
         "predicted_position_std": prediction_json(cal.predicted, nominal),
-        "reprojection_rms_px": { "start": cal.reprojection_rms.0, "calibrated": cal.reprojection_rms.1 },
+        "reprojection_rms_px": { "start": cal.extra.reprojection_rms.0, "calibrated": cal.extra.reprojection_rms.1 },
         "intrinsics": crate::camera::INTRINSICS.iter().zip(k).zip(std_k).map(|((n, v), s)| json!({"name": n, "estimate": v, "std": s})).collect::<Vec<_>>(),
-        "points": cal.points().iter().map(|p| [p.x * l, p.y * l, p.z * l]).collect::<Vec<_>>(),
+        "points": vision::points(cal).iter().map(|p| [p.x * l, p.y * l, p.z * l]).collect::<Vec<_>>(),
         "notes": cal.notes,
         "identifiability": identifiability_json(&cal.identifiability),
         "parameters": cal.names[..cal.p].iter().enumerate().map(|(i, n)| {
@@ -516,12 +532,7 @@ pub fn vision_calibration_json(cal: &crate::methods::vision::VisionCalibration, 
 }
 
 /// The readable summary of a vision calibration.
-pub fn vision_calibration_text(
-    cal: &crate::methods::vision::VisionCalibration,
-    nominal: &Model,
-    poses: usize,
-    pixels: usize,
-) -> String {
+pub fn vision_calibration_text(cal: &Calibration<VisionFit>, nominal: &Model, poses: usize, pixels: usize) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -538,14 +549,14 @@ pub fn vision_calibration_text(
     let _ = writeln!(
         s,
         "  pixel sigma {:.3} px ({}); reprojection RMS {:.3} -> {:.3} px",
-        cal.sigma,
-        if cal.sigma_estimated {
+        cal.weights.pos,
+        if cal.weights_estimated {
             "estimated from the data"
         } else {
             "as given"
         },
-        cal.reprojection_rms.0,
-        cal.reprojection_rms.1
+        cal.extra.reprojection_rms.0,
+        cal.extra.reprojection_rms.1
     );
     prediction_line(
         &mut s,

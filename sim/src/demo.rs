@@ -2,13 +2,44 @@
 //! measurements by a tracker 2 m away, calibration by every available
 //! method, and the result against the truth.
 
+/// Why a demo scenario cannot run: its calibration failed, or the scenario
+/// itself cannot be set up (an unknown robot, a simulation that found no
+/// configurations).
+#[derive(Clone, Debug, PartialEq)]
+pub enum DemoError {
+    /// The calibration failed.
+    Calibration(CalibrationError),
+    /// The scenario cannot be set up.
+    Setup(String),
+}
+
+impl std::fmt::Display for DemoError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DemoError::Calibration(e) => e.fmt(f),
+            DemoError::Setup(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for DemoError {}
+
+impl From<CalibrationError> for DemoError {
+    fn from(e: CalibrationError) -> Self {
+        DemoError::Calibration(e)
+    }
+}
+
 use std::time::{Duration, Instant};
 
 use rand::SeedableRng;
 
-use etalon::calibrate::{self, Calibration, CalibrationError, Settings};
+use etalon::calibrate::{Calibration, CalibrationError, Settings};
 use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
+use etalon::methods::classical::{self, Classical, ClassicalFit};
+use etalon::methods::constrained::{BallDistance, GroupFit};
+use etalon::methods::vision::VisionFit;
 use etalon::model::{Model, ParamKind, ParamRef};
 use etalon::{Chain, Robot};
 
@@ -62,7 +93,7 @@ pub struct Outcome {
     /// The true robot (in the tracker frame).
     pub truth: Model,
     /// The calibration.
-    pub calibration: Calibration,
+    pub calibration: Calibration<ClassicalFit>,
     /// The truth in the identifiable parameters: the same fit on noise-free
     /// measurements of the same poses on the same identifiable set, with the
     /// dropped parameters where the estimate holds them (what it aims at).
@@ -84,7 +115,7 @@ impl Outcome {
     pub fn chi_square(&self) -> Option<(f64, usize)> {
         chi_square(
             self.calibration.covariance.as_ref()?,
-            &self.calibration.xi,
+            self.calibration.xi(),
             &self.truth_identifiable,
         )
     }
@@ -114,10 +145,10 @@ fn truth_errors(
 }
 
 /// Runs one experiment with seed `seed`.
-pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
+pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, DemoError> {
     let yaml =
-        etalon_robots::yaml(s.robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{}`", s.robot)))?;
-    let mut nominal = Model::from_yaml_str(yaml, s.robot).map_err(|e| CalibrationError(e.to_string()))?;
+        etalon_robots::yaml(s.robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{}`", s.robot)))?;
+    let mut nominal = Model::from_yaml_str(yaml, s.robot).map_err(|e| DemoError::Setup(e.to_string()))?;
     // The target's nominal place on the flange is part of the robot file.
     for p in nominal.params.iter_mut() {
         match p.at {
@@ -134,12 +165,13 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
         simulate::experiment(&nominal, &s.errors, s.distance, s.poses, orientation, s.noise, &mut rng);
     let truth_chain = Chain::new(truth.clone());
     let robot = Chain::new(nominal);
-    let settings = Settings {
-        method: s.method,
-        ..Settings::default()
+    let settings = Settings::default();
+    let options = Classical {
+        orientation,
+        ..Classical::pose()
     };
     let t0 = Instant::now();
-    let cal = calibrate::calibrate(&robot, &obs, &settings)?;
+    let cal = classical::calibrate(&robot, &obs, &options, &settings)?;
     let time = t0.elapsed();
     // The identifiable form of the truth.
     let exact = simulate::measure(
@@ -150,14 +182,14 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
         Sigmas { pos: 0.0, rot: 0.0 },
         &mut rng,
     );
-    let (truth_identifiable, _) = calibrate::refit(
+    let (truth_identifiable, _) = classical::refit(
         &robot,
         &exact,
-        &cal.xi,
-        &cal.identifiability.kept,
-        &calibrate::FitSpec {
-            method: s.method,
-            sigmas: cal.sigmas,
+        cal.xi(),
+        &cal.identified,
+        &classical::FitSpec {
+            orientation,
+            sigmas: cal.weights,
             loss: etalon::solve::Loss::Squared,
             options: settings.solver,
         },
@@ -165,8 +197,8 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, CalibrationError> {
     let test = simulate::random_configurations(robot.model(), 200, &mut rng);
     let prep = truth_chain.prepare(&truth.xi());
     let truth_pos: Vec<_> = test.iter().map(|q| truth_chain.pose(&prep, q).pos).collect();
-    let (before, _) = truth_errors(&robot, &cal.xi_initial, &test, &truth_pos);
-    let (after, after_max) = truth_errors(&robot, &cal.xi, &test, &truth_pos);
+    let (before, _) = truth_errors(&robot, cal.xi_start(), &test, &truth_pos);
+    let (after, after_max) = truth_errors(&robot, cal.xi(), &test, &truth_pos);
     Ok(Outcome {
         scenario: s.clone(),
         truth,
@@ -194,10 +226,10 @@ pub fn z_scores(o: &Outcome) -> Vec<(String, f64)> {
     let cal = &o.calibration;
     z_of(
         &cal.names,
-        &cal.xi,
+        &cal.estimate,
         &o.truth_identifiable,
         &cal.std,
-        cal.identifiability.kept.iter().copied(),
+        cal.identified.iter().copied(),
     )
 }
 
@@ -223,7 +255,7 @@ pub struct GroupOutcome {
     /// Configurations used.
     pub rows: usize,
     /// The calibration.
-    pub calibration: etalon::methods::constrained::GroupCalibration,
+    pub calibration: Calibration<GroupFit>,
     /// Held-out position error (RMS, m) against the truth of the nominal
     /// and the calibrated robot, on what the method can see: the gauge
     /// parameters take the truth's values and the rigid placement is aligned.
@@ -290,12 +322,12 @@ fn grouped_truth_identifiable(
     truth: &Chain,
     data: &etalon::data::Groups,
     seats: &[simulate::Seat],
-    cal: &etalon::methods::constrained::GroupCalibration,
+    cal: &Calibration<GroupFit>,
     distance: Option<(usize, usize, f64)>,
-) -> Result<Vec<f64>, CalibrationError> {
+) -> Result<Vec<f64>, DemoError> {
     use etalon::methods::constrained::{Constraint, GroupProblem};
     let prep = truth.prepare(&truth.model().xi());
-    let target = match cal.constraint {
+    let target = match cal.extra.constraint {
         Constraint::Same { orientation: true } => etalon::ik::Target::Pose,
         _ => etalon::ik::Target::Position,
     };
@@ -321,17 +353,17 @@ fn grouped_truth_identifiable(
                 None => tips[0],
             };
             exact.q[i] = etalon::ik::solve(truth, &prep, &goal, &data.q[i], target, &ik)
-                .map_err(|e| CalibrationError(format!("noise-free copy of configuration {}: {e}", i + 1)))?;
+                .map_err(|e| DemoError::Setup(format!("noise-free copy of configuration {}: {e}", i + 1)))?;
         }
     }
     let mut pr = GroupProblem::new(
         robot,
         &exact,
-        cal.constraint,
-        cal.identified(),
+        cal.extra.constraint,
+        cal.identified.clone(),
         cal.estimate.clone(),
-        cal.plane_frames.clone(),
-        cal.sigmas,
+        cal.extra.plane_frames.clone(),
+        cal.weights,
     );
     pr.distance = distance;
     let sol = etalon::solve::levenberg_marquardt(&pr, &pr.x0(), etalon::solve::Loss::Squared, &Default::default());
@@ -341,12 +373,12 @@ fn grouped_truth_identifiable(
 /// The robot file of a grouped experiment: a bundled robot with a stylus
 /// 50 mm sideways and 100 mm out of the flange (what makes the wrist
 /// visible to contacts) and a known link length as the length reference.
-pub fn grouped_model(robot: &str) -> Result<Model, CalibrationError> {
-    let yaml = etalon_robots::yaml(robot).ok_or_else(|| CalibrationError(format!("no bundled robot `{robot}`")))?;
-    let base = Model::from_yaml_str(yaml, robot).map_err(|e| CalibrationError(e.to_string()))?;
+pub fn grouped_model(robot: &str) -> Result<Model, DemoError> {
+    let yaml = etalon_robots::yaml(robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{robot}`")))?;
+    let base = Model::from_yaml_str(yaml, robot).map_err(|e| DemoError::Setup(e.to_string()))?;
     let reference = etalon::methods::constrained::longest_joint_length(&base)
         .map(|k| base.free_names()[k].clone())
-        .ok_or_else(|| CalibrationError("no link length to serve as the length reference".into()))?;
+        .ok_or_else(|| DemoError::Setup("no link length to serve as the length reference".into()))?;
     let mut text: String = yaml
         .lines()
         .filter(|l| !l.starts_with("tool:"))
@@ -356,19 +388,19 @@ pub fn grouped_model(robot: &str) -> Result<Model, CalibrationError> {
         "tool: {{ d: 0.05, r: {} }}\nfixed: [{reference}]\n",
         0.1 + base.tool.r
     ));
-    Model::from_yaml_str(&text, robot).map_err(|e| CalibrationError(e.to_string()))
+    Model::from_yaml_str(&text, robot).map_err(|e| DemoError::Setup(e.to_string()))
 }
 
 /// Runs a grouped experiment: 4 balls x 15 configurations, 4 planes x 25,
 /// or 25 poses x 3 configurations; 0.01 mm play (and 0.002 degree for the
 /// same pose); ~1 mm / ~0.1 degree errors.
-pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<GroupOutcome, CalibrationError> {
+pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<GroupOutcome, DemoError> {
     run_grouped_with(robot, method, seed, grouped_model(robot)?, false)
 }
 
 /// Ball calibration whose length reference is the known distance between
 /// the first two balls' centres (the robot file fixes no length).
-pub fn run_ball_distance(robot: &'static str, seed: u64) -> Result<GroupOutcome, CalibrationError> {
+pub fn run_ball_distance(robot: &'static str, seed: u64) -> Result<GroupOutcome, DemoError> {
     let mut nominal = grouped_model(robot)?;
     for p in nominal.params.iter_mut() {
         p.fixed = false;
@@ -382,11 +414,11 @@ fn run_grouped_with(
     seed: u64,
     nominal: Model,
     ball_distance: bool,
-) -> Result<GroupOutcome, CalibrationError> {
+) -> Result<GroupOutcome, DemoError> {
     use etalon::methods::constrained::{self, Constraint};
     let constraint = method
         .constraint()
-        .ok_or_else(|| CalibrationError(format!("{method} is not a grouped method")))?;
+        .ok_or_else(|| DemoError::Setup(format!("{method} is not a grouped method")))?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let truth = Chain::new(truth_model.clone());
@@ -402,21 +434,25 @@ fn run_grouped_with(
         rot: 0.002f64.to_radians(),
     };
     let (data, seats) = simulate::grouped(&truth, &xi_true, constraint, groups, per_group, noise, &mut rng)
-        .map_err(CalibrationError)?;
+        .map_err(DemoError::Setup)?;
     let robot_chain = Chain::new(nominal.clone());
-    let mut settings = Settings::default();
+    let mut ball = None;
     let mut distance = None;
     if ball_distance {
         // The distance between the true centres of the first two balls.
         let d = match (seats[0], seats[1]) {
             (simulate::Seat::Ball(a), simulate::Seat::Ball(b)) => (a - b).norm(),
-            _ => return Err(CalibrationError("ball seats expected".into())),
+            _ => return Err(DemoError::Setup("ball seats expected".into())),
         };
-        settings.ball_distance = Some((data.labels[0].clone(), data.labels[1].clone(), d));
+        ball = Some(BallDistance {
+            a: data.labels[0].clone(),
+            b: data.labels[1].clone(),
+            distance: d,
+        });
         distance = Some((0, 1, d));
     }
     let t0 = Instant::now();
-    let cal = constrained::calibrate(&robot_chain, &data, constraint, &settings)?;
+    let cal = constrained::calibrate(&robot_chain, &data, constraint, ball.as_ref(), &Settings::default())?;
     let time = t0.elapsed();
     let gauge = constrained::gauge_parameters(&nominal, constraint);
     let seen = |xi: &[f64]| {
@@ -472,7 +508,7 @@ pub const VISION_GUESS_K: [f64; 8] = [1040.0, 965.0, 655.0, 500.0, 0.0, 0.0, 0.0
 #[derive(Clone, Debug)]
 pub struct VisionOutcome {
     /// The calibration.
-    pub calibration: etalon::methods::vision::VisionCalibration,
+    pub calibration: Calibration<VisionFit>,
     /// Poses and observed pixels.
     pub poses: usize,
     /// Observed pixels.
@@ -539,7 +575,7 @@ pub fn run_vision(
     mounting: etalon::methods::vision::Mounting,
     seed: u64,
     noise_px: f64,
-) -> Result<VisionOutcome, CalibrationError> {
+) -> Result<VisionOutcome, DemoError> {
     use etalon::methods::vision::{self, Mounting, Setup};
     use etalon::nalgebra::Vector3;
     use rand::Rng;
@@ -580,7 +616,7 @@ pub fn run_vision(
         fixed: Vec::new(),
     };
     let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng)
-        .map_err(CalibrationError)?;
+        .map_err(DemoError::Setup)?;
     let guess = Setup {
         intrinsics: VISION_GUESS_K,
         points: flat,
@@ -595,7 +631,7 @@ pub fn run_vision(
     };
     let oracle = vision::calibrate(&robot_chain, &data, &known, &Settings::default())?;
     let held_poses = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, 0.0, &mut rng)
-        .map_err(CalibrationError)?
+        .map_err(DemoError::Setup)?
         .q;
     let p = cal.p;
     let held_out = |estimate: &[f64]| {
@@ -651,9 +687,9 @@ pub fn run_vision(
         robot: &robot_chain,
         data: &exact,
         mounting,
-        active: cal.identified(),
+        active: cal.identified.clone(),
         full: cal.estimate.clone(),
-        sigma: cal.sigma,
+        sigma: cal.weights.pos,
     };
     let sol =
         etalon::solve::levenberg_marquardt(&refit, &refit.x0(), etalon::solve::Loss::Squared, &Default::default());

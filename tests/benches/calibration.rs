@@ -13,10 +13,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use etalon::calibrate::{self, Settings};
+use etalon::calibrate::Settings;
 use etalon::data::Observations;
-use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
+use etalon::methods::classical::{self, Classical};
 use etalon::report;
 use etalon::{Chain, Model, Robot};
 use etalon_robots::Puma560;
@@ -33,20 +33,18 @@ fn data(n: usize) -> etalon::data::Observations {
 }
 
 fn calibration(c: &mut Criterion) {
-    let settings = Settings {
-        method: Method::Pose,
-        ..Settings::default()
-    };
+    let settings = Settings::default();
+    let options = Classical::pose();
     let chain = Chain::new(Puma560.model().clone());
     let mut g = c.benchmark_group("puma560_pose_calibration");
     g.measurement_time(Duration::from_secs(4)).sample_size(20);
     for n in [50usize, 1000, 10000] {
         let obs = data(n);
         g.bench_with_input(BenchmarkId::new("interpreted", n), &obs, |b, obs| {
-            b.iter(|| calibrate::calibrate(&chain, black_box(obs), &settings).expect("calibrates"))
+            b.iter(|| classical::calibrate(&chain, black_box(obs), &options, &settings).expect("calibrates"))
         });
         g.bench_with_input(BenchmarkId::new("generated", n), &obs, |b, obs| {
-            b.iter(|| calibrate::calibrate(&Puma560, black_box(obs), &settings).expect("calibrates"))
+            b.iter(|| classical::calibrate(&Puma560, black_box(obs), &options, &settings).expect("calibrates"))
         });
     }
     g.finish();
@@ -59,7 +57,7 @@ fn run_pipeline(robot_file: &Path, data_file: &Path, out: &Path, report_file: &P
     // its generated code; the comparison is part of its work.
     assert!(model.name == "puma560" && Puma560.model() == &model);
     let obs = Observations::read(data_file, &model, true).expect("data");
-    let cal = calibrate::calibrate(&Puma560, &obs, settings).expect("calibrates");
+    let cal = classical::calibrate(&Puma560, &obs, &Classical::pose(), settings).expect("calibrates");
     let json = report::calibration_json(&cal, &model);
     let text = report::calibration_text(&cal, &model);
     let header = [format!("Calibrated by etalon from {}.", data_file.display())];
@@ -69,10 +67,7 @@ fn run_pipeline(robot_file: &Path, data_file: &Path, out: &Path, report_file: &P
 }
 
 fn pipeline(c: &mut Criterion) {
-    let settings = Settings {
-        method: Method::Pose,
-        ..Settings::default()
-    };
+    let settings = Settings::default();
     let dir = std::env::temp_dir().join(format!("etalon-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let robot_file = dir.join("puma560.yaml");

@@ -9,8 +9,9 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use etalon::Chain;
-use etalon::calibrate::{self, Settings};
+use etalon::calibrate::Settings;
 use etalon::methods::classical::Sigmas;
+use etalon::methods::classical::{self, Classical};
 use etalon::methods::constrained::{self, Constraint};
 use etalon::methods::vision::{self, Mounting, Setup};
 use etalon::model::{ParamKind, ParamRef};
@@ -39,17 +40,7 @@ fn methods(c: &mut Criterion) {
         let configs = simulate::random_configurations(&nominal, n, &mut rng);
         let obs = simulate::measure(&truth, &xi, &configs, true, noise, &mut rng);
         g.bench_with_input(BenchmarkId::new("pose", n), &obs, |b, o| {
-            b.iter(|| {
-                calibrate::calibrate(
-                    &robot,
-                    o,
-                    &Settings {
-                        method: etalon::methods::Method::Pose,
-                        ..Settings::default()
-                    },
-                )
-                .unwrap()
-            })
+            b.iter(|| classical::calibrate(&robot, o, &Classical::pose(), &Settings::default()).unwrap())
         });
         for (name, constraint) in [
             ("ball", Constraint::Ball),
@@ -79,7 +70,7 @@ fn methods(c: &mut Criterion) {
             }
             .unwrap();
             g.bench_with_input(BenchmarkId::new(name, data.len()), &data, |b, d| {
-                b.iter(|| constrained::calibrate(&robot, d, constraint, &settings).unwrap())
+                b.iter(|| constrained::calibrate(&robot, d, constraint, None, &settings).unwrap())
             });
         }
         // Vision, fixed camera: the target on the tool.

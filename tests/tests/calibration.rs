@@ -3,8 +3,8 @@
 //! with ~1 mm / ~0.1 degree errors, a tracker 2 m away and rotated, 0.05 mm
 //! and 0.01 degree noise, 50 poses.
 
-use etalon::calibrate;
 use etalon::methods::Method;
+use etalon::methods::classical;
 use etalon::model::Unit;
 use etalon::solve::{Loss, Options};
 use etalon::{Chain, Robot};
@@ -62,7 +62,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
         if p.name.starts_with("base.") {
             continue;
         }
-        let d = (cal.xi[k] - cal.xi_nominal[k]).abs();
+        let d = (cal.xi()[k] - cal.nominal[k]).abs();
         let bound = match p.unit() {
             Unit::Length => 0.02,
             Unit::Angle => 2f64.to_radians(),
@@ -72,15 +72,15 @@ fn check(robot: &'static str, method: Method, seed: u64) {
     }
     // At least as good on held-out poses as the plain least-squares optimum
     // over every parameter (no identifiability step) on the same data.
-    let all: Vec<usize> = (0..cal.xi.len()).collect();
-    let (plain, sol) = calibrate::refit(
+    let all: Vec<usize> = (0..cal.xi().len()).collect();
+    let (plain, sol) = classical::refit(
         &model,
         &o.observations,
-        &cal.xi_initial,
+        cal.xi_start(),
         &all,
-        &calibrate::FitSpec {
-            method,
-            sigmas: cal.sigmas,
+        &classical::FitSpec {
+            orientation: method == Method::Pose,
+            sigmas: cal.weights,
             loss: Loss::Squared,
             options: Options::default(),
         },
@@ -88,7 +88,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
     let (plain_rms, _) = o.holdout_errors(&plain);
     let spread = plain
         .iter()
-        .zip(&cal.xi_nominal)
+        .zip(&cal.nominal)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     println!(
@@ -153,7 +153,7 @@ fn standard_deviations_are_calibrated() {
         let robot = Chain::new(cal.model.clone());
         let (a, p) = etalon_tests::position_error_and_prediction(
             &robot,
-            &cal.xi,
+            cal.xi(),
             cal.covariance.as_ref().expect("a covariance"),
             &o.test.0,
             |i, _| o.test.1[i],
@@ -192,10 +192,10 @@ fn expected_accuracy_before_measuring_matches_the_calibration() {
         let o = demo::run(&s, 31).expect("runs");
         let cal = &o.calibration;
         let chain = Chain::new(cal.model.clone());
-        let parts = etalon::calibrate::RegressorParts::new(&chain, &o.observations, &cal.xi, method == Method::Pose);
+        let parts = etalon::calibrate::RegressorParts::new(&chain, &o.observations, cal.xi(), method == Method::Pose);
         let expect = |noise: etalon::methods::classical::Sigmas| {
             parts
-                .expected_accuracy(&chain, &o.observations.q, &cal.identifiability.kept, noise)
+                .expected_accuracy(&chain, &o.observations.q, &cal.identified, noise)
                 .expect("identifiable")
         };
         let planned = expect(s.noise);

@@ -248,7 +248,14 @@ fn without_a_length_reference_one_is_chosen_and_said() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
     let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
     let data = groups(&truth, Constraint::Ball, 8);
-    let cal = constrained::calibrate(&Chain::new(nominal), &data, Constraint::Ball, &Settings::default()).unwrap();
+    let cal = constrained::calibrate(
+        &Chain::new(nominal),
+        &data,
+        Constraint::Ball,
+        None,
+        &Settings::default(),
+    )
+    .unwrap();
     assert!(
         cal.notes
             .iter()

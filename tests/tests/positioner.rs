@@ -9,9 +9,9 @@
 
 use std::path::PathBuf;
 
-use etalon::calibrate::{self, Settings};
+use etalon::calibrate::Settings;
 use etalon::data::Observations;
-use etalon::methods::Method;
+use etalon::methods::classical::{self, Classical};
 use etalon::{Model, Robot};
 use etalon_robots::Positioner2Axis;
 
@@ -36,13 +36,11 @@ fn the_shipped_robot_is_the_dataset_nominal_model() {
 #[test]
 fn beats_the_published_result_out_of_the_box() {
     let obs = data();
-    let settings = Settings {
-        method: Method::Pose,
-        ..Settings::default()
-    };
-    let cal = calibrate::calibrate(&Positioner2Axis, &obs, &settings).expect("calibrates");
+    let settings = Settings::default();
+    let options = Classical::pose();
+    let cal = classical::calibrate(&Positioner2Axis, &obs, &options, &settings).expect("calibrates");
     assert!(cal.converged(), "{:?}", cal.stop);
-    let fit = cal.fit.calibrated;
+    let fit = cal.extra.fit.calibrated;
     println!(
         "in-sample: position {:.4} / {:.4} / {:.4} mm, orientation {:.4} / {:.4} / {:.4} mrad",
         fit.pos_mean * 1e3,
@@ -53,7 +51,7 @@ fn beats_the_published_result_out_of_the_box() {
         fit.rot_max * 1e3
     );
     // The nominal model starts 136 mm and 11 degrees off.
-    assert!(cal.fit.nominal.pos_mean > 0.13 && cal.fit.nominal.rot_mean > 0.18);
+    assert!(cal.extra.fit.nominal.pos_mean > 0.13 && cal.extra.fit.nominal.rot_mean > 0.18);
     assert!(fit.pos_mean <= 0.39e-3, "mean position error {} m", fit.pos_mean);
     assert!(fit.rot_mean <= 0.81e-3, "mean orientation error {} rad", fit.rot_mean);
 
@@ -76,7 +74,7 @@ fn beats_the_published_result_out_of_the_box() {
     }
     // The gear ratio of axis 1 is off by about 0.1 %, clearly (> 10 sigma).
     let k = id.names.iter().position(|n| n == "j1.gear").unwrap();
-    let (g, sd) = (cal.xi[k], cal.std[k].unwrap());
+    let (g, sd) = (cal.xi()[k], cal.std[k].unwrap());
     assert!(
         (g - 1.0).abs() > 10.0 * sd && (g - 1.0).abs() < 0.005,
         "j1.gear {g} +- {sd}"
@@ -86,15 +84,14 @@ fn beats_the_published_result_out_of_the_box() {
 #[test]
 fn cross_validation_agrees_with_the_fit() {
     let obs = data();
-    let settings = Settings {
-        method: Method::Pose,
-        ..Settings::default()
-    };
-    let fit = calibrate::calibrate(&Positioner2Axis, &obs, &settings)
+    let settings = Settings::default();
+    let options = Classical::pose();
+    let fit = classical::calibrate(&Positioner2Axis, &obs, &options, &settings)
         .unwrap()
+        .extra
         .fit
         .calibrated;
-    let cv = calibrate::cross_validate(&Positioner2Axis, &obs, &settings, 5).unwrap();
+    let cv = classical::cross_validate(&Positioner2Axis, &obs, &options, &settings, 5).unwrap();
     println!(
         "5-fold: position {:.4} / {:.4} / {:.4} mm, orientation {:.4} / {:.4} / {:.4} mrad",
         cv.pos_mean * 1e3,
@@ -129,11 +126,9 @@ fn the_gear_ratios_predict_better_than_unit_ratios() {
         p.fixed = true;
     }
     let chain = etalon::Chain::new(fixed_gears);
-    let settings = Settings {
-        method: Method::Pose,
-        ..Settings::default()
-    };
-    let without = calibrate::cross_validate(&chain, &obs, &settings, 5).unwrap();
-    let with = calibrate::cross_validate(&Positioner2Axis, &obs, &settings, 5).unwrap();
+    let settings = Settings::default();
+    let options = Classical::pose();
+    let without = classical::cross_validate(&chain, &obs, &options, &settings, 5).unwrap();
+    let with = classical::cross_validate(&Positioner2Axis, &obs, &options, &settings, 5).unwrap();
     assert!(with.pos_mean < without.pos_mean && with.rot_mean < without.rot_mean);
 }

@@ -9,7 +9,12 @@ use etalon_sim::demo;
 
 const TRUE_K: [f64; 8] = demo::VISION_TRUE_K;
 
-fn run(robot: &'static str, mounting: Mounting, seed: u64, noise_px: f64) -> (vision::VisionCalibration, f64, f64) {
+fn run(
+    robot: &'static str,
+    mounting: Mounting,
+    seed: u64,
+    noise_px: f64,
+) -> (etalon::calibrate::Calibration<vision::VisionFit>, f64, f64) {
     let o = demo::run_vision(robot, mounting, seed, noise_px).expect("runs");
     (o.calibration, o.holdout.1, o.known_camera_holdout)
 }
@@ -18,13 +23,13 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
     let o = demo::run_vision(robot, mounting, seed, 0.2).expect("runs");
     let (held, reference) = (o.holdout.1, o.known_camera_holdout);
     let cal = &o.calibration;
-    let k = cal.intrinsics();
+    let k = vision::intrinsics(cal);
     println!(
         "{robot} {mounting:?}: {} of {} identifiable, reprojection {:.2} -> {:.3} px, held-out {:.4} mm (camera and target known: {:.4} mm), fx {:.2} fy {:.2} cx {:.2} cy {:.2} k1 {:.4}",
         cal.identifiability.rank(),
         cal.names.len(),
-        cal.reprojection_rms.0,
-        cal.reprojection_rms.1,
+        cal.extra.reprojection_rms.0,
+        cal.extra.reprojection_rms.1,
         held * 1e3,
         reference * 1e3,
         k[0],
@@ -44,9 +49,9 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
         );
     }
     assert!(
-        (cal.reprojection_rms.1 - 0.2).abs() < 0.05,
+        (cal.extra.reprojection_rms.1 - 0.2).abs() < 0.05,
         "final reprojection RMS {} px against 0.2 px noise",
-        cal.reprojection_rms.1
+        cal.extra.reprojection_rms.1
     );
     // Near the noise-limited optimum: least squares is that optimum when it
     // reaches the global minimum without bias. Without noise the truth comes

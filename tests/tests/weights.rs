@@ -3,13 +3,10 @@
 //! full-pose measurements).
 
 use etalon::Robot;
-use etalon::calibrate::{
-    FitSpec, RegressorParts, Settings, calibrate, position_std, refit, settle_weights, weight_change,
-};
+use etalon::calibrate::{RegressorParts, Settings, position_std, settle_weights, weight_change};
 use etalon::data::Observations;
 use etalon::identify;
-use etalon::methods::Method;
-use etalon::methods::classical::{self, PoseProblem, Sigmas};
+use etalon::methods::classical::{self, Classical, FitSpec, PoseProblem, Sigmas, calibrate, refit};
 use etalon::nalgebra::DMatrix;
 use etalon::solve::{self, Loss};
 use rand::SeedableRng;
@@ -74,7 +71,7 @@ fn only_the_ratio_of_the_weights_moves_the_estimate() {
     let active = identify::analyse(&parts.weighted(noise), &names, obs.len(), 1e-8).kept;
     let fit = |sigmas: Sigmas| {
         let spec = FitSpec {
-            method: Method::Pose,
+            orientation: true,
             sigmas,
             loss: Loss::Squared,
             options: solve::Options::default(),
@@ -121,27 +118,26 @@ fn weights_settle_on_the_first_linearisation() {
     let parts = RegressorParts::new(&robot, &obs, &xi0, true);
     let start = Sigmas { pos: 1e-3, rot: 1e-3 };
     let kept = identify::analyse(&parts.weighted(start), &model.free_names(), obs.len(), 1e-8).kept;
-    let settings = Settings {
-        method: Method::Pose,
-        ..Settings::default()
-    };
-    let settled = settle_weights(&robot, &obs, &parts, &kept, start, &settings, true);
-    let cal = calibrate(&robot, &obs, &settings).unwrap();
+    let settings = Settings::default();
+    let options = Classical::pose();
+    let estimate = |xi: &[f64]| classical::estimate_sigmas(&robot, &obs, xi, true);
+    let settled = settle_weights(&parts, &kept, start, &settings, true, estimate);
+    let cal = calibrate(&robot, &obs, &options, &settings).unwrap();
     let ratio = |s: Sigmas| s.pos / s.rot;
-    let off = (ratio(settled) / ratio(cal.sigmas)).ln().abs();
-    assert!(off < 0.15, "settled {settled:?} against {:?}", cal.sigmas);
-    assert!((ratio(start) / ratio(cal.sigmas)).ln().abs() > 1.0);
+    let off = (ratio(settled) / ratio(cal.weights)).ln().abs();
+    assert!(off < 0.15, "settled {settled:?} against {:?}", cal.weights);
+    assert!((ratio(start) / ratio(cal.weights)).ln().abs() > 1.0);
     // The estimate with estimated weights is the estimate with those
     // weights given.
     let given = Settings {
-        sigma_pos: Some(cal.sigmas.pos),
-        sigma_rot: Some(cal.sigmas.rot),
+        sigma_pos: Some(cal.weights.pos),
+        sigma_rot: Some(cal.weights.rot),
         ..settings.clone()
     };
-    let fixed = calibrate(&robot, &obs, &given).unwrap();
-    for k in 0..cal.xi.len() {
+    let fixed = calibrate(&robot, &obs, &options, &given).unwrap();
+    for k in 0..cal.xi().len() {
         if let Some(sd) = cal.std[k] {
-            assert!((cal.xi[k] - fixed.xi[k]).abs() < 0.05 * sd, "{}", cal.names[k]);
+            assert!((cal.xi()[k] - fixed.xi()[k]).abs() < 0.05 * sd, "{}", cal.names[k]);
         }
     }
 }

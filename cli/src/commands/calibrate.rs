@@ -4,9 +4,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use etalon::calibrate::{self, LossKind, Settings};
+use etalon::calibrate::{LossKind, Settings};
 use etalon::data::Observations;
 use etalon::methods::Method;
+use etalon::methods::classical::{self, Classical};
+use etalon::methods::constrained::BallDistance;
+use etalon::methods::vision;
 use etalon::model::Unit;
 use etalon::{Robot, report};
 use etalon_robots::Kinematics;
@@ -141,18 +144,20 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         }
     }
     let settings = Settings {
-        method: a.method,
-        loss: a.loss,
-        loss_threshold: a.loss_threshold,
         sigma_pos: a.sigma_pos.map(|v| v * l),
         sigma_rot: a.sigma_rot.map(f64::to_radians),
-        holdout: a.holdout,
-        seed: a.seed,
         rank_tolerance: a.rank_tolerance,
         ..Settings::default()
     };
+    let options = Classical {
+        orientation,
+        loss: a.loss,
+        loss_threshold: a.loss_threshold,
+        holdout: a.holdout,
+        seed: a.seed,
+    };
     progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
-    let cal = calibrate::calibrate(robot, &obs, &settings)?;
+    let cal = classical::calibrate(robot, &obs, &options, &settings)?;
     let cv = match a.folds {
         Some(k) if k < 2 || k > obs.len() => {
             return Err(Failure::Input(format!(
@@ -162,7 +167,7 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         }
         Some(k) => {
             progress(&format!("{k}-fold cross-validation"));
-            Some((k, calibrate::cross_validate(robot, &obs, &settings, k)?))
+            Some((k, classical::cross_validate(robot, &obs, &options, &settings, k)?))
         }
         None => None,
     };
@@ -183,13 +188,13 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
                 "Calibrated by etalon from {} ({} method, {} poses).",
                 a.data.display(),
                 a.method,
-                cal.fit.calibrated.n
+                cal.extra.fit.calibrated.n
             ),
             format!(
                 "Position error {:.4} {} RMS (nominal {:.4}); unidentifiable parameters kept at their nominal values.",
-                cal.fit.calibrated.pos_rms / l,
+                cal.extra.fit.calibrated.pos_rms / l,
                 model.units.length_name(),
-                cal.fit.nominal.pos_rms / l
+                cal.extra.fit.nominal.pos_rms / l
             ),
         ];
         if !cal.stop.converged() {
@@ -219,8 +224,8 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
             }
             (p, o)
         };
-        let (pb, ob) = errors(&cal.xi_initial);
-        let (pa, oa) = errors(&cal.xi);
+        let (pb, ob) = errors(cal.xi_start());
+        let (pa, oa) = errors(cal.xi());
         let lu = model.units.length_name();
         write(
             &dir.join("position_per_pose.svg"),
@@ -253,7 +258,7 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
                 &model,
                 *k,
                 s,
-                &cal.fit.calibrated,
+                &cal.extra.fit.calibrated,
                 orientation,
             ));
             text.push('\n');
@@ -301,22 +306,24 @@ fn calibrate_groups(
                     let d: f64 = d
                         .parse()
                         .map_err(|_| Failure::Input(format!("--ball-distance: `{d}` is not a number")))?;
-                    Some((x.to_string(), y.to_string(), d * l))
+                    Some(BallDistance {
+                        a: x.to_string(),
+                        b: y.to_string(),
+                        distance: d * l,
+                    })
                 }
                 _ => return Err(Failure::Input(format!("--ball-distance takes A,B,D, not `{text}`"))),
             }
         }
     };
     let settings = Settings {
-        method: a.method,
         sigma_pos: a.sigma_pos.map(|v| v * l),
         sigma_rot: a.sigma_rot.map(f64::to_radians),
         rank_tolerance: a.rank_tolerance,
-        ball_distance,
         ..Settings::default()
     };
     progress(&format!("calibrating {} on {} configurations", model.name, data.len()));
-    let cal = etalon::methods::constrained::calibrate(robot, &data, constraint, &settings)?;
+    let cal = etalon::methods::constrained::calibrate(robot, &data, constraint, ball_distance.as_ref(), &settings)?;
     let json = report::group_calibration_json(&cal, &model);
     if let Some(out) = &a.out {
         let mut header = vec![format!(
@@ -350,7 +357,6 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     let setup = etalon::methods::vision::Setup::read(setup_path, &model)?;
     let data = etalon::methods::vision::VisionData::read(&a.data, &model, &setup)?;
     let settings = Settings {
-        method: Method::Vision,
         sigma_pos: a.sigma_pos,
         rank_tolerance: a.rank_tolerance,
         ..Settings::default()
@@ -373,7 +379,10 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
         write(out, &cal.model.to_yaml(&h))?;
     }
     if let Some(out) = &a.setup_out {
-        write(out, &setup.to_yaml(&model, &cal.intrinsics(), &cal.points(), &header))?;
+        write(
+            out,
+            &setup.to_yaml(&model, &vision::intrinsics(&cal), &vision::points(&cal), &header),
+        )?;
     }
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;

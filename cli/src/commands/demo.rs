@@ -74,9 +74,9 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
                 println!(
                     "  {:<12} {:>12.5} {:>12.5} {:>12.5} {:>10.2e} {:>7.2} {unit}",
                     name,
-                    f(cal.xi_nominal[k]),
+                    f(cal.nominal[k]),
                     f(o.truth_identifiable[k]),
-                    f(cal.xi[k]),
+                    f(cal.estimate[k]),
                     f(cal.std[k].unwrap_or(f64::NAN)),
                     zv
                 );
@@ -114,7 +114,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
         progress(&format!("{robot} / vision {mounting:?}"));
         let o = etalon_sim::demo::run_vision(robot, mounting, a.seed + 200 + i as u64, 0.2)?;
         let cal = &o.calibration;
-        let k = cal.intrinsics();
+        let k = etalon::methods::vision::intrinsics(cal);
         let worst_k = (0..4)
             .map(|j| ((k[j] - etalon_sim::demo::VISION_TRUE_K[j]) / etalon_sim::demo::VISION_TRUE_K[j]).abs())
             .fold(0.0, f64::max);

@@ -8,12 +8,21 @@
 //! `dR = [w]x R` for a twist column, `de = -1/2 (tr(E) I - E^T) w`.
 
 use nalgebra::{Matrix3, Vector3};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
 
+use crate::calibrate::driver::{Experiment, Finished, Unknowns};
+use crate::calibrate::result::stats_of;
+use crate::calibrate::{
+    Calibration, CalibrationError, Comparison, ErrorStats, IMPLAUSIBLE_FRACTION, LossKind, Outlier, RegressorParts,
+    Settings, error_stats, pose_errors, regressor, robust_sigma,
+};
 use crate::data::Observations;
+use crate::identify::{self, Identifiability};
 use crate::model::{ParamKind, ParamRef};
 use crate::pose::{Pose, vee};
 use crate::robot::Robot;
-use crate::solve::{BlockVisitor, Problem};
+use crate::solve::{self, BlockVisitor, Loss, Options, Problem};
 
 /// Measurement standard deviations (SI).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -287,6 +296,407 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
         }
     }
     (xi, start)
+}
+
+/// Identifiability before any data exist: `n` random configurations within
+/// the joint limits at the nominal parameters (seeded).
+pub fn design_identifiability<R: Robot>(robot: &R, orientation: bool, n: usize, seed: u64) -> Identifiability {
+    let model = robot.model();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let configs = crate::plan::random_configurations(model, n, &mut rng);
+    let xi = model.xi();
+    let obs = Observations::exact(robot, &xi, &configs, orientation);
+    let w = regressor(robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
+    identify::analyse(&w, &model.free_names(), n, 1e-8)
+}
+
+/// How to weigh and solve a fit.
+#[derive(Clone, Copy, Debug)]
+pub struct FitSpec {
+    /// Whether orientations were measured.
+    pub orientation: bool,
+    /// Row weights.
+    pub sigmas: Sigmas,
+    /// Robust loss.
+    pub loss: Loss,
+    /// Solver options.
+    pub options: Options,
+}
+
+/// Fits the parameters `active` from the full vector `xi` (the others held)
+/// with fixed weights: one pass of [`calibrate`], also used to compare two
+/// data sets on the same identifiable parameters.
+pub fn refit<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    active: &[usize],
+    spec: &FitSpec,
+) -> (Vec<f64>, solve::Solution) {
+    refit_from(robot, obs, xi, active, spec, None)
+}
+
+/// [`refit`] with the first factor given (see [`RegressorParts::first_factor`]).
+fn refit_from<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    active: &[usize],
+    spec: &FitSpec,
+    first: Option<(solve::Triangular, f64)>,
+) -> (Vec<f64>, solve::Solution) {
+    let problem = PoseProblem {
+        robot,
+        obs,
+        orientation: spec.orientation,
+        active: active.to_vec(),
+        xi: xi.to_vec(),
+        sigmas: spec.sigmas,
+    };
+    let sol = solve::levenberg_marquardt_from(&problem, &problem.x0(), spec.loss, &spec.options, first);
+    (problem.full(&sol.x), sol)
+}
+
+/// Per-block noise levels of the residuals at `xi` (SI).
+pub fn estimate_sigmas<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientation: bool) -> Sigmas {
+    let prep = robot.prepare(xi);
+    let mut p = Vec::new();
+    let mut o = Vec::new();
+    for i in 0..obs.len() {
+        let t = robot.pose(&prep, &obs.q[i]);
+        let rot = orientation.then(|| &obs.rot[i]);
+        let (dt, e, _) = pose_error(&t, &obs.pos[i], rot);
+        p.extend(dt);
+        o.extend(e);
+    }
+    Sigmas {
+        pos: robust_sigma(&mut p),
+        rot: robust_sigma(&mut o),
+    }
+}
+
+/// The shuffled indices of `n` observations cut into `folds` parts.
+pub fn folds(n: usize, folds: usize, seed: u64) -> Vec<Vec<usize>> {
+    let mut idx: Vec<usize> = (0..n).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    idx.shuffle(&mut rng);
+    let k = folds.clamp(1, n.max(1));
+    let mut out: Vec<Vec<usize>> = (0..k)
+        .map(|f| idx.iter().skip(f).step_by(k).copied().collect())
+        .collect();
+    for f in &mut out {
+        f.sort_unstable();
+    }
+    out
+}
+
+/// The options of the classical methods.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Classical {
+    /// Whether orientations were measured (method pose) or positions only.
+    pub orientation: bool,
+    /// Robust loss.
+    pub loss: LossKind,
+    /// Threshold of the robust loss on the whitened block norm; default the
+    /// 99 % quantile of its norm (chi with 3 or 6 degrees of freedom).
+    pub loss_threshold: Option<f64>,
+    /// Fraction of the poses kept out of the fit for validation.
+    pub holdout: f64,
+    /// Seed of the held-out split and of the cross-validation folds.
+    pub seed: u64,
+}
+
+impl Classical {
+    /// Position and orientation measured (method pose), plain least squares.
+    pub fn pose() -> Classical {
+        Classical {
+            orientation: true,
+            loss: LossKind::None,
+            loss_threshold: None,
+            holdout: 0.0,
+            seed: 1,
+        }
+    }
+
+    /// Positions measured only (method position).
+    pub fn position() -> Classical {
+        Classical {
+            orientation: false,
+            ..Classical::pose()
+        }
+    }
+
+    /// Rows per pose.
+    pub fn rows(&self) -> usize {
+        if self.orientation { 6 } else { 3 }
+    }
+
+    /// The solver's loss.
+    pub fn solver_loss(&self) -> Loss {
+        let k = self
+            .loss_threshold
+            .unwrap_or(if self.orientation { 4.100 } else { 3.368 });
+        match self.loss {
+            LossKind::None => Loss::Squared,
+            LossKind::Huber => Loss::Huber(k),
+            LossKind::Cauchy => Loss::Cauchy(k),
+        }
+    }
+}
+
+/// What a classical calibration reports besides the common result.
+#[derive(Clone, Debug)]
+pub struct ClassicalFit {
+    /// The options used.
+    pub options: Classical,
+    /// What the starting-point registration did.
+    pub registration: Start,
+    /// Errors on the fitted poses (nominal, registered, calibrated).
+    pub fit: Comparison,
+    /// Errors on the held-out poses, if any were kept out.
+    pub holdout: Option<Comparison>,
+    /// Down-weighted observations.
+    pub outliers: Vec<Outlier>,
+}
+
+/// A classical calibration as the driver sees it: the fitted poses, their
+/// registered start, and the poses held out.
+struct Poses<'a, R: Robot> {
+    robot: &'a R,
+    options: &'a Classical,
+    train: Observations,
+    train_idx: &'a [usize],
+    test: Option<Observations>,
+    start: Vec<f64>,
+    registration: Start,
+}
+
+impl<R: Robot> Experiment for Poses<'_, R> {
+    type Robot = R;
+    type Problem<'b>
+        = PoseProblem<'b, R>
+    where
+        Self: 'b;
+    type Extra = ClassicalFit;
+
+    fn robot(&self) -> &R {
+        self.robot
+    }
+
+    fn unknowns(&self, _settings: &Settings) -> Result<Unknowns, CalibrationError> {
+        let model = self.robot.model();
+        // Where unidentifiable parameters are held: their nominal values, but
+        // for the base its registration (the nominal base is not even in the
+        // instrument's frame).
+        let reference = model
+            .free_params()
+            .enumerate()
+            .map(|(k, p)| {
+                if matches!(p.at, ParamRef::Base(_)) {
+                    self.start[k]
+                } else {
+                    p.nominal
+                }
+            })
+            .collect();
+        Ok(Unknowns {
+            names: model.free_names(),
+            p: self.start.len(),
+            start: self.start.clone(),
+            reference,
+            candidates: (0..self.start.len()).collect(),
+            observations: self.train.len(),
+            notes: Vec::new(),
+        })
+    }
+
+    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> PoseProblem<'_, R> {
+        PoseProblem {
+            robot: self.robot,
+            obs: &self.train,
+            orientation: self.options.orientation,
+            active,
+            xi: full,
+            sigmas: weights,
+        }
+    }
+
+    fn has_orientation(&self) -> bool {
+        self.options.orientation
+    }
+
+    fn loss(&self) -> Loss {
+        self.options.solver_loss()
+    }
+
+    fn linear_model(&self, u: &Unknowns) -> Option<RegressorParts> {
+        Some(RegressorParts::new(
+            self.robot,
+            &self.train,
+            &u.start,
+            self.options.orientation,
+        ))
+    }
+
+    fn estimate_weights(&self, full: &[f64]) -> Sigmas {
+        estimate_sigmas(self.robot, &self.train, full, self.options.orientation)
+    }
+
+    fn check_equations(&self, _equations: usize, _identifiable: usize) -> Result<(), CalibrationError> {
+        // Checked against the design before the registration.
+        Ok(())
+    }
+
+    fn implausible_advice(&self) -> &'static str {
+        ": a robot does not differ that much from its table; check the units of the data against the robot file (mm against m?), the joint order and the readings' units"
+    }
+
+    fn prediction_configs(&self) -> Option<&[Vec<f64>]> {
+        Some(&self.train.q)
+    }
+
+    fn finish(&self, f: &Finished<'_>) -> (ClassicalFit, Option<String>, Vec<String>) {
+        let robot = self.robot;
+        let xi = f.estimate;
+        let nominal = robot.model().xi();
+        // Outliers: blocks the robust loss down-weighted.
+        let mut outliers = Vec::new();
+        if let Some(k) = self.options.solver_loss().threshold() {
+            let problem = self.problem(Vec::new(), xi.to_vec(), f.weights);
+            let mut res = vec![0.0; problem.n_residuals()];
+            problem.residuals(&[], &mut res);
+            for (i, blk) in res.chunks(self.options.rows()).enumerate() {
+                let norm = blk.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if norm > k {
+                    outliers.push(Outlier {
+                        index: self.train_idx[i],
+                        line: self.train.lines[i],
+                        norm,
+                        weight: f.solution.weights[i],
+                    });
+                }
+            }
+        }
+        let compare = |o: &Observations| Comparison {
+            nominal: error_stats(robot, &nominal, o),
+            initial: error_stats(robot, &self.start, o),
+            calibrated: error_stats(robot, xi, o),
+        };
+        let fit = compare(&self.train);
+        let train = &self.train;
+        let centre = train.pos.iter().sum::<nalgebra::Vector3<f64>>() / train.len() as f64;
+        let spread = (train.pos.iter().map(|p| (p - centre).norm_squared()).sum::<f64>() / train.len() as f64).sqrt();
+        let warning = (fit.calibrated.pos_rms > IMPLAUSIBLE_FRACTION * spread).then(|| {
+            format!(
+                "the calibrated robot is still {:.3e} m RMS from the measurements, {:.0} % of their spread ({:.3e} m): the fit did not reach the data; check the units of the data against the robot file (mm against m?), the joint order and the readings' units",
+                fit.calibrated.pos_rms,
+                100.0 * fit.calibrated.pos_rms / spread,
+                spread
+            )
+        });
+        let holdout = self.test.as_ref().map(compare);
+        (
+            ClassicalFit {
+                options: self.options.clone(),
+                registration: self.registration.clone(),
+                fit,
+                holdout,
+                outliers,
+            },
+            warning,
+            Vec::new(),
+        )
+    }
+}
+
+/// Calibrates `robot` on `obs`, keeping the fraction `options.holdout` of
+/// the poses (drawn with `options.seed`) out of the fit for validation.
+pub fn calibrate<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    options: &Classical,
+    settings: &Settings,
+) -> Result<Calibration<ClassicalFit>, CalibrationError> {
+    let n_test = ((obs.len() as f64) * options.holdout.clamp(0.0, 0.9)).round() as usize;
+    if n_test == 0 {
+        return calibrate_split(robot, obs, &(0..obs.len()).collect::<Vec<_>>(), &[], options, settings);
+    }
+    let mut idx: Vec<usize> = (0..obs.len()).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(options.seed);
+    idx.shuffle(&mut rng);
+    let (mut test, mut train) = (idx[..n_test].to_vec(), idx[n_test..].to_vec());
+    test.sort_unstable();
+    train.sort_unstable();
+    calibrate_split(robot, obs, &train, &test, options, settings)
+}
+
+/// K-fold cross-validation: each pose is predicted by a model calibrated
+/// without it. Returns the errors over all poses.
+pub fn cross_validate<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    options: &Classical,
+    settings: &Settings,
+    k: usize,
+) -> Result<ErrorStats, CalibrationError> {
+    let mut dp = Vec::with_capacity(obs.len());
+    let mut da = Vec::with_capacity(obs.len());
+    for test in folds(obs.len(), k, options.seed) {
+        let train: Vec<usize> = (0..obs.len()).filter(|i| test.binary_search(i).is_err()).collect();
+        let cal = calibrate_split(robot, obs, &train, &test, options, settings)?;
+        let (p, a) = pose_errors(robot, cal.xi(), &obs.subset(&test));
+        dp.extend(p);
+        da.extend(a);
+    }
+    Ok(stats_of(&dp, &da))
+}
+
+/// Calibrates on the observations `train_idx`, validating on `test_idx`.
+pub fn calibrate_split<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    train_idx: &[usize],
+    test_idx: &[usize],
+    options: &Classical,
+    settings: &Settings,
+) -> Result<Calibration<ClassicalFit>, CalibrationError> {
+    let model = robot.model();
+    let orientation = options.orientation;
+    if orientation && !obs.has_orientation() {
+        return Err(CalibrationError::MissingOrientation);
+    }
+    let rows = options.rows();
+    let train = obs.subset(train_idx);
+    // Too few or identical poses: only where the data could be short of
+    // equations is the design rank (random poses) worth computing.
+    let mut distinct: Vec<&Vec<f64>> = train.q.iter().collect();
+    distinct.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    distinct.dedup();
+    let p = model.n_free();
+    let design = (distinct.len() * rows < 3 * p).then(|| design_identifiability(robot, orientation, 200, 7));
+    let design_rank = design.as_ref().map_or(0, |d| d.rank());
+    let needed = design_rank / rows + 1;
+    if distinct.len() < needed {
+        return Err(CalibrationError::TooFewPoses {
+            poses: train.len(),
+            distinct: distinct.len(),
+            equations: distinct.len() * rows,
+            identifiable: design_rank,
+            needed,
+        });
+    }
+    let (start, registration) = initial_xi(robot, &train, &model.xi());
+    let test = (!test_idx.is_empty()).then(|| obs.subset(test_idx));
+    let poses = Poses {
+        robot,
+        options,
+        train,
+        train_idx,
+        test,
+        start,
+        registration,
+    };
+    crate::calibrate::calibrate(&poses, settings)
 }
 
 #[cfg(test)]

@@ -20,6 +20,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::calibrate::driver::{Experiment, Finished, Unknowns};
+use crate::calibrate::{Calibration, CalibrationError, Settings, robust_sigma};
 use crate::data::Groups;
 use crate::methods::classical::Sigmas;
 use crate::pose::{Pose, vee};
@@ -365,30 +367,28 @@ pub fn initial_extras<R: Robot>(
     (extras, frames)
 }
 
-/// The result of a constrained or self-calibration: the common
-/// [`Estimated`](super::Estimated) (reached through `Deref`: `cal.estimate`)
-/// and what is particular to the groups.
+/// What a constrained or self-calibration reports besides the common
+/// result.
 #[derive(Clone, Debug)]
-pub struct GroupCalibration {
-    /// Estimate, uncertainty, identifiability, notes.
-    pub fit: super::Estimated,
+pub struct GroupFit {
     /// The constraint.
     pub constraint: Constraint,
-    /// Weights used (SI).
-    pub sigmas: Sigmas,
-    /// Whether they were estimated from the data.
-    pub sigmas_estimated: bool,
     /// RMS of the unweighted residual rows before and after (m, or m and rad mixed for the same pose).
     pub residual_rms: (f64, f64),
     /// Plane frames (for planes).
     pub plane_frames: Vec<Matrix3<f64>>,
 }
 
-impl std::ops::Deref for GroupCalibration {
-    type Target = super::Estimated;
-    fn deref(&self) -> &super::Estimated {
-        &self.fit
-    }
+/// A known distance between two ball centres, by their labels (m): the
+/// length reference of ball calibration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BallDistance {
+    /// Label of the first ball.
+    pub a: String,
+    /// Label of the second ball.
+    pub b: String,
+    /// The distance between their centres (m).
+    pub distance: f64,
 }
 
 /// Whether the robot file fixes a length that sets the scale for this
@@ -458,8 +458,8 @@ pub fn identifiability<R: Robot>(
         sigma_rot: Some(1e-3),
         ..Default::default()
     };
-    match calibrate(robot, data, constraint, &settings) {
-        Ok(c) => (c.fit.identifiability, c.fit.notes),
+    match calibrate(robot, data, constraint, None, &settings) {
+        Ok(c) => (c.identifiability, c.notes),
         Err(e) => (
             crate::identify::Identifiability {
                 names: Vec::new(),
@@ -470,7 +470,7 @@ pub fn identifiability<R: Robot>(
                 tolerance: rank_tolerance,
                 observations: data.len(),
             },
-            vec![e.0],
+            vec![e.to_string()],
         ),
     }
 }
@@ -494,215 +494,216 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
-/// Calibrates `robot` from grouped configurations.
+/// A grouped calibration as the driver sees it.
+struct Grouped<'a, R: Robot> {
+    robot: &'a R,
+    data: &'a Groups,
+    constraint: Constraint,
+    distance: Option<(usize, usize, f64)>,
+    names: Vec<String>,
+    start: Vec<f64>,
+    frames: Vec<Matrix3<f64>>,
+    candidates: Vec<usize>,
+    notes: Vec<String>,
+}
+
+impl<'a, R: Robot> Grouped<'a, R> {
+    /// The unknowns, the gauge and the length reference of `constraint` on
+    /// `data`, starting at the nominal robot.
+    fn new(
+        robot: &'a R,
+        data: &'a Groups,
+        constraint: Constraint,
+        ball_distance: Option<&BallDistance>,
+    ) -> Result<Self, CalibrationError> {
+        let model = robot.model();
+        let xi0 = model.xi();
+        let (extras, frames) = initial_extras(robot, data, constraint, &xi0);
+        let mut names = model.free_names();
+        for label in &data.labels {
+            names.extend(constraint.extra_names(label));
+        }
+        let start: Vec<f64> = xi0.iter().chain(&extras).copied().collect();
+        let mut notes = Vec::new();
+        // The gauge (the unmeasured world frame), then the length reference.
+        let gauge = gauge_parameters(model, constraint);
+        let mut candidates: Vec<usize> = (0..names.len()).filter(|c| !gauge.contains(c)).collect();
+        if !gauge.is_empty() {
+            notes.push(format!(
+                "no external frame is measured: {} only move the whole robot (or, for the same pose, the common tool), and the {} follow; they are held at their nominal values",
+                gauge.iter().map(|&k| names[k].as_str()).collect::<Vec<_>>().join(", "),
+                match constraint {
+                    Constraint::Ball => "ball centres",
+                    Constraint::Plane => "planes",
+                    Constraint::Same { .. } => "common poses",
+                }
+            ));
+        }
+        let distance = match ball_distance {
+            None => None,
+            Some(BallDistance { a, b, distance: d }) => {
+                if constraint != Constraint::Ball {
+                    return Err(CalibrationError::DistanceNotBall);
+                }
+                let find = |l: &str| {
+                    data.labels
+                        .iter()
+                        .position(|x| x == l)
+                        .ok_or_else(|| CalibrationError::UnknownBall {
+                            label: l.to_string(),
+                            balls: data.labels.clone(),
+                        })
+                };
+                let (ga, gb) = (find(a)?, find(b)?);
+                if ga == gb || !(d.is_finite() && *d > 0.0) {
+                    return Err(CalibrationError::BadBallDistance);
+                }
+                notes.push(format!(
+                    "length reference: the distance {d} m between the centres of balls {a} and {b}"
+                ));
+                Some((ga, gb, *d))
+            }
+        };
+        if distance.is_none() && !has_length_reference(model, constraint) {
+            let k = longest_joint_length(model).ok_or(CalibrationError::NoLengthReference)?;
+            candidates.retain(|&c| c != k);
+            notes.push(format!(
+                "these measurements cannot see the robot's scale (the constraint holds when every length scales together): {} is held at its nominal value as the length reference; give one in the robot file (a known stylus length or link length in `fixed`)",
+                names[k]
+            ));
+        }
+        Ok(Grouped {
+            robot,
+            data,
+            constraint,
+            distance,
+            names,
+            start,
+            frames,
+            candidates,
+            notes,
+        })
+    }
+
+    /// RMS of the unweighted residual rows at `full`.
+    fn raw_rms(&self, full: &[f64]) -> f64 {
+        let pr = self.problem(Vec::new(), full.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
+        let mut res = vec![0.0; pr.n_residuals()];
+        pr.residuals(&[], &mut res);
+        rms(&res)
+    }
+}
+
+impl<R: Robot> Experiment for Grouped<'_, R> {
+    type Robot = R;
+    type Problem<'b>
+        = GroupProblem<'b, R>
+    where
+        Self: 'b;
+    type Extra = GroupFit;
+
+    fn robot(&self) -> &R {
+        self.robot
+    }
+
+    fn unknowns(&self, _settings: &Settings) -> Result<Unknowns, CalibrationError> {
+        Ok(Unknowns {
+            names: self.names.clone(),
+            p: self.robot.n_params(),
+            start: self.start.clone(),
+            reference: self.start.clone(),
+            candidates: self.candidates.clone(),
+            observations: self.data.len(),
+            notes: self.notes.clone(),
+        })
+    }
+
+    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> GroupProblem<'_, R> {
+        let mut pr = GroupProblem::new(
+            self.robot,
+            self.data,
+            self.constraint,
+            active,
+            full,
+            self.frames.clone(),
+            weights,
+        );
+        pr.distance = self.distance;
+        pr
+    }
+
+    fn has_orientation(&self) -> bool {
+        matches!(self.constraint, Constraint::Same { orientation: true })
+    }
+
+    fn estimate_weights(&self, full: &[f64]) -> Sigmas {
+        // Robust noise levels of the position-like and orientation rows.
+        let unit = self.problem(Vec::new(), full.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
+        let mut res = vec![0.0; unit.n_residuals()];
+        unit.residuals(&[], &mut res);
+        let (mut pos, mut rot): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+        for blk in res.chunks(self.constraint.rows()) {
+            pos.extend(blk.iter().take(3).map(|v| v.abs()));
+            rot.extend(blk.iter().skip(3).map(|v| v.abs()));
+        }
+        Sigmas {
+            pos: robust_sigma(&mut pos),
+            rot: robust_sigma(&mut rot),
+        }
+    }
+
+    fn check_equations(&self, equations: usize, identifiable: usize) -> Result<(), CalibrationError> {
+        if equations <= identifiable {
+            return Err(CalibrationError::TooFewConfigurations {
+                configurations: self.data.len(),
+                equations,
+                identifiable,
+                more: (identifiable + 1 - equations).div_ceil(self.constraint.rows()),
+            });
+        }
+        Ok(())
+    }
+
+    fn implausible_advice(&self) -> &'static str {
+        ": check the data and the length reference"
+    }
+
+    fn prediction_configs(&self) -> Option<&[Vec<f64>]> {
+        Some(&self.data.q)
+    }
+
+    fn finish(&self, f: &Finished<'_>) -> (GroupFit, Option<String>, Vec<String>) {
+        let id = f.identifiability;
+        // What the method cannot see.
+        let dropped_tool = id
+            .dropped
+            .iter()
+            .filter(|d| id.names[d.index].starts_with("tool."))
+            .count();
+        let notes = (dropped_tool > 0)
+            .then(|| format!("{dropped_tool} tool parameters are invisible or only seen in combination; a stylus that sticks out of the wrist makes them visible"))
+            .into_iter()
+            .collect();
+        (
+            GroupFit {
+                constraint: self.constraint,
+                residual_rms: (self.raw_rms(&self.start), self.raw_rms(f.estimate)),
+                plane_frames: self.frames.clone(),
+            },
+            None,
+            notes,
+        )
+    }
+}
+
+/// Calibrates `robot` from grouped configurations; `ball_distance` is the
+/// length reference of ball calibration where given.
 pub fn calibrate<R: Robot>(
     robot: &R,
     data: &Groups,
     constraint: Constraint,
-    settings: &crate::calibrate::Settings,
-) -> Result<GroupCalibration, crate::calibrate::CalibrationError> {
-    use crate::calibrate::CalibrationError;
-    use crate::solve::{Loss, Triangular, levenberg_marquardt};
-    let model = robot.model();
-    let p = model.n_free();
-    let xi0 = model.xi();
-    let (extras, frames) = initial_extras(robot, data, constraint, &xi0);
-    let mut names = model.free_names();
-    for label in &data.labels {
-        names.extend(constraint.extra_names(label));
-    }
-    let start: Vec<f64> = xi0.iter().chain(&extras).copied().collect();
-    let mut notes = Vec::new();
-    // The gauge (the unmeasured world frame), then the length reference.
-    let gauge = gauge_parameters(model, constraint);
-    let mut candidates: Vec<usize> = (0..names.len()).filter(|c| !gauge.contains(c)).collect();
-    if !gauge.is_empty() {
-        notes.push(format!(
-            "no external frame is measured: {} only move the whole robot (or, for the same pose, the common tool), and the {} follow; they are held at their nominal values",
-            gauge.iter().map(|&k| names[k].as_str()).collect::<Vec<_>>().join(", "),
-            match constraint {
-                Constraint::Ball => "ball centres",
-                Constraint::Plane => "planes",
-                Constraint::Same { .. } => "common poses",
-            }
-        ));
-    }
-    let distance = match &settings.ball_distance {
-        None => None,
-        Some((a, b, d)) => {
-            if constraint != Constraint::Ball {
-                return Err(CalibrationError(
-                    "a distance between two balls is a reference for the ball method only".into(),
-                ));
-            }
-            let find = |l: &str| {
-                data.labels.iter().position(|x| x == l).ok_or_else(|| {
-                    CalibrationError(format!(
-                        "--ball-distance: no ball `{l}` in the data (balls: {})",
-                        data.labels.join(", ")
-                    ))
-                })
-            };
-            let (ga, gb) = (find(a)?, find(b)?);
-            if ga == gb || !(d.is_finite() && *d > 0.0) {
-                return Err(CalibrationError(
-                    "--ball-distance needs two different balls and a positive distance".into(),
-                ));
-            }
-            notes.push(format!(
-                "length reference: the distance {d} m between the centres of balls {a} and {b}"
-            ));
-            Some((ga, gb, *d))
-        }
-    };
-    if distance.is_none() && !has_length_reference(model, constraint) {
-        let held = longest_joint_length(model);
-        match held {
-            Some(k) => {
-                candidates.retain(|&c| c != k);
-                notes.push(format!(
-                    "these measurements cannot see the robot's scale (the constraint holds when every length scales together): {} is held at its nominal value as the length reference; give one in the robot file (a known stylus length or link length in `fixed`)",
-                    names[k]
-                ));
-            }
-            None => {
-                return Err(CalibrationError(
-                    "no length parameter can serve as the length reference".into(),
-                ));
-            }
-        }
-    }
-    let orientation = matches!(constraint, Constraint::Same { orientation: true });
-    let mut sigmas = Sigmas {
-        pos: settings.sigma_pos.unwrap_or(1e-3),
-        rot: settings.sigma_rot.unwrap_or(1e-3),
-    };
-    let estimate_weights = settings.sigma_pos.is_none() || (orientation && settings.sigma_rot.is_none());
-    let rows = constraint.rows();
-    let problem_at = |active: Vec<usize>, full: Vec<f64>, sigmas: Sigmas| {
-        let mut pr = GroupProblem::new(robot, data, constraint, active, full, frames.clone(), sigmas);
-        pr.distance = distance;
-        pr
-    };
-    let analyse = |sigmas: Sigmas| {
-        let pr = problem_at(candidates.clone(), start.clone(), sigmas);
-        let mut t = Triangular::new(candidates.len());
-        pr.linearize(&pr.x0(), 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
-        t.finish();
-        let cand_names: Vec<String> = candidates.iter().map(|&c| names[c].clone()).collect();
-        (
-            crate::identify::analyse(&t.r(), &cand_names, data.len(), settings.rank_tolerance),
-            pr.n_blocks(),
-        )
-    };
-    let (mut id, blocks) = analyse(sigmas);
-    if blocks * rows <= id.rank() {
-        return Err(CalibrationError(format!(
-            "too few configurations: {} rows give {} equations for {} identifiable unknowns; add configurations (at least {} more)",
-            data.len(),
-            blocks * rows,
-            id.rank(),
-            (id.rank() + 1 - blocks * rows).div_ceil(rows)
-        )));
-    }
-    let mut full = start.clone();
-    let mut iterations = 0;
-    let mut passes = 0;
-    let (sol, active) = loop {
-        passes += 1;
-        let active: Vec<usize> = id.kept.iter().map(|&k| candidates[k]).collect();
-        let pr = problem_at(active.clone(), full.clone(), sigmas);
-        let mut options = settings.solver;
-        if estimate_weights && passes == 1 {
-            options.cost_tolerance = options.cost_tolerance.max(1e-2);
-        }
-        let sol = levenberg_marquardt(&pr, &pr.x0(), Loss::Squared, &options);
-        iterations += sol.iterations;
-        full = pr.combined(&sol.x);
-        if !estimate_weights || passes >= 5 || !sol.stop.converged() {
-            break (sol, active);
-        }
-        // Robust noise levels of the position-like and orientation rows.
-        let mut res = vec![0.0; pr.n_residuals()];
-        let unit = problem_at(Vec::new(), full.clone(), Sigmas { pos: 1.0, rot: 1.0 });
-        unit.residuals(&[], &mut res);
-        let (mut pos, mut rot): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
-        for blk in res.chunks(rows) {
-            pos.extend(blk.iter().take(3).map(|v| v.abs()));
-            rot.extend(blk.iter().skip(3).map(|v| v.abs()));
-        }
-        let est = Sigmas {
-            pos: crate::calibrate::robust_sigma(&mut pos),
-            rot: crate::calibrate::robust_sigma(&mut rot),
-        };
-        let new = settings.weights_from(est, orientation, sigmas);
-        let change = crate::calibrate::weight_change(sigmas, new, orientation, true);
-        sigmas = new;
-        if passes == 1 {
-            id = analyse(sigmas).0;
-        } else if change < 0.05 {
-            break (sol, active);
-        }
-    };
-    let m = blocks * rows;
-    let variance_factor = if m > active.len() {
-        2.0 * sol.cost / (m - active.len()) as f64
-    } else {
-        f64::NAN
-    };
-    let covariance = crate::solve::Covariance::from_factor(&sol.r, variance_factor, &active);
-    let std = crate::solve::standard_deviations(covariance.as_ref(), names.len());
-    let raw = |f: &[f64]| {
-        let pr = problem_at(Vec::new(), f.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
-        let mut res = vec![0.0; pr.n_residuals()];
-        pr.residuals(&[], &mut res);
-        rms(&res)
-    };
-    let residual_rms = (raw(&start), raw(&full));
-    // What the method cannot see.
-    let dropped_tool = id
-        .dropped
-        .iter()
-        .filter(|d| id.names[d.index].starts_with("tool."))
-        .count();
-    if dropped_tool > 0 {
-        notes.push(format!("{dropped_tool} tool parameters are invisible or only seen in combination; a stylus that sticks out of the wrist makes them visible"));
-    }
-    let implausible = crate::calibrate::implausible_parameters(model, &xi0, &full[..p]);
-    let warning = (!implausible.is_empty()).then(|| {
-        format!(
-            "parameters moved far from their nominal values ({}): check the data and the length reference",
-            implausible.join("; ")
-        )
-    });
-    // Identifiability indices refer to the candidate list; map to names.
-    let mut id_full = id.clone();
-    id_full.names = candidates.iter().map(|&c| names[c].clone()).collect();
-    let predicted = covariance
-        .as_ref()
-        .and_then(|c| c.restricted(|k| k < p))
-        .map(|c| crate::calibrate::predict(robot, &full[..p], &c, &data.q));
-    Ok(GroupCalibration {
-        fit: super::Estimated {
-            model: model.with_xi(&full[..p]),
-            names,
-            start,
-            estimate: full,
-            p,
-            identifiability: id_full,
-            std,
-            predicted,
-            covariance,
-            variance_factor,
-            stop: sol.stop,
-            iterations,
-            notes,
-            warning,
-        },
-        constraint,
-        sigmas,
-        sigmas_estimated: estimate_weights,
-        residual_rms,
-        plane_frames: frames,
-    })
+    ball_distance: Option<&BallDistance>,
+    settings: &Settings,
+) -> Result<Calibration<GroupFit>, CalibrationError> {
+    crate::calibrate::calibrate(&Grouped::new(robot, data, constraint, ball_distance)?, settings)
 }

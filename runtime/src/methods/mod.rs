@@ -23,59 +23,6 @@ pub fn unknowns_of(full: &[f64], active: &[usize]) -> Vec<f64> {
     active.iter().map(|&k| full[k]).collect()
 }
 
-/// What a method that estimates unknowns besides the robot's (centres,
-/// planes, camera, target points) reports, in the order `[xi | extras]`.
-#[derive(Clone, Debug)]
-pub struct Estimated {
-    /// The calibrated robot.
-    pub model: crate::model::Model,
-    /// Names of `[xi | extras]`.
-    pub names: Vec<String>,
-    /// Starting `[xi | extras]`.
-    pub start: Vec<f64>,
-    /// Estimated `[xi | extras]`.
-    pub estimate: Vec<f64>,
-    /// Number of robot parameters at the front of `names`.
-    pub p: usize,
-    /// Identifiability over the unknowns analysed.
-    pub identifiability: crate::identify::Identifiability,
-    /// Standard deviations (`None` where not identified).
-    pub std: Vec<Option<f64>>,
-    /// Covariance of the identified unknowns (`None` where singular).
-    pub covariance: Option<crate::solve::Covariance>,
-    /// The calibrated robot's own position uncertainty (1 sigma, from the
-    /// robot part of the covariance) over the measured configurations,
-    /// with what the method cannot see held as it is.
-    pub predicted: Option<crate::calibrate::Prediction>,
-    /// A posteriori variance factor.
-    pub variance_factor: f64,
-    /// Why the solver stopped.
-    pub stop: crate::solve::Stop,
-    /// Iterations over all passes.
-    pub iterations: usize,
-    /// What the method cannot see, the length reference, advice, in words.
-    pub notes: Vec<String>,
-    /// Set when the result cannot be trusted.
-    pub warning: Option<String>,
-}
-
-impl Estimated {
-    /// Whether the solve converged to a plausible result.
-    pub fn converged(&self) -> bool {
-        self.stop.converged() && self.warning.is_none()
-    }
-
-    /// The identified unknowns as indices into `names` (the
-    /// identifiability analysis names only the unknowns it was given).
-    pub fn identified(&self) -> Vec<usize> {
-        let id = &self.identifiability;
-        id.kept
-            .iter()
-            .filter_map(|&k| self.names.iter().position(|n| *n == id.names[k]))
-            .collect()
-    }
-}
-
 /// What the measurements are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {

@@ -18,8 +18,11 @@ use std::path::Path;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::Deserialize;
 
+use crate::calibrate::driver::{Experiment, Finished, Unknowns};
+use crate::calibrate::{Calibration, CalibrationError, Settings, robust_sigma};
 use crate::camera::{INTRINSICS, project};
 use crate::data::{DataError, Table};
+use crate::methods::classical::Sigmas;
 use crate::model::{Model, ModelError, Unit};
 use crate::pose::Pose;
 use crate::robot::Robot;
@@ -499,46 +502,121 @@ pub fn dlt_pose(points: &[Vector3<f64>], xy: &[(f64, f64)]) -> Option<Pose> {
     Some(Pose::from_parts(rot, (b / scale) * s - rot * c))
 }
 
-/// The result of a vision calibration: the common
-/// [`Estimated`](super::Estimated) over `[xi | intrinsics | points]`
-/// (reached through `Deref`) and the pixel weight.
+/// What a vision calibration reports besides the common result.
 #[derive(Clone, Debug)]
-pub struct VisionCalibration {
-    /// Estimate, uncertainty, identifiability, notes.
-    pub fit: super::Estimated,
-    /// Pixel standard deviation used.
-    pub sigma: f64,
-    /// Whether it was estimated from the data.
-    pub sigma_estimated: bool,
+pub struct VisionFit {
     /// Reprojection RMS (pixels) at the start (after initialisation) and at the end.
     pub reprojection_rms: (f64, f64),
 }
 
-impl std::ops::Deref for VisionCalibration {
-    type Target = super::Estimated;
-    fn deref(&self) -> &super::Estimated {
-        &self.fit
+/// The estimated intrinsics of a vision calibration ([`INTRINSICS`] order).
+pub fn intrinsics(cal: &Calibration<VisionFit>) -> [f64; 8] {
+    std::array::from_fn(|i| cal.estimate[cal.p + i])
+}
+
+/// The estimated target points of a vision calibration.
+pub fn points(cal: &Calibration<VisionFit>) -> Vec<Vector3<f64>> {
+    let base = cal.p + 8;
+    (0..(cal.estimate.len() - base) / 3)
+        .map(|j| {
+            Vector3::new(
+                cal.estimate[base + 3 * j],
+                cal.estimate[base + 3 * j + 1],
+                cal.estimate[base + 3 * j + 2],
+            )
+        })
+        .collect()
+}
+
+/// A vision calibration as the driver sees it.
+struct Images<'a, R: Robot> {
+    robot: &'a R,
+    data: &'a VisionData,
+    setup: &'a Setup,
+    unknowns: Unknowns,
+}
+
+impl<R: Robot> Images<'_, R> {
+    /// Reprojection RMS (pixels) at `full`.
+    fn rms_px(&self, full: &[f64]) -> f64 {
+        let pr = self.problem(Vec::new(), full.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
+        let mut r = vec![0.0; pr.n_residuals()];
+        pr.residuals(&[], &mut r);
+        (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
     }
 }
 
-impl VisionCalibration {
-    /// The estimated intrinsics.
-    pub fn intrinsics(&self) -> [f64; 8] {
-        std::array::from_fn(|i| self.estimate[self.p + i])
+impl<R: Robot> Experiment for Images<'_, R> {
+    type Robot = R;
+    type Problem<'b>
+        = VisionProblem<'b, R>
+    where
+        Self: 'b;
+    type Extra = VisionFit;
+
+    fn robot(&self) -> &R {
+        self.robot
     }
 
-    /// The estimated target points.
-    pub fn points(&self) -> Vec<Vector3<f64>> {
-        let base = self.p + 8;
-        (0..(self.estimate.len() - base) / 3)
-            .map(|j| {
-                Vector3::new(
-                    self.estimate[base + 3 * j],
-                    self.estimate[base + 3 * j + 1],
-                    self.estimate[base + 3 * j + 2],
-                )
-            })
-            .collect()
+    fn unknowns(&self, _settings: &Settings) -> Result<Unknowns, CalibrationError> {
+        Ok(self.unknowns.clone())
+    }
+
+    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> VisionProblem<'_, R> {
+        VisionProblem {
+            robot: self.robot,
+            data: self.data,
+            mounting: self.setup.mounting,
+            active,
+            full,
+            sigma: weights.pos,
+        }
+    }
+
+    fn has_orientation(&self) -> bool {
+        false
+    }
+
+    fn default_weights(&self) -> Sigmas {
+        Sigmas { pos: 1.0, rot: 1.0 }
+    }
+
+    fn estimate_weights(&self, full: &[f64]) -> Sigmas {
+        let unit = self.problem(Vec::new(), full.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
+        let mut r = vec![0.0; unit.n_residuals()];
+        unit.residuals(&[], &mut r);
+        Sigmas {
+            pos: robust_sigma(&mut r),
+            rot: 1.0,
+        }
+    }
+
+    fn check_equations(&self, equations: usize, identifiable: usize) -> Result<(), CalibrationError> {
+        if equations <= identifiable {
+            return Err(CalibrationError::TooFewPixels {
+                pixels: equations,
+                identifiable,
+            });
+        }
+        Ok(())
+    }
+
+    fn implausible_advice(&self) -> &'static str {
+        ""
+    }
+
+    fn prediction_configs(&self) -> Option<&[Vec<f64>]> {
+        // The tool point of a camera on the robot is the camera, which the
+        // fit places; a fixed camera sees the target points instead, and the
+        // tool frame they hang from is held (the points absorb it).
+        (self.setup.mounting == Mounting::OnRobot).then_some(self.data.q.as_slice())
+    }
+
+    fn finish(&self, f: &Finished<'_>) -> (VisionFit, Option<String>, Vec<String>) {
+        let fit = VisionFit {
+            reprojection_rms: (self.rms_px(&self.unknowns.start), self.rms_px(f.estimate)),
+        };
+        (fit, None, Vec::new())
     }
 }
 
@@ -547,12 +625,10 @@ pub fn calibrate<R: Robot>(
     robot: &R,
     data: &VisionData,
     setup: &Setup,
-    settings: &crate::calibrate::Settings,
-) -> Result<VisionCalibration, crate::calibrate::CalibrationError> {
-    use crate::calibrate::CalibrationError;
+    settings: &Settings,
+) -> Result<Calibration<VisionFit>, CalibrationError> {
     use crate::methods::constrained::{Constraint, gauge_parameters, has_length_reference};
     use crate::model::{ParamKind, ParamRef};
-    use crate::solve::{Loss, Triangular, levenberg_marquardt};
     let model = robot.model();
     let p = model.n_free();
     let mut xi = model.xi();
@@ -560,7 +636,7 @@ pub fn calibrate<R: Robot>(
     // Every pose needs a visible point.
     for (i, label) in data.labels.iter().enumerate() {
         if !data.obs.iter().any(|o| o.0 == i) {
-            return Err(CalibrationError(format!("pose `{label}` has no visible point")));
+            return Err(CalibrationError::NoVisiblePoint { pose: label.clone() });
         }
     }
     // Start: the camera placement by DLT over all observations, with the
@@ -612,8 +688,7 @@ pub fn calibrate<R: Robot>(
                     .iter()
                     .map(|o| robot.pose(&prep, &data.q[o.0]).transform_point(&setup.points[o.1]))
                     .collect();
-                let t = dlt_pose(&pts, &xy)
-                    .ok_or_else(|| CalibrationError("cannot place the camera: fewer than 6 observations".into()))?;
+                let t = dlt_pose(&pts, &xy).ok_or(CalibrationError::CameraPlacement)?;
                 for (i, v) in t.to_khalil().iter().enumerate() {
                     xi[bi[i]] = *v;
                 }
@@ -643,8 +718,7 @@ pub fn calibrate<R: Robot>(
                             .transform_point(&setup.points[o.1])
                     })
                     .collect();
-                let t = dlt_pose(&pts, &xy)
-                    .ok_or_else(|| CalibrationError("cannot place the camera: fewer than 6 observations".into()))?;
+                let t = dlt_pose(&pts, &xy).ok_or(CalibrationError::CameraPlacement)?;
                 for (i, v) in t.inverse().to_khalil().iter().enumerate() {
                     xi[ti[i]] = *v;
                 }
@@ -684,125 +758,41 @@ pub fn calibrate<R: Robot>(
                 names[k]
             ));
     }
-    let mut sigma = settings.sigma_pos.unwrap_or(1.0);
-    let estimate_sigma = settings.sigma_pos.is_none();
-    let make = |active: Vec<usize>, full: Vec<f64>, sigma: f64| VisionProblem {
-        robot,
-        data,
-        mounting: setup.mounting,
-        active,
-        full,
-        sigma,
-    };
     // Every observation in front of the camera at the start.
     {
-        let pr = make(Vec::new(), start.clone(), 1.0);
+        let pr = VisionProblem {
+            robot,
+            data,
+            mounting: setup.mounting,
+            active: Vec::new(),
+            full: start.clone(),
+            sigma: 1.0,
+        };
         let mut r = vec![0.0; pr.n_residuals()];
         pr.residuals(&[], &mut r);
         if let Some(i) = (0..data.obs.len()).find(|&i| r[2 * i] == BEHIND) {
             let o = data.obs[i];
-            return Err(CalibrationError(format!(
-                "pose `{}` point {} (line {}) is behind the camera with the initial model: check the mounting and the point coordinates",
-                data.labels[o.0],
-                o.1 + 1,
-                o.3
-            )));
+            return Err(CalibrationError::BehindCamera {
+                pose: data.labels[o.0].clone(),
+                point: o.1 + 1,
+                line: o.3,
+            });
         }
     }
-    let analyse = |sigma: f64| {
-        let pr = make(candidates.clone(), start.clone(), sigma);
-        let mut t = Triangular::new(candidates.len());
-        pr.linearize(&pr.x0(), 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
-        t.finish();
-        let cand: Vec<String> = candidates.iter().map(|&c| names[c].clone()).collect();
-        crate::identify::analyse(&t.r(), &cand, data.q.len(), settings.rank_tolerance)
+    let unknowns = Unknowns {
+        p,
+        reference: start.clone(),
+        start,
+        names,
+        candidates,
+        observations: data.q.len(),
+        notes,
     };
-    let id = analyse(sigma);
-    if 2 * data.obs.len() <= id.rank() {
-        return Err(CalibrationError(format!(
-            "too few observations: {} pixels for {} identifiable unknowns",
-            2 * data.obs.len(),
-            id.rank()
-        )));
-    }
-    let active: Vec<usize> = id.kept.iter().map(|&k| candidates[k]).collect();
-    let mut full = start.clone();
-    let mut iterations = 0;
-    let mut passes = 0;
-    let sol = loop {
-        passes += 1;
-        let pr = make(active.clone(), full.clone(), sigma);
-        let mut options = settings.solver;
-        if estimate_sigma && passes == 1 {
-            options.cost_tolerance = options.cost_tolerance.max(1e-2);
-        }
-        let sol = levenberg_marquardt(&pr, &pr.x0(), Loss::Squared, &options);
-        iterations += sol.iterations;
-        full = pr.combined(&sol.x);
-        if !estimate_sigma || passes >= 5 || !sol.stop.converged() {
-            break sol;
-        }
-        let unit = make(Vec::new(), full.clone(), 1.0);
-        let mut r = vec![0.0; unit.n_residuals()];
-        unit.residuals(&[], &mut r);
-        // One weight scales the cost, not its minimum: after the tight
-        // second pass the estimate is final, the weight is re-estimated
-        // for the report.
-        sigma = crate::calibrate::robust_sigma(&mut r).max(1e-9);
-        if passes > 1 {
-            break sol;
-        }
+    let images = Images {
+        robot,
+        data,
+        setup,
+        unknowns,
     };
-    let m = 2 * data.obs.len();
-    let variance_factor = if m > active.len() {
-        2.0 * sol.cost / (m - active.len()) as f64
-    } else {
-        f64::NAN
-    };
-    let covariance = crate::solve::Covariance::from_factor(&sol.r, variance_factor, &active);
-    let std = crate::solve::standard_deviations(covariance.as_ref(), names.len());
-    let rms_px = |f: &[f64]| {
-        let pr = make(Vec::new(), f.to_vec(), 1.0);
-        let mut r = vec![0.0; pr.n_residuals()];
-        pr.residuals(&[], &mut r);
-        (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
-    };
-    let reprojection_rms = (rms_px(&start), rms_px(&full));
-    let implausible = crate::calibrate::implausible_parameters(model, &model.xi(), &full[..p]);
-    let warning = (!implausible.is_empty()).then(|| {
-        format!(
-            "parameters moved far from their nominal values ({})",
-            implausible.join("; ")
-        )
-    });
-    let mut id_named = id.clone();
-    id_named.names = candidates.iter().map(|&c| names[c].clone()).collect();
-    // The tool point of a camera on the robot is the camera, which the fit
-    // places; a fixed camera sees the target points instead, and the tool
-    // frame they hang from is held (the points absorb it): no prediction.
-    let predicted = (setup.mounting == Mounting::OnRobot)
-        .then(|| covariance.as_ref().and_then(|c| c.restricted(|k| k < p)))
-        .flatten()
-        .map(|c| crate::calibrate::predict(robot, &full[..p], &c, &data.q));
-    Ok(VisionCalibration {
-        fit: super::Estimated {
-            model: model.with_xi(&full[..p]),
-            names,
-            start,
-            estimate: full,
-            p,
-            identifiability: id_named,
-            std,
-            predicted,
-            covariance,
-            variance_factor,
-            stop: sol.stop,
-            iterations,
-            notes,
-            warning,
-        },
-        sigma,
-        sigma_estimated: estimate_sigma,
-        reprojection_rms,
-    })
+    crate::calibrate::calibrate(&images, settings)
 }

@@ -1,0 +1,322 @@
+//! The one calibration driver: what every method shares, from the start to
+//! the uncertainty, around the problem each method brings
+//! ([`Experiment`]).
+//!
+//! 1. The method's start: the unknowns `[xi | extras]` and their starting
+//!    values, which of them the data may identify (not the gauge, not the
+//!    length reference, not what the setup holds), where the others are held.
+//! 2. Identifiability on the whitened regressor at the start; the weights
+//!    settled on that linear model where the method provides one (classical),
+//!    else a loose first pass.
+//! 3. Levenberg-Marquardt on the identifiable unknowns, repeated while the
+//!    weights estimated from its residuals move (`weights::weight_change`).
+//! 4. Covariance, standard deviations, correlations, the predicted position
+//!    uncertainty, and the plausibility check of the robot parameters.
+
+use crate::calibrate::regressor::RegressorParts;
+use crate::calibrate::result::Calibration;
+use crate::calibrate::uncertainty::predict;
+use crate::calibrate::weights::{settle_weights, weight_change};
+use crate::calibrate::{CalibrationError, Settings, implausible_parameters};
+use crate::identify::{self, Identifiability};
+use crate::methods::classical::Sigmas;
+use crate::robot::Robot;
+use crate::solve::{self, Loss, Problem, Solution, Triangular};
+
+/// The unknowns of a calibration and where the fit starts.
+#[derive(Clone, Debug)]
+pub struct Unknowns {
+    /// Names of `[xi | extras]`.
+    pub names: Vec<String>,
+    /// Number of robot parameters at the front.
+    pub p: usize,
+    /// Starting values.
+    pub start: Vec<f64>,
+    /// Where an unknown the data cannot identify is held (its offset moved
+    /// onto the unknowns that absorb it).
+    pub reference: Vec<f64>,
+    /// The unknowns the identifiability analysis may keep, ascending.
+    pub candidates: Vec<usize>,
+    /// Observations behind the regressor (poses, configurations), for the
+    /// observability index.
+    pub observations: usize,
+    /// What the method cannot see, its length reference, in words.
+    pub notes: Vec<String>,
+}
+
+/// What a calibration method brings to the driver.
+pub trait Experiment: Sync {
+    /// The robot's kinematics.
+    type Robot: Robot;
+    /// The least-squares problem over some of the unknowns.
+    type Problem<'a>: Problem
+    where
+        Self: 'a;
+    /// What the method reports besides the common result.
+    type Extra;
+
+    /// The robot.
+    fn robot(&self) -> &Self::Robot;
+
+    /// The unknowns and the start; an error where the inputs cannot make a
+    /// calibration.
+    fn unknowns(&self, settings: &Settings) -> Result<Unknowns, CalibrationError>;
+
+    /// The problem over the unknowns `active` of `full` (the others held),
+    /// rows whitened by `weights`.
+    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> Self::Problem<'_>;
+
+    /// Whether the residuals have an orientation block with its own weight.
+    fn has_orientation(&self) -> bool;
+
+    /// The weights a fit would start with where the settings give none.
+    fn default_weights(&self) -> Sigmas {
+        Sigmas { pos: 1e-3, rot: 1e-3 }
+    }
+
+    /// The robust loss of the fit.
+    fn loss(&self) -> Loss {
+        Loss::Squared
+    }
+
+    /// The problem linearised once at the start, split by weight, where the
+    /// method has it cheaply: the identifiable set and the weights then
+    /// settle on it, and the first fit starts from its factor.
+    fn linear_model(&self, _unknowns: &Unknowns) -> Option<RegressorParts> {
+        None
+    }
+
+    /// Robust standard deviations of the residual blocks at `full`.
+    fn estimate_weights(&self, full: &[f64]) -> Sigmas;
+
+    /// An error where `equations` rows are too few for `identifiable`
+    /// unknowns.
+    fn check_equations(&self, equations: usize, identifiable: usize) -> Result<(), CalibrationError>;
+
+    /// What to check when robot parameters moved implausibly far.
+    fn implausible_advice(&self) -> &'static str;
+
+    /// The configurations over which the calibrated tool point's uncertainty
+    /// is predicted (`None`: the method does not see the tool point).
+    fn prediction_configs(&self) -> Option<&[Vec<f64>]>;
+
+    /// The method's own part of the result, with a warning and notes of its
+    /// own, from the finished fit.
+    fn finish(&self, fit: &Finished<'_>) -> (Self::Extra, Option<String>, Vec<String>);
+}
+
+/// The fit as the driver leaves it, for [`Experiment::finish`].
+pub struct Finished<'a> {
+    /// The unknowns and the start.
+    pub unknowns: &'a Unknowns,
+    /// The estimate `[xi | extras]`.
+    pub estimate: &'a [f64],
+    /// The identifiability analysis (over the candidates).
+    pub identifiability: &'a Identifiability,
+    /// The weights the last fit used.
+    pub weights: Sigmas,
+    /// The last solve.
+    pub solution: &'a Solution,
+}
+
+/// Moves the offset of each dropped unknown from its reference onto the
+/// kept unknowns that absorb it (exact where they act as a sum, first order
+/// otherwise; the solve polishes), and holds it at the reference.
+fn hold_dropped(id: &Identifiability, candidates: &[usize], full: &mut [f64], reference: &[f64]) {
+    for d in &id.dropped {
+        let at = candidates[d.index];
+        let delta = full[at] - reference[at];
+        if delta == 0.0 {
+            continue;
+        }
+        if let identify::Absorbed::By(list) = &d.absorbed {
+            for &(k, c) in list {
+                full[candidates[k]] += c * delta;
+            }
+        }
+        full[at] = reference[at];
+    }
+}
+
+/// Calibrates by `exp`: identifiability, the weighted fit, uncertainty.
+pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibration<E::Extra>, CalibrationError> {
+    let robot = exp.robot();
+    let model = robot.model();
+    let u = exp.unknowns(settings)?;
+    let orientation = exp.has_orientation();
+    let defaults = exp.default_weights();
+    let mut weights = Sigmas {
+        pos: settings.sigma_pos.unwrap_or(defaults.pos),
+        rot: settings.sigma_rot.unwrap_or(defaults.rot),
+    };
+    let estimate = settings.sigma_pos.is_none() || (orientation && settings.sigma_rot.is_none());
+    let loss = exp.loss();
+    let linear = exp.linear_model(&u);
+    let cand_names: Vec<String> = u.candidates.iter().map(|&c| u.names[c].clone()).collect();
+    let analyse = |w: Sigmas| match &linear {
+        Some(parts) => identify::analyse(&parts.weighted(w), &cand_names, u.observations, settings.rank_tolerance),
+        None => {
+            let pr = exp.problem(u.candidates.clone(), u.start.clone(), w);
+            let mut t = Triangular::new(u.candidates.len());
+            pr.linearize(&u.start_of(&u.candidates), 0..pr.n_blocks(), &mut |_, r, j| {
+                t.add(j, r, 1.0)
+            });
+            t.finish();
+            identify::analyse(&t.r(), &cand_names, u.observations, settings.rank_tolerance)
+        }
+    };
+    // With the plain loss and a linear model the weights settle on it (no
+    // refit per estimate), and the identifiable set with them; otherwise a
+    // loose first pass estimates them. One weight alone does not move the
+    // estimate: nothing to settle.
+    let settled = estimate && loss == Loss::Squared && linear.is_some();
+    let estimate_at = |full: &[f64]| exp.estimate_weights(full);
+    let mut id = match &linear {
+        Some(parts) if settled && orientation => {
+            // The identifiable set under the starting weights only serves to
+            // settle them.
+            let first = identify::identifiable_columns(&parts.weighted(weights), settings.rank_tolerance);
+            weights = settle_weights(parts, &first, weights, settings, orientation, estimate_at);
+            let id = analyse(weights);
+            if id.kept != first {
+                weights = settle_weights(parts, &id.kept, weights, settings, orientation, estimate_at);
+            }
+            id
+        }
+        _ => analyse(weights),
+    };
+    let probe = exp.problem(Vec::new(), u.start.clone(), weights);
+    exp.check_equations(probe.n_residuals(), id.rank())?;
+    let mut full = u.start.clone();
+    hold_dropped(&id, &u.candidates, &mut full, &u.reference);
+    let (mut iterations, mut evaluations, mut passes) = (0, 0, 0);
+    let (solution, active) = loop {
+        passes += 1;
+        let active: Vec<usize> = id.kept.iter().map(|&k| u.candidates[k]).collect();
+        // Before the weights are known, a loose fit is enough to estimate them.
+        let mut options = settings.solver;
+        if estimate && !settled && passes == 1 {
+            options.cost_tolerance = options.cost_tolerance.max(1e-2);
+        }
+        // The first fit starts where the regressor was linearised.
+        let first = linear
+            .as_ref()
+            .filter(|parts| passes == 1 && loss == Loss::Squared && full == parts.xi())
+            .map(|parts| parts.first_factor(&active, weights));
+        let pr = exp.problem(active.clone(), full.clone(), weights);
+        let x0 = u.start_of_in(&active, &full);
+        let sol = solve::levenberg_marquardt_from(&pr, &x0, loss, &options, first);
+        iterations += sol.iterations;
+        evaluations += sol.evaluations;
+        for (&k, &v) in active.iter().zip(&sol.x) {
+            full[k] = v;
+        }
+        if !estimate || passes >= 5 || !sol.stop.converged() {
+            break (sol, active);
+        }
+        let new = settings.weights_from(exp.estimate_weights(&full), orientation, weights);
+        let change = weight_change(weights, new, orientation, loss == Loss::Squared);
+        weights = new;
+        if passes == 1 && !settled {
+            // A new ratio of two weights may change what is identifiable;
+            // one weight only scales the regressor.
+            if orientation {
+                let again = analyse(weights);
+                if again.kept != id.kept {
+                    hold_dropped(&again, &u.candidates, &mut full, &u.reference);
+                }
+                id = again;
+            }
+        } else if change < 0.05 {
+            // The weights have settled: this fit used them.
+            break (sol, active);
+        }
+    };
+    if full.iter().any(|v| !v.is_finite()) {
+        return Err(CalibrationError::Diverged);
+    }
+    // Uncertainties: s^2 (R^T R)^-1 over the identified unknowns.
+    let m = exp.problem(Vec::new(), full.clone(), weights).n_residuals();
+    let r = active.len();
+    let variance_factor = if m > r {
+        2.0 * solution.cost / (m - r) as f64
+    } else {
+        f64::NAN
+    };
+    let covariance = solve::Covariance::from_factor(&solution.r, variance_factor, &active);
+    let mut correlations = Vec::new();
+    if let Some(cov) = &covariance {
+        for a in 0..r {
+            for b in a + 1..r {
+                let c = cov.correlation(a, b);
+                if c.abs() > settings.correlation_threshold {
+                    correlations.push((active[a], active[b], c));
+                }
+            }
+        }
+    }
+    let std = solve::standard_deviations(covariance.as_ref(), u.names.len());
+    let p = u.p;
+    let predicted = exp.prediction_configs().and_then(|configs| {
+        covariance
+            .as_ref()
+            .and_then(|c| c.restricted(|k| k < p))
+            .map(|c| predict(robot, &full[..p], &c, configs))
+    });
+    let finished = Finished {
+        unknowns: &u,
+        estimate: &full,
+        identifiability: &id,
+        weights,
+        solution: &solution,
+    };
+    let (extra, own_warning, own_notes) = exp.finish(&finished);
+    let implausible = implausible_parameters(model, &model.xi(), &full[..p]);
+    let warning = if implausible.is_empty() {
+        own_warning
+    } else {
+        Some(format!(
+            "parameters moved far from their nominal values ({}){}",
+            implausible.join("; "),
+            exp.implausible_advice()
+        ))
+    };
+    let mut notes = u.notes.clone();
+    notes.extend(own_notes);
+    Ok(Calibration {
+        model: model.with_xi(&full[..p]),
+        nominal: model.xi(),
+        names: u.names.clone(),
+        p,
+        start: u.start.clone(),
+        estimate: full,
+        identifiability: id,
+        identified: active,
+        std,
+        covariance,
+        correlations,
+        weights,
+        weights_estimated: estimate,
+        variance_factor,
+        stop: solution.stop,
+        iterations,
+        evaluations,
+        predicted,
+        notes,
+        warning,
+        settings: settings.clone(),
+        extra,
+    })
+}
+
+impl Unknowns {
+    /// The start's values of `active`.
+    fn start_of(&self, active: &[usize]) -> Vec<f64> {
+        self.start_of_in(active, &self.start)
+    }
+
+    /// The values of `active` in `full`.
+    fn start_of_in(&self, active: &[usize], full: &[f64]) -> Vec<f64> {
+        active.iter().map(|&k| full[k]).collect()
+    }
+}
