@@ -1,168 +1,219 @@
-//! Small SVG plots, written by hand (a bar chart per pose and a histogram
-//! need no plotting library): residuals before and after calibration.
+//! SVG plots of the errors before and after a calibration, drawn with
+//! plotters' SVG backend: one bar pair per pose, and histograms on shared
+//! bins. Values come in the unit people read them in (mm, mrad).
 
-use std::fmt::Write;
+use plotters::coord::Shift;
+use plotters::prelude::*;
 
-/// A bar chart of two series over the same poses (e.g. before and after).
-pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> String {
-    let (w, h, pad) = (900.0, 360.0, 50.0);
-    let n = before.len().max(after.len()).max(1);
-    let top = before
-        .iter()
-        .chain(after)
-        .cloned()
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
-    let bw = (w - 2.0 * pad) / n as f64;
-    let y = |v: f64| h - pad - (v / top) * (h - 2.0 * pad);
-    let mut s = header(w, h, title);
-    for (series, colour, off) in [(before, "#d95f02", 0.0), (after, "#1b9e77", 0.5)] {
-        for (k, v) in series.iter().enumerate() {
-            let x = pad + k as f64 * bw + off * bw;
-            let _ = writeln!(
-                s,
-                r#"<rect x="{x:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{colour}"/>"#,
-                y(*v),
-                (bw * 0.5).max(0.5),
-                (h - pad - y(*v)).max(0.0)
-            );
-        }
-    }
-    axes(&mut s, w, h, pad, top, "pose", &format!("error ({unit})"));
-    legend(&mut s, w, pad);
-    s.push_str("</svg>\n");
-    s
+/// Colours of the two series: before (nominal, registered) and after.
+const BEFORE: RGBColor = RGBColor(217, 95, 2);
+const AFTER: RGBColor = RGBColor(27, 158, 119);
+const SIZE: (u32, u32) = (960, 420);
+const FONT: &str = "sans-serif";
+
+/// A drawing error as text (the SVG backend writes into a string, so only a
+/// plot that cannot be laid out fails).
+fn failed(e: impl std::fmt::Display) -> String {
+    format!("cannot draw the plot: {e}")
 }
 
-/// Histograms of two series on shared bins.
-pub fn histogram(title: &str, unit: &str, before: &[f64], after: &[f64]) -> String {
-    let (w, h, pad) = (900.0, 360.0, 50.0);
-    let bins = 30;
-    let top = before
-        .iter()
-        .chain(after)
-        .cloned()
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
+/// The top of a value axis: a little above the largest value, so that the
+/// legend and the tallest bar do not meet.
+fn top_of(values: &[&[f64]]) -> f64 {
+    let max = values.iter().flat_map(|v| v.iter()).cloned().fold(0.0, f64::max);
+    if max > 0.0 { max * 1.2 } else { 1.0 }
+}
+
+/// Draws the legend of the two series.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font((FONT, 15))
+        .draw()
+}
+
+fn root(s: &mut String) -> DrawingArea<SVGBackend<'_>, Shift> {
+    SVGBackend::with_string(s, SIZE).into_drawing_area()
+}
+
+/// A bar chart of two series over the same poses (1-based on the x axis).
+pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<String, String> {
+    let n = before.len().max(after.len()).max(1);
+    let top = top_of(&[before, after]);
+    let mut s = String::new();
+    {
+        let area = root(&mut s);
+        area.fill(&WHITE).map_err(failed)?;
+        let mut chart = ChartBuilder::on(&area)
+            .caption(title, (FONT, 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.5f64..n as f64 + 0.5, 0f64..top)
+            .map_err(failed)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_desc("pose")
+            .y_desc(format!("error ({unit})"))
+            .x_labels(n.min(12))
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .draw()
+            .map_err(failed)?;
+        for (series, colour, offset, label) in [
+            (before, BEFORE, -0.4, "before (nominal, registered)"),
+            (after, AFTER, 0.0, "after (calibrated)"),
+        ] {
+            chart
+                .draw_series(series.iter().enumerate().map(|(i, &v)| {
+                    let x = i as f64 + 1.0 + offset;
+                    Rectangle::new([(x, 0.0), (x + 0.4, v)], colour.filled())
+                }))
+                .map_err(failed)?
+                .label(label)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 12, y + 6)], colour.filled()));
+        }
+        legend(&mut chart).map_err(failed)?;
+        area.present().map_err(failed)?;
+    }
+    Ok(s)
+}
+
+/// Histograms of two series on 30 shared bins, counts on the y axis.
+pub fn histogram(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<String, String> {
+    const BINS: usize = 30;
+    let max = before.iter().chain(after).cloned().fold(0.0, f64::max);
+    let width = if max > 0.0 {
+        max / BINS as f64
+    } else {
+        1.0 / BINS as f64
+    };
     let count = |v: &[f64]| {
-        let mut c = vec![0usize; bins];
+        let mut c = [0u32; BINS];
         for x in v {
-            c[(((x / top) * bins as f64) as usize).min(bins - 1)] += 1;
+            c[((x / width) as usize).min(BINS - 1)] += 1;
         }
         c
     };
     let (cb, ca) = (count(before), count(after));
-    let cmax = cb.iter().chain(&ca).cloned().max().unwrap_or(1).max(1) as f64;
-    let bw = (w - 2.0 * pad) / bins as f64;
-    let mut s = header(w, h, title);
-    for (c, colour, off) in [(&cb, "#d95f02", 0.0), (&ca, "#1b9e77", 0.5)] {
-        for (k, v) in c.iter().enumerate() {
-            let hh = (*v as f64 / cmax) * (h - 2.0 * pad);
-            let _ = writeln!(
-                s,
-                r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{hh:.2}" fill="{colour}"/>"#,
-                pad + k as f64 * bw + off * bw,
-                h - pad - hh,
-                bw * 0.5
-            );
-        }
-    }
-    axes(
-        &mut s,
-        w,
-        h,
-        pad,
-        cmax,
-        &format!("error ({unit}), 0 to {top:.4}"),
-        "count",
-    );
-    legend(&mut s, w, pad);
-    s.push_str("</svg>\n");
-    s
-}
-
-fn header(w: f64, h: f64, title: &str) -> String {
+    let cmax = cb.iter().chain(&ca).cloned().max().unwrap_or(0).max(1);
+    // Integer counts on an integer axis, with room above the tallest bin.
+    let ytop = cmax + cmax.div_ceil(5).max(1);
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(s, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="20" text-anchor="middle" font-size="14">{}</text>"#,
-        w / 2.0,
-        escape(title)
-    );
-    s
-}
-
-fn axes(s: &mut String, w: f64, h: f64, pad: f64, top: f64, xlabel: &str, ylabel: &str) {
-    let _ = writeln!(
-        s,
-        r#"<line x1="{pad}" y1="{}" x2="{}" y2="{}" stroke="black"/>"#,
-        h - pad,
-        w - pad,
-        h - pad
-    );
-    let _ = writeln!(
-        s,
-        r#"<line x1="{pad}" y1="{pad}" x2="{pad}" y2="{}" stroke="black"/>"#,
-        h - pad
-    );
-    for i in 0..=4 {
-        let v = top * i as f64 / 4.0;
-        let y = h - pad - (i as f64 / 4.0) * (h - 2.0 * pad);
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{y:.1}" text-anchor="end">{v:.3}</text>"#,
-            pad - 4.0
-        );
+    {
+        let area = root(&mut s);
+        area.fill(&WHITE).map_err(failed)?;
+        let mut chart = ChartBuilder::on(&area)
+            .caption(title, (FONT, 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0f64..width * BINS as f64, 0u32..ytop)
+            .map_err(failed)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_desc(format!("error ({unit})"))
+            .y_desc("count")
+            .x_labels(10)
+            .y_labels(ytop.min(10) as usize)
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .draw()
+            .map_err(failed)?;
+        for (counts, colour, offset, label) in [
+            (&cb, BEFORE, 0.0, "before (nominal, registered)"),
+            (&ca, AFTER, 0.5, "after (calibrated)"),
+        ] {
+            chart
+                .draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(k, &c)| {
+                    let x = (k as f64 + offset) * width;
+                    Rectangle::new([(x, 0), (x + 0.5 * width, c)], colour.filled())
+                }))
+                .map_err(failed)?
+                .label(label)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 12, y + 6)], colour.filled()));
+        }
+        legend(&mut chart).map_err(failed)?;
+        area.present().map_err(failed)?;
     }
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-        w / 2.0,
-        h - 12.0,
-        escape(xlabel)
-    );
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="start">{}</text>"#,
-        pad - 40.0,
-        pad - 12.0,
-        escape(ylabel)
-    );
-}
-
-fn legend(s: &mut String, w: f64, pad: f64) {
-    let x = w - pad - 160.0;
-    let _ = writeln!(
-        s,
-        r##"<rect x="{x}" y="30" width="12" height="12" fill="#d95f02"/><text x="{}" y="41">before</text>"##,
-        x + 16.0
-    );
-    let _ = writeln!(
-        s,
-        r##"<rect x="{}" y="30" width="12" height="12" fill="#1b9e77"/><text x="{}" y="41">after</text>"##,
-        x + 80.0,
-        x + 96.0
-    );
-}
-
-fn escape(t: &str) -> String {
-    t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    Ok(s)
 }
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    /// The plot rendered to pixels as a person sees it: (width, height, the
+    /// share of pixels that are not white).
+    fn render(svg: &str, png: &std::path::Path) -> (u32, u32, f64) {
+        let mut opt = resvg::usvg::Options::default();
+        opt.fontdb_mut().load_system_fonts();
+        opt.fontdb_mut().set_sans_serif_family("DejaVu Sans");
+        let tree = resvg::usvg::Tree::from_str(svg, &opt).expect("the plot is valid SVG");
+        let size = tree.size().to_int_size();
+        let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height()).expect("a canvas");
+        resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pixmap.as_mut());
+        pixmap.save_png(png).expect("writes the PNG");
+        let inked = pixmap
+            .pixels()
+            .iter()
+            .filter(|p| p.red() < 250 || p.green() < 250 || p.blue() < 250)
+            .count();
+        (size.width(), size.height(), inked as f64 / pixmap.pixels().len() as f64)
+    }
+
+    /// Texts of an SVG's `<text>` elements.
+    fn texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                t.split_once('>')
+                    .and_then(|(_, r)| r.split_once("</text>"))
+                    .map(|(v, _)| v.trim().to_string())
+            })
+            .collect()
+    }
+
     #[test]
-    fn plots_are_svg_with_one_bar_per_value() {
-        let s = super::bars("t <1>", "mm", &[1.0, 2.0, 3.0], &[0.1, 0.2, 0.3]);
-        assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
-        assert_eq!(s.matches("<rect x=").count(), 6 + 2);
-        assert!(s.contains("t &lt;1&gt;"));
-        let h = super::histogram("h", "mm", &[1.0, 2.0], &[0.5]);
-        assert!(h.contains("error (mm), 0 to 2.0000") && h.contains(">count<"));
+    fn plots_render_with_ticks_on_both_axes_and_integer_counts() {
+        let before: Vec<f64> = (0..146).map(|i| 1.5 + ((i * 37) % 100) as f64 * 0.02).collect();
+        let after: Vec<f64> = (0..146).map(|i| 0.2 + ((i * 53) % 100) as f64 * 0.002).collect();
+        let dir = std::env::temp_dir().join(format!("etalon-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, svg) in [
+            ("bars", bars("Position error per pose", "mm", &before, &after).unwrap()),
+            (
+                "histogram",
+                histogram("Position error histogram", "mm", &before, &after).unwrap(),
+            ),
+        ] {
+            let (w, h, inked) = render(&svg, &dir.join(format!("{name}.png")));
+            assert_eq!((w, h), SIZE, "{name}");
+            // Bars, axes and text cover part of the canvas, not nothing and
+            // not all of it.
+            assert!((0.02..0.6).contains(&inked), "{name}: {inked} of the pixels inked");
+            let t = texts(&svg);
+            assert!(t.iter().any(|s| s.contains("error (mm)")), "{name}: {t:?}");
+            assert!(t.iter().any(|s| s.starts_with("before")) && t.iter().any(|s| s.starts_with("after")));
+            // Ticks on both axes: many numeric labels.
+            let numbers: Vec<&String> = t.iter().filter(|s| s.parse::<f64>().is_ok()).collect();
+            assert!(numbers.len() >= 8, "{name}: {numbers:?}");
+            if name == "histogram" {
+                // The count axis says integers, and reaches the tallest bin.
+                assert!(t.iter().any(|s| s == "count"));
+                let counts: Vec<u32> = t.iter().filter_map(|s| s.parse::<u32>().ok()).collect();
+                assert!(counts.len() >= 4, "{t:?}");
+                assert!(!t.iter().any(|s| s.ends_with(".500") || s.ends_with(".000")), "{t:?}");
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

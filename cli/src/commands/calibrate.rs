@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use etalon::calibrate::{LossKind, Settings};
+use etalon::calibrate::{self, LossKind, Settings};
 use etalon::data::Observations;
 use etalon::methods::Method;
 use etalon::methods::classical::{self, Classical};
@@ -15,7 +15,7 @@ use etalon::{Robot, report};
 use etalon_robots::Kinematics;
 use serde_json::json;
 
-use crate::{Failure, Result, RobotArg, load_robot, progress, write};
+use crate::{Failure, Result, RobotArg, load_robot, plot, progress, write};
 
 #[derive(Args)]
 pub(crate) struct CalibrateArgs {
@@ -210,45 +210,41 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
     }
     if let Some(dir) = &a.plot {
         std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("cannot create `{}`: {e}", dir.display())))?;
-        let fitted = obs.subset(&(0..obs.len()).collect::<Vec<_>>());
-        let errors = |xi: &[f64]| -> (Vec<f64>, Vec<f64>) {
-            let prep = robot.prepare(xi);
-            let mut p = Vec::new();
-            let mut o = Vec::new();
-            for i in 0..fitted.len() {
-                let t = robot.pose(&prep, &fitted.q[i]);
-                p.push((fitted.pos[i] - t.pos).norm() / l);
-                if orientation {
-                    o.push(etalon::pose::rotation_angle(&(t.rot.transpose() * fitted.rot[i])).to_degrees());
-                }
-            }
-            (p, o)
+        // Errors over every pose (held-out ones too), in mm and mrad.
+        let errors = |xi: &[f64]| {
+            let (dp, da) = calibrate::pose_errors(robot, xi, &obs);
+            let milli = |v: Vec<f64>| v.into_iter().map(|x| x * 1e3).collect::<Vec<_>>();
+            (milli(dp), milli(da))
         };
         let (pb, ob) = errors(cal.xi_start());
         let (pa, oa) = errors(cal.xi());
-        let lu = model.units.length_name();
-        write(
-            &dir.join("position_per_pose.svg"),
-            &crate::plot::bars(
-                "Position error per pose: registered nominal vs calibrated",
-                lu,
-                &pb,
-                &pa,
+        let mut plots = vec![
+            (
+                "position_per_pose.svg",
+                plot::bars(
+                    "Position error per pose: registered nominal vs calibrated",
+                    "mm",
+                    &pb,
+                    &pa,
+                ),
             ),
-        )?;
-        write(
-            &dir.join("position_histogram.svg"),
-            &crate::plot::histogram("Position error histogram", lu, &pb, &pa),
-        )?;
+            (
+                "position_histogram.svg",
+                plot::histogram("Position error histogram", "mm", &pb, &pa),
+            ),
+        ];
         if orientation {
-            write(
-                &dir.join("orientation_per_pose.svg"),
-                &crate::plot::bars("Orientation error per pose", "deg", &ob, &oa),
-            )?;
-            write(
-                &dir.join("orientation_histogram.svg"),
-                &crate::plot::histogram("Orientation error histogram", "deg", &ob, &oa),
-            )?;
+            plots.push((
+                "orientation_per_pose.svg",
+                plot::bars("Orientation error per pose", "mrad", &ob, &oa),
+            ));
+            plots.push((
+                "orientation_histogram.svg",
+                plot::histogram("Orientation error histogram", "mrad", &ob, &oa),
+            ));
+        }
+        for (file, svg) in plots {
+            write(&dir.join(file), &svg.map_err(Failure::Input)?)?;
         }
     }
     print_result(a, &json, cal.converged(), || {
