@@ -393,25 +393,11 @@ pub fn group_calibration_json(cal: &Calibration<GroupFit>, nominal: &Model) -> V
         .iter()
         .enumerate()
         .map(|(k, name)| {
-            let unit = if k < cal.p {
-                nominal.free_params().nth(k).expect("free").unit()
-            } else {
-                Unit::Length
-            };
-            let conv = |v: f64| {
-                if k < cal.p
-                    || name.ends_with(".x")
-                    || name.ends_with(".y")
-                    || name.ends_with(".z")
-                    || name.ends_with(".d")
-                {
-                    in_file_units(nominal, unit, v)
-                } else {
-                    v
-                }
-            };
+            let unit = cal.units[k];
+            let conv = |v: f64| in_file_units(nominal, unit, v);
             json!({
                 "name": name,
+                "unit": unit_name(nominal, unit),
                 "start": conv(cal.start[k]),
                 "estimate": conv(cal.estimate[k]),
                 "std": cal.std[k].map(conv),
@@ -421,7 +407,7 @@ pub fn group_calibration_json(cal: &Calibration<GroupFit>, nominal: &Model) -> V
         .collect();
     json!({
         "robot": nominal.name,
-        "constraint": format!("{:?}", cal.extra.constraint),
+        "constraint": cal.extra.constraint.method_name(),
         "converged": cal.converged(),
         "warning": cal.warning,
         "stop_reason": cal.stop.describe(),
@@ -441,8 +427,10 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "etalon calibrate: robot {}, constraint {:?}, {} configurations",
-        nominal.name, cal.extra.constraint, rows
+        "etalon calibrate: robot {}, method {}, {} configurations",
+        nominal.name,
+        cal.extra.constraint.method_name(),
+        rows
     );
     let _ = writeln!(
         s,
@@ -484,16 +472,12 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
     }
     let _ = writeln!(
         s,
-        "\nParameters (file units; group unknowns in SI)   start       estimate       std"
+        "\nParameters (file units)                         start       estimate       std"
     );
     for (k, name) in cal.names.iter().enumerate() {
-        let (v, e, sd) = if k < cal.p {
-            let unit = nominal.free_params().nth(k).expect("free").unit();
-            let f = |x: f64| in_file_units(nominal, unit, x);
-            (f(cal.start[k]), f(cal.estimate[k]), cal.std[k].map(f))
-        } else {
-            (cal.start[k], cal.estimate[k], cal.std[k])
-        };
+        let unit = cal.units[k];
+        let f = |x: f64| in_file_units(nominal, unit, x);
+        let (v, e, sd) = (f(cal.start[k]), f(cal.estimate[k]), cal.std[k].map(f));
         let sd = sd.map_or("held".to_string(), |x| format!("{x:.3e}"));
         let _ = writeln!(s, "  {name:<18} {v:>14.6} {e:>14.6} {sd}");
     }

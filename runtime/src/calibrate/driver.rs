@@ -20,6 +20,7 @@ use crate::calibrate::weights::{settle_weights, weight_change};
 use crate::calibrate::{CalibrationError, Settings, implausible_parameters};
 use crate::identify::{self, Identifiability};
 use crate::methods::classical::Sigmas;
+use crate::model::Unit;
 use crate::robot::Robot;
 use crate::solve::{self, Loss, Problem, Solution, Triangular};
 
@@ -28,6 +29,9 @@ use crate::solve::{self, Loss, Problem, Solution, Triangular};
 pub struct Unknowns {
     /// Names of `[xi | extras]`.
     pub names: Vec<String>,
+    /// Their units (what a report converts to the file's units; `Ratio` for
+    /// pixels and other values that stay as they are).
+    pub units: Vec<Unit>,
     /// Number of robot parameters at the front.
     pub p: usize,
     /// Starting values.
@@ -287,6 +291,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         model: model.with_xi(&full[..p]),
         nominal: model.xi(),
         names: u.names.clone(),
+        units: u.units.clone(),
         p,
         start: u.start.clone(),
         estimate: full,

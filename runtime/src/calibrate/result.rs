@@ -22,6 +22,8 @@ pub struct Calibration<X> {
     pub nominal: Vec<f64>,
     /// Names of `[xi | extras]`.
     pub names: Vec<String>,
+    /// Their units (`Ratio` for pixels and dimensionless values).
+    pub units: Vec<crate::model::Unit>,
     /// Number of robot parameters at the front of `names`.
     pub p: usize,
     /// Starting `[xi | extras]` (after the method's registration or placement).

@@ -501,6 +501,7 @@ impl<R: Robot> Experiment for Poses<'_, R> {
             .collect();
         Ok(Unknowns {
             names: model.free_names(),
+            units: model.free_params().map(|p| p.unit()).collect(),
             p: self.start.len(),
             start: self.start.clone(),
             reference,

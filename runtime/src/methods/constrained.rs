@@ -24,6 +24,7 @@ use crate::calibrate::driver::{Experiment, Finished, Unknowns};
 use crate::calibrate::{Calibration, CalibrationError, Settings, robust_sigma};
 use crate::data::Groups;
 use crate::methods::classical::Sigmas;
+use crate::model::Unit;
 use crate::pose::{Pose, vee};
 use crate::robot::Robot;
 use crate::solve::{BlockVisitor, Problem};
@@ -67,6 +68,26 @@ impl Constraint {
             Constraint::Ball => ["x", "y", "z"].iter().map(|c| format!("ball[{label}].{c}")).collect(),
             Constraint::Plane => ["a", "b", "d"].iter().map(|c| format!("plane[{label}].{c}")).collect(),
             Constraint::Same { .. } => Vec::new(),
+        }
+    }
+
+    /// Units of a group's unknowns (a ball's centre, a plane's two angles
+    /// and offset).
+    pub fn extra_units(self) -> Vec<Unit> {
+        match self {
+            Constraint::Ball => vec![Unit::Length; 3],
+            Constraint::Plane => vec![Unit::Angle, Unit::Angle, Unit::Length],
+            Constraint::Same { .. } => Vec::new(),
+        }
+    }
+
+    /// The name of the method on the command line.
+    pub fn method_name(self) -> &'static str {
+        match self {
+            Constraint::Ball => "ball",
+            Constraint::Plane => "plane",
+            Constraint::Same { orientation: true } => "self",
+            Constraint::Same { orientation: false } => "self-position",
         }
     }
 }
@@ -501,6 +522,7 @@ struct Grouped<'a, R: Robot> {
     constraint: Constraint,
     distance: Option<(usize, usize, f64)>,
     names: Vec<String>,
+    units: Vec<Unit>,
     start: Vec<f64>,
     frames: Vec<Matrix3<f64>>,
     candidates: Vec<usize>,
@@ -520,8 +542,10 @@ impl<'a, R: Robot> Grouped<'a, R> {
         let xi0 = model.xi();
         let (extras, frames) = initial_extras(robot, data, constraint, &xi0);
         let mut names = model.free_names();
+        let mut units: Vec<Unit> = model.free_params().map(|p| p.unit()).collect();
         for label in &data.labels {
             names.extend(constraint.extra_names(label));
+            units.extend(constraint.extra_units());
         }
         let start: Vec<f64> = xi0.iter().chain(&extras).copied().collect();
         let mut notes = Vec::new();
@@ -578,6 +602,7 @@ impl<'a, R: Robot> Grouped<'a, R> {
             constraint,
             distance,
             names,
+            units,
             start,
             frames,
             candidates,
@@ -609,6 +634,7 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
     fn unknowns(&self, _settings: &Settings) -> Result<Unknowns, CalibrationError> {
         Ok(Unknowns {
             names: self.names.clone(),
+            units: self.units.clone(),
             p: self.robot.n_params(),
             start: self.start.clone(),
             reference: self.start.clone(),

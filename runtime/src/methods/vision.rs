@@ -779,7 +779,14 @@ pub fn calibrate<R: Robot>(
             });
         }
     }
+    let units = model
+        .free_params()
+        .map(|p| p.unit())
+        .chain([Unit::Ratio; 8])
+        .chain(std::iter::repeat_n(Unit::Length, 3 * setup.points.len()))
+        .collect();
     let unknowns = Unknowns {
+        units,
         p,
         reference: start.clone(),
         start,
