@@ -23,7 +23,10 @@ pub mod error;
 pub mod model;
 pub mod params;
 mod schema;
+mod spans;
 pub mod trig;
+pub mod units;
+mod validate;
 pub mod write;
 
 pub use error::ModelError;

@@ -1,95 +1,10 @@
 //! The validated model: a Khalil-Kleinfinger chain with base and tool frames,
 //! offsets, gear ratios, coupling and the parameter layout.
 
-use serde::Deserialize;
-
 use crate::error::ModelError;
 use crate::params::{Param, ParamKind, ParamRef, Unit};
-use crate::schema::{self, BetaSpec, RawFrame6, RawRobot};
-
-/// Length unit of a robot file.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-pub enum LengthUnit {
-    /// Metres (default).
-    #[default]
-    #[serde(rename = "m")]
-    M,
-    /// Millimetres.
-    #[serde(rename = "mm")]
-    Mm,
-}
-
-/// Angle unit of a robot file.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-pub enum AngleUnit {
-    /// Radians (default).
-    #[default]
-    #[serde(rename = "rad")]
-    Rad,
-    /// Degrees.
-    #[serde(rename = "deg")]
-    Deg,
-}
-
-/// The units a file is written in.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Units {
-    /// Unit of d, r, b, prismatic readings and limits.
-    pub length: LengthUnit,
-    /// Unit of alpha, theta, gamma, beta, revolute readings and limits.
-    pub angle: AngleUnit,
-}
-
-impl Units {
-    /// Factor from file units to SI for a quantity of `unit`.
-    pub fn to_si(&self, unit: Unit) -> f64 {
-        match unit {
-            Unit::Angle => match self.angle {
-                AngleUnit::Rad => 1.0,
-                AngleUnit::Deg => std::f64::consts::PI / 180.0,
-            },
-            Unit::Length => match self.length {
-                LengthUnit::M => 1.0,
-                LengthUnit::Mm => 1e-3,
-            },
-            Unit::Ratio => 1.0,
-        }
-    }
-
-    /// Converts a value in file units to SI.
-    pub fn value_to_si(&self, unit: Unit, v: f64) -> f64 {
-        match (unit, self.angle, self.length) {
-            (Unit::Angle, AngleUnit::Deg, _) => v.to_radians(),
-            (Unit::Length, _, LengthUnit::Mm) => v * 1e-3,
-            _ => v,
-        }
-    }
-
-    /// Converts an SI value to file units.
-    pub fn value_from_si(&self, unit: Unit, v: f64) -> f64 {
-        match (unit, self.angle, self.length) {
-            (Unit::Angle, AngleUnit::Deg, _) => v.to_degrees(),
-            (Unit::Length, _, LengthUnit::Mm) => v * 1e3,
-            _ => v,
-        }
-    }
-
-    /// Name of the length unit.
-    pub fn length_name(&self) -> &'static str {
-        match self.length {
-            LengthUnit::M => "m",
-            LengthUnit::Mm => "mm",
-        }
-    }
-
-    /// Name of the angle unit.
-    pub fn angle_name(&self) -> &'static str {
-        match self.angle {
-            AngleUnit::Rad => "rad",
-            AngleUnit::Deg => "deg",
-        }
-    }
-}
+use crate::schema::RawRobot;
+pub use crate::units::{AngleUnit, LengthUnit, Units};
 
 /// Joint type (Khalil-Kleinfinger / SYMORO convention).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -161,7 +76,7 @@ impl Frame6 {
         }
     }
 
-    fn set(&mut self, k: ParamKind, v: f64) {
+    pub(crate) fn set(&mut self, k: ParamKind, v: f64) {
         match k {
             ParamKind::Gamma => self.gamma = v,
             ParamKind::B => self.b = v,
@@ -213,7 +128,7 @@ impl Joint {
         }
     }
 
-    fn set(&mut self, k: ParamKind, v: f64) {
+    pub(crate) fn set(&mut self, k: ParamKind, v: f64) {
         match k {
             ParamKind::Alpha => self.alpha = v,
             ParamKind::D => self.d = v,
@@ -262,9 +177,9 @@ impl Model {
         let de = serde_yaml::Deserializer::from_str(src);
         let raw: RawRobot = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
-            yaml_error(file, src, &path, e.inner())
+            crate::validate::yaml_error(file, src, &path, e.inner())
         })?;
-        build(raw, src, file)
+        crate::validate::build(raw, src, file)
     }
 
     /// Reads and parses a robot file.
@@ -407,295 +322,6 @@ impl Model {
             })
             .collect()
     }
-}
-
-/// Turns a YAML or schema error into a located [`ModelError`].
-fn yaml_error(file: &str, src: &str, path: &str, e: &serde_yaml::Error) -> ModelError {
-    let text = strip_location(&e.to_string());
-    // The parser's message reads "[<path>: ]<what>[ at line L column C]";
-    // the precise key path comes from `path`.
-    let body = text.as_str();
-    let message = match body.split_once(": ") {
-        Some((k, m)) if !k.contains(' ') && !k.is_empty() => m.to_string(),
-        _ => body.to_string(),
-    };
-    let path = path.trim_end_matches(".?");
-    let key = if path == "." || path == "?" {
-        String::new()
-    } else {
-        path.to_string()
-    };
-    // The parser marks the enclosing mapping; the key path finds the value.
-    let pos = schema::locate_path(src, &key).or(e.location().map(|l| (l.line(), l.column())));
-    ModelError::new(file, key, message).at(pos)
-}
-
-/// Removes "at line L column C" from a parser message (it is reported as
-/// line:column in front).
-fn strip_location(text: &str) -> String {
-    let Some(i) = text.find(" at line ") else {
-        return text.to_string();
-    };
-    let rest = &text[i + " at line ".len()..];
-    let digits = |s: &str| s.find(|c: char| !c.is_ascii_digit()).unwrap_or(s.len());
-    let after_line = &rest[digits(rest)..];
-    let Some(after_col) = after_line.strip_prefix(" column ") else {
-        return text.to_string();
-    };
-    format!("{}{}", &text[..i], &after_col[digits(after_col)..])
-}
-
-fn frame6(raw: RawFrame6, units: &Units) -> Frame6 {
-    let a = |v: f64| units.value_to_si(Unit::Angle, v);
-    let l = |v: f64| units.value_to_si(Unit::Length, v);
-    Frame6 {
-        gamma: a(raw.gamma.0),
-        b: l(raw.b.0),
-        alpha: a(raw.alpha.0),
-        d: l(raw.d.0),
-        theta: a(raw.theta.0),
-        r: l(raw.r.0),
-    }
-}
-
-fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, ModelError> {
-    let units = Units {
-        length: raw.units.length,
-        angle: raw.units.angle,
-    };
-    if raw.joints.is_empty() {
-        return Err(ModelError::new(
-            file,
-            "joints",
-            "the joint list is empty: a robot needs at least one frame",
-        )
-        .at(schema::locate(src, "joints", None, None)));
-    }
-    let mut joints = Vec::with_capacity(raw.joints.len());
-    let mut readings = 0;
-    for (j, rj) in raw.joints.iter().enumerate() {
-        let sigma = match rj.sigma.0 {
-            0 => Sigma::Revolute,
-            1 => Sigma::Prismatic,
-            _ => Sigma::Fixed,
-        };
-        let here = |sub: &str| schema::locate(src, "joints", Some(j), Some(sub));
-        let key = |sub: &str| format!("joints[{j}].{sub}");
-        if sigma == Sigma::Fixed {
-            for (present, sub) in [(rj.gear.is_some(), "gear"), (rj.limits.is_some(), "limits")] {
-                if present {
-                    return Err(ModelError::new(
-                        file,
-                        key(sub),
-                        format!("a fixed frame (sigma 2) has no reading, so no {sub}"),
-                    )
-                    .at(here(sub)));
-                }
-            }
-        }
-        let nominally_parallel = j > 0 && units.value_to_si(Unit::Angle, rj.alpha.0).sin().abs() < 1e-9;
-        let beta = match rj.beta {
-            Some(BetaSpec::Off) => None,
-            Some(BetaSpec::On(v)) => Some(units.value_to_si(Unit::Angle, v)),
-            None if nominally_parallel => Some(0.0),
-            None => None,
-        };
-        let reading = (sigma != Sigma::Fixed).then(|| {
-            readings += 1;
-            readings - 1
-        });
-        let lim_unit = sigma.reading_unit();
-        joints.push(Joint {
-            sigma,
-            beta,
-            alpha: units.value_to_si(Unit::Angle, rj.alpha.0),
-            d: units.value_to_si(Unit::Length, rj.d.0),
-            theta: units.value_to_si(Unit::Angle, rj.theta.0),
-            r: units.value_to_si(Unit::Length, rj.r.0),
-            gear: rj.gear.map_or(1.0, |g| g.0),
-            limits: rj
-                .limits
-                .map(|l| (units.value_to_si(lim_unit, l.0), units.value_to_si(lim_unit, l.1))),
-            reading,
-            name: rj.name.clone(),
-        });
-    }
-
-    let coupling = match &raw.coupling {
-        None => None,
-        Some(rows) => {
-            let at = schema::locate(src, "coupling", None, None);
-            let n = readings;
-            if rows.len() != n || rows.iter().any(|r| r.len() != n) {
-                let shape = rows.iter().map(|r| r.len().to_string()).collect::<Vec<_>>().join(", ");
-                return Err(ModelError::new(
-                    file,
-                    "coupling",
-                    format!(
-                        "the coupling matrix must be {n} x {n} (one row and column per reading), found {} rows of lengths [{shape}]",
-                        rows.len()
-                    ),
-                )
-                .at(at));
-            }
-            let m: Vec<Vec<f64>> = rows.iter().map(|r| r.iter().map(|v| v.0).collect()).collect();
-            if is_singular(&m) {
-                return Err(ModelError::new(
-                    file,
-                    "coupling",
-                    "the coupling matrix is singular: some joint variables could not be told apart",
-                )
-                .at(at));
-            }
-            Some(m)
-        }
-    };
-
-    let mut params = Vec::new();
-    let mut push = |at: ParamRef, nominal: f64, in_file: f64| {
-        params.push(Param {
-            name: at.name(),
-            at,
-            nominal,
-            nominal_in_file: in_file,
-            fixed: false,
-        })
-    };
-    let base_si = frame6(raw.base, &units);
-    let tool_si = frame6(raw.tool, &units);
-    let raw6 = |f: &RawFrame6, k: ParamKind| match k {
-        ParamKind::Gamma => f.gamma.0,
-        ParamKind::B => f.b.0,
-        ParamKind::Alpha => f.alpha.0,
-        ParamKind::D => f.d.0,
-        ParamKind::Theta => f.theta.0,
-        _ => f.r.0,
-    };
-    for k in ParamKind::FRAME6 {
-        push(ParamRef::Base(k), base_si.get(k), raw6(&raw.base, k));
-    }
-    for (j, (jt, rj)) in joints.iter().zip(&raw.joints).enumerate() {
-        if let Some(b) = jt.beta {
-            let in_file = match rj.beta {
-                Some(BetaSpec::On(v)) => v,
-                _ => 0.0,
-            };
-            push(ParamRef::Joint(j, ParamKind::Beta), b, in_file);
-        }
-        for (k, v) in [
-            (ParamKind::Alpha, rj.alpha.0),
-            (ParamKind::D, rj.d.0),
-            (ParamKind::Theta, rj.theta.0),
-            (ParamKind::R, rj.r.0),
-        ] {
-            push(ParamRef::Joint(j, k), jt.get(k), v);
-        }
-        if jt.reading.is_some() {
-            push(ParamRef::Joint(j, ParamKind::Gear), jt.gear, jt.gear);
-        }
-    }
-    for k in ParamKind::FRAME6 {
-        push(ParamRef::Tool(k), tool_si.get(k), raw6(&raw.tool, k));
-    }
-
-    for (i, entry) in raw.fixed.iter().enumerate() {
-        let matches = |p: &Param| fixed_selects(entry, p);
-        if !params.iter().any(matches) {
-            let at = schema::locate(src, "fixed", Some(i), None)
-                .filter(|_| !fixed_is_flow(src))
-                .or_else(|| locate_word(src, "fixed", entry));
-            return Err(ModelError::new(
-                file,
-                format!("fixed[{i}]"),
-                format!(
-                    "`{entry}` names no parameter of this robot; use a name such as `j2.alpha`, `base.r`, `tool.gamma` or a kind: gear, beta, base, tool, alpha, d, theta, r, jK (all of frame K)"
-                ),
-            )
-            .at(at));
-        }
-        for p in params.iter_mut().filter(|p| fixed_selects(entry, p)) {
-            p.fixed = true;
-        }
-    }
-
-    Ok(Model {
-        name: raw.name,
-        description: raw.description,
-        units,
-        base: base_si,
-        tool: tool_si,
-        joints,
-        coupling,
-        params,
-    })
-}
-
-fn fixed_selects(entry: &str, p: &Param) -> bool {
-    let e = entry.trim();
-    if e == p.name {
-        return true;
-    }
-    match (e, p.at) {
-        ("base", ParamRef::Base(_)) | ("tool", ParamRef::Tool(_)) => true,
-        (_, ParamRef::Joint(j, k)) => {
-            e == k.key()
-                && matches!(
-                    k,
-                    ParamKind::Gear
-                        | ParamKind::Beta
-                        | ParamKind::Alpha
-                        | ParamKind::D
-                        | ParamKind::Theta
-                        | ParamKind::R
-                )
-                || e == format!("j{}", j + 1)
-        }
-        _ => false,
-    }
-}
-
-fn fixed_is_flow(src: &str) -> bool {
-    src.lines()
-        .find_map(|l| l.strip_prefix("fixed"))
-        .is_some_and(|rest| rest.trim_start().trim_start_matches(':').trim_start().starts_with('['))
-}
-
-fn locate_word(src: &str, key: &str, word: &str) -> Option<(usize, usize)> {
-    let (line, _) = schema::locate(src, key, None, None)?;
-    let text = src.lines().nth(line - 1)?;
-    Some(match text.find(word) {
-        Some(c) => (line, c + 1),
-        None => (line, 1),
-    })
-}
-
-/// Partial-pivot elimination: singular when a pivot vanishes relative to the
-/// matrix's largest entry.
-fn is_singular(m: &[Vec<f64>]) -> bool {
-    let n = m.len();
-    let mut a: Vec<Vec<f64>> = m.to_vec();
-    let scale = a.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
-    if scale == 0.0 {
-        return true;
-    }
-    for c in 0..n {
-        let p = (c..n)
-            .max_by(|&i, &k| a[i][c].abs().total_cmp(&a[k][c].abs()))
-            .unwrap_or(c);
-        if a[p][c].abs() <= 1e-12 * scale {
-            return true;
-        }
-        a.swap(c, p);
-        let (top, below) = a.split_at_mut(c + 1);
-        let pivot = &top[c];
-        for row in below.iter_mut() {
-            let f = row[c] / pivot[c];
-            for (x, y) in row[c..].iter_mut().zip(&pivot[c..]) {
-                *x -= f * y;
-            }
-        }
-    }
-    false
 }
 
 #[cfg(test)]
