@@ -233,6 +233,15 @@ impl Model {
         }
     }
 
+    /// Sets the six parameters of the base or the tool frame (`frame` is
+    /// `ParamRef::Base` or `ParamRef::Tool`) to a Khalil six-tuple
+    /// `(gamma, b, alpha, d, theta, r)`, SI.
+    pub fn set_frame(&mut self, frame: fn(ParamKind) -> ParamRef, values: [f64; 6]) {
+        for (k, v) in ParamKind::FRAME6.iter().zip(values) {
+            self.set_value(frame(*k), v);
+        }
+    }
+
     /// A copy whose free parameters take the values `xi` (SI, vector order).
     /// The structure (which parameters exist, which are fixed) is unchanged.
     pub fn with_xi(&self, xi: &[f64]) -> Model {

@@ -599,9 +599,7 @@ pub fn run_vision(
     };
     if mounting == Mounting::Fixed {
         let cam = crate::vision::camera_for(&robot_chain, &nominal.xi(), 1.2, &mut rng);
-        for (k, v) in ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
-            truth_model.set_value(ParamRef::Base(*k), v);
-        }
+        truth_model.set_frame(etalon::model::ParamRef::Base, cam.to_khalil());
     }
     let truth = Chain::new(truth_model.clone());
     let flat = target_grid(centre, if mounting == Mounting::Fixed { 0.05 } else { 0.03 });

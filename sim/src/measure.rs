@@ -85,9 +85,7 @@ pub fn in_instrument_frame(model: &Model, instrument: &Pose) -> Model {
     }
     let b = &model.base;
     let base = instrument.compose(&Pose::khalil(b.gamma, b.b, b.alpha, b.d, b.theta, b.r));
-    for (k, v) in ParamKind::FRAME6.iter().zip(base.to_khalil()) {
-        m.set_value(ParamRef::Base(*k), v);
-    }
+    m.set_frame(etalon::model::ParamRef::Base, base.to_khalil());
     m
 }
 

@@ -14,7 +14,6 @@ use etalon::methods::classical::Sigmas;
 use etalon::methods::classical::{self, Classical};
 use etalon::methods::constrained::{self, Constraint};
 use etalon::methods::vision::{self, Mounting, Setup};
-use etalon::model::{ParamKind, ParamRef};
 use etalon::nalgebra::Vector3;
 use etalon_sim::demo;
 use etalon_sim::{self as simulate, ErrorLevels};
@@ -76,9 +75,7 @@ fn methods(c: &mut Criterion) {
         // Vision, fixed camera: the target on the tool.
         let mut vt = truth_model.clone();
         let cam = etalon_sim::vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
-        for (k, v) in ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
-            vt.set_value(ParamRef::Base(*k), v);
-        }
+        vt.set_frame(etalon::model::ParamRef::Base, cam.to_khalil());
         let vtruth = Chain::new(vt.clone());
         let points: Vec<Vector3<f64>> = (0..7)
             .flat_map(|i| (0..5).map(move |j| Vector3::new((i as f64 - 3.0) * 0.05, (j as f64 - 2.0) * 0.05, 0.0)))

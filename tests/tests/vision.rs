@@ -164,9 +164,7 @@ fn residual_jacobian_matches_central_differences() {
         let mut model = nominal.clone();
         let centre = if mounting == Mounting::Fixed {
             let cam = etalon_sim::vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
-            for (k, v) in etalon::model::ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
-                model.set_value(etalon::model::ParamRef::Base(*k), v);
-            }
+            model.set_frame(etalon::model::ParamRef::Base, cam.to_khalil());
             Vector3::zeros()
         } else {
             Vector3::new(0.45, 0.0, -0.4)

@@ -102,9 +102,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         {
             // A fixed camera must look at the robot: place it 1.2 m away.
             let cam = etalon_sim::vision::camera_for(&Chain::new(nominal.clone()), &nominal.xi(), 1.2, &mut rng);
-            for (k, v) in etalon::model::ParamKind::FRAME6.iter().zip(cam.to_khalil()) {
-                truth.set_value(etalon::model::ParamRef::Base(*k), v);
-            }
+            truth.set_frame(etalon::model::ParamRef::Base, cam.to_khalil());
             chain = Chain::new(truth.clone());
             println!(
                 "the robot file's base is the identity: the simulated camera is placed 1.2 m from the workspace (see the truth file)"
