@@ -138,7 +138,7 @@ fn stanford_pose() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn standard_deviations_are_calibrated() {
     let mut sum = 0.0;

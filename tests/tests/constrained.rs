@@ -137,7 +137,7 @@ fn ball_puma560() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn ball_panda() {
     check("panda", Method::Ball, 2);
@@ -149,7 +149,7 @@ fn plane_puma560() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn plane_panda() {
     check("panda", Method::Plane, 6);
@@ -161,7 +161,7 @@ fn self_calibration_puma560() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn self_calibration_panda() {
     check("panda", Method::SelfPose, 5);
@@ -176,7 +176,7 @@ fn self_calibration_panda() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn grouped_standard_deviations_are_calibrated() {
     let mut zs = Vec::new();

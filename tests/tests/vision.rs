@@ -119,7 +119,7 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn fixed_camera_puma560() {
     check("puma560", Mounting::Fixed, 1);
@@ -127,7 +127,7 @@ fn fixed_camera_puma560() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn fixed_camera_panda() {
     check("panda", Mounting::Fixed, 2);
@@ -135,7 +135,7 @@ fn fixed_camera_panda() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn camera_on_puma560() {
     check("puma560", Mounting::OnRobot, 3);
@@ -143,7 +143,7 @@ fn camera_on_puma560() {
 #[test]
 #[cfg_attr(
     not(feature = "long"),
-    ignore = "long tier: cargo test --profile long -p etalon-tests --features long"
+    ignore = "long tier: cargo test -p etalon-tests --features long"
 )]
 fn camera_on_panda() {
     check("panda", Mounting::OnRobot, 4);
