@@ -54,13 +54,10 @@ impl Units {
         }
     }
 
-    /// Converts a value in file units to SI.
+    /// Converts a value in file units to SI (the same product as
+    /// `f64::to_radians` for degrees).
     pub fn value_to_si(&self, unit: Unit, v: f64) -> f64 {
-        match (unit, self.angle, self.length) {
-            (Unit::Angle, AngleUnit::Deg, _) => v.to_radians(),
-            (Unit::Length, _, LengthUnit::Mm) => v * 1e-3,
-            _ => v,
-        }
+        v * self.to_si(unit)
     }
 
     /// Converts an SI value to file units.

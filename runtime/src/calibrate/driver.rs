@@ -13,13 +13,13 @@
 //! 4. Covariance, standard deviations, correlations, the predicted position
 //!    uncertainty, and the plausibility check of the robot parameters.
 
+use crate::calibrate::Sigmas;
 use crate::calibrate::regressor::RegressorParts;
 use crate::calibrate::result::Calibration;
 use crate::calibrate::uncertainty::predict;
 use crate::calibrate::weights::{settle_weights, weight_change};
 use crate::calibrate::{CalibrationError, Settings, implausible_parameters};
 use crate::identify::{self, Identifiability};
-use crate::methods::classical::Sigmas;
 use crate::model::Unit;
 use crate::robot::Robot;
 use crate::solve::{self, Loss, Problem, Solution, Triangular};

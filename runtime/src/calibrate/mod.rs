@@ -13,11 +13,11 @@ pub mod weights;
 
 pub use driver::{Experiment, Unknowns, calibrate};
 pub use error::CalibrationError;
-pub use regressor::{RegressorParts, regressor};
+pub use regressor::RegressorParts;
 pub use result::{Calibration, Comparison, ErrorStats, Outlier, error_stats, pose_errors};
 pub use settings::{LossKind, Settings};
 pub use uncertainty::{Prediction, position_std, predict};
-pub use weights::{robust_sigma, settle_weights, weight_change};
+pub use weights::{Sigmas, robust_sigma, settle_weights, weight_change};
 
 use crate::model::{Model, ParamRef};
 

@@ -1,29 +1,15 @@
-//! The classical regressor linearised once: the position rows and the
-//! orientation rows each reduced to a triangular factor, so that any
-//! weighting of the two costs a small QR. It serves the identifiability
+//! A regressor linearised once: its position rows and its orientation rows
+//! (the first three and the last three of each block) each reduced to a
+//! triangular factor, so that any weighting of the two costs a small QR. It serves the identifiability
 //! analysis, the weights settled before the first fit, that fit's first
 //! factor and the accuracy expected of a planned experiment.
 
 use nalgebra::DMatrix;
 
+use crate::calibrate::Sigmas;
 use crate::calibrate::uncertainty::{Prediction, predict};
-use crate::data::Observations;
-use crate::methods::classical::{PoseProblem, Sigmas};
 use crate::robot::Robot;
 use crate::solve::{self, Problem};
-
-/// The whitened regressor of all free parameters at `xi`, as its
-/// triangular factor R (same column geometry as the full regressor: R^T R
-/// = W^T W), built block by block.
-pub fn regressor<R: Robot>(
-    robot: &R,
-    obs: &Observations,
-    xi: &[f64],
-    orientation: bool,
-    sigmas: Sigmas,
-) -> DMatrix<f64> {
-    RegressorParts::new(robot, obs, xi, orientation).weighted(sigmas)
-}
 
 /// The regressor's position rows and orientation rows, each reduced to its
 /// triangular factor once, so that any weighting of the two is a cheap QR of
@@ -38,20 +24,12 @@ pub struct RegressorParts {
 }
 
 impl RegressorParts {
-    /// Linearises once at `xi` (unit weights), over two threads for large
-    /// data sets (as the solver does).
-    pub fn new<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientation: bool) -> RegressorParts {
+    /// Linearises `problem` (over all of `xi`, unit weights; blocks of three
+    /// position rows and, with `orientation`, three orientation rows) once
+    /// at `xi`, over two threads for large data sets (as the solver does).
+    pub fn of<P: Problem>(problem: &P, xi: &[f64], orientation: bool) -> RegressorParts {
         let p = xi.len();
-        let unit = Sigmas { pos: 1.0, rot: 1.0 };
-        let problem = PoseProblem {
-            robot,
-            obs,
-            orientation,
-            active: (0..p).collect(),
-            xi: xi.to_vec(),
-            sigmas: unit,
-        };
-        let x0 = problem.x0();
+        let x0 = xi.to_vec();
         let part = |range: std::ops::Range<usize>| {
             let mut tp = solve::Triangular::new(p);
             let mut to = solve::Triangular::new(p);
@@ -63,7 +41,7 @@ impl RegressorParts {
             });
             (tp, to)
         };
-        let n = obs.len();
+        let n = problem.n_blocks();
         let (mut tp, mut to) = if n < solve::PARALLEL_BLOCKS {
             part(0..n)
         } else {

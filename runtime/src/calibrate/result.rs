@@ -2,10 +2,10 @@
 //! method's own part in `extra`, and the error statistics of poses.
 
 use crate::calibrate::Settings;
+use crate::calibrate::Sigmas;
 use crate::calibrate::uncertainty::Prediction;
 use crate::data::Observations;
 use crate::identify::Identifiability;
-use crate::methods::classical::Sigmas;
 use crate::model::Model;
 use crate::robot::Robot;
 use crate::solve::{Covariance, Stop};

@@ -1,6 +1,6 @@
 //! The settings every calibration method shares, and the robust loss.
 
-use crate::methods::classical::Sigmas;
+use crate::calibrate::Sigmas;
 use crate::solve::Options;
 
 /// Which robust loss, by name; the threshold defaults to the 99 % quantile

@@ -4,7 +4,15 @@
 
 use crate::calibrate::Settings;
 use crate::calibrate::regressor::RegressorParts;
-use crate::methods::classical::Sigmas;
+
+/// Measurement standard deviations (SI).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sigmas {
+    /// Of each position coordinate, metres.
+    pub pos: f64,
+    /// Of each orientation component, radians.
+    pub rot: f64,
+}
 
 /// How much re-estimated weights differ from those a fit used, as far as
 /// the fit is concerned: with the plain loss only the ratio of position to

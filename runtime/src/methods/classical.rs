@@ -7,7 +7,7 @@
 //! `n sin(theta)` of the rotation from the model to the measurement. With
 //! `dR = [w]x R` for a twist column, `de = -1/2 (tr(E) I - E^T) w`.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 
@@ -15,7 +15,7 @@ use crate::calibrate::driver::{Experiment, Finished, Unknowns};
 use crate::calibrate::result::stats_of;
 use crate::calibrate::{
     Calibration, CalibrationError, Comparison, ErrorStats, IMPLAUSIBLE_FRACTION, LossKind, Outlier, RegressorParts,
-    Settings, error_stats, pose_errors, regressor, robust_sigma,
+    Settings, error_stats, pose_errors, robust_sigma,
 };
 use crate::data::Observations;
 use crate::identify::{self, Identifiability};
@@ -24,14 +24,7 @@ use crate::pose::{Pose, vee};
 use crate::robot::Robot;
 use crate::solve::{self, BlockVisitor, Loss, Options, Problem};
 
-/// Measurement standard deviations (SI).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sigmas {
-    /// Of each position coordinate, metres.
-    pub pos: f64,
-    /// Of each orientation component, radians.
-    pub rot: f64,
-}
+pub use crate::calibrate::Sigmas;
 
 /// Unwhitened residual `[dt; e]` of a model pose against a measurement.
 pub fn pose_error(model: &Pose, pos: &Vector3<f64>, rot: Option<&Matrix3<f64>>) -> ([f64; 3], [f64; 3], Matrix3<f64>) {
@@ -296,6 +289,35 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
         }
     }
     (xi, start)
+}
+
+impl RegressorParts {
+    /// The classical regressor of `obs` at `xi`, linearised once (unit
+    /// weights).
+    pub fn new<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientation: bool) -> RegressorParts {
+        let problem = PoseProblem {
+            robot,
+            obs,
+            orientation,
+            active: (0..xi.len()).collect(),
+            xi: xi.to_vec(),
+            sigmas: Sigmas { pos: 1.0, rot: 1.0 },
+        };
+        RegressorParts::of(&problem, xi, orientation)
+    }
+}
+
+/// The whitened regressor of all free parameters at `xi`, as its
+/// triangular factor R (same column geometry as the full regressor: R^T R
+/// = W^T W), built block by block.
+pub fn regressor<R: Robot>(
+    robot: &R,
+    obs: &Observations,
+    xi: &[f64],
+    orientation: bool,
+    sigmas: Sigmas,
+) -> DMatrix<f64> {
+    RegressorParts::new(robot, obs, xi, orientation).weighted(sigmas)
 }
 
 /// Identifiability before any data exist: `n` random configurations within
