@@ -136,10 +136,6 @@ fn stanford_pose() {
 /// deviations are neither optimistic nor pessimistic. A covariance off by a
 /// factor 2 in variance gives 0.5 or 2.
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn standard_deviations_are_calibrated() {
     let mut sum = 0.0;
     let mut count = 0usize;

@@ -135,10 +135,6 @@ fn ball_puma560() {
     check("puma560", Method::Ball, 1);
 }
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn ball_panda() {
     check("panda", Method::Ball, 2);
 }
@@ -147,10 +143,6 @@ fn plane_puma560() {
     check("puma560", Method::Plane, 3);
 }
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn plane_panda() {
     check("panda", Method::Plane, 6);
 }
@@ -159,10 +151,6 @@ fn self_calibration_puma560() {
     check("puma560", Method::SelfPose, 4);
 }
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn self_calibration_panda() {
     check("panda", Method::SelfPose, 5);
 }
@@ -174,10 +162,6 @@ fn self_calibration_panda() {
 /// gives 0.5 or 2; a truth mapped to first order only through the tool
 /// tilt's absorption (the first version) gave 1.26 with |z| up to 7.4.
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn grouped_standard_deviations_are_calibrated() {
     let mut zs = Vec::new();
     let mut chi = Vec::new();

@@ -117,34 +117,18 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
 }
 
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn fixed_camera_puma560() {
     check("puma560", Mounting::Fixed, 1);
 }
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn fixed_camera_panda() {
     check("panda", Mounting::Fixed, 2);
 }
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn camera_on_puma560() {
     check("puma560", Mounting::OnRobot, 3);
 }
 #[test]
-#[cfg_attr(
-    not(feature = "long"),
-    ignore = "long tier: cargo test -p etalon-tests --features long"
-)]
 fn camera_on_panda() {
     check("panda", Mounting::OnRobot, 4);
 }
