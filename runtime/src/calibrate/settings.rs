@@ -5,7 +5,8 @@ use crate::solve::Options;
 
 /// Which robust loss, by name; the threshold defaults to the 99 % quantile
 /// of the whitened block norm (chi with 3 or 6 degrees of freedom).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum LossKind {
     /// Plain least squares.
     #[default]

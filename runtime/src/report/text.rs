@@ -1,78 +1,14 @@
-//! Reports: a readable summary for the terminal and JSON for tools, in the
-//! robot file's units (positions in its length unit, angles in degrees).
+//! The readable summaries printed on the terminal.
 
 use std::fmt::Write;
 
-use serde_json::{Value, json};
-
-use crate::calibrate::{Calibration, Comparison, ErrorStats};
+use super::{in_file_units, length_scale, method_name, unit_name};
+use crate::calibrate::{Calibration, ErrorStats};
 use crate::identify::Identifiability;
 use crate::methods::classical::ClassicalFit;
 use crate::methods::constrained::GroupFit;
-use crate::methods::vision::{self, VisionFit};
+use crate::methods::vision::VisionFit;
 use crate::model::{Model, Unit};
-
-fn length_scale(model: &Model) -> f64 {
-    1.0 / model.units.to_si(Unit::Length)
-}
-
-/// A parameter value or deviation in file units.
-fn in_file_units(model: &Model, unit: Unit, v: f64) -> f64 {
-    model.units.value_from_si(unit, v)
-}
-
-fn unit_name(model: &Model, unit: Unit) -> &'static str {
-    match unit {
-        Unit::Length => model.units.length_name(),
-        Unit::Angle => model.units.angle_name(),
-        Unit::Ratio => "",
-    }
-}
-
-/// JSON of error statistics, in file length units and degrees.
-pub fn stats_json(model: &Model, s: &ErrorStats) -> Value {
-    let l = length_scale(model);
-    json!({
-        "poses": s.n,
-        "position": { "mean": s.pos_mean * l, "std": s.pos_std * l, "rms": s.pos_rms * l, "max": s.pos_max * l, "unit": model.units.length_name() },
-        "orientation": { "mean": s.rot_mean.to_degrees(), "std": s.rot_std.to_degrees(), "rms": s.rot_rms.to_degrees(), "max": s.rot_max.to_degrees(), "unit": "deg" },
-    })
-}
-
-fn comparison_json(model: &Model, c: &Comparison) -> Value {
-    json!({
-        "nominal": stats_json(model, &c.nominal),
-        "initial": stats_json(model, &c.initial),
-        "calibrated": stats_json(model, &c.calibrated),
-    })
-}
-
-/// JSON of an identifiability report.
-pub fn identifiability_json(id: &Identifiability) -> Value {
-    let o = id.observability();
-    json!({
-        "parameters": id.names.len(),
-        "identifiable": id.kept.iter().map(|&k| id.names[k].clone()).collect::<Vec<_>>(),
-        "unidentifiable": id.dropped.iter().map(|d| json!({
-            "name": id.names[d.index],
-            "why": id.describe(d),
-            "absorbed_by": match &d.absorbed {
-                crate::identify::Absorbed::NoEffect => Value::Array(vec![]),
-                crate::identify::Absorbed::By(l) => l.iter().map(|(k, c)| json!({"name": id.names[*k], "coefficient": c})).collect(),
-            },
-        })).collect::<Vec<_>>(),
-        "rank": id.rank(),
-        "observations": id.observations,
-        "condition_number": finite_or_null(id.condition()),
-        "observability": { "O1": o[0], "O2": o[1], "O3": o[2], "O4": o[3], "O5": o[4] },
-        "singular_values": id.singular_values,
-        "rank_tolerance": id.tolerance,
-    })
-}
-
-fn finite_or_null(v: f64) -> Value {
-    if v.is_finite() { json!(v) } else { Value::Null }
-}
 
 /// The readable identifiability report.
 pub fn identifiability_text(id: &Identifiability, title: &str) -> String {
@@ -123,80 +59,6 @@ pub fn method_notes(id: &Identifiability) -> Vec<String> {
         notes.push(format!("{tool_rot} tool parameters are not seen by these measurements (e.g. the tool's orientation with position-only data)"));
     }
     notes
-}
-
-/// The name of a classical calibration's method.
-fn method_name(cal: &Calibration<ClassicalFit>) -> &'static str {
-    if cal.extra.options.orientation {
-        "pose"
-    } else {
-        "position"
-    }
-}
-
-/// JSON of a calibration.
-pub fn calibration_json(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Value {
-    let params: Vec<Value> = cal
-        .names
-        .iter()
-        .enumerate()
-        .map(|(k, name)| {
-            let p = nominal.free_params().nth(k).expect("names follow the free parameters");
-            let unit = p.unit();
-            let status = if cal.identifiability.kept.contains(&k) {
-                "identified"
-            } else {
-                "not identifiable"
-            };
-            json!({
-                "name": name,
-                "unit": unit_name(nominal, unit),
-                "nominal": in_file_units(nominal, unit, cal.nominal[k]),
-                "initial": in_file_units(nominal, unit, cal.start[k]),
-                "estimate": in_file_units(nominal, unit, cal.estimate[k]),
-                "std": cal.std[k].map(|s| in_file_units(nominal, unit, s)),
-                "status": status,
-            })
-        })
-        .collect();
-    let fixed: Vec<&str> = nominal
-        .params
-        .iter()
-        .filter(|p| p.fixed)
-        .map(|p| p.name.as_str())
-        .collect();
-    json!({
-        "robot": nominal.name,
-        "method": method_name(cal),
-        "converged": cal.converged(),
-        "warning": cal.warning,
-        "stop_reason": cal.stop.describe(),
-        "iterations": cal.iterations,
-        "evaluations": cal.evaluations,
-        "loss": format!("{:?}", cal.extra.options.loss).to_lowercase(),
-        "weights": {
-            "sigma_position": cal.weights.pos * length_scale(nominal),
-            "sigma_position_unit": nominal.units.length_name(),
-            "sigma_orientation_deg": cal.weights.rot.to_degrees(),
-            "estimated_from_data": cal.weights_estimated,
-        },
-        "variance_factor": finite_or_null(cal.variance_factor),
-        "start": { "base_registered": cal.extra.registration.base_registered, "tool_registered": cal.extra.registration.tool_registered, "notes": cal.extra.registration.notes },
-        "fixed_in_robot_file": fixed,
-        "identifiability": identifiability_json(&cal.identifiability),
-        "parameters": params,
-        "correlations": cal.correlations.iter().map(|(a, b, r)| json!({"a": cal.names[*a], "b": cal.names[*b], "r": r})).collect::<Vec<_>>(),
-        "fit": comparison_json(nominal, &cal.extra.fit),
-        "holdout": cal.extra.holdout.as_ref().map(|h| comparison_json(nominal, h)),
-        "predicted_position_std": prediction_json(cal.predicted, nominal),
-        "outliers": cal.extra.outliers.iter().map(|o| json!({"index": o.index, "line": o.line, "whitened_norm": o.norm, "weight": o.weight})).collect::<Vec<_>>(),
-    })
-}
-
-/// The predicted position uncertainty as JSON (file length unit).
-fn prediction_json(p: Option<crate::calibrate::Prediction>, nominal: &Model) -> Value {
-    let l = length_scale(nominal);
-    json!(p.map(|p| json!({"rms": p.rms * l, "max": p.max * l, "unit": nominal.units.length_name()})))
 }
 
 /// The predicted position uncertainty as a report line; `what` says where.
@@ -310,8 +172,7 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
         "Parameters (file units)         nominal       estimate        change     std"
     );
     for (k, name) in cal.names.iter().enumerate() {
-        let p = nominal.free_params().nth(k).expect("names follow the free parameters");
-        let unit = p.unit();
+        let unit = cal.units[k];
         let v = |x: f64| in_file_units(nominal, unit, x);
         let delta = match unit {
             Unit::Ratio => cal.estimate[k] - cal.nominal[k],
@@ -386,42 +247,6 @@ pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &Err
     s
 }
 
-/// JSON of a constrained or self-calibration.
-pub fn group_calibration_json(cal: &Calibration<GroupFit>, nominal: &Model) -> Value {
-    let params: Vec<Value> = cal
-        .names
-        .iter()
-        .enumerate()
-        .map(|(k, name)| {
-            let unit = cal.units[k];
-            let conv = |v: f64| in_file_units(nominal, unit, v);
-            json!({
-                "name": name,
-                "unit": unit_name(nominal, unit),
-                "start": conv(cal.start[k]),
-                "estimate": conv(cal.estimate[k]),
-                "std": cal.std[k].map(conv),
-                "status": if cal.std[k].is_some() { "identified" } else { "held" },
-            })
-        })
-        .collect();
-    json!({
-        "robot": nominal.name,
-        "constraint": cal.extra.constraint.method_name(),
-        "converged": cal.converged(),
-        "warning": cal.warning,
-        "stop_reason": cal.stop.describe(),
-        "iterations": cal.iterations,
-        "weights": { "sigma": cal.weights.pos * length_scale(nominal), "sigma_orientation_deg": cal.weights.rot.to_degrees(), "estimated_from_data": cal.weights_estimated },
-        "variance_factor": finite_or_null(cal.variance_factor),
-        "predicted_position_std": prediction_json(cal.predicted, nominal),
-        "residual_rms": { "start": cal.extra.residual_rms.0, "calibrated": cal.extra.residual_rms.1, "unit": "SI" },
-        "notes": cal.notes,
-        "identifiability": identifiability_json(&cal.identifiability),
-        "parameters": params,
-    })
-}
-
 /// The readable summary of a constrained or self-calibration.
 pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows: usize) -> String {
     let mut s = String::new();
@@ -487,34 +312,6 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
     s
 }
 
-/// JSON of a vision calibration.
-pub fn vision_calibration_json(cal: &Calibration<VisionFit>, nominal: &Model) -> Value {
-    let k = vision::intrinsics(cal);
-    let std_k: Vec<Value> = (0..8).map(|i| json!(cal.std[cal.p + i])).collect();
-    let l = length_scale(nominal);
-    json!({
-        "robot": nominal.name,
-        "method": "vision",
-        "converged": cal.converged(),
-        "warning": cal.warning,
-        "stop_reason": cal.stop.describe(),
-        "iterations": cal.iterations,
-        "sigma_px": cal.weights.pos,
-        "sigma_estimated_from_data": cal.weights_estimated,
-        "variance_factor": finite_or_null(cal.variance_factor),
-        "predicted_position_std": prediction_json(cal.predicted, nominal),
-        "reprojection_rms_px": { "start": cal.extra.reprojection_rms.0, "calibrated": cal.extra.reprojection_rms.1 },
-        "intrinsics": crate::camera::INTRINSICS.iter().zip(k).zip(std_k).map(|((n, v), s)| json!({"name": n, "estimate": v, "std": s})).collect::<Vec<_>>(),
-        "points": vision::points(cal).iter().map(|p| [p.x * l, p.y * l, p.z * l]).collect::<Vec<_>>(),
-        "notes": cal.notes,
-        "identifiability": identifiability_json(&cal.identifiability),
-        "parameters": cal.names[..cal.p].iter().enumerate().map(|(i, n)| {
-            let unit = nominal.free_params().nth(i).expect("free").unit();
-            json!({"name": n, "start": in_file_units(nominal, unit, cal.start[i]), "estimate": in_file_units(nominal, unit, cal.estimate[i]), "std": cal.std[i].map(|v| in_file_units(nominal, unit, v))})
-        }).collect::<Vec<_>>(),
-    })
-}
-
 /// The readable summary of a vision calibration.
 pub fn vision_calibration_text(cal: &Calibration<VisionFit>, nominal: &Model, poses: usize, pixels: usize) -> String {
     let mut s = String::new();
@@ -565,7 +362,7 @@ pub fn vision_calibration_text(cal: &Calibration<VisionFit>, nominal: &Model, po
     }
     let _ = writeln!(s, "\nRobot parameters (file units)      start       estimate     std");
     for i in 0..cal.p {
-        let unit = nominal.free_params().nth(i).expect("free").unit();
+        let unit = cal.units[i];
         let f = |v: f64| in_file_units(nominal, unit, v);
         let sd = cal.std[i].map_or("held".to_string(), |v| format!("{:.3e}", f(v)));
         let _ = writeln!(

@@ -1,0 +1,671 @@
+//! Typed reports that serialise to the JSON the command-line tool writes.
+//!
+//! Each report is built from a result by `of` and derives `Serialize`; the
+//! `*_json` functions return it as a [`serde_json::Value`] (keys sorted), to
+//! which the tool adds what only it knows (data file, timings).
+
+use serde::Serialize;
+use serde_json::Value;
+
+use super::{in_file_units, length_scale, method_name, unit_name};
+use crate::calibrate::Outlier;
+use crate::calibrate::{Calibration, Comparison, ErrorStats, LossKind, Prediction};
+use crate::identify::{Absorbed, Identifiability};
+use crate::methods::classical::ClassicalFit;
+use crate::methods::constrained::GroupFit;
+use crate::methods::vision::{self, VisionFit};
+use crate::model::Model;
+
+/// Mean, standard deviation, RMS and largest value, with their unit.
+#[derive(Clone, Debug, Serialize)]
+pub struct Spread {
+    /// Mean.
+    pub mean: f64,
+    /// Sample standard deviation.
+    pub std: f64,
+    /// Root mean square.
+    pub rms: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Unit of the four values.
+    pub unit: &'static str,
+}
+
+/// Error statistics: position in the file's length unit, orientation in degrees.
+#[derive(Clone, Debug, Serialize)]
+pub struct Stats {
+    /// Number of poses.
+    pub poses: usize,
+    /// Position error.
+    pub position: Spread,
+    /// Orientation error.
+    pub orientation: Spread,
+}
+
+impl Stats {
+    /// The statistics in the units of `model`.
+    pub fn of(model: &Model, s: &ErrorStats) -> Self {
+        let l = length_scale(model);
+        Stats {
+            poses: s.n,
+            position: Spread {
+                mean: s.pos_mean * l,
+                std: s.pos_std * l,
+                rms: s.pos_rms * l,
+                max: s.pos_max * l,
+                unit: model.units.length_name(),
+            },
+            orientation: Spread {
+                mean: s.rot_mean.to_degrees(),
+                std: s.rot_std.to_degrees(),
+                rms: s.rot_rms.to_degrees(),
+                max: s.rot_max.to_degrees(),
+                unit: "deg",
+            },
+        }
+    }
+}
+
+/// The errors of the nominal, the registered nominal and the calibrated model.
+#[derive(Clone, Debug, Serialize)]
+pub struct ComparisonReport {
+    /// The nominal model as the file gives it.
+    pub nominal: Stats,
+    /// The nominal model after base (and tool) registration.
+    pub initial: Stats,
+    /// The calibrated model.
+    pub calibrated: Stats,
+}
+
+impl ComparisonReport {
+    /// The comparison in the units of `model`.
+    pub fn of(model: &Model, c: &Comparison) -> Self {
+        ComparisonReport {
+            nominal: Stats::of(model, &c.nominal),
+            initial: Stats::of(model, &c.initial),
+            calibrated: Stats::of(model, &c.calibrated),
+        }
+    }
+}
+
+/// A kept parameter that takes part of a dropped one's effect.
+#[derive(Clone, Debug, Serialize)]
+pub struct Absorber {
+    /// The kept parameter.
+    pub name: String,
+    /// d(kept) = coefficient d(dropped), in SI units.
+    pub coefficient: f64,
+}
+
+/// A parameter the measurements cannot identify.
+#[derive(Clone, Debug, Serialize)]
+pub struct Unidentifiable {
+    /// The parameter.
+    pub name: String,
+    /// Why, in words.
+    pub why: String,
+    /// The kept parameters that take its effect (empty: it has none).
+    pub absorbed_by: Vec<Absorber>,
+}
+
+/// The observability indices O1 to O5.
+#[derive(Clone, Debug, Serialize)]
+#[allow(non_snake_case)]
+pub struct Observability {
+    /// Geometric mean of the singular values over sqrt(N) (Borm and Menq).
+    pub O1: f64,
+    /// Smallest over largest singular value (inverse condition number).
+    pub O2: f64,
+    /// Smallest singular value.
+    pub O3: f64,
+    /// Smallest squared over largest singular value (noise amplification).
+    pub O4: f64,
+    /// 1 / sum(1 / s_i).
+    pub O5: f64,
+}
+
+/// An identifiability analysis.
+#[derive(Clone, Debug, Serialize)]
+pub struct IdentifiabilityReport {
+    /// Parameters analysed.
+    pub parameters: usize,
+    /// The identifiable ones, by name.
+    pub identifiable: Vec<String>,
+    /// The others, with what absorbs them.
+    pub unidentifiable: Vec<Unidentifiable>,
+    /// Numerical rank of the scaled regressor.
+    pub rank: usize,
+    /// Scalar observations.
+    pub observations: usize,
+    /// Condition number of the identifiable columns (null when infinite).
+    pub condition_number: Option<f64>,
+    /// Observability indices.
+    pub observability: Observability,
+    /// Singular values of the scaled regressor, largest first.
+    pub singular_values: Vec<f64>,
+    /// Relative tolerance of the rank decision.
+    pub rank_tolerance: f64,
+}
+
+impl IdentifiabilityReport {
+    /// The report of an analysis.
+    pub fn of(id: &Identifiability) -> Self {
+        let o = id.observability();
+        IdentifiabilityReport {
+            parameters: id.names.len(),
+            identifiable: id.kept.iter().map(|&k| id.names[k].clone()).collect(),
+            unidentifiable: id
+                .dropped
+                .iter()
+                .map(|d| Unidentifiable {
+                    name: id.names[d.index].clone(),
+                    why: id.describe(d),
+                    absorbed_by: match &d.absorbed {
+                        Absorbed::NoEffect => Vec::new(),
+                        Absorbed::By(l) => l
+                            .iter()
+                            .map(|&(k, coefficient)| Absorber {
+                                name: id.names[k].clone(),
+                                coefficient,
+                            })
+                            .collect(),
+                    },
+                })
+                .collect(),
+            rank: id.rank(),
+            observations: id.observations,
+            condition_number: finite(id.condition()),
+            observability: Observability {
+                O1: o[0],
+                O2: o[1],
+                O3: o[2],
+                O4: o[3],
+                O5: o[4],
+            },
+            singular_values: id.singular_values.clone(),
+            rank_tolerance: id.tolerance,
+        }
+    }
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// The predicted position uncertainty of the calibrated tool point (1 sigma).
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictionReport {
+    /// RMS over the configurations.
+    pub rms: f64,
+    /// Largest.
+    pub max: f64,
+    /// The file's length unit.
+    pub unit: &'static str,
+}
+
+impl PredictionReport {
+    fn of(p: Option<Prediction>, model: &Model) -> Option<Self> {
+        let l = length_scale(model);
+        p.map(|p| PredictionReport {
+            rms: p.rms * l,
+            max: p.max * l,
+            unit: model.units.length_name(),
+        })
+    }
+}
+
+/// A parameter of a classical calibration, in file units.
+#[derive(Clone, Debug, Serialize)]
+pub struct ParameterRow {
+    /// Its name (`j2.alpha`).
+    pub name: String,
+    /// Its unit in the file (empty for a gear ratio).
+    pub unit: &'static str,
+    /// The file's value.
+    pub nominal: f64,
+    /// The start of the fit (after registration).
+    pub initial: f64,
+    /// The estimate.
+    pub estimate: f64,
+    /// Its standard deviation (null when not identifiable).
+    pub std: Option<f64>,
+    /// `identified` or `not identifiable`.
+    pub status: &'static str,
+}
+
+/// Two estimates whose correlation passes the threshold.
+#[derive(Clone, Debug, Serialize)]
+pub struct Correlation {
+    /// First parameter.
+    pub a: String,
+    /// Second parameter.
+    pub b: String,
+    /// Correlation coefficient.
+    pub r: f64,
+}
+
+/// A pose down-weighted by the robust loss.
+#[derive(Clone, Debug, Serialize)]
+pub struct OutlierRow {
+    /// 0-based index among the fitted poses.
+    pub index: usize,
+    /// Line in the data file.
+    pub line: usize,
+    /// Norm of its whitened residual.
+    pub whitened_norm: f64,
+    /// Its final weight.
+    pub weight: f64,
+}
+
+impl From<&Outlier> for OutlierRow {
+    fn from(o: &Outlier) -> Self {
+        OutlierRow {
+            index: o.index,
+            line: o.line,
+            whitened_norm: o.norm,
+            weight: o.weight,
+        }
+    }
+}
+
+/// The weights of a classical calibration.
+#[derive(Clone, Debug, Serialize)]
+pub struct ClassicalWeights {
+    /// Position sigma, in `sigma_position_unit`.
+    pub sigma_position: f64,
+    /// The file's length unit.
+    pub sigma_position_unit: &'static str,
+    /// Orientation sigma in degrees.
+    pub sigma_orientation_deg: f64,
+    /// Whether the sigmas were estimated from the data.
+    pub estimated_from_data: bool,
+}
+
+/// How the start was registered.
+#[derive(Clone, Debug, Serialize)]
+pub struct StartReport {
+    /// The base frame was registered to the data.
+    pub base_registered: bool,
+    /// The tool frame was registered to the data.
+    pub tool_registered: bool,
+    /// What the registration did, in words.
+    pub notes: Vec<String>,
+}
+
+/// A classical (position or pose) calibration.
+#[derive(Clone, Debug, Serialize)]
+pub struct CalibrationReport {
+    /// The robot's name.
+    pub robot: String,
+    /// `position` or `pose`.
+    pub method: &'static str,
+    /// Whether the solver converged.
+    pub converged: bool,
+    /// A warning the user must read, if any.
+    pub warning: Option<String>,
+    /// Why the solver stopped.
+    pub stop_reason: &'static str,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Residual evaluations.
+    pub evaluations: usize,
+    /// The robust loss.
+    pub loss: LossKind,
+    /// The weights.
+    pub weights: ClassicalWeights,
+    /// A posteriori variance factor (null when there is no redundancy).
+    pub variance_factor: Option<f64>,
+    /// The start.
+    pub start: StartReport,
+    /// Parameters the robot file holds.
+    pub fixed_in_robot_file: Vec<String>,
+    /// The identifiability analysis.
+    pub identifiability: IdentifiabilityReport,
+    /// Every free parameter.
+    pub parameters: Vec<ParameterRow>,
+    /// Strong correlations.
+    pub correlations: Vec<Correlation>,
+    /// Errors on the fitted poses.
+    pub fit: ComparisonReport,
+    /// Errors on the held-out poses.
+    pub holdout: Option<ComparisonReport>,
+    /// Predicted position uncertainty.
+    pub predicted_position_std: Option<PredictionReport>,
+    /// Down-weighted poses.
+    pub outliers: Vec<OutlierRow>,
+}
+
+impl CalibrationReport {
+    /// The report of a classical calibration of `nominal`.
+    pub fn of(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Self {
+        let parameters = cal
+            .names
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let unit = cal.units[k];
+                ParameterRow {
+                    name: name.clone(),
+                    unit: unit_name(nominal, unit),
+                    nominal: in_file_units(nominal, unit, cal.nominal[k]),
+                    initial: in_file_units(nominal, unit, cal.start[k]),
+                    estimate: in_file_units(nominal, unit, cal.estimate[k]),
+                    std: cal.std[k].map(|s| in_file_units(nominal, unit, s)),
+                    status: if cal.identifiability.kept.contains(&k) {
+                        "identified"
+                    } else {
+                        "not identifiable"
+                    },
+                }
+            })
+            .collect();
+        let r = &cal.extra.registration;
+        CalibrationReport {
+            robot: nominal.name.clone(),
+            method: method_name(cal),
+            converged: cal.converged(),
+            warning: cal.warning.clone(),
+            stop_reason: cal.stop.describe(),
+            iterations: cal.iterations,
+            evaluations: cal.evaluations,
+            loss: cal.extra.options.loss,
+            weights: ClassicalWeights {
+                sigma_position: cal.weights.pos * length_scale(nominal),
+                sigma_position_unit: nominal.units.length_name(),
+                sigma_orientation_deg: cal.weights.rot.to_degrees(),
+                estimated_from_data: cal.weights_estimated,
+            },
+            variance_factor: finite(cal.variance_factor),
+            start: StartReport {
+                base_registered: r.base_registered,
+                tool_registered: r.tool_registered,
+                notes: r.notes.clone(),
+            },
+            fixed_in_robot_file: nominal
+                .params
+                .iter()
+                .filter(|p| p.fixed)
+                .map(|p| p.name.clone())
+                .collect(),
+            identifiability: IdentifiabilityReport::of(&cal.identifiability),
+            parameters,
+            correlations: correlations(cal),
+            fit: ComparisonReport::of(nominal, &cal.extra.fit),
+            holdout: cal.extra.holdout.as_ref().map(|h| ComparisonReport::of(nominal, h)),
+            predicted_position_std: PredictionReport::of(cal.predicted, nominal),
+            outliers: cal.extra.outliers.iter().map(OutlierRow::from).collect(),
+        }
+    }
+}
+
+fn correlations<X>(cal: &Calibration<X>) -> Vec<Correlation> {
+    cal.correlations
+        .iter()
+        .map(|&(a, b, r)| Correlation {
+            a: cal.names[a].clone(),
+            b: cal.names[b].clone(),
+            r,
+        })
+        .collect()
+}
+
+/// A parameter of a constrained, self- or vision calibration, in file units.
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupParameterRow {
+    /// Its name.
+    pub name: String,
+    /// Its unit in the file (empty for a ratio).
+    pub unit: &'static str,
+    /// The start of the fit.
+    pub start: f64,
+    /// The estimate.
+    pub estimate: f64,
+    /// Its standard deviation (null when held).
+    pub std: Option<f64>,
+    /// `identified` or `held`.
+    pub status: &'static str,
+}
+
+/// The weights of a constrained or self-calibration.
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupWeights {
+    /// Position sigma in the file's length unit.
+    pub sigma: f64,
+    /// Orientation sigma in degrees.
+    pub sigma_orientation_deg: f64,
+    /// Whether the sigmas were estimated from the data.
+    pub estimated_from_data: bool,
+}
+
+/// Residual RMS at the start and at the end, in SI units.
+#[derive(Clone, Debug, Serialize)]
+pub struct ResidualRms {
+    /// At the start.
+    pub start: f64,
+    /// After calibration.
+    pub calibrated: f64,
+    /// `SI`.
+    pub unit: &'static str,
+}
+
+/// A constrained (ball, plane) or self-calibration.
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupCalibrationReport {
+    /// The robot's name.
+    pub robot: String,
+    /// `ball`, `plane` or `self`.
+    pub constraint: &'static str,
+    /// Whether the solver converged.
+    pub converged: bool,
+    /// A warning the user must read, if any.
+    pub warning: Option<String>,
+    /// Why the solver stopped.
+    pub stop_reason: &'static str,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// The weights.
+    pub weights: GroupWeights,
+    /// A posteriori variance factor.
+    pub variance_factor: Option<f64>,
+    /// Predicted position uncertainty.
+    pub predicted_position_std: Option<PredictionReport>,
+    /// Residual RMS.
+    pub residual_rms: ResidualRms,
+    /// What the user should know.
+    pub notes: Vec<String>,
+    /// The identifiability analysis.
+    pub identifiability: IdentifiabilityReport,
+    /// Every estimated quantity.
+    pub parameters: Vec<GroupParameterRow>,
+}
+
+impl GroupCalibrationReport {
+    /// The report of a constrained or self-calibration of `nominal`.
+    pub fn of(cal: &Calibration<GroupFit>, nominal: &Model) -> Self {
+        GroupCalibrationReport {
+            robot: nominal.name.clone(),
+            constraint: cal.extra.constraint.method_name(),
+            converged: cal.converged(),
+            warning: cal.warning.clone(),
+            stop_reason: cal.stop.describe(),
+            iterations: cal.iterations,
+            weights: GroupWeights {
+                sigma: cal.weights.pos * length_scale(nominal),
+                sigma_orientation_deg: cal.weights.rot.to_degrees(),
+                estimated_from_data: cal.weights_estimated,
+            },
+            variance_factor: finite(cal.variance_factor),
+            predicted_position_std: PredictionReport::of(cal.predicted, nominal),
+            residual_rms: ResidualRms {
+                start: cal.extra.residual_rms.0,
+                calibrated: cal.extra.residual_rms.1,
+                unit: "SI",
+            },
+            notes: cal.notes.clone(),
+            identifiability: IdentifiabilityReport::of(&cal.identifiability),
+            parameters: (0..cal.names.len())
+                .map(|k| {
+                    let unit = cal.units[k];
+                    let conv = |v: f64| in_file_units(nominal, unit, v);
+                    GroupParameterRow {
+                        name: cal.names[k].clone(),
+                        unit: unit_name(nominal, unit),
+                        start: conv(cal.start[k]),
+                        estimate: conv(cal.estimate[k]),
+                        std: cal.std[k].map(conv),
+                        status: if cal.std[k].is_some() { "identified" } else { "held" },
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A camera intrinsic.
+#[derive(Clone, Debug, Serialize)]
+pub struct IntrinsicRow {
+    /// `fx`, `fy`, `cx`, `cy`, `k1`, `k2`, `p1` or `p2`.
+    pub name: &'static str,
+    /// The estimate (pixels, or dimensionless for distortion).
+    pub estimate: f64,
+    /// Its standard deviation (null when held).
+    pub std: Option<f64>,
+}
+
+/// A robot parameter of a vision calibration, in file units.
+#[derive(Clone, Debug, Serialize)]
+pub struct VisionParameterRow {
+    /// Its name.
+    pub name: String,
+    /// The start of the fit.
+    pub start: f64,
+    /// The estimate.
+    pub estimate: f64,
+    /// Its standard deviation (null when held).
+    pub std: Option<f64>,
+}
+
+/// Reprojection RMS in pixels at the start and at the end.
+#[derive(Clone, Debug, Serialize)]
+pub struct Reprojection {
+    /// At the start.
+    pub start: f64,
+    /// After calibration.
+    pub calibrated: f64,
+}
+
+/// A vision calibration.
+#[derive(Clone, Debug, Serialize)]
+pub struct VisionCalibrationReport {
+    /// The robot's name.
+    pub robot: String,
+    /// `vision`.
+    pub method: &'static str,
+    /// Whether the solver converged.
+    pub converged: bool,
+    /// A warning the user must read, if any.
+    pub warning: Option<String>,
+    /// Why the solver stopped.
+    pub stop_reason: &'static str,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Pixel sigma.
+    pub sigma_px: f64,
+    /// Whether it was estimated from the data.
+    pub sigma_estimated_from_data: bool,
+    /// A posteriori variance factor.
+    pub variance_factor: Option<f64>,
+    /// Predicted position uncertainty.
+    pub predicted_position_std: Option<PredictionReport>,
+    /// Reprojection RMS.
+    pub reprojection_rms_px: Reprojection,
+    /// Camera intrinsics.
+    pub intrinsics: Vec<IntrinsicRow>,
+    /// Target points in the file's length unit.
+    pub points: Vec<[f64; 3]>,
+    /// What the user should know.
+    pub notes: Vec<String>,
+    /// The identifiability analysis.
+    pub identifiability: IdentifiabilityReport,
+    /// The robot's free parameters.
+    pub parameters: Vec<VisionParameterRow>,
+}
+
+impl VisionCalibrationReport {
+    /// The report of a vision calibration of `nominal`.
+    pub fn of(cal: &Calibration<VisionFit>, nominal: &Model) -> Self {
+        let l = length_scale(nominal);
+        let k = vision::intrinsics(cal);
+        VisionCalibrationReport {
+            robot: nominal.name.clone(),
+            method: "vision",
+            converged: cal.converged(),
+            warning: cal.warning.clone(),
+            stop_reason: cal.stop.describe(),
+            iterations: cal.iterations,
+            sigma_px: cal.weights.pos,
+            sigma_estimated_from_data: cal.weights_estimated,
+            variance_factor: finite(cal.variance_factor),
+            predicted_position_std: PredictionReport::of(cal.predicted, nominal),
+            reprojection_rms_px: Reprojection {
+                start: cal.extra.reprojection_rms.0,
+                calibrated: cal.extra.reprojection_rms.1,
+            },
+            intrinsics: crate::camera::INTRINSICS
+                .iter()
+                .enumerate()
+                .map(|(i, &name)| IntrinsicRow {
+                    name,
+                    estimate: k[i],
+                    std: cal.std[cal.p + i],
+                })
+                .collect(),
+            points: vision::points(cal)
+                .iter()
+                .map(|p| [p.x * l, p.y * l, p.z * l])
+                .collect(),
+            notes: cal.notes.clone(),
+            identifiability: IdentifiabilityReport::of(&cal.identifiability),
+            parameters: (0..cal.p)
+                .map(|i| {
+                    let f = |v: f64| in_file_units(nominal, cal.units[i], v);
+                    VisionParameterRow {
+                        name: cal.names[i].clone(),
+                        start: f(cal.start[i]),
+                        estimate: f(cal.estimate[i]),
+                        std: cal.std[i].map(f),
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
+fn value(report: impl Serialize) -> Value {
+    serde_json::to_value(report).expect("reports hold only strings, numbers and their lists")
+}
+
+/// JSON of error statistics, in file length units and degrees.
+pub fn stats_json(model: &Model, s: &ErrorStats) -> Value {
+    value(Stats::of(model, s))
+}
+
+/// JSON of an identifiability report.
+pub fn identifiability_json(id: &Identifiability) -> Value {
+    value(IdentifiabilityReport::of(id))
+}
+
+/// JSON of a classical calibration.
+pub fn calibration_json(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Value {
+    value(CalibrationReport::of(cal, nominal))
+}
+
+/// JSON of a constrained or self-calibration.
+pub fn group_calibration_json(cal: &Calibration<GroupFit>, nominal: &Model) -> Value {
+    value(GroupCalibrationReport::of(cal, nominal))
+}
+
+/// JSON of a vision calibration.
+pub fn vision_calibration_json(cal: &Calibration<VisionFit>, nominal: &Model) -> Value {
+    value(VisionCalibrationReport::of(cal, nominal))
+}
