@@ -86,13 +86,18 @@ pub(crate) fn progress(msg: &str) {
     }
 }
 
+/// Every mistake of a robot file, each on an `etalon: error:` line.
+fn every_mistake(e: etalon::model::ModelError) -> Failure {
+    Failure::Input(e.to_string().replace('\n', "\netalon: error: "))
+}
+
 /// The robot file, or a shipped robot by name.
 pub(crate) fn load_robot(arg: &RobotArg) -> Result<Model> {
     let path = Path::new(&arg.robot);
     if path.exists() || arg.robot.ends_with(".yaml") || arg.robot.ends_with(".yml") {
-        Ok(Model::from_file(path)?)
+        Model::from_file(path).map_err(every_mistake)
     } else if let Some(yaml) = etalon_robots::yaml(&arg.robot) {
-        Ok(Model::from_yaml_str(yaml, &format!("{} (bundled)", arg.robot))?)
+        Model::from_yaml_str(yaml, &format!("{} (bundled)", arg.robot)).map_err(every_mistake)
     } else {
         let names: Vec<&str> = etalon_robots::ROBOTS.iter().map(|(n, _)| *n).collect();
         Err(Failure::Input(format!(

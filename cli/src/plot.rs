@@ -3,6 +3,7 @@
 //! bins. Values come in the unit people read them in (mm, mrad).
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::AsRangedCoord;
 use plotters::prelude::*;
 
 /// Colours of the two series: before (nominal, registered) and after.
@@ -41,6 +42,30 @@ fn root(s: &mut String) -> DrawingArea<SVGBackend<'_>, Shift> {
     SVGBackend::with_string(s, SIZE).into_drawing_area()
 }
 
+/// A chart on the SVG backend over the ranges `X` and `Y`.
+type Chart<'a, 'b, X, Y> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<<X as AsRangedCoord>::CoordDescType, <Y as AsRangedCoord>::CoordDescType>,
+>;
+
+/// A white area with the title and axis room, over `x` and `y`.
+fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
+    area: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    title: &str,
+    x: X,
+    y: Y,
+) -> Result<Chart<'a, 'b, X, Y>, String> {
+    area.fill(&WHITE).map_err(failed)?;
+    ChartBuilder::on(area)
+        .caption(title, (FONT, 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x, y)
+        .map_err(failed)
+}
+
 /// A bar chart of two series over the same poses (1-based on the x axis).
 pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<String, String> {
     let n = before.len().max(after.len()).max(1);
@@ -48,14 +73,7 @@ pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<St
     let mut s = String::new();
     {
         let area = root(&mut s);
-        area.fill(&WHITE).map_err(failed)?;
-        let mut chart = ChartBuilder::on(&area)
-            .caption(title, (FONT, 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.5f64..n as f64 + 0.5, 0f64..top)
-            .map_err(failed)?;
+        let mut chart = chart(&area, title, 0.5f64..n as f64 + 0.5, 0f64..top)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -109,14 +127,7 @@ pub fn histogram(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Resu
     let mut s = String::new();
     {
         let area = root(&mut s);
-        area.fill(&WHITE).map_err(failed)?;
-        let mut chart = ChartBuilder::on(&area)
-            .caption(title, (FONT, 20))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0f64..width * BINS as f64, 0u32..ytop)
-            .map_err(failed)?;
+        let mut chart = chart(&area, title, 0f64..width * BINS as f64, 0u32..ytop)?;
         chart
             .configure_mesh()
             .disable_x_mesh()

@@ -181,6 +181,21 @@ fn bad_input_is_a_clear_error_with_status_2() {
         2,
         "text.csv:5: column `y`: `abc` is not a number",
     );
+    // A robot file with several mistakes: every one, each on its own error line.
+    std::fs::write(
+        d.join("several.yaml"),
+        "name: several\njoints:\n  - { sigma: 2, alpha: 0, d: 0, theta: 0, r: 0, gear: 2 }\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\nfixed: [j7.d]\n",
+    )
+    .unwrap();
+    fails_with_all(
+        &["fk", "--robot", "several.yaml", "--q", "0"],
+        &d,
+        2,
+        &[
+            "etalon: error: several.yaml:3:49: `joints[0].gear`: a fixed frame",
+            "\netalon: error: several.yaml:5:9: `fixed[0]`: `j7.d` names no parameter",
+        ],
+    );
     // Wrong number of joint columns: a 7-axis robot on 6-axis data.
     fails_with(
         &["calibrate", "--robot", "panda", "--data", "good.csv"],

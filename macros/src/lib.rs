@@ -47,7 +47,17 @@ fn expand(path: &LitStr, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStr
             io_reason(&e)
         ))
     })?;
-    let model = etalon_model::Model::from_yaml_str(&src, &label).map_err(|e| err(e.to_string()))?;
+    let model = etalon_model::Model::from_yaml_str(&src, &label).map_err(|e| {
+        // One compile error per mistake, so all of them show in one build.
+        let mut all = e.all().map(|m| {
+            let mut one = m.clone();
+            one.more = Box::default();
+            err(one.to_string())
+        });
+        let mut first = all.next().expect("an error has at least one mistake");
+        all.for_each(|m| first.combine(m));
+        first
+    })?;
     let full = full
         .to_str()
         .ok_or_else(|| err(format!("`{label}` is not valid UTF-8")))?;

@@ -426,6 +426,24 @@ mod tests {
     }
 
     #[test]
+    fn validation_reports_every_mistake_in_file_order() {
+        let e = err(
+            "name: x\njoints:\n  - { sigma: 2, alpha: 0, d: 0, theta: 0, r: 0, gear: 2 }\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\ncoupling: [[1, 0]]\nfixed: [j7.d]\n",
+        );
+        let found: Vec<(&str, Option<usize>)> = e.all().map(|m| (m.key.as_str(), m.line)).collect();
+        assert_eq!(
+            found,
+            [
+                ("joints[0].gear", Some(3)),
+                ("coupling", Some(5)),
+                ("fixed[0]", Some(6))
+            ],
+            "{e}"
+        );
+        assert_eq!(e.to_string().lines().count(), 3, "{e}");
+    }
+
+    #[test]
     fn with_xi_round_trips() {
         let m = Model::from_yaml_str(PLANAR, "p.yaml").unwrap();
         let mut xi = m.xi();

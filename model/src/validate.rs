@@ -71,6 +71,9 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
         )
         .at(spans::locate(src, "joints", None, None)));
     }
+    // Every mistake of this pass is collected (serde_derive's Ctxt), so the
+    // user fixes them all in one edit, not one per compile.
+    let mut mistakes = Vec::new();
     let mut joints = Vec::with_capacity(raw.joints.len());
     let mut readings = 0;
     for (j, rj) in raw.joints.iter().enumerate() {
@@ -84,12 +87,14 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
         if sigma == Sigma::Fixed {
             for (present, sub) in [(rj.gear.is_some(), "gear"), (rj.limits.is_some(), "limits")] {
                 if present {
-                    return Err(ModelError::new(
-                        file,
-                        key(sub),
-                        format!("a fixed frame (sigma 2) has no reading, so no {sub}"),
-                    )
-                    .at(here(sub)));
+                    mistakes.push(
+                        ModelError::new(
+                            file,
+                            key(sub),
+                            format!("a fixed frame (sigma 2) has no reading, so no {sub}"),
+                        )
+                        .at(here(sub)),
+                    );
                 }
             }
         }
@@ -128,26 +133,32 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
             let n = readings;
             if rows.len() != n || rows.iter().any(|r| r.len() != n) {
                 let shape = rows.iter().map(|r| r.len().to_string()).collect::<Vec<_>>().join(", ");
-                return Err(ModelError::new(
-                    file,
-                    "coupling",
-                    format!(
-                        "the coupling matrix must be {n} x {n} (one row and column per reading), found {} rows of lengths [{shape}]",
-                        rows.len()
-                    ),
-                )
-                .at(at));
+                mistakes.push(
+                    ModelError::new(
+                        file,
+                        "coupling",
+                        format!(
+                            "the coupling matrix must be {n} x {n} (one row and column per reading), found {} rows of lengths [{shape}]",
+                            rows.len()
+                        ),
+                    )
+                    .at(at),
+                );
+                None
+            } else {
+                let m: Vec<Vec<f64>> = rows.iter().map(|r| r.iter().map(|v| v.0).collect()).collect();
+                if is_singular(&m) {
+                    mistakes.push(
+                        ModelError::new(
+                            file,
+                            "coupling",
+                            "the coupling matrix is singular: some joint variables could not be told apart",
+                        )
+                        .at(at),
+                    );
+                }
+                Some(m)
             }
-            let m: Vec<Vec<f64>> = rows.iter().map(|r| r.iter().map(|v| v.0).collect()).collect();
-            if is_singular(&m) {
-                return Err(ModelError::new(
-                    file,
-                    "coupling",
-                    "the coupling matrix is singular: some joint variables could not be told apart",
-                )
-                .at(at));
-            }
-            Some(m)
         }
     };
 
@@ -204,20 +215,25 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
             let at = spans::locate(src, "fixed", Some(i), None)
                 .filter(|_| !fixed_is_flow(src))
                 .or_else(|| locate_word(src, "fixed", entry));
-            return Err(ModelError::new(
-                file,
-                format!("fixed[{i}]"),
-                format!(
-                    "`{entry}` names no parameter of this robot; use a name such as `j2.alpha`, `base.r`, `tool.gamma` or a kind: gear, beta, base, tool, alpha, d, theta, r, jK (all of frame K)"
-                ),
-            )
-            .at(at));
+            mistakes.push(
+                ModelError::new(
+                    file,
+                    format!("fixed[{i}]"),
+                    format!(
+                        "`{entry}` names no parameter of this robot; use a name such as `j2.alpha`, `base.r`, `tool.gamma` or a kind: gear, beta, base, tool, alpha, d, theta, r, jK (all of frame K)"
+                    ),
+                )
+                .at(at),
+            );
         }
         for p in params.iter_mut().filter(|p| fixed_selects(entry, p)) {
             p.fixed = true;
         }
     }
 
+    if let Some(e) = ModelError::collected(mistakes) {
+        return Err(e);
+    }
     Ok(Model {
         name: raw.name,
         description: raw.description,

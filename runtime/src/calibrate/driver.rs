@@ -162,9 +162,11 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         None => {
             let pr = exp.problem(u.candidates.clone(), u.start.clone(), w);
             let mut t = Triangular::new(u.candidates.len());
-            pr.linearize(&u.start_of(&u.candidates), 0..pr.n_blocks(), &mut |_, r, j| {
-                t.add(j, r, 1.0)
-            });
+            pr.linearize(
+                &unknowns_of(&u.start, &u.candidates),
+                0..pr.n_blocks(),
+                &mut |_, r, j| t.add(j, r, 1.0),
+            );
             t.finish();
             identify::analyse(&t.r(), &cand_names, u.observations, settings.rank_tolerance)
         }
@@ -189,8 +191,9 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         }
         _ => analyse(weights),
     };
-    let probe = exp.problem(Vec::new(), u.start.clone(), weights);
-    exp.check_equations(probe.n_residuals(), id.rank())?;
+    // The number of residuals depends on the data alone, not on the values.
+    let m = exp.problem(Vec::new(), u.start.clone(), weights).n_residuals();
+    exp.check_equations(m, id.rank())?;
     let mut full = u.start.clone();
     hold_dropped(&id, &u.candidates, &mut full, &u.reference);
     let (mut iterations, mut evaluations, mut passes) = (0, 0, 0);
@@ -208,7 +211,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
             .filter(|parts| passes == 1 && loss == Loss::Squared && full == parts.xi())
             .map(|parts| parts.first_factor(&active, weights));
         let pr = exp.problem(active.clone(), full.clone(), weights);
-        let x0 = u.start_of_in(&active, &full);
+        let x0 = unknowns_of(&full, &active);
         let sol = solve::levenberg_marquardt_from(&pr, &x0, loss, &options, first);
         iterations += sol.iterations;
         evaluations += sol.evaluations;
@@ -240,7 +243,6 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         return Err(CalibrationError::Diverged);
     }
     // Uncertainties: s^2 (R^T R)^-1 over the identified unknowns.
-    let m = exp.problem(Vec::new(), full.clone(), weights).n_residuals();
     let r = active.len();
     let variance_factor = if m > r {
         2.0 * solution.cost / (m - r) as f64
@@ -314,14 +316,17 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     })
 }
 
-impl Unknowns {
-    /// The start's values of `active`.
-    fn start_of(&self, active: &[usize]) -> Vec<f64> {
-        self.start_of_in(active, &self.start)
+/// `full` with the unknowns `x` put in at the indices `active`: the whole
+/// vector a problem over some of its entries evaluates.
+pub fn with_unknowns(full: &[f64], active: &[usize], x: &[f64]) -> Vec<f64> {
+    let mut f = full.to_vec();
+    for (&k, &v) in active.iter().zip(x) {
+        f[k] = v;
     }
+    f
+}
 
-    /// The values of `active` in `full`.
-    fn start_of_in(&self, active: &[usize], full: &[f64]) -> Vec<f64> {
-        active.iter().map(|&k| full[k]).collect()
-    }
+/// The entries `active` of `full`: a problem's unknowns.
+pub fn unknowns_of(full: &[f64], active: &[usize]) -> Vec<f64> {
+    active.iter().map(|&k| full[k]).collect()
 }

@@ -11,7 +11,7 @@ pub mod settings;
 pub mod uncertainty;
 pub mod weights;
 
-pub use driver::{Experiment, Unknowns, calibrate};
+pub use driver::{Experiment, Unknowns, calibrate, unknowns_of, with_unknowns};
 pub use error::CalibrationError;
 pub use regressor::RegressorParts;
 pub use result::{Calibration, Comparison, ErrorStats, Outlier, error_stats, pose_errors};

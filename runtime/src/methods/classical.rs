@@ -60,12 +60,12 @@ pub struct PoseProblem<'a, R: Robot> {
 impl<R: Robot> PoseProblem<'_, R> {
     /// The full parameter vector for unknowns `x`.
     pub fn full(&self, x: &[f64]) -> Vec<f64> {
-        super::with_unknowns(&self.xi, &self.active, x)
+        crate::calibrate::with_unknowns(&self.xi, &self.active, x)
     }
 
     /// The unknowns' current values.
     pub fn x0(&self) -> Vec<f64> {
-        super::unknowns_of(&self.xi, &self.active)
+        crate::calibrate::unknowns_of(&self.xi, &self.active)
     }
 
     fn rows(&self) -> usize {

@@ -163,12 +163,12 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
 
     /// The combined vector for unknowns `x`.
     pub fn combined(&self, x: &[f64]) -> Vec<f64> {
-        super::with_unknowns(&self.full, &self.active, x)
+        crate::calibrate::with_unknowns(&self.full, &self.active, x)
     }
 
     /// The unknowns' current values.
     pub fn x0(&self) -> Vec<f64> {
-        super::unknowns_of(&self.full, &self.active)
+        crate::calibrate::unknowns_of(&self.full, &self.active)
     }
 
     /// Unit normal of plane `g` and its derivatives by a and b.

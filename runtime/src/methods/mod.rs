@@ -8,21 +8,6 @@ pub mod vision;
 use std::fmt;
 use std::str::FromStr;
 
-/// `full` with the unknowns `x` put in at the indices `active`: the whole
-/// vector a problem over some of its entries evaluates.
-pub fn with_unknowns(full: &[f64], active: &[usize], x: &[f64]) -> Vec<f64> {
-    let mut f = full.to_vec();
-    for (&k, &v) in active.iter().zip(x) {
-        f[k] = v;
-    }
-    f
-}
-
-/// The entries `active` of `full`: a problem's unknowns.
-pub fn unknowns_of(full: &[f64], active: &[usize]) -> Vec<f64> {
-    active.iter().map(|&k| full[k]).collect()
-}
-
 /// What the measurements are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {

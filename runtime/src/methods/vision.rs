@@ -100,21 +100,9 @@ impl Setup {
             let loc = inner.location();
             let text = inner.to_string();
             let msg = text.split(" at line ").next().unwrap_or(&text).to_string();
-            ModelError {
-                file: file.to_string(),
-                line: loc.as_ref().map(|l| l.line()),
-                column: loc.as_ref().map(|l| l.column()),
-                key: e.path().to_string(),
-                message: msg,
-            }
+            ModelError::new(file, e.path().to_string(), msg).at(loc.map(|l| (l.line(), l.column())))
         })?;
-        let bad = |key: &str, message: String| ModelError {
-            file: file.into(),
-            line: None,
-            column: None,
-            key: key.into(),
-            message,
-        };
+        let bad = |key: &str, message: String| ModelError::new(file, key, message);
         let i = &raw.intrinsics;
         let intrinsics = [i.fx, i.fy, i.cx, i.cy, i.k1, i.k2, i.p1, i.p2];
         if intrinsics.iter().any(|v| !v.is_finite()) || i.fx <= 0.0 || i.fy <= 0.0 {
@@ -162,13 +150,8 @@ impl Setup {
     /// Reads a setup file.
     pub fn read(path: &Path, model: &Model) -> Result<Setup, ModelError> {
         let label = path.display().to_string();
-        let src = std::fs::read_to_string(path).map_err(|e| ModelError {
-            file: label.clone(),
-            line: None,
-            column: None,
-            key: String::new(),
-            message: format!("cannot read the setup file: {e}"),
-        })?;
+        let src = std::fs::read_to_string(path)
+            .map_err(|e| ModelError::new(&label, "", format!("cannot read the setup file: {e}")))?;
         Setup::from_yaml_str(&src, &label, model)
     }
 
@@ -325,12 +308,12 @@ pub struct VisionProblem<'a, R: Robot> {
 impl<R: Robot> VisionProblem<'_, R> {
     /// The full vector for unknowns `x`.
     pub fn combined(&self, x: &[f64]) -> Vec<f64> {
-        super::with_unknowns(&self.full, &self.active, x)
+        crate::calibrate::with_unknowns(&self.full, &self.active, x)
     }
 
     /// The unknowns' current values.
     pub fn x0(&self) -> Vec<f64> {
-        super::unknowns_of(&self.full, &self.active)
+        crate::calibrate::unknowns_of(&self.full, &self.active)
     }
 
     /// Camera-frame point and its derivatives (3 x width, column-major by

@@ -214,6 +214,44 @@ impl PredictionReport {
     }
 }
 
+/// What every calibration report holds: the solver's verdict, the
+/// identifiability analysis and the predicted uncertainty.
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    /// The robot's name.
+    pub robot: String,
+    /// Whether the solver converged to a plausible result.
+    pub converged: bool,
+    /// A warning the user must read, if any.
+    pub warning: Option<String>,
+    /// Why the solver stopped.
+    pub stop_reason: &'static str,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// A posteriori variance factor (null when there is no redundancy).
+    pub variance_factor: Option<f64>,
+    /// Predicted position uncertainty.
+    pub predicted_position_std: Option<PredictionReport>,
+    /// The identifiability analysis.
+    pub identifiability: IdentifiabilityReport,
+}
+
+impl Outcome {
+    /// The outcome of any calibration of `nominal`.
+    pub fn of<X>(cal: &Calibration<X>, nominal: &Model) -> Self {
+        Outcome {
+            robot: nominal.name.clone(),
+            converged: cal.converged(),
+            warning: cal.warning.clone(),
+            stop_reason: cal.stop.describe(),
+            iterations: cal.iterations,
+            variance_factor: finite(cal.variance_factor),
+            predicted_position_std: PredictionReport::of(cal.predicted, nominal),
+            identifiability: IdentifiabilityReport::of(&cal.identifiability),
+        }
+    }
+}
+
 /// A parameter of a classical calibration, in file units.
 #[derive(Clone, Debug, Serialize)]
 pub struct ParameterRow {
@@ -295,32 +333,21 @@ pub struct StartReport {
 /// A classical (position or pose) calibration.
 #[derive(Clone, Debug, Serialize)]
 pub struct CalibrationReport {
-    /// The robot's name.
-    pub robot: String,
+    /// What every calibration reports.
+    #[serde(flatten)]
+    pub outcome: Outcome,
     /// `position` or `pose`.
     pub method: &'static str,
-    /// Whether the solver converged.
-    pub converged: bool,
-    /// A warning the user must read, if any.
-    pub warning: Option<String>,
-    /// Why the solver stopped.
-    pub stop_reason: &'static str,
-    /// Solver iterations.
-    pub iterations: usize,
     /// Residual evaluations.
     pub evaluations: usize,
     /// The robust loss.
     pub loss: LossKind,
     /// The weights.
     pub weights: ClassicalWeights,
-    /// A posteriori variance factor (null when there is no redundancy).
-    pub variance_factor: Option<f64>,
     /// The start.
     pub start: StartReport,
     /// Parameters the robot file holds.
     pub fixed_in_robot_file: Vec<String>,
-    /// The identifiability analysis.
-    pub identifiability: IdentifiabilityReport,
     /// Every free parameter.
     pub parameters: Vec<ParameterRow>,
     /// Strong correlations.
@@ -329,8 +356,6 @@ pub struct CalibrationReport {
     pub fit: ComparisonReport,
     /// Errors on the held-out poses.
     pub holdout: Option<ComparisonReport>,
-    /// Predicted position uncertainty.
-    pub predicted_position_std: Option<PredictionReport>,
     /// Down-weighted poses.
     pub outliers: Vec<OutlierRow>,
 }
@@ -361,12 +386,8 @@ impl CalibrationReport {
             .collect();
         let r = &cal.extra.registration;
         CalibrationReport {
-            robot: nominal.name.clone(),
+            outcome: Outcome::of(cal, nominal),
             method: method_name(cal),
-            converged: cal.converged(),
-            warning: cal.warning.clone(),
-            stop_reason: cal.stop.describe(),
-            iterations: cal.iterations,
             evaluations: cal.evaluations,
             loss: cal.extra.options.loss,
             weights: ClassicalWeights {
@@ -375,7 +396,6 @@ impl CalibrationReport {
                 sigma_orientation_deg: cal.weights.rot.to_degrees(),
                 estimated_from_data: cal.weights_estimated,
             },
-            variance_factor: finite(cal.variance_factor),
             start: StartReport {
                 base_registered: r.base_registered,
                 tool_registered: r.tool_registered,
@@ -387,12 +407,10 @@ impl CalibrationReport {
                 .filter(|p| p.fixed)
                 .map(|p| p.name.clone())
                 .collect(),
-            identifiability: IdentifiabilityReport::of(&cal.identifiability),
             parameters,
             correlations: correlations(cal),
             fit: ComparisonReport::of(nominal, &cal.extra.fit),
             holdout: cal.extra.holdout.as_ref().map(|h| ComparisonReport::of(nominal, h)),
-            predicted_position_std: PredictionReport::of(cal.predicted, nominal),
             outliers: cal.extra.outliers.iter().map(OutlierRow::from).collect(),
         }
     }
@@ -451,30 +469,17 @@ pub struct ResidualRms {
 /// A constrained (ball, plane) or self-calibration.
 #[derive(Clone, Debug, Serialize)]
 pub struct GroupCalibrationReport {
-    /// The robot's name.
-    pub robot: String,
+    /// What every calibration reports.
+    #[serde(flatten)]
+    pub outcome: Outcome,
     /// `ball`, `plane` or `self`.
     pub constraint: &'static str,
-    /// Whether the solver converged.
-    pub converged: bool,
-    /// A warning the user must read, if any.
-    pub warning: Option<String>,
-    /// Why the solver stopped.
-    pub stop_reason: &'static str,
-    /// Solver iterations.
-    pub iterations: usize,
     /// The weights.
     pub weights: GroupWeights,
-    /// A posteriori variance factor.
-    pub variance_factor: Option<f64>,
-    /// Predicted position uncertainty.
-    pub predicted_position_std: Option<PredictionReport>,
     /// Residual RMS.
     pub residual_rms: ResidualRms,
     /// What the user should know.
     pub notes: Vec<String>,
-    /// The identifiability analysis.
-    pub identifiability: IdentifiabilityReport,
     /// Every estimated quantity.
     pub parameters: Vec<GroupParameterRow>,
 }
@@ -483,26 +488,19 @@ impl GroupCalibrationReport {
     /// The report of a constrained or self-calibration of `nominal`.
     pub fn of(cal: &Calibration<GroupFit>, nominal: &Model) -> Self {
         GroupCalibrationReport {
-            robot: nominal.name.clone(),
+            outcome: Outcome::of(cal, nominal),
             constraint: cal.extra.constraint.method_name(),
-            converged: cal.converged(),
-            warning: cal.warning.clone(),
-            stop_reason: cal.stop.describe(),
-            iterations: cal.iterations,
             weights: GroupWeights {
                 sigma: cal.weights.pos * length_scale(nominal),
                 sigma_orientation_deg: cal.weights.rot.to_degrees(),
                 estimated_from_data: cal.weights_estimated,
             },
-            variance_factor: finite(cal.variance_factor),
-            predicted_position_std: PredictionReport::of(cal.predicted, nominal),
             residual_rms: ResidualRms {
                 start: cal.extra.residual_rms.0,
                 calibrated: cal.extra.residual_rms.1,
                 unit: "SI",
             },
             notes: cal.notes.clone(),
-            identifiability: IdentifiabilityReport::of(&cal.identifiability),
             parameters: (0..cal.names.len())
                 .map(|k| {
                     let unit = cal.units[k];
@@ -557,26 +555,15 @@ pub struct Reprojection {
 /// A vision calibration.
 #[derive(Clone, Debug, Serialize)]
 pub struct VisionCalibrationReport {
-    /// The robot's name.
-    pub robot: String,
+    /// What every calibration reports.
+    #[serde(flatten)]
+    pub outcome: Outcome,
     /// `vision`.
     pub method: &'static str,
-    /// Whether the solver converged.
-    pub converged: bool,
-    /// A warning the user must read, if any.
-    pub warning: Option<String>,
-    /// Why the solver stopped.
-    pub stop_reason: &'static str,
-    /// Solver iterations.
-    pub iterations: usize,
     /// Pixel sigma.
     pub sigma_px: f64,
     /// Whether it was estimated from the data.
     pub sigma_estimated_from_data: bool,
-    /// A posteriori variance factor.
-    pub variance_factor: Option<f64>,
-    /// Predicted position uncertainty.
-    pub predicted_position_std: Option<PredictionReport>,
     /// Reprojection RMS.
     pub reprojection_rms_px: Reprojection,
     /// Camera intrinsics.
@@ -585,8 +572,6 @@ pub struct VisionCalibrationReport {
     pub points: Vec<[f64; 3]>,
     /// What the user should know.
     pub notes: Vec<String>,
-    /// The identifiability analysis.
-    pub identifiability: IdentifiabilityReport,
     /// The robot's free parameters.
     pub parameters: Vec<VisionParameterRow>,
 }
@@ -597,16 +582,10 @@ impl VisionCalibrationReport {
         let l = length_scale(nominal);
         let k = vision::intrinsics(cal);
         VisionCalibrationReport {
-            robot: nominal.name.clone(),
+            outcome: Outcome::of(cal, nominal),
             method: "vision",
-            converged: cal.converged(),
-            warning: cal.warning.clone(),
-            stop_reason: cal.stop.describe(),
-            iterations: cal.iterations,
             sigma_px: cal.weights.pos,
             sigma_estimated_from_data: cal.weights_estimated,
-            variance_factor: finite(cal.variance_factor),
-            predicted_position_std: PredictionReport::of(cal.predicted, nominal),
             reprojection_rms_px: Reprojection {
                 start: cal.extra.reprojection_rms.0,
                 calibrated: cal.extra.reprojection_rms.1,
@@ -625,7 +604,6 @@ impl VisionCalibrationReport {
                 .map(|p| [p.x * l, p.y * l, p.z * l])
                 .collect(),
             notes: cal.notes.clone(),
-            identifiability: IdentifiabilityReport::of(&cal.identifiability),
             parameters: (0..cal.p)
                 .map(|i| {
                     let f = |v: f64| in_file_units(nominal, cal.units[i], v);

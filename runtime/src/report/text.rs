@@ -61,6 +61,35 @@ pub fn method_notes(id: &Identifiability) -> Vec<String> {
     notes
 }
 
+/// The solver's verdict, iterations (`detail` after them) and stop reason.
+fn solver_line<X>(s: &mut String, cal: &Calibration<X>, detail: &str) {
+    let _ = writeln!(
+        s,
+        "  solver: {} after {} iterations{detail}; {}",
+        if cal.converged() { "converged" } else { "NOT CONVERGED" },
+        cal.iterations,
+        cal.stop.describe()
+    );
+}
+
+/// Where the weights came from.
+fn weights_origin<X>(cal: &Calibration<X>) -> &'static str {
+    if cal.weights_estimated {
+        "estimated from the data"
+    } else {
+        "as given"
+    }
+}
+
+/// The identifiability section, then the calibration's notes.
+fn identifiability_and_notes<X>(s: &mut String, cal: &Calibration<X>) {
+    s.push('\n');
+    s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
+    for n in &cal.notes {
+        let _ = writeln!(s, "note: {n}");
+    }
+}
+
 /// The predicted position uncertainty as a report line; `what` says where.
 fn prediction_line(s: &mut String, p: Option<crate::calibrate::Prediction>, nominal: &Model, what: &str) {
     if let Some(p) = p {
@@ -112,14 +141,7 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
             .as_ref()
             .map_or(String::new(), |h| format!(", {} held out", h.calibrated.n))
     );
-    let _ = writeln!(
-        s,
-        "  solver: {} after {} iterations ({} evaluations); {}",
-        if cal.converged() { "converged" } else { "NOT CONVERGED" },
-        cal.iterations,
-        cal.evaluations,
-        cal.stop.describe()
-    );
+    solver_line(&mut s, cal, &format!(" ({} evaluations)", cal.evaluations));
     let _ = writeln!(
         s,
         "  weights: sigma_position {:.4e} {lu}{}, {}; a posteriori variance factor {:.3}",
@@ -129,11 +151,7 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
         } else {
             String::new()
         },
-        if cal.weights_estimated {
-            "estimated from the data"
-        } else {
-            "as given"
-        },
+        weights_origin(cal),
         cal.variance_factor
     );
     s.push('\n');
@@ -257,13 +275,7 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
         cal.extra.constraint.method_name(),
         rows
     );
-    let _ = writeln!(
-        s,
-        "  solver: {} after {} iterations; {}",
-        if cal.converged() { "converged" } else { "NOT CONVERGED" },
-        cal.iterations,
-        cal.stop.describe()
-    );
+    solver_line(&mut s, cal, "");
     let _ = writeln!(
         s,
         "  weights: sigma {:.4e} m{}, {}; residual RMS {:.4e} -> {:.4e} (SI)",
@@ -276,11 +288,7 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
         } else {
             String::new()
         },
-        if cal.weights_estimated {
-            "estimated from the data"
-        } else {
-            "as given"
-        },
+        weights_origin(cal),
         cal.extra.residual_rms.0,
         cal.extra.residual_rms.1
     );
@@ -290,11 +298,7 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
         nominal,
         ", up to the placement the method cannot see",
     );
-    s.push('\n');
-    s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
-    for n in &cal.notes {
-        let _ = writeln!(s, "note: {n}");
-    }
+    identifiability_and_notes(&mut s, cal);
     let _ = writeln!(
         s,
         "\nParameters (file units)                         start       estimate       std"
@@ -320,22 +324,12 @@ pub fn vision_calibration_text(cal: &Calibration<VisionFit>, nominal: &Model, po
         "etalon calibrate: robot {}, method vision, {poses} poses, {pixels} observed points",
         nominal.name
     );
-    let _ = writeln!(
-        s,
-        "  solver: {} after {} iterations; {}",
-        if cal.converged() { "converged" } else { "NOT CONVERGED" },
-        cal.iterations,
-        cal.stop.describe()
-    );
+    solver_line(&mut s, cal, "");
     let _ = writeln!(
         s,
         "  pixel sigma {:.3} px ({}); reprojection RMS {:.3} -> {:.3} px",
         cal.weights.pos,
-        if cal.weights_estimated {
-            "estimated from the data"
-        } else {
-            "as given"
-        },
+        weights_origin(cal),
         cal.extra.reprojection_rms.0,
         cal.extra.reprojection_rms.1
     );
@@ -345,11 +339,7 @@ pub fn vision_calibration_text(cal: &Calibration<VisionFit>, nominal: &Model, po
         nominal,
         ", in the frame of the fixed camera or target",
     );
-    s.push('\n');
-    s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
-    for n in &cal.notes {
-        let _ = writeln!(s, "note: {n}");
-    }
+    identifiability_and_notes(&mut s, cal);
     let _ = writeln!(s, "\nCamera");
     for (i, n) in crate::camera::INTRINSICS.iter().enumerate() {
         let sd = cal.std[cal.p + i].map_or("held".to_string(), |v| format!("{v:.3e}"));

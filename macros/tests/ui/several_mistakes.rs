@@ -1,0 +1,4 @@
+#[etalon::robot("ui/yaml/several_mistakes.yaml")]
+pub struct Robot;
+
+fn main() {}
