@@ -8,7 +8,7 @@ use etalon::Robot;
 use etalon_robots::{Panda, Puma560};
 
 fn fixture() -> serde_json::Value {
-    serde_json::from_str(include_str!("../fixtures/fk_reference.json")).expect("fixture is JSON")
+    serde_json::from_str(include_str!("../../fixtures/fk_reference.json")).expect("fixture is JSON")
 }
 
 fn check<R: Robot>(robot: &R, key: &str) {

@@ -1,0 +1,14 @@
+//! The integration tests, one module per subject, in one test binary: the
+//! generic numerical code they share is compiled and linked once, not once
+//! per file (`cargo test -p etalon-tests -- vision::` runs one module).
+
+mod calibration;
+mod consistency;
+mod constrained;
+mod ik;
+mod positioner;
+mod reference_fk;
+mod transform_props;
+mod user_crate;
+mod vision;
+mod weights;
