@@ -358,7 +358,14 @@ fn a_fit_that_cannot_be_right_exits_1_with_its_report() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("check the units"), "{}", text(&o));
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
-    assert_eq!(r["converged"], false);
+    // The solver converged, to a robot that is not to be used.
+    assert_eq!(r["converged"], true);
+    assert_eq!(r["accepted"], false);
+    assert!(
+        r["warning"].as_str().unwrap().contains("mm against m"),
+        "{}",
+        r["warning"]
+    );
 }
 
 #[test]
@@ -762,5 +769,58 @@ fn identify_expects_an_accuracy_that_follows_the_poses_and_the_noise() {
         &d,
         2,
         "--noise and --noise-rot must be positive",
+    );
+}
+
+#[test]
+fn only_base_and_tool_reregisters_a_calibrated_robot() {
+    let d = tmp("only");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--poses", "30", "--seed", "5", "--out", "m.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "m.csv",
+            "--only",
+            "base,tool",
+            "--out",
+            "re.yaml",
+            "--report",
+            "r.json",
+        ],
+        &d,
+    );
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+    let names: Vec<&str> = r["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 12, "{names:?}");
+    assert!(
+        names.iter().all(|n| n.starts_with("base.") || n.starts_with("tool.")),
+        "{names:?}"
+    );
+    // The joints are the table's: the simulated robot's joint errors stay
+    // in the residual, which is millimetres, not the tracker's metres.
+    let fitted = r["fit"]["calibrated"]["position"]["rms"].as_f64().unwrap();
+    assert!(fitted > 1e-4 && fitted < 0.02, "{fitted}");
+    let written = std::fs::read_to_string(d.join("re.yaml")).unwrap();
+    assert!(!written.contains("fixed:"), "{written}");
+    assert!(o.status.code().is_some(), "{}", text(&o));
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "m.csv", "--only", "bse"],
+        &d,
+        2,
+        "`bse` names no free parameter",
     );
 }

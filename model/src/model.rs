@@ -195,6 +195,32 @@ impl Model {
         self.joints.iter().filter(|j| j.reading.is_some()).count()
     }
 
+    /// Holds every free parameter that none of `selectors` names (each a
+    /// name such as `j2.alpha` or a kind as in the file's `fixed:` list:
+    /// `base`, `tool`, `gear`, `jK`, ...): a calibrated robot re-registered
+    /// to a new base or tool keeps its joints. An error names a selector
+    /// that matches no free parameter.
+    pub fn hold_all_but(&mut self, selectors: &[&str]) -> Result<(), String> {
+        for s in selectors {
+            if !self
+                .params
+                .iter()
+                .any(|p| !p.fixed && crate::validate::fixed_selects(s, p))
+            {
+                return Err(format!(
+                    "`{s}` names no free parameter of robot {}; use a name such as `j2.alpha` or a kind: base, tool, gear, beta, alpha, d, theta, r, jK",
+                    self.name
+                ));
+            }
+        }
+        for p in &mut self.params {
+            if !selectors.iter().any(|s| crate::validate::fixed_selects(s, p)) {
+                p.fixed = true;
+            }
+        }
+        Ok(())
+    }
+
     /// The free parameters, in vector order.
     pub fn free_params(&self) -> impl Iterator<Item = &Param> {
         self.params.iter().filter(|p| !p.fixed)
@@ -441,6 +467,29 @@ mod tests {
             "{e}"
         );
         assert_eq!(e.to_string().lines().count(), 3, "{e}");
+    }
+
+    #[test]
+    fn hold_all_but_keeps_only_the_selected_free() {
+        let mut m = Model::from_yaml_str(PLANAR, "p.yaml").unwrap();
+        m.hold_all_but(&["base", "tool"]).unwrap();
+        assert!(
+            m.free_params()
+                .all(|p| p.name.starts_with("base.") || p.name.starts_with("tool."))
+        );
+        assert_eq!(m.free_params().count(), 12);
+        let mut m = Model::from_yaml_str(PLANAR, "p.yaml").unwrap();
+        assert!(m.hold_all_but(&["tol"]).unwrap_err().contains("`tol`"));
+    }
+
+    #[test]
+    fn a_kind_that_matches_nothing_holds_nothing() {
+        let src = "name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0 }\nfixed: [beta, gear]\n";
+        let m = Model::from_yaml_str(src, "x.yaml").unwrap();
+        assert!(m.params.iter().filter(|p| p.fixed).all(|p| p.name.ends_with(".gear")));
+        assert_eq!(m.params.iter().filter(|p| p.fixed).count(), 2);
+        let e = err("name: x\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\nfixed: [bta]\n");
+        assert_eq!(e.key, "fixed[0]");
     }
 
     #[test]

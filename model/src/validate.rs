@@ -211,7 +211,10 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
 
     for (i, entry) in raw.fixed.iter().enumerate() {
         let matches = |p: &Param| fixed_selects(entry, p);
-        if !params.iter().any(matches) {
+        // A kind that this robot has none of (`beta` on a robot without
+        // nearly parallel axes) holds nothing and is fine; a name that
+        // names nothing is a mistake.
+        if !params.iter().any(matches) && !is_kind(entry) {
             let at = spans::locate(src, "fixed", Some(i), None)
                 .filter(|_| !fixed_is_flow(src))
                 .or_else(|| locate_word(src, "fixed", entry));
@@ -246,7 +249,15 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
     })
 }
 
-fn fixed_selects(entry: &str, p: &Param) -> bool {
+/// Whether a `fixed` entry names a kind of parameter rather than one.
+fn is_kind(entry: &str) -> bool {
+    matches!(
+        entry.trim(),
+        "gear" | "beta" | "alpha" | "d" | "theta" | "r" | "base" | "tool"
+    )
+}
+
+pub(crate) fn fixed_selects(entry: &str, p: &Param) -> bool {
     let e = entry.trim();
     if e == p.name {
         return true;

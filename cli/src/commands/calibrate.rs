@@ -11,7 +11,7 @@ use etalon::methods::classical::{self, Classical};
 use etalon::methods::constrained::BallDistance;
 use etalon::methods::vision;
 use etalon::model::Unit;
-use etalon::{Robot, report};
+use etalon::{Model, Robot, report};
 use etalon_robots::Kinematics;
 use serde_json::json;
 
@@ -66,6 +66,11 @@ pub(crate) struct CalibrateArgs {
     /// Also K-fold cross-validate: each pose predicted by a model calibrated without it.
     #[arg(long, value_name = "K")]
     folds: Option<usize>,
+    /// Refit only these parameters and hold the rest where the robot file
+    /// has them, e.g. `base,tool` to re-register a calibrated robot after
+    /// the instrument or the tool moved (names or kinds as in `fixed:`).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    only: Vec<String>,
     /// Rank threshold relative to the largest singular value.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
@@ -109,10 +114,29 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
     Ok(())
 }
 
+/// The calibrated robot as it is written: with `--only`, the parameters it
+/// held are held for this run alone, and the file keeps the `fixed:` list
+/// of the robot file it came from.
+fn as_written(a: &CalibrateArgs, calibrated: &Model) -> Result<Model> {
+    let mut m = calibrated.clone();
+    if !a.only.is_empty() {
+        let original = load_robot(&a.robot)?;
+        for (p, o) in m.params.iter_mut().zip(&original.params) {
+            p.fixed = o.fixed;
+        }
+    }
+    Ok(m)
+}
+
 pub(crate) fn run(a: CalibrateArgs) -> Result<()> {
     let t0 = Instant::now();
     check_method_options(&a)?;
-    let robot = Kinematics::load(load_robot(&a.robot)?);
+    let mut model = load_robot(&a.robot)?;
+    if !a.only.is_empty() {
+        let only: Vec<&str> = a.only.iter().map(String::as_str).collect();
+        model.hold_all_but(&only).map_err(Failure::Input)?;
+    }
+    let robot = Kinematics::load(model);
     progress(&format!("reading {}", a.data.display()));
     if let Some(constraint) = a.method.constraint() {
         return calibrate_groups(&a, &robot, constraint);
@@ -203,7 +227,7 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         if let Some(w) = &cal.warning {
             header.push(format!("WARNING: {w}"));
         }
-        write(out, &cal.model.to_yaml(&header))?;
+        write(out, &as_written(a, &cal.model)?.to_yaml(&header))?;
     }
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
@@ -247,7 +271,7 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
             write(&dir.join(file), &svg.map_err(Failure::Input)?)?;
         }
     }
-    print_result(a, &json, cal.converged(), || {
+    print_result(a, &json, cal.accepted(), || {
         let mut text = report::calibration_text(&cal, &model);
         if let Some((k, s)) = &cv {
             text.push_str(&report::cross_validation_text(
@@ -329,18 +353,18 @@ fn calibrate_groups(
             data.len()
         )];
         header.extend(cal.notes.iter().cloned());
-        if !cal.converged() {
+        if !cal.accepted() {
             header.push(format!(
                 "WARNING: {}",
                 cal.warning.clone().unwrap_or_else(|| cal.stop.describe().into())
             ));
         }
-        write(out, &cal.model.to_yaml(&header))?;
+        write(out, &as_written(a, &cal.model)?.to_yaml(&header))?;
     }
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
     }
-    print_result(a, &json, cal.converged(), || {
+    print_result(a, &json, cal.accepted(), || {
         report::group_calibration_text(&cal, &model, data.len())
     })
 }
@@ -372,7 +396,7 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     if let Some(out) = &a.out {
         let mut h = header.clone();
         h.extend(cal.notes.iter().cloned());
-        write(out, &cal.model.to_yaml(&h))?;
+        write(out, &as_written(a, &cal.model)?.to_yaml(&h))?;
     }
     if let Some(out) = &a.setup_out {
         write(
@@ -383,7 +407,7 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
     }
-    print_result(a, &json, cal.converged(), || {
+    print_result(a, &json, cal.accepted(), || {
         report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len())
     })
 }

@@ -39,7 +39,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
             max * 1e3,
             format!("{z:.2} ({zname})"),
             o.time.as_secs_f64() * 1e3,
-            if cal.converged() { "" } else { "  NOT CONVERGED" }
+            verdict(cal)
         ));
         if i == 1 {
             println!(
@@ -101,7 +101,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
             "-",
             format!("{z:.2} ({zname})"),
             o.time.as_secs_f64() * 1e3,
-            if cal.converged() { "" } else { "  NOT CONVERGED" }
+            verdict(cal)
         ));
     }
     for (i, (robot, mounting)) in [
@@ -136,7 +136,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
             format!("{z:.2} ({zname})"),
             o.time.as_secs_f64() * 1e3,
             worst_k * 100.0,
-            if cal.converged() { "" } else { "  NOT CONVERGED" }
+            verdict(cal)
         ));
     }
     println!("Held-out position error against the truth (mm):");
@@ -151,4 +151,15 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
         "\n'before' is the nominal robot with its base registered on the tracker (for the other methods: aligned on\nwhat they can see); |z| is |estimate - truth| / std over the identified unknowns, the truth in identifiable\nform; K is the worst of fx, fy, cx, cy against the true camera."
     );
     Ok(())
+}
+
+/// Nothing for a usable fit; otherwise what is wrong with it.
+fn verdict<X>(cal: &etalon::calibrate::Calibration<X>) -> &'static str {
+    if !cal.stop.converged() {
+        "  NOT CONVERGED"
+    } else if cal.warning.is_some() {
+        "  WARNING"
+    } else {
+        ""
+    }
 }

@@ -14,11 +14,12 @@
 //!    uncertainty, and the plausibility check of the robot parameters.
 
 use crate::calibrate::Sigmas;
+use crate::calibrate::plausibility::{Implausible, implausible_parameters, wrap_angles};
 use crate::calibrate::regressor::RegressorParts;
 use crate::calibrate::result::Calibration;
 use crate::calibrate::uncertainty::predict;
 use crate::calibrate::weights::{settle_weights, weight_change};
-use crate::calibrate::{CalibrationError, Settings, implausible_parameters};
+use crate::calibrate::{CalibrationError, Settings};
 use crate::identify::{self, Identifiability};
 use crate::model::Unit;
 use crate::robot::Robot;
@@ -242,6 +243,9 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     if full.iter().any(|v| !v.is_finite()) {
         return Err(CalibrationError::Diverged);
     }
+    // Whole turns of an angle change nothing and should not be written.
+    let nominal = model.xi();
+    wrap_angles(model, &nominal, &mut full[..u.p]);
     // Uncertainties: s^2 (R^T R)^-1 over the identified unknowns.
     let r = active.len();
     let variance_factor = if m > r {
@@ -277,21 +281,36 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         solution: &solution,
     };
     let (extra, own_warning, own_notes) = exp.finish(&finished);
-    let implausible = implausible_parameters(model, &model.xi(), &full[..p]);
-    let warning = if implausible.is_empty() {
-        own_warning
+    let implausible = implausible_parameters(model, &nominal, &full[..p], Some((&id, &u.candidates)));
+    let judged = if implausible.is_empty() {
+        None
     } else {
+        let units = if implausible.iter().any(Implausible::looks_like_units) {
+            "; the change looks like a unit mistake: check the units of the data and the readings against the robot file (mm against m? degrees against radians?)"
+        } else {
+            ""
+        };
         Some(format!(
-            "parameters moved far from their nominal values ({}){}",
-            implausible.join("; "),
+            "parameters moved far from their nominal values, in the form the data can see ({}){units}{}",
+            implausible
+                .iter()
+                .map(Implausible::describe)
+                .collect::<Vec<_>>()
+                .join("; "),
             exp.implausible_advice()
         ))
+    };
+    // The method's own finding (a unit mistake, a fit that missed the data)
+    // first: it is the likelier cause of the parameters' excursion.
+    let warning = match (own_warning, judged) {
+        (Some(own), Some(judged)) => Some(format!("{own}; {judged}")),
+        (own, judged) => own.or(judged),
     };
     let mut notes = u.notes.clone();
     notes.extend(own_notes);
     Ok(Calibration {
         model: model.with_xi(&full[..p]),
-        nominal: model.xi(),
+        nominal,
         names: u.names.clone(),
         units: u.units.clone(),
         p,

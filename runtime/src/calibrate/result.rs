@@ -68,8 +68,11 @@ pub struct Calibration<X> {
 }
 
 impl<X> Calibration<X> {
-    /// Whether the solve converged to a plausible result.
-    pub fn converged(&self) -> bool {
+    /// Whether the result is to be used: the solver converged and no
+    /// warning stands against it (a robot implausible in the form the data
+    /// can see, a fit that did not reach the data). The command's exit
+    /// status follows it.
+    pub fn accepted(&self) -> bool {
         self.stop.converged() && self.warning.is_none()
     }
 

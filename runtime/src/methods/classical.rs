@@ -571,7 +571,7 @@ impl<R: Robot> Experiment for Poses<'_, R> {
     }
 
     fn implausible_advice(&self) -> &'static str {
-        ": a robot does not differ that much from its table; check the units of the data against the robot file (mm against m?), the joint order and the readings' units"
+        ": a robot does not differ that much from its table; check the joint order and the data, or hold what the data cannot fix (`fixed: [gear]`)"
     }
 
     fn prediction_configs(&self) -> Option<&[Vec<f64>]> {
@@ -609,14 +609,36 @@ impl<R: Robot> Experiment for Poses<'_, R> {
         let train = &self.train;
         let centre = train.pos.iter().sum::<nalgebra::Vector3<f64>>() / train.len() as f64;
         let spread = (train.pos.iter().map(|p| (p - centre).norm_squared()).sum::<f64>() / train.len() as f64).sqrt();
-        let warning = (fit.calibrated.pos_rms > IMPLAUSIBLE_FRACTION * spread).then(|| {
+        // The measured positions against the nominal robot's at the same
+        // configurations: a spread a thousand times larger is a unit
+        // mistake, whatever the fit made of it.
+        let reach = {
+            let prep = robot.prepare(&nominal);
+            let at: Vec<_> = train.q.iter().map(|q| robot.pose(&prep, q).pos).collect();
+            let c = at.iter().sum::<nalgebra::Vector3<f64>>() / at.len() as f64;
+            (at.iter().map(|p| (p - c).norm_squared()).sum::<f64>() / at.len() as f64).sqrt()
+        };
+        // Only a factor near 1000 counts (a nominal tool point on the axes
+        // sees no spread at all, a wrong tool length a factor near 1).
+        let ratio = spread / reach;
+        let units = (reach > 1e-3 && (100.0..1e4).contains(&ratio.max(1.0 / ratio))).then(|| {
             format!(
-                "the calibrated robot is still {:.3e} m RMS from the measurements, {:.0} % of their spread ({:.3e} m): the fit did not reach the data; check the units of the data against the robot file (mm against m?), the joint order and the readings' units",
+                "the measured positions spread {:.3e} m, {:.3} times as far as the nominal robot's at the same configurations ({:.3e} m): check the units of the data against the robot file (a factor near 1000 is mm against m)",
+                spread, ratio, reach
+            )
+        });
+        let missed = (fit.calibrated.pos_rms > IMPLAUSIBLE_FRACTION * spread).then(|| {
+            format!(
+                "the calibrated robot is still {:.3e} m RMS from the measurements, {:.0} % of their spread ({:.3e} m): the fit did not reach the data; check the joint order and the readings' units",
                 fit.calibrated.pos_rms,
                 100.0 * fit.calibrated.pos_rms / spread,
                 spread
             )
         });
+        let warning = match (units, missed) {
+            (Some(u), Some(m)) => Some(format!("{u}; {m}")),
+            (u, m) => u.or(m),
+        };
         let holdout = self.test.as_ref().map(compare);
         (
             ClassicalFit {

@@ -691,7 +691,7 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
     }
 
     fn implausible_advice(&self) -> &'static str {
-        ": check the data and the length reference"
+        ": check the data and the length reference, or hold what the data cannot fix (`fixed: [gear]`)"
     }
 
     fn prediction_configs(&self) -> Option<&[Vec<f64>]> {

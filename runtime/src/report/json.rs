@@ -220,8 +220,12 @@ impl PredictionReport {
 pub struct Outcome {
     /// The robot's name.
     pub robot: String,
-    /// Whether the solver converged to a plausible result.
+    /// Whether the solver converged (a warning may still say the result
+    /// is not to be used).
     pub converged: bool,
+    /// Whether the result is to be used: converged, and no warning (the
+    /// command's exit status follows it).
+    pub accepted: bool,
     /// A warning the user must read, if any.
     pub warning: Option<String>,
     /// Why the solver stopped.
@@ -241,7 +245,8 @@ impl Outcome {
     pub fn of<X>(cal: &Calibration<X>, nominal: &Model) -> Self {
         Outcome {
             robot: nominal.name.clone(),
-            converged: cal.converged(),
+            converged: cal.stop.converged(),
+            accepted: cal.accepted(),
             warning: cal.warning.clone(),
             stop_reason: cal.stop.describe(),
             iterations: cal.iterations,

@@ -66,7 +66,11 @@ fn solver_line<X>(s: &mut String, cal: &Calibration<X>, detail: &str) {
     let _ = writeln!(
         s,
         "  solver: {} after {} iterations{detail}; {}",
-        if cal.converged() { "converged" } else { "NOT CONVERGED" },
+        if cal.stop.converged() {
+            "converged"
+        } else {
+            "NOT CONVERGED"
+        },
         cal.iterations,
         cal.stop.describe()
     );

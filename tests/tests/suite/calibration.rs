@@ -26,7 +26,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
         o.time
     );
     println!("{}", etalon::report::identifiability_text(&cal.identifiability, "id"));
-    assert!(cal.converged(), "{robot} {method}: {:?}", cal.stop);
+    assert!(cal.accepted(), "{robot} {method}: {:?}", cal.stop);
     assert!(
         before > 1e-3,
         "{robot} {method}: the nominal robot should be millimetres off, is {before}"

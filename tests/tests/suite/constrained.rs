@@ -85,7 +85,7 @@ fn check(robot: &'static str, method: Method, seed: u64) {
         o.holdout.0 * 1e3,
         o.holdout.1 * 1e3
     );
-    assert!(cal.converged(), "{:?} {:?}", cal.stop, cal.warning);
+    assert!(cal.accepted(), "{:?} {:?}", cal.stop, cal.warning);
     assert!(o.holdout.0 > 1e-3, "the nominal robot should be millimetres off");
     // The play is 0.01 mm; with 60 to 150 equations for 25 to 45 unknowns
     // the estimate's noise maps to about 0.01 to 0.04 mm of held-out error
@@ -273,7 +273,7 @@ fn a_known_ball_distance_sets_the_scale() {
         o.holdout.0 * 1e3,
         o.holdout.1 * 1e3
     );
-    assert!(cal.converged(), "{:?} {:?}", cal.stop, cal.warning);
+    assert!(cal.accepted(), "{:?} {:?}", cal.stop, cal.warning);
     assert!(
         !cal.notes.iter().any(|n| n.contains("cannot see the robot's scale")),
         "{:?}",

@@ -10,5 +10,6 @@ mod positioner;
 mod reference_fk;
 mod transform_props;
 mod user_crate;
+mod verdicts;
 mod vision;
 mod weights;

@@ -39,7 +39,7 @@ fn beats_the_published_result_out_of_the_box() {
     let settings = Settings::default();
     let options = Classical::pose();
     let cal = classical::calibrate(&Positioner2Axis, &obs, &options, &settings).expect("calibrates");
-    assert!(cal.converged(), "{:?}", cal.stop);
+    assert!(cal.accepted(), "{:?}", cal.stop);
     let fit = cal.extra.fit.calibrated;
     println!(
         "in-sample: position {:.4} / {:.4} / {:.4} mm, orientation {:.4} / {:.4} / {:.4} mrad",

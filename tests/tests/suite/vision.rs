@@ -38,7 +38,7 @@ fn check(robot: &'static str, mounting: Mounting, seed: u64) {
         k[3],
         k[4]
     );
-    assert!(cal.converged(), "{:?} {:?}", cal.stop, cal.warning);
+    assert!(cal.accepted(), "{:?} {:?}", cal.stop, cal.warning);
     for i in 0..4 {
         assert!(
             (k[i] - TRUE_K[i]).abs() < 0.005 * TRUE_K[i],
