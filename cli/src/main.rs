@@ -4,6 +4,7 @@
 
 mod commands;
 mod plot;
+mod values;
 
 use std::io::IsTerminal;
 use std::path::Path;

@@ -824,3 +824,53 @@ fn only_base_and_tool_reregisters_a_calibrated_robot() {
         "`bse` names no free parameter",
     );
 }
+
+#[test]
+fn lengths_and_angles_take_units_on_the_command_line() {
+    let d = tmp("units_on_cli");
+    let o = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "30", "--noise", "0.05mm", "--out", "m.csv"],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let bare = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "30", "--noise", "0.00005", "--out", "b.csv"],
+        &d,
+    );
+    assert!(bare.status.success(), "{}", text(&bare));
+    assert_eq!(
+        std::fs::read(d.join("m.csv")).unwrap(),
+        std::fs::read(d.join("b.csv")).unwrap(),
+        "0.05mm and 0.00005 (the file's metres) are the same noise"
+    );
+    let run = |sigma_pos: &str, sigma_rot: &str| {
+        let o = etalon(
+            &[
+                "calibrate",
+                "--robot",
+                "puma560",
+                "--data",
+                "m.csv",
+                "--sigma-pos",
+                sigma_pos,
+                "--sigma-rot",
+                sigma_rot,
+                "--json",
+            ],
+            &d,
+        );
+        assert!(o.status.success(), "{}", text(&o));
+        let mut r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        r.as_object_mut().unwrap().remove("seconds");
+        r
+    };
+    assert_eq!(run("0.05mm", "0.01deg"), run("0.00005", "0.01"));
+    let a = run("50um", "0.17453292519943295mrad");
+    assert!((a["weights"]["sigma_orientation_deg"].as_f64().unwrap() - 0.01).abs() < 1e-12);
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "m.csv", "--sigma-pos", "5 furlongs"],
+        &d,
+        2,
+        "`5 furlongs` is not a length: a number, optionally with a unit (mm, um, cm, in, m)",
+    );
+}

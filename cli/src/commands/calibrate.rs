@@ -15,6 +15,7 @@ use etalon::{Model, Robot, report};
 use etalon_robots::Kinematics;
 use serde_json::json;
 
+use crate::values::{Angle, Length};
 use crate::{Failure, Result, RobotArg, load_robot, plot, progress, write};
 
 #[derive(Args)]
@@ -51,12 +52,14 @@ pub(crate) struct CalibrateArgs {
     /// Robust loss threshold on the whitened residual norm of a pose.
     #[arg(long)]
     loss_threshold: Option<f64>,
-    /// Position standard deviation (length unit); estimated from the data if absent.
-    #[arg(long)]
-    sigma_pos: Option<f64>,
-    /// Orientation standard deviation (degrees); estimated from the data if absent.
-    #[arg(long)]
-    sigma_rot: Option<f64>,
+    /// Position standard deviation (e.g. `0.05mm`; bare: the robot file's length unit; method
+    /// vision: pixels); estimated from the data if absent.
+    #[arg(long, value_name = "LENGTH")]
+    sigma_pos: Option<Length>,
+    /// Orientation standard deviation (e.g. `0.01deg`, `0.2mrad`; bare: degrees); estimated from
+    /// the data if absent.
+    #[arg(long, value_name = "ANGLE")]
+    sigma_rot: Option<Angle>,
     /// Fraction of the poses kept out of the fit for validation.
     #[arg(long, default_value_t = 0.0)]
     holdout: f64,
@@ -157,8 +160,8 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
     }
     let l = model.units.to_si(Unit::Length);
     for (name, v) in [
-        ("--sigma-pos", a.sigma_pos),
-        ("--sigma-rot", a.sigma_rot),
+        ("--sigma-pos", a.sigma_pos.map(Length::value)),
+        ("--sigma-rot", a.sigma_rot.map(Angle::degrees)),
         ("--loss-threshold", a.loss_threshold),
     ] {
         if let Some(v) = v
@@ -168,8 +171,8 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         }
     }
     let settings = Settings {
-        sigma_pos: a.sigma_pos.map(|v| v * l),
-        sigma_rot: a.sigma_rot.map(f64::to_radians),
+        sigma_pos: a.sigma_pos.map(|v| v.si(l)),
+        sigma_rot: a.sigma_rot.map(Angle::si),
         rank_tolerance: a.rank_tolerance,
         ..Settings::default()
     };
@@ -323,13 +326,11 @@ fn calibrate_groups(
             let parts: Vec<&str> = text.split(',').map(str::trim).collect();
             match parts.as_slice() {
                 [x, y, d] => {
-                    let d: f64 = d
-                        .parse()
-                        .map_err(|_| Failure::Input(format!("--ball-distance: `{d}` is not a number")))?;
+                    let d: Length = d.parse().map_err(|e| Failure::Input(format!("--ball-distance: {e}")))?;
                     Some(BallDistance {
                         a: x.to_string(),
                         b: y.to_string(),
-                        distance: d * l,
+                        distance: d.si(l),
                     })
                 }
                 _ => return Err(Failure::Input(format!("--ball-distance takes A,B,D, not `{text}`"))),
@@ -337,8 +338,8 @@ fn calibrate_groups(
         }
     };
     let settings = Settings {
-        sigma_pos: a.sigma_pos.map(|v| v * l),
-        sigma_rot: a.sigma_rot.map(f64::to_radians),
+        sigma_pos: a.sigma_pos.map(|v| v.si(l)),
+        sigma_rot: a.sigma_rot.map(Angle::si),
         rank_tolerance: a.rank_tolerance,
         ..Settings::default()
     };
@@ -376,8 +377,13 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     })?;
     let setup = etalon::methods::vision::Setup::read(setup_path, &model)?;
     let data = etalon::methods::vision::VisionData::read(&a.data, &model, &setup)?;
+    if a.sigma_pos.is_some_and(Length::has_unit) {
+        return Err(Failure::Input(
+            "--sigma-pos is the pixel noise for method vision: a number without a unit".into(),
+        ));
+    }
     let settings = Settings {
-        sigma_pos: a.sigma_pos,
+        sigma_pos: a.sigma_pos.map(Length::value),
         rank_tolerance: a.rank_tolerance,
         ..Settings::default()
     };

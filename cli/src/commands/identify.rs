@@ -14,6 +14,7 @@ use etalon_sim::{self as simulate};
 use rand::SeedableRng;
 use serde_json::json;
 
+use crate::values::{Angle, Length};
 use crate::{Failure, Result, RobotArg, load_robot};
 
 #[derive(Args)]
@@ -38,11 +39,11 @@ pub(crate) struct IdentifyArgs {
     /// Position noise of the planned measurements (position, pose: for the
     /// expected accuracy), standard deviation per coordinate in the robot
     /// file's length unit; default 0.05 mm.
-    #[arg(long)]
-    noise: Option<f64>,
-    /// Orientation noise of the planned measurements, degrees.
-    #[arg(long, default_value_t = 0.01)]
-    noise_rot: f64,
+    #[arg(long, value_name = "LENGTH")]
+    noise: Option<Length>,
+    /// Orientation noise of the planned measurements (e.g. `0.2mrad`; bare: degrees).
+    #[arg(long, value_name = "ANGLE", default_value = "0.01")]
+    noise_rot: Angle,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -136,8 +137,8 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
     }
     let l = model.units.to_si(Unit::Length);
     let noise = Sigmas {
-        pos: a.noise.map_or(0.05e-3, |v| v * l),
-        rot: a.noise_rot.to_radians(),
+        pos: a.noise.map_or(0.05e-3, |v| v.si(l)),
+        rot: a.noise_rot.si(),
     };
     if !(noise.pos.is_finite() && noise.pos > 0.0 && noise.rot.is_finite() && noise.rot > 0.0) {
         return Err(Failure::Input(
@@ -197,7 +198,7 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
     }
     let extra = json!({
         "expected_position_std": expected.map(|e| json!({"rms": e.rms / l, "max": e.max / l, "unit": model.units.length_name()})),
-        "planned_noise": { "position": noise.pos / l, "orientation_deg": a.noise_rot },
+        "planned_noise": { "position": noise.pos / l, "orientation_deg": a.noise_rot.degrees() },
     });
     print_identifiability(&a, model, &id, &source, &notes, &lines, extra)
 }

@@ -10,7 +10,11 @@ use etalon::model::Unit;
 use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
+use crate::values::{Angle, Length};
 use crate::{Failure, Result, RobotArg, load_robot, write};
+
+/// Orientation noise of the classical methods' instruments when none is given.
+const DEFAULT_NOISE_ROT: Angle = Angle::deg(0.01);
 
 #[derive(Args)]
 pub(crate) struct SimulateArgs {
@@ -22,25 +26,29 @@ pub(crate) struct SimulateArgs {
     /// Number of poses (configurations).
     #[arg(long, default_value_t = 50)]
     poses: usize,
-    /// Position noise (standard deviation per coordinate, robot file length unit); default 0.05 mm,
-    /// for ball, plane and self the play of the contact, 0.01 mm.
-    #[arg(long)]
-    noise: Option<f64>,
-    /// Orientation noise (standard deviation per component, degrees).
-    #[arg(long, default_value_t = 0.01)]
-    noise_rot: f64,
-    /// Standard deviation of length errors of the true robot (length unit); default 1 mm.
-    #[arg(long)]
-    length_error: Option<f64>,
-    /// Standard deviation of angle errors of the true robot (degrees).
-    #[arg(long, default_value_t = 0.1)]
-    angle_error: f64,
+    /// Position noise (standard deviation per coordinate, e.g. `0.05mm`; a bare number is in the
+    /// robot file's length unit); default 0.05 mm, for ball, plane and self the play of the contact,
+    /// 0.01 mm.
+    #[arg(long, value_name = "LENGTH")]
+    noise: Option<Length>,
+    /// Orientation noise (standard deviation per component, e.g. `0.2mrad`; a bare number is in
+    /// degrees); default 0.01 degree, for self-calibration 0.002 degree.
+    #[arg(long, value_name = "ANGLE")]
+    noise_rot: Option<Angle>,
+    /// Standard deviation of length errors of the true robot (e.g. `1mm`; bare: length unit);
+    /// default 1 mm.
+    #[arg(long, value_name = "LENGTH")]
+    length_error: Option<Length>,
+    /// Standard deviation of angle errors of the true robot (e.g. `0.1deg`; bare: degrees).
+    #[arg(long, value_name = "ANGLE", default_value = "0.1")]
+    angle_error: Angle,
     /// Relative standard deviation of gear-ratio errors.
     #[arg(long, default_value_t = 1e-3)]
     gear_error: f64,
-    /// Distance of the instrument from the robot (length unit); default 2 m. 0 keeps the world frame.
-    #[arg(long)]
-    distance: Option<f64>,
+    /// Distance of the instrument from the robot (e.g. `2m`; bare: length unit); default 2 m.
+    /// 0 keeps the world frame.
+    #[arg(long, value_name = "LENGTH")]
+    distance: Option<Length>,
     /// Camera and target setup (method vision): taken as the true camera and target.
     #[arg(long, value_name = "setup.yaml")]
     setup: Option<PathBuf>,
@@ -68,13 +76,13 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         return Err(Failure::Input("--poses must be at least 1".into()));
     }
     let levels = ErrorLevels {
-        length: a.length_error.map_or(1e-3, |v| v * l),
-        angle: a.angle_error.to_radians(),
+        length: a.length_error.map_or(1e-3, |v| v.si(l)),
+        angle: a.angle_error.si(),
         gear: a.gear_error,
     };
     let noise = Sigmas {
-        pos: a.noise.map_or(0.05e-3, |v| v * l),
-        rot: a.noise_rot.to_radians(),
+        pos: a.noise.map_or(0.05e-3, |v| v.si(l)),
+        rot: a.noise_rot.unwrap_or(DEFAULT_NOISE_ROT).si(),
     };
     if [levels.length, levels.angle, levels.gear, noise.pos, noise.rot]
         .iter()
@@ -85,7 +93,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         ));
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
-    let distance = a.distance.map_or(2.0, |v| v * l);
+    let distance = a.distance.map_or(2.0, |v| v.si(l));
     let instrument = simulate::instrument_frame(distance, &mut rng);
     let mut truth = simulate::perturb(&nominal, &levels, &mut rng);
     if distance > 0.0 && matches!(a.method, Method::Position | Method::Pose) {
@@ -114,12 +122,8 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     } else if let Some(constraint) = a.method.constraint() {
         // Contacts and dockings: the noise is the seat's play or the
         // docking's repeatability (default 0.01 mm, and 0.002 degree).
-        let play = a.noise.map_or(0.01e-3, |v| v * l);
-        let rot = if a.noise_rot == 0.01 {
-            0.002f64.to_radians()
-        } else {
-            a.noise_rot.to_radians()
-        };
+        let play = a.noise.map_or(0.01e-3, |v| v.si(l));
+        let rot = a.noise_rot.map_or(0.002f64.to_radians(), Angle::si);
         let groups = a.groups.unwrap_or(match constraint {
             etalon::methods::constrained::Constraint::Same { .. } => (a.poses / 3).max(1),
             _ => 4,
@@ -170,7 +174,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         nominal.name,
         noise.pos / l,
         nominal.units.length_name(),
-        a.noise_rot,
+        a.noise_rot.unwrap_or(DEFAULT_NOISE_ROT),
         a.out.display()
     );
     Ok(())

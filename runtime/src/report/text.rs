@@ -242,7 +242,7 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
 }
 
 /// The cross-validation lines: in-sample against K-fold errors, with the
-/// mean, standard deviation and maximum (orientation also in mrad).
+/// mean, standard deviation and maximum, in the units of the error table.
 pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &ErrorStats, orientation: bool) -> String {
     let l = length_scale(model);
     let lu = model.units.length_name();
@@ -258,10 +258,10 @@ pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &Err
         if orientation {
             let _ = write!(
                 s,
-                "   orientation {:.4} / {:.4} / {:.4} mrad",
-                e.rot_mean * 1e3,
-                e.rot_std * 1e3,
-                e.rot_max * 1e3
+                "   orientation {:.5} / {:.5} / {:.5} deg",
+                e.rot_mean.to_degrees(),
+                e.rot_std.to_degrees(),
+                e.rot_max.to_degrees()
             );
         }
         s.push('\n');
