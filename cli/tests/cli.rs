@@ -829,12 +829,16 @@ fn only_base_and_tool_reregisters_a_calibrated_robot() {
 fn lengths_and_angles_take_units_on_the_command_line() {
     let d = tmp("units_on_cli");
     let o = etalon(
-        &["simulate", "--robot", "puma560", "--poses", "30", "--noise", "0.05mm", "--out", "m.csv"],
+        &[
+            "simulate", "--robot", "puma560", "--poses", "30", "--noise", "0.05mm", "--out", "m.csv",
+        ],
         &d,
     );
     assert!(o.status.success(), "{}", text(&o));
     let bare = etalon(
-        &["simulate", "--robot", "puma560", "--poses", "30", "--noise", "0.00005", "--out", "b.csv"],
+        &[
+            "simulate", "--robot", "puma560", "--poses", "30", "--noise", "0.00005", "--out", "b.csv",
+        ],
         &d,
     );
     assert!(bare.status.success(), "{}", text(&bare));
@@ -868,7 +872,15 @@ fn lengths_and_angles_take_units_on_the_command_line() {
     let a = run("50um", "0.17453292519943295mrad");
     assert!((a["weights"]["sigma_orientation_deg"].as_f64().unwrap() - 0.01).abs() < 1e-12);
     fails_with(
-        &["calibrate", "--robot", "puma560", "--data", "m.csv", "--sigma-pos", "5 furlongs"],
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "m.csv",
+            "--sigma-pos",
+            "5 furlongs",
+        ],
         &d,
         2,
         "`5 furlongs` is not a length: a number, optionally with a unit (mm, um, cm, in, m)",
