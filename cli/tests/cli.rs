@@ -886,3 +886,23 @@ fn lengths_and_angles_take_units_on_the_command_line() {
         "`5 furlongs` is not a length: a number, optionally with a unit (mm, um, cm, in, m)",
     );
 }
+
+#[test]
+fn simulate_says_what_it_simulated_with() {
+    let d = tmp("said");
+    for (method, said) in [
+        ("ball", "(play 0.00001 m)"),
+        ("self", "(play 0.00001 m, 0.002 deg)"),
+        ("position", "(noise 0.00005 m)"),
+        ("pose", "(noise 0.00005 m, 0.01 deg)"),
+    ] {
+        let o = etalon(
+            &[
+                "simulate", "--robot", "puma560", "--method", method, "--poses", "24", "--out", "s.csv",
+            ],
+            &d,
+        );
+        assert!(o.status.success(), "{method}: {}", text(&o));
+        assert!(text(&o).contains(said), "{method}: expected `{said}` in {}", text(&o));
+    }
+}

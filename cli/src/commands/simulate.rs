@@ -15,6 +15,8 @@ use crate::{Failure, Result, RobotArg, load_robot, write};
 
 /// Orientation noise of the classical methods' instruments when none is given.
 const DEFAULT_NOISE_ROT: Angle = Angle::deg(0.01);
+/// Orientation repeatability of a docking (self-calibration) when none is given.
+const SELF_NOISE_ROT: Angle = Angle::deg(0.002);
 
 #[derive(Args)]
 pub(crate) struct SimulateArgs {
@@ -93,6 +95,9 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         ));
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+    let unit = nominal.units.length_name();
+    // What the measurements were simulated with, for the summary line.
+    let used;
     let distance = a.distance.map_or(2.0, |v| v.si(l));
     let instrument = simulate::instrument_frame(distance, &mut rng);
     let mut truth = simulate::perturb(&nominal, &levels, &mut rng);
@@ -119,11 +124,13 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         let data = etalon_sim::vision::simulate(&chain, &truth.xi(), &setup, a.poses, a.noise_px, &mut rng)
             .map_err(Failure::Input)?;
         write(&a.out, &data.to_csv(&nominal))?;
+        used = format!("pixel noise {} px", a.noise_px);
     } else if let Some(constraint) = a.method.constraint() {
         // Contacts and dockings: the noise is the seat's play or the
         // docking's repeatability (default 0.01 mm, and 0.002 degree).
         let play = a.noise.map_or(0.01e-3, |v| v.si(l));
-        let rot = a.noise_rot.map_or(0.002f64.to_radians(), Angle::si);
+        let rot_given = a.noise_rot.unwrap_or(SELF_NOISE_ROT);
+        let rot = rot_given.si();
         let groups = a.groups.unwrap_or(match constraint {
             etalon::methods::constrained::Constraint::Same { .. } => (a.poses / 3).max(1),
             _ => 4,
@@ -149,10 +156,25 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         }
         .map_err(Failure::Input)?;
         write(&a.out, &data.to_csv(&nominal, a.method.group_column()))?;
+        used = match constraint {
+            etalon::methods::constrained::Constraint::Same { orientation: true } => {
+                format!("play {} {unit}, {rot_given} deg", play / l)
+            }
+            _ => format!("play {} {unit}", play / l),
+        };
     } else {
         let configs = simulate::random_configurations(&nominal, a.poses, &mut rng);
         let obs = simulate::measure(&chain, &truth.xi(), &configs, a.method == Method::Pose, noise, &mut rng);
         write(&a.out, &obs.to_csv(&nominal))?;
+        used = if a.method == Method::Pose {
+            format!(
+                "noise {} {unit}, {} deg",
+                noise.pos / l,
+                a.noise_rot.unwrap_or(DEFAULT_NOISE_ROT)
+            )
+        } else {
+            format!("noise {} {unit}", noise.pos / l)
+        };
     }
     if let Some(t) = &a.truth {
         let header = vec![
@@ -168,13 +190,10 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         write(t, &truth.to_yaml(&header))?;
     }
     println!(
-        "simulated {} {} measurements of {} (noise {} {} , {} deg) -> {}",
+        "simulated {} {} measurements of {} ({used}) -> {}",
         a.poses,
         a.method,
         nominal.name,
-        noise.pos / l,
-        nominal.units.length_name(),
-        a.noise_rot.unwrap_or(DEFAULT_NOISE_ROT),
         a.out.display()
     );
     Ok(())
