@@ -74,6 +74,9 @@ pub(crate) struct CalibrateArgs {
     /// the instrument or the tool moved (names or kinds as in `fixed:`).
     #[arg(long, value_name = "LIST", value_delimiter = ',')]
     only: Vec<String>,
+    /// The robot file's `fixed` flags, per parameter, before `--only`.
+    #[arg(skip)]
+    file_fixed: Vec<bool>,
     /// Rank threshold relative to the largest singular value.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
@@ -120,21 +123,19 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
 /// The calibrated robot as it is written: with `--only`, the parameters it
 /// held are held for this run alone, and the file keeps the `fixed:` list
 /// of the robot file it came from.
-fn as_written(a: &CalibrateArgs, calibrated: &Model) -> Result<Model> {
+fn as_written(a: &CalibrateArgs, calibrated: &Model) -> Model {
     let mut m = calibrated.clone();
-    if !a.only.is_empty() {
-        let original = load_robot(&a.robot)?;
-        for (p, o) in m.params.iter_mut().zip(&original.params) {
-            p.fixed = o.fixed;
-        }
+    for (p, &fixed) in m.params.iter_mut().zip(&a.file_fixed) {
+        p.fixed = fixed;
     }
-    Ok(m)
+    m
 }
 
-pub(crate) fn run(a: CalibrateArgs) -> Result<()> {
+pub(crate) fn run(mut a: CalibrateArgs) -> Result<()> {
     let t0 = Instant::now();
     check_method_options(&a)?;
     let mut model = load_robot(&a.robot)?;
+    a.file_fixed = model.params.iter().map(|p| p.fixed).collect();
     if !a.only.is_empty() {
         let only: Vec<&str> = a.only.iter().map(String::as_str).collect();
         model.hold_all_but(&only).map_err(Failure::Input)?;
@@ -230,7 +231,7 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         if let Some(w) = &cal.warning {
             header.push(format!("WARNING: {w}"));
         }
-        write(out, &as_written(a, &cal.model)?.to_yaml(&header))?;
+        write(out, &as_written(a, &cal.model).to_yaml(&header))?;
     }
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
@@ -360,7 +361,7 @@ fn calibrate_groups(
                 cal.warning.clone().unwrap_or_else(|| cal.stop.describe().into())
             ));
         }
-        write(out, &as_written(a, &cal.model)?.to_yaml(&header))?;
+        write(out, &as_written(a, &cal.model).to_yaml(&header))?;
     }
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
@@ -402,7 +403,7 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     if let Some(out) = &a.out {
         let mut h = header.clone();
         h.extend(cal.notes.iter().cloned());
-        write(out, &as_written(a, &cal.model)?.to_yaml(&h))?;
+        write(out, &as_written(a, &cal.model).to_yaml(&h))?;
     }
     if let Some(out) = &a.setup_out {
         write(
