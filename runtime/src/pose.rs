@@ -83,6 +83,12 @@ impl Pose {
         Pose::from_parts(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c), Vector3::zeros())
     }
 
+    /// Rotation about y.
+    pub fn rot_y(a: f64) -> Pose {
+        let (s, c) = a.sin_cos();
+        Pose::from_parts(Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c), Vector3::zeros())
+    }
+
     /// Rotation about z.
     pub fn rot_z(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
@@ -107,28 +113,37 @@ impl Pose {
     /// The exact inverse of [`Pose::khalil`]: a Khalil six-tuple
     /// (gamma, b, alpha, d, theta, r) that reproduces `self`. The
     /// tuple is singular when z of the frame is parallel to z of the
-    /// reference (alpha = 0 or pi); then gamma is set to 0 and theta takes the
-    /// whole rotation about z.
+    /// reference (alpha = 0 or pi); then the common normal is the horizontal
+    /// offset (gamma its direction, d its length, b the height, r = 0) and
+    /// theta takes the rest of the rotation about z.
     pub fn to_khalil(&self) -> [f64; 6] {
         let r = &self.rot;
         let z = r.column(2);
         // Rz(g) Rx(a) Rz(t): z = (sin g sin a, -cos g sin a, cos a).
-        let alpha = z[2].clamp(-1.0, 1.0).acos();
+        // atan2, not acos: a small tilt keeps its digits.
+        let alpha = z[0].hypot(z[1]).atan2(z[2]);
         let sa = alpha.sin();
-        let (gamma, theta) = if sa.abs() > 1e-12 {
-            (z[0].atan2(-z[1]), r[(2, 0)].atan2(r[(2, 1)]))
-        } else {
-            (0.0, r[(1, 0)].atan2(r[(0, 0)]) * alpha.cos().signum())
-        };
+        let p = self.pos;
+        if sa.abs() <= 1e-12 {
+            // p = b e_z + d Rz(gamma) e_x (+ r e_z, taken as 0); the rotation
+            // is Rz(gamma + theta) for alpha = 0, Rz(gamma - theta) Rx(pi) for pi.
+            let gamma = if p.x == 0.0 && p.y == 0.0 { 0.0 } else { p.y.atan2(p.x) };
+            let d = p.x.hypot(p.y);
+            let total = r[(1, 0)].atan2(r[(0, 0)]);
+            let theta = if alpha.cos() > 0.0 {
+                total - gamma
+            } else {
+                gamma - total
+            };
+            let theta = theta.sin().atan2(theta.cos());
+            return [gamma, p.z, alpha, d, theta, 0.0];
+        }
+        let (gamma, theta) = (z[0].atan2(-z[1]), r[(2, 0)].atan2(r[(2, 1)]));
         // p = b z_w + d x' + r z_frame, where x' = Rz(gamma) x is orthogonal
         // to both z's: d is the component along x', b and r split the rest.
-        let p = self.pos;
         let xg = Vector3::new(gamma.cos(), gamma.sin(), 0.0);
         let d = p.dot(&xg);
         let rest = p - d * xg;
-        if sa.abs() <= 1e-12 {
-            return [gamma, rest.z, alpha, d, theta, 0.0];
-        }
         // rest = b e_z + r z_f: from the z row and the horizontal part.
         let r = (rest.x * z[0] + rest.y * z[1]) / (z[0] * z[0] + z[1] * z[1]);
         let b = rest.z - r * z[2];
@@ -209,6 +224,9 @@ mod tests {
             [0.3, 0.2, 1.1, 0.0, -0.7, 0.4],
             [-2.0, -0.1, 2.9, 0.0, 3.0, 1.5],
             [0.0, 0.5, 0.0, 0.0, 0.8, 0.0],
+            // z parallel, offset off x: the horizontal offset is the normal.
+            [0.4, 0.5, 0.0, 0.3, 0.8, 0.0],
+            [-1.2, 0.5, std::f64::consts::PI, 0.3, 0.8, 0.2],
         ] {
             let p = Pose::khalil(t[0], t[1], t[2], t[3], t[4], t[5]);
             let k = p.to_khalil();
