@@ -14,7 +14,7 @@ use clap::{Args, Parser, Subcommand};
 use etalon::Model;
 use etalon::io::write_atomic;
 
-use commands::{calibrate, demo, fk, identify, simulate};
+use commands::{calibrate, demo, fk, identify, simulate, urdf};
 
 #[derive(Parser)]
 #[command(name = "etalon", version, about = "Geometric calibration of serial robots", long_about = None)]
@@ -35,14 +35,21 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Simulate and calibrate bundled robots with every available method.
     Demo(demo::DemoArgs),
+    /// Import a URDF chain as a robot file (an exact Khalil-Kleinfinger table).
+    Import(urdf::ImportArgs),
+    /// Write a calibrated robot back into the URDF it was imported from.
+    Export(urdf::ExportArgs),
 }
 
 /// The robot every command names.
 #[derive(Args)]
 pub(crate) struct RobotArg {
-    /// Robot file (YAML), or the name of a bundled robot (puma560, panda, ...).
+    /// Robot file (YAML), a URDF (imported in memory: see --base, --tip), or
+    /// the name of a bundled robot (puma560, panda, ...).
     #[arg(long, value_name = "R.yaml")]
     pub(crate) robot: String,
+    #[command(flatten)]
+    pub(crate) chain: urdf::ChainArgs,
 }
 
 /// A failure with its exit status.
@@ -69,6 +76,8 @@ fn main() -> ExitCode {
         Command::Identify(a) => identify::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Import(a) => urdf::run_import(a),
+        Command::Export(a) => urdf::run_export(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -88,13 +97,24 @@ pub(crate) fn progress(msg: &str) {
 }
 
 /// Every mistake of a robot file, each on an `etalon: error:` line.
-fn every_mistake(e: etalon::model::ModelError) -> Failure {
+pub(crate) fn every_mistake(e: etalon::model::ModelError) -> Failure {
     Failure::Input(e.to_string().replace('\n', "\netalon: error: "))
 }
 
-/// The robot file, or a shipped robot by name.
+/// The robot file, a URDF's chain, or a shipped robot by name.
 pub(crate) fn load_robot(arg: &RobotArg) -> Result<Model> {
     let path = Path::new(&arg.robot);
+    let (base, tip) = (arg.chain.base.as_deref(), arg.chain.tip.as_deref());
+    if arg.robot.ends_with(".urdf") {
+        let urdf = etalon::urdf::Urdf::from_file(path)?;
+        return Ok(etalon::urdf::import(&urdf, base, tip)?.model);
+    }
+    if base.is_some() || tip.is_some() {
+        return Err(Failure::Input(format!(
+            "--base and --tip choose the chain of a URDF; `{}` is not a .urdf file",
+            arg.robot
+        )));
+    }
     if path.exists() || arg.robot.ends_with(".yaml") || arg.robot.ends_with(".yml") {
         Model::from_file(path).map_err(every_mistake)
     } else if let Some(yaml) = etalon_robots::yaml(&arg.robot) {

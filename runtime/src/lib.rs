@@ -37,6 +37,7 @@ pub mod pose;
 pub mod report;
 pub mod robot;
 pub mod solve;
+pub mod urdf;
 
 pub use chain::{Chain, ChainPrepared};
 pub use etalon_macros::robot;

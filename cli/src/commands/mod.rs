@@ -5,3 +5,4 @@ pub(crate) mod demo;
 pub(crate) mod fk;
 pub(crate) mod identify;
 pub(crate) mod simulate;
+pub(crate) mod urdf;

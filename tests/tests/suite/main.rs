@@ -9,6 +9,7 @@ mod ik;
 mod positioner;
 mod reference_fk;
 mod transform_props;
+mod urdf;
 mod user_crate;
 mod verdicts;
 mod vision;
