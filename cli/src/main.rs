@@ -14,7 +14,7 @@ use clap::{Args, Parser, Subcommand};
 use etalon::Model;
 use etalon::io::write_atomic;
 
-use commands::{calibrate, demo, fk, identify, simulate, urdf};
+use commands::{calibrate, compensate, demo, fk, identify, simulate, urdf};
 
 #[derive(Parser)]
 #[command(name = "etalon", version, about = "Geometric calibration of serial robots", long_about = None)]
@@ -35,6 +35,8 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Simulate and calibrate bundled robots with every available method.
     Demo(demo::DemoArgs),
+    /// Rewrite targets for a controller that knows only the nominal model.
+    Compensate(compensate::CompensateArgs),
     /// Import a URDF chain as a robot file (an exact Khalil-Kleinfinger table).
     Import(urdf::ImportArgs),
     /// Write a calibrated robot back into the URDF it was imported from.
@@ -76,6 +78,7 @@ fn main() -> ExitCode {
         Command::Identify(a) => identify::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Compensate(a) => compensate::run(a),
         Command::Import(a) => urdf::run_import(a),
         Command::Export(a) => urdf::run_export(a),
     };

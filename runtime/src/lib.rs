@@ -27,6 +27,7 @@ extern crate self as etalon;
 pub mod calibrate;
 pub mod camera;
 pub mod chain;
+pub mod compensate;
 pub mod data;
 pub mod identify;
 pub mod ik;
@@ -40,6 +41,7 @@ pub mod solve;
 pub mod urdf;
 
 pub use chain::{Chain, ChainPrepared};
+pub use compensate::compensate;
 pub use etalon_macros::robot;
 pub use etalon_model as model;
 pub use etalon_model::Model;

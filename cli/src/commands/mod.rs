@@ -1,6 +1,7 @@
 //! One module per command, each with its arguments and its `run`.
 
 pub(crate) mod calibrate;
+pub(crate) mod compensate;
 pub(crate) mod demo;
 pub(crate) mod fk;
 pub(crate) mod identify;

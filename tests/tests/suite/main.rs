@@ -3,6 +3,7 @@
 //! per file (`cargo test -p etalon-tests -- vision::` runs one module).
 
 mod calibration;
+mod compensate;
 mod consistency;
 mod constrained;
 mod ik;
