@@ -237,3 +237,52 @@ fn without_joint_values_each_target_starts_from_the_previous_solution() {
         assert!((truth.pose(&tp, &c.q).pos - t.pose.pos).norm() < 1e-9);
     }
 }
+
+#[test]
+fn a_calibrated_model_compensates_to_its_held_out_error() {
+    use etalon::methods::Method;
+    use etalon_sim::demo::{self, Scenario};
+    let o = demo::run(&Scenario::standard("puma560", Method::Pose), 21).expect("calibration runs");
+    let cal = Chain::new(o.calibration.model.with_xi(o.calibration.xi()));
+    let truth = Chain::new(o.truth.clone());
+    let tp = truth.prepare(&o.truth.xi());
+    // Targets in the tracker's frame where the nominal model puts them
+    // (registered, as a program taught on the nominal model would be), at
+    // the held-out configurations.
+    let nominal = Chain::new(o.calibration.model.with_xi(o.calibration.xi_start()));
+    let nprep = nominal.prepare(&nominal.model().xi());
+    let (qs, _) = &o.test;
+    let targets: Vec<Target> = qs
+        .iter()
+        .map(|q| Target::pose(nominal.pose(&nprep, q), Some(q.clone())))
+        .collect();
+    let out = compensate(&cal, &nominal, &targets, &Options::default());
+    let (mut before, mut after, mut n) = (0.0, 0.0, 0.0);
+    for ((c, t), q) in out.iter().zip(&targets).zip(qs) {
+        if c.status != Status::Ok {
+            continue;
+        }
+        before += (truth.pose(&tp, q).pos - t.pose.pos).norm_squared();
+        after += (truth.pose(&tp, &c.q).pos - t.pose.pos).norm_squared();
+        n += 1.0;
+    }
+    let (before, after) = ((before / n).sqrt(), (after / n).sqrt());
+    let held_out = o.holdout_truth.1;
+    println!(
+        "uncompensated {:.3} mm, compensated {:.4} mm, calibration held-out {:.4} mm",
+        before * 1e3,
+        after * 1e3,
+        held_out * 1e3
+    );
+    assert!(n as usize > out.len() * 9 / 10);
+    assert!(
+        before > 1e-3,
+        "the registered nominal should be millimetres off: {before}"
+    );
+    // The compensated program is as good as the calibrated model: its error
+    // on new poses, not more (orientation adds a little lever at the target).
+    assert!(
+        after < 1.5 * held_out + 1e-6,
+        "compensated {after} m against held-out {held_out} m"
+    );
+}
