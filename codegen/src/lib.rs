@@ -121,15 +121,6 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             /// The robot file this type was compiled from.
             pub const YAML: &'static str = include_str!(#yaml_path);
 
-            /// The parsed model (parsed once, from [`Self::YAML`]).
-            pub fn robot_model() -> &'static ::etalon::Model {
-                static MODEL: ::etalon::__private::OnceLock<::etalon::Model> = ::etalon::__private::OnceLock::new();
-                MODEL.get_or_init(|| {
-                    ::etalon::Model::from_yaml_str(Self::YAML, #file_label)
-                        .expect("the robot file was validated when the type was compiled")
-                })
-            }
-
             /// Precomputes what depends on the parameters `xi` only (SI).
             #[inline]
             pub fn prepare(xi: &[f64; #p]) -> #prepared {
@@ -161,6 +152,21 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             pub fn pose_joint_jacobian(&self, q: &[f64; #n], jac: &mut [[f64; 6]; #n]) -> ::etalon::Pose {
                 let c = self;
                 #joint_body
+            }
+        }
+
+        // The parsed model and the `Robot` trait need etalon's `std`; the
+        // kinematics above do not (a `#![no_std]` crate embeds them).
+        ::etalon::__private::with_std! {
+        #allow
+        impl #name {
+            /// The parsed model (parsed once, from [`Self::YAML`]).
+            pub fn robot_model() -> &'static ::etalon::Model {
+                static MODEL: ::etalon::__private::OnceLock<::etalon::Model> = ::etalon::__private::OnceLock::new();
+                MODEL.get_or_init(|| {
+                    ::etalon::Model::from_yaml_str(Self::YAML, #file_label)
+                        .expect("the robot file was validated when the type was compiled")
+                })
             }
         }
 
@@ -197,6 +203,7 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             fn n_readings(&self) -> usize {
                 #n
             }
+        }
         }
     }
 }

@@ -205,7 +205,9 @@ impl Code {
         let c = self.fresh(&format!("c{name}"));
         let e = angle.expr();
         self.sin_cos_calls += 1;
-        self.stmts.push(quote!(let (#s, #c) = f64::sin_cos(#e);));
+        // Through etalon's shim: std's sin_cos, or libm's without std.
+        self.stmts
+            .push(quote!(let (#s, #c) = ::etalon::__private::sin_cos(#e);));
         (Sym::var(quote!(#s)), Sym::var(quote!(#c)))
     }
 }

@@ -72,7 +72,11 @@ fn every_cached_value_is_cached_once() {
     assert_eq!(stats(&model).cached, 36, "{fields}");
     // No generated local is a bare counter: names say their frame.
     assert!(!code.contains("let t1:"));
-    for name in ["let (s3, c3) = f64::sin_cos(th3)", "let p4_x: f64", "ca1,"] {
+    for name in [
+        "let (s3, c3) = ::etalon::__private::sin_cos(th3)",
+        "let p4_x: f64",
+        "ca1,",
+    ] {
         assert!(code.contains(name), "no `{name}` in\n{code}");
     }
 }

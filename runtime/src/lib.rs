@@ -21,31 +21,54 @@
 //! assert!((pose.pos.y - 0.8).abs() < 1e-12);
 //! ```
 
+// Without `std`: the kinematic core the generated code names, for
+// `#![no_std]` controller crates (see the `std` feature).
+#![cfg_attr(not(feature = "std"), no_std)]
+
 // Generated code names this crate `::etalon`, also from inside it.
 extern crate self as etalon;
 
+#[cfg(feature = "std")]
 pub mod calibrate;
+#[cfg(feature = "std")]
 pub mod camera;
+#[cfg(feature = "std")]
 pub mod chain;
+#[cfg(feature = "std")]
 pub mod compensate;
+#[cfg(feature = "std")]
 pub mod data;
+#[cfg(feature = "std")]
 pub mod identify;
+#[cfg(feature = "std")]
 pub mod ik;
+#[cfg(feature = "std")]
 pub mod io;
+#[cfg(feature = "std")]
 pub mod methods;
+#[cfg(feature = "std")]
 pub mod plan;
 pub mod pose;
+#[cfg(feature = "std")]
 pub mod report;
+#[cfg(feature = "std")]
 pub mod robot;
+#[cfg(feature = "std")]
 pub mod solve;
+#[cfg(feature = "std")]
 pub mod urdf;
 
+#[cfg(feature = "std")]
 pub use chain::{Chain, ChainPrepared};
+#[cfg(feature = "std")]
 pub use compensate::compensate;
 pub use etalon_macros::robot;
+#[cfg(feature = "std")]
 pub use etalon_model as model;
+#[cfg(feature = "std")]
 pub use etalon_model::Model;
 pub use pose::Pose;
+#[cfg(feature = "std")]
 pub use robot::Robot;
 
 /// The linear algebra crate used by etalon and by generated code.
@@ -54,5 +77,39 @@ pub use nalgebra;
 #[doc(hidden)]
 pub mod __private {
     //! Paths used by generated code.
+    #[cfg(feature = "std")]
     pub use std::sync::OnceLock;
+
+    /// `(sin x, cos x)`: the standard library's where it is there (the same
+    /// instructions as `f64::sin_cos`), libm's in a `#![no_std]` build.
+    #[inline(always)]
+    pub fn sin_cos(x: f64) -> (f64, f64) {
+        #[cfg(feature = "std")]
+        {
+            x.sin_cos()
+        }
+        #[cfg(not(feature = "std"))]
+        {
+            (libm::sin(x), libm::cos(x))
+        }
+    }
+
+    /// What generated code can offer only with `std` (the parsed model and
+    /// the `Robot` trait): its items, or nothing without `std`.
+    #[cfg(feature = "std")]
+    #[macro_export]
+    #[doc(hidden)]
+    macro_rules! __etalon_with_std {
+        ($($item:item)*) => { $($item)* };
+    }
+
+    /// What generated code can offer only with `std`: nothing here.
+    #[cfg(not(feature = "std"))]
+    #[macro_export]
+    #[doc(hidden)]
+    macro_rules! __etalon_with_std {
+        ($($item:item)*) => {};
+    }
+
+    pub use crate::__etalon_with_std as with_std;
 }

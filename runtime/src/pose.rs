@@ -1,6 +1,8 @@
 //! Rigid transforms: rotation matrix and translation, SI units.
 
-use nalgebra::{Matrix3, Matrix4, UnitQuaternion, Vector3};
+#[cfg(feature = "std")]
+use nalgebra::UnitQuaternion;
+use nalgebra::{Matrix3, Matrix4, Vector3};
 
 /// A rigid transform `[R p; 0 1]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,6 +33,7 @@ impl Pose {
         Pose { rot, pos }
     }
 
+    #[cfg(feature = "std")]
     /// From a unit quaternion (w, x, y, z) and a translation.
     pub fn from_quaternion(w: f64, x: f64, y: f64, z: f64, pos: Vector3<f64>) -> Pose {
         let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
@@ -40,6 +43,7 @@ impl Pose {
         }
     }
 
+    #[cfg(feature = "std")]
     /// The rotation as a unit quaternion (w, x, y, z) with w >= 0.
     pub fn quaternion(&self) -> [f64; 4] {
         let q = UnitQuaternion::from_matrix(&self.rot);
@@ -77,18 +81,21 @@ impl Pose {
         m
     }
 
+    #[cfg(feature = "std")]
     /// Rotation about x.
     pub fn rot_x(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
         Pose::from_parts(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c), Vector3::zeros())
     }
 
+    #[cfg(feature = "std")]
     /// Rotation about y.
     pub fn rot_y(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
         Pose::from_parts(Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c), Vector3::zeros())
     }
 
+    #[cfg(feature = "std")]
     /// Rotation about z.
     pub fn rot_z(a: f64) -> Pose {
         let (s, c) = a.sin_cos();
@@ -100,6 +107,7 @@ impl Pose {
         Pose::from_parts(Matrix3::identity(), Vector3::new(x, y, z))
     }
 
+    #[cfg(feature = "std")]
     /// Khalil's six-parameter frame Rz(gamma) Tz(b) Rx(alpha) Tx(d) Rz(theta) Tz(r).
     pub fn khalil(gamma: f64, b: f64, alpha: f64, d: f64, theta: f64, r: f64) -> Pose {
         Pose::rot_z(gamma)
@@ -110,6 +118,7 @@ impl Pose {
             .compose(&Pose::translation(0.0, 0.0, r))
     }
 
+    #[cfg(feature = "std")]
     /// The exact inverse of [`Pose::khalil`]: a Khalil six-tuple
     /// (gamma, b, alpha, d, theta, r) that reproduces `self`. The
     /// tuple is singular when z of the frame is parallel to z of the
@@ -151,6 +160,7 @@ impl Pose {
     }
 }
 
+#[cfg(feature = "std")]
 /// Two unit vectors that make a right-handed orthonormal basis `(n, u, v)`
 /// with the unit vector `n`: `u` along `n x x` (or `n x y` where `n` is near
 /// x), `v = n x u`.
@@ -160,6 +170,7 @@ pub fn perpendiculars(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (u, n.cross(&u))
 }
 
+#[cfg(feature = "std")]
 /// A frame at `origin` whose z axis is the unit vector `z`, turned by `roll`
 /// about it (roll 0: x along [`perpendiculars`]' first vector).
 pub fn frame_z(origin: Vector3<f64>, z: Vector3<f64>, roll: f64) -> Pose {
@@ -170,6 +181,7 @@ pub fn frame_z(origin: Vector3<f64>, z: Vector3<f64>, roll: f64) -> Pose {
     Pose::from_parts(Matrix3::from_columns(&[x, y, z]), origin)
 }
 
+#[cfg(feature = "std")]
 /// Angle of a rotation matrix, robust near 0 and pi.
 pub fn rotation_angle(r: &Matrix3<f64>) -> f64 {
     let s = 0.5 * Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]).norm();
@@ -187,6 +199,7 @@ pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
     0.5 * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)])
 }
 
+#[cfg(feature = "std")]
 /// Rotation vector (axis times angle in [0, pi]) of a rotation matrix: the
 /// inverse of [`exp_so3`]. Through the quaternion, so that it holds up to a
 /// half turn, where the antisymmetric part [`vee`] vanishes.
@@ -194,6 +207,7 @@ pub fn log_so3(r: &Matrix3<f64>) -> Vector3<f64> {
     UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*r)).scaled_axis()
 }
 
+#[cfg(feature = "std")]
 /// Rotation matrix of a rotation vector (Rodrigues).
 pub fn exp_so3(w: &Vector3<f64>) -> Matrix3<f64> {
     *nalgebra::Rotation3::new(*w).matrix()
