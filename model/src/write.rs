@@ -85,11 +85,7 @@ impl Model {
             s.push_str(" }\n");
         }
         if let Some(c) = &self.coupling {
-            let rows: Vec<String> = c
-                .iter()
-                .map(|r| format!("[{}]", r.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
-                .collect();
-            let _ = writeln!(s, "coupling: [{}]", rows.join(", "));
+            let _ = writeln!(s, "coupling: {}", matrix_yaml(c));
         }
         let fixed: Vec<&str> = self
             .params
@@ -102,6 +98,15 @@ impl Model {
         }
         s
     }
+}
+
+/// A matrix as a YAML flow sequence of rows, each number exact.
+pub fn matrix_yaml(m: &[Vec<f64>]) -> String {
+    let rows: Vec<String> = m
+        .iter()
+        .map(|r| format!("[{}]", r.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
+        .collect();
+    format!("[{}]", rows.join(", "))
 }
 
 /// Limits pass through a unit conversion and back; drop the last-ulp noise.

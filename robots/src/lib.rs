@@ -64,6 +64,28 @@ macro_rules! shipped {
                 Kinematics::Interpreted(Box::new(Chain::new(model)))
             }
 
+            /// The generated code with a parameter vector where `model` is a
+            /// shipped robot with other values of its free parameters (a
+            /// calibrated file: same name, same free parameters, the same
+            /// fixed values, which the generated code folds); else the
+            /// interpreted chain. The vector is `model.xi()` either way.
+            pub fn load_calibrated(model: Model) -> (Kinematics, Vec<f64>) {
+                let xi = model.xi();
+                $(
+                    if model.name == $name && $ty.model().free_names() == model.free_names() {
+                        let shipped = $ty.model().with_xi(&xi);
+                        if shipped.joints == model.joints
+                            && shipped.base == model.base
+                            && shipped.tool == model.tool
+                            && shipped.coupling == model.coupling
+                        {
+                            return (Kinematics::$ty($ty), xi);
+                        }
+                    }
+                )*
+                (Kinematics::Interpreted(Box::new(Chain::new(model))), xi)
+            }
+
             /// Whether this runs on generated code.
             pub fn is_generated(&self) -> bool {
                 !matches!(self, Kinematics::Interpreted(_))

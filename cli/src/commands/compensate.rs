@@ -5,7 +5,7 @@ use std::fmt::Write;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use etalon::compensate::{Options, Status, Target, compensate};
+use etalon::compensate::{Options, Status, Target, compensate_xi};
 use etalon::data::Table;
 use etalon::methods::classical::register;
 use etalon::model::Unit;
@@ -60,8 +60,8 @@ pub(crate) struct CompensateArgs {
 
 /// The rigid transform that takes the calibrated model's world onto the
 /// nominal's: the best fit of three points on the tool over 500 poses.
-fn registration(cal: &Kinematics, nom: &Kinematics) -> Result<Pose> {
-    let (cp, np) = (cal.prepare(&cal.model().xi()), nom.prepare(&nom.model().xi()));
+fn registration(cal: &Kinematics, cal_xi: &[f64], nom: &Kinematics) -> Result<Pose> {
+    let (cp, np) = (cal.prepare(cal_xi), nom.prepare(&nom.model().xi()));
     let limits = nom.model().reading_limits();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let (mut a, mut b) = (Vec::new(), Vec::new());
@@ -81,7 +81,8 @@ fn registration(cal: &Kinematics, nom: &Kinematics) -> Result<Pose> {
 }
 
 pub(crate) fn run(a: CompensateArgs) -> Result<()> {
-    let cal = Kinematics::load(load_robot(&a.robot)?);
+    // A calibrated file of a shipped robot runs on its generated code.
+    let (cal, cal_xi) = Kinematics::load_calibrated(load_robot(&a.robot)?);
     let nom_arg = RobotArg {
         robot: a.nominal.clone(),
         chain: crate::commands::urdf::ChainArgs {
@@ -158,7 +159,7 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
     }
     // Targets into the calibrated model's world.
     let to_cal = match a.frame {
-        TargetFrame::Robot => registration(&cal, &nom)?.inverse(),
+        TargetFrame::Robot => registration(&cal, &cal_xi, &nom)?.inverse(),
         TargetFrame::Measurement => Pose::identity(),
     };
     for t in &mut targets {
@@ -168,7 +169,7 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
         max_condition: a.max_condition,
         ..Options::default()
     };
-    let out = compensate(&cal, &nom, &targets, &opts);
+    let out = compensate_xi(&cal, &cal_xi, &nom, &nm.xi(), &targets, &opts);
     // The CSV: readings in file units, the filtered target in the nominal frame.
     let n = cm.n_readings();
     let mut s = String::new();

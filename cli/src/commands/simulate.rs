@@ -28,6 +28,10 @@ pub(crate) struct SimulateArgs {
     /// Number of poses (configurations).
     #[arg(long, default_value_t = 50)]
     poses: usize,
+    /// The configurations to measure (q1..qn, file units: a plan) instead of
+    /// random ones; methods position and pose.
+    #[arg(long, value_name = "plan.csv", conflicts_with = "poses")]
+    q_file: Option<PathBuf>,
     /// Position noise (standard deviation per coordinate, e.g. `0.05mm`; a bare number is in the
     /// robot file's length unit); default 0.05 mm, for ball, plane and self the play of the contact,
     /// 0.01 mm.
@@ -77,6 +81,12 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     if a.poses == 0 {
         return Err(Failure::Input("--poses must be at least 1".into()));
     }
+    if a.q_file.is_some() && !matches!(a.method, Method::Position | Method::Pose) {
+        return Err(Failure::Input(format!(
+            "--q-file measures given configurations with the position and pose methods; {} chooses its own (reachable contacts, visible targets)",
+            a.method
+        )));
+    }
     let levels = ErrorLevels {
         length: a.length_error.map_or(1e-3, |v| v.si(l)),
         angle: a.angle_error.si(),
@@ -98,6 +108,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     let unit = nominal.units.length_name();
     // What the measurements were simulated with, for the summary line.
     let used;
+    let mut measured = a.poses;
     let distance = a.distance.map_or(2.0, |v| v.si(l));
     let instrument = simulate::instrument_frame(distance, &mut rng);
     let mut truth = simulate::perturb(&nominal, &levels, &mut rng);
@@ -163,7 +174,17 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
             _ => format!("play {} {unit}", play / l),
         };
     } else {
-        let configs = simulate::random_configurations(&nominal, a.poses, &mut rng);
+        let configs = match &a.q_file {
+            Some(f) => {
+                let q = etalon::data::Table::read(f)?.readings(&nominal)?;
+                if q.is_empty() {
+                    return Err(Failure::Input(format!("{}: no configurations", f.display())));
+                }
+                q
+            }
+            None => simulate::random_configurations(&nominal, a.poses, &mut rng),
+        };
+        measured = configs.len();
         let obs = simulate::measure(&chain, &truth.xi(), &configs, a.method == Method::Pose, noise, &mut rng);
         write(&a.out, &obs.to_csv(&nominal))?;
         used = if a.method == Method::Pose {
@@ -191,7 +212,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     }
     println!(
         "simulated {} {} measurements of {} ({used}) -> {}",
-        a.poses,
+        measured,
         a.method,
         nominal.name,
         a.out.display()

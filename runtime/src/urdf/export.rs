@@ -245,11 +245,7 @@ pub fn export(
             let _ = writeln!(s, "  - {{ name: {n}, scale: {} }}", num(*g));
         }
         if let Some(c) = &calibrated.coupling {
-            let rows: Vec<String> = c
-                .iter()
-                .map(|r| format!("[{}]", r.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ")))
-                .collect();
-            let _ = writeln!(s, "coupling: [{}]", rows.join(", "));
+            let _ = writeln!(s, "coupling: {}", crate::model::write::matrix_yaml(c));
         }
         notes.push(
             "gear ratios other than 1 (or a coupling) cannot be written in URDF: the side file gives the readings' scale per joint; without it the URDF is exact only for the joint positions u, not the readings".into(),
