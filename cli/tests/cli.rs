@@ -1161,3 +1161,44 @@ fn simulate_measures_a_given_plan() {
         "q3",
     );
 }
+
+#[test]
+fn lack_of_fit_is_told_from_noise_when_the_noise_is_stated() {
+    let d = tmp("lof");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--poses", "60", "--seed", "4", "--out", "d.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "pose",
+            "--data",
+            "d.csv",
+            "--out",
+            "c.yaml",
+        ];
+        args.extend_from_slice(extra);
+        let o = etalon(&args, &d);
+        text(&o)
+    };
+    // The model can fit, the noise is the simulated one: nothing unexplained.
+    let t = run(&["--sigma-pos", "0.05mm", "--sigma-rot", "0.01deg"]);
+    assert!(t.contains("lack of fit: none seen"), "{t}");
+    // The joints held at their (millimetres wrong) nominal values: the fit
+    // cannot reach the data, and the report says by how much.
+    let t = run(&["--sigma-pos", "0.05mm", "--sigma-rot", "0.01deg", "--only", "base,tool"]);
+    assert!(t.contains("per coordinate unexplained"), "{t}");
+    // Estimated noise: said to be inseparable, and an expected error given.
+    let t = run(&["--holdout", "0.2"]);
+    assert!(
+        t.contains("not separable from noise") && t.contains("held-out, measured"),
+        "{t}"
+    );
+}

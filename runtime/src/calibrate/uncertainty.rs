@@ -66,3 +66,109 @@ impl Prediction {
         }
     }
 }
+
+/// What the model cannot explain, against the noise the weights assume: a
+/// chi-square test of the weighted residuals, and the error to expect on new
+/// poses (docs/methods.md, "Lack of fit").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LackOfFit {
+    /// Residual degrees of freedom: measurement rows minus identified unknowns.
+    pub dof: usize,
+    /// chi^2 / dof of the weighted residuals (the a posteriori variance factor).
+    pub chi2_per_dof: f64,
+    /// Probability of a chi^2 at least this large were the model right and the
+    /// stated noise true; `None` where the noise was estimated from these
+    /// residuals (then the two cannot be told apart).
+    pub p_value: Option<f64>,
+    /// Position scatter per coordinate beyond the stated noise (m), where the
+    /// test finds some (p < 0.01).
+    pub unexplained_pos: Option<f64>,
+    /// Residual position scatter per coordinate (m): noise and lack of fit.
+    pub residual_pos: f64,
+    /// Expected RMS (3D) of the position error of a new pose measured with the
+    /// same instrument: the residual scatter and the parameter uncertainty (m).
+    pub expected_new_pos_rms: f64,
+}
+
+impl LackOfFit {
+    /// From the variance factor of a fit on `dof` degrees of freedom whose
+    /// position weight was `sigma_pos` (m per coordinate), stated by the user
+    /// or (`estimated`) taken from the residuals, and its predicted parameter
+    /// uncertainty at the tool.
+    pub fn new(
+        variance_factor: f64,
+        dof: usize,
+        sigma_pos: f64,
+        estimated: bool,
+        predicted: Option<Prediction>,
+    ) -> Option<LackOfFit> {
+        if dof == 0 || !variance_factor.is_finite() {
+            return None;
+        }
+        let p_value = (!estimated).then(|| chi_square_tail(variance_factor * dof as f64, dof as f64));
+        let unexplained_pos = match p_value {
+            Some(p) if p < 0.01 && variance_factor > 1.0 => Some(sigma_pos * (variance_factor - 1.0).sqrt()),
+            _ => None,
+        };
+        let residual_pos = sigma_pos * variance_factor.sqrt();
+        let param = predicted.map_or(0.0, |p| p.rms);
+        Some(LackOfFit {
+            dof,
+            chi2_per_dof: variance_factor,
+            p_value,
+            unexplained_pos,
+            residual_pos,
+            expected_new_pos_rms: (3.0 * residual_pos * residual_pos + param * param).sqrt(),
+        })
+    }
+}
+
+/// P(X >= x) for X ~ chi^2(k): Wilson and Hilferty's cube-root normal
+/// approximation (good to a few per cent of p down to 1e-6 for k >= 10,
+/// which is all a verdict at 1 % needs).
+pub fn chi_square_tail(x: f64, k: f64) -> f64 {
+    if x <= 0.0 {
+        return 1.0;
+    }
+    let s = 2.0 / (9.0 * k);
+    let z = ((x / k).cbrt() - (1.0 - s)) / s.sqrt();
+    0.5 * erfc(z / std::f64::consts::SQRT_2)
+}
+
+/// The complementary error function (Abramowitz and Stegun 7.1.26, absolute
+/// error below 1.5e-7).
+fn erfc(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
+    let poly =
+        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let e = poly * (-x * x).exp();
+    if x >= 0.0 { e } else { 2.0 - e }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chi_square_tail_matches_tables() {
+        // chi^2(100): P(X >= 124.342) = 0.05, P(X >= 135.807) = 0.01.
+        assert!((chi_square_tail(124.342, 100.0) - 0.05).abs() < 0.002);
+        assert!((chi_square_tail(135.807, 100.0) - 0.01).abs() < 0.001);
+        // The median of chi^2(k) is about k (1 - 2 / (9k))^3.
+        assert!((chi_square_tail(99.33, 100.0) - 0.5).abs() < 0.01);
+    }
+
+    #[test]
+    fn lack_of_fit_is_found_only_beyond_the_noise() {
+        // Residuals at the stated noise: nothing unexplained.
+        let ok = LackOfFit::new(1.03, 500, 1e-5, false, None).unwrap();
+        assert!(ok.unexplained_pos.is_none() && ok.p_value.unwrap() > 0.1);
+        // Twice the variance: sigma * sqrt(2 - 1) unexplained.
+        let bad = LackOfFit::new(2.0, 500, 1e-5, false, None).unwrap();
+        assert!((bad.unexplained_pos.unwrap() - 1e-5).abs() < 1e-12);
+        // Estimated noise: no test, but the expected error on new poses.
+        let est = LackOfFit::new(1.0, 500, 1e-5, true, Some(Prediction { rms: 4e-6, max: 5e-6 })).unwrap();
+        assert!(est.p_value.is_none() && est.unexplained_pos.is_none());
+        assert!((est.expected_new_pos_rms - (3e-10f64 + 16e-12).sqrt()).abs() < 1e-12);
+    }
+}

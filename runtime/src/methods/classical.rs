@@ -481,6 +481,22 @@ pub struct ClassicalFit {
     pub outliers: Vec<Outlier>,
 }
 
+impl crate::calibrate::Calibration<ClassicalFit> {
+    /// The lack-of-fit test against the stated noise and the error to expect
+    /// on new poses; `None` without redundancy.
+    pub fn lack_of_fit(&self) -> Option<crate::calibrate::LackOfFit> {
+        let rows = if self.extra.options.orientation { 6 } else { 3 };
+        let m = self.extra.fit.calibrated.n * rows;
+        crate::calibrate::LackOfFit::new(
+            self.variance_factor,
+            m.saturating_sub(self.identified.len()),
+            self.weights.pos,
+            self.weights_estimated,
+            self.predicted,
+        )
+    }
+}
+
 /// A classical calibration as the driver sees it: the fitted poses, their
 /// registered start, and the poses held out.
 struct Poses<'a, R: Robot> {

@@ -363,6 +363,28 @@ pub struct CalibrationReport {
     pub holdout: Option<ComparisonReport>,
     /// Down-weighted poses.
     pub outliers: Vec<OutlierRow>,
+    /// The lack-of-fit test and the error to expect on new poses.
+    pub lack_of_fit: Option<LackOfFitReport>,
+}
+
+/// What the model cannot explain (file length unit).
+#[derive(Clone, Debug, Serialize)]
+pub struct LackOfFitReport {
+    /// Residual degrees of freedom.
+    pub dof: usize,
+    /// chi^2 / dof of the weighted residuals.
+    pub chi2_per_dof: f64,
+    /// P(chi^2 at least this large | model right, stated noise true); null
+    /// when the noise was estimated from the residuals.
+    pub p_value: Option<f64>,
+    /// Position scatter per coordinate beyond the stated noise, where found.
+    pub unexplained_position: Option<f64>,
+    /// Residual position scatter per coordinate.
+    pub residual_position: f64,
+    /// Expected 3D RMS position error of a new pose measured the same way.
+    pub expected_new_position_rms: f64,
+    /// The length unit.
+    pub unit: &'static str,
 }
 
 impl CalibrationReport {
@@ -417,6 +439,18 @@ impl CalibrationReport {
             fit: ComparisonReport::of(nominal, &cal.extra.fit),
             holdout: cal.extra.holdout.as_ref().map(|h| ComparisonReport::of(nominal, h)),
             outliers: cal.extra.outliers.iter().map(OutlierRow::from).collect(),
+            lack_of_fit: cal.lack_of_fit().map(|f| {
+                let l = length_scale(nominal);
+                LackOfFitReport {
+                    dof: f.dof,
+                    chi2_per_dof: f.chi2_per_dof,
+                    p_value: f.p_value,
+                    unexplained_position: f.unexplained_pos.map(|u| u * l),
+                    residual_position: f.residual_pos * l,
+                    expected_new_position_rms: f.expected_new_pos_rms * l,
+                    unit: nominal.units.length_name(),
+                }
+            }),
         }
     }
 }

@@ -94,6 +94,48 @@ fn identifiability_and_notes<X>(s: &mut String, cal: &Calibration<X>) {
     }
 }
 
+/// The lack-of-fit test and the error to expect on new poses (classical
+/// methods): what the parameters' uncertainty does not cover.
+fn lack_of_fit_lines(s: &mut String, cal: &Calibration<ClassicalFit>, nominal: &Model) {
+    let Some(lof) = cal.lack_of_fit() else {
+        return;
+    };
+    let l = length_scale(nominal);
+    let lu = nominal.units.length_name();
+    let _ = match (lof.p_value, lof.unexplained_pos) {
+        (None, _) => writeln!(
+            s,
+            "  lack of fit: not separable from noise: the weights were estimated from these residuals ({:.6} {lu} per coordinate); give the instrument's --sigma-pos to test the model against it",
+            lof.residual_pos * l
+        ),
+        (Some(p), Some(u)) => writeln!(
+            s,
+            "  lack of fit: chi2/dof {:.3} on {} dof (p = {p:.1e}) against the stated noise: the model leaves {:.6} {lu} per coordinate unexplained",
+            lof.chi2_per_dof,
+            lof.dof,
+            u * l
+        ),
+        (Some(p), None) => writeln!(
+            s,
+            "  lack of fit: none seen: chi2/dof {:.3} on {} dof (p = {p:.2}) against the stated noise",
+            lof.chi2_per_dof, lof.dof
+        ),
+    };
+    let _ = write!(
+        s,
+        "  expected position error of a new pose measured the same way (3D RMS): {:.6} {lu} (residual scatter {:.6} per coordinate, parameter uncertainty {:.6})",
+        lof.expected_new_pos_rms * l,
+        lof.residual_pos * l,
+        cal.predicted.map_or(0.0, |p| p.rms) * l
+    );
+    match &cal.extra.holdout {
+        Some(h) => {
+            let _ = writeln!(s, "; held-out, measured: {:.6} {lu}", h.calibrated.pos_rms * l);
+        }
+        None => s.push('\n'),
+    }
+}
+
 /// The predicted position uncertainty as a report line; `what` says where.
 fn prediction_line(s: &mut String, p: Option<crate::calibrate::Prediction>, nominal: &Model, what: &str) {
     if let Some(p) = p {
@@ -188,6 +230,7 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
         stats_row(&mut s, "calibrated", &h.calibrated, l, lu, orientation);
     }
     prediction_line(&mut s, cal.predicted, nominal, "");
+    lack_of_fit_lines(&mut s, cal, nominal);
     s.push('\n');
     let _ = writeln!(
         s,
