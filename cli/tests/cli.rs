@@ -440,12 +440,7 @@ fn ball_plane_and_self_calibration_from_the_command_line() {
             text(&o)
         );
         // What the method does not take is an error, not silently ignored.
-        for (option, value) in [
-            ("--folds", "5"),
-            ("--plot", "plots"),
-            ("--loss", "huber"),
-            ("--setup", "s.yaml"),
-        ] {
+        for (option, value) in [("--plot", "plots"), ("--loss", "huber"), ("--setup", "s.yaml")] {
             fails_with_all(
                 &[&calibrate[..], &[option, value]].concat(),
                 &d,
@@ -1200,5 +1195,102 @@ fn lack_of_fit_is_told_from_noise_when_the_noise_is_stated() {
     assert!(
         t.contains("not separable from noise") && t.contains("held-out, measured"),
         "{t}"
+    );
+}
+
+#[test]
+fn grouped_methods_hold_out_whole_groups() {
+    let d = tmp("groups-holdout");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "ball", "--poses", "120", "--groups", "12", "--out", "b.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "ball",
+            "--data",
+            "b.csv",
+            "--holdout",
+            "0.25",
+            "--folds",
+            "3",
+            "--json",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let h = &v["holdout"];
+    assert_eq!(h["groups"].as_array().unwrap().len(), 3, "{h}");
+    assert_eq!(h["measure"], "spread about each ball's centre");
+    let (before, after) = (
+        h["nominal"]["position_rms"].as_f64().unwrap(),
+        h["calibrated"]["position_rms"].as_f64().unwrap(),
+    );
+    // Millimetres before, the contact play (0.01 mm) after.
+    assert!(before > 1e-3 && after < 5e-5, "{before} -> {after}");
+    let cv = v["cross_validation"]["calibrated"]["position_rms"].as_f64().unwrap();
+    assert!(cv < 1e-4, "{cv}");
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "ball",
+            "--data",
+            "b.csv",
+            "--holdout",
+            "0.25",
+        ],
+        &d,
+    );
+    assert!(text(&o).contains("Held-out groups (3 of 12"), "{}", text(&o));
+    // Too few groups to hold one out.
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "ball", "--poses", "20", "--groups", "2", "--out", "two.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "ball",
+            "--data",
+            "two.csv",
+            "--holdout",
+            "0.3",
+        ],
+        &d,
+        2,
+        "at least 3 are needed",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "ball",
+            "--data",
+            "b.csv",
+            "--folds",
+            "13",
+        ],
+        &d,
+        2,
+        "number of groups (12)",
     );
 }

@@ -514,6 +514,20 @@ impl Groups {
         }
     }
 
+    /// The groups `keep` (indices, in that order) alone, renumbered.
+    pub fn subset(&self, keep: &[usize]) -> Groups {
+        let mut out = Groups::default();
+        for (new, &g) in keep.iter().enumerate() {
+            out.labels.push(self.labels[g].clone());
+            for i in self.members(g) {
+                out.group.push(new);
+                out.q.push(self.q[i].clone());
+                out.lines.push(self.lines[i]);
+            }
+        }
+        out
+    }
+
     /// Rows of group `g`.
     pub fn members(&self, g: usize) -> Vec<usize> {
         (0..self.len()).filter(|&i| self.group[i] == g).collect()

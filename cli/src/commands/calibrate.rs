@@ -8,11 +8,13 @@ use etalon::calibrate::{self, LossKind, Settings};
 use etalon::data::Observations;
 use etalon::methods::Method;
 use etalon::methods::classical::{self, Classical};
-use etalon::methods::constrained::BallDistance;
+use etalon::methods::constrained::{BallDistance, Consistency, Constraint, consistency};
 use etalon::methods::vision;
 use etalon::model::Unit;
 use etalon::{Model, Robot, report};
 use etalon_robots::Kinematics;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
 use serde_json::json;
 
 use crate::values::{Angle, Length};
@@ -89,10 +91,21 @@ pub(crate) struct CalibrateArgs {
 fn check_method_options(a: &CalibrateArgs) -> Result<()> {
     let m = a.method;
     let classical = matches!(m, Method::Position | Method::Pose);
+    let grouped = m.constraint().is_some();
     let checks: [(&str, bool, bool, &str); 9] = [
         ("--plot", a.plot.is_some(), classical, "position and pose"),
-        ("--holdout", a.holdout != 0.0, classical, "position and pose"),
-        ("--folds", a.folds.is_some(), classical, "position and pose"),
+        (
+            "--holdout",
+            a.holdout != 0.0,
+            classical || grouped,
+            "position, pose, ball, plane and self",
+        ),
+        (
+            "--folds",
+            a.folds.is_some(),
+            classical || grouped,
+            "position, pose, ball, plane and self",
+        ),
         ("--loss", a.loss != LossKind::None, classical, "position and pose"),
         (
             "--loss-threshold",
@@ -344,15 +357,126 @@ fn calibrate_groups(
         rank_tolerance: a.rank_tolerance,
         ..Settings::default()
     };
-    progress(&format!("calibrating {} on {} configurations", model.name, data.len()));
-    let cal = etalon::methods::constrained::calibrate(robot, &data, constraint, ball_distance.as_ref(), &settings)?;
-    let json = report::group_calibration_json(&cal, &model);
+    // Whole groups held out (a ball, a plane, a pose group), measured in the
+    // form the constraint shows without its unknowns.
+    let n_groups = data.n_groups();
+    let mut order: Vec<usize> = (0..n_groups).collect();
+    order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(a.seed));
+    if !(0.0..0.9).contains(&a.holdout) {
+        return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
+    }
+    let n_test = if a.holdout > 0.0 {
+        if n_groups < 3 {
+            return Err(Failure::Input(format!(
+                "--holdout holds out whole groups: {} has {n_groups}, at least 3 are needed",
+                a.data.display()
+            )));
+        }
+        ((a.holdout * n_groups as f64).round() as usize).clamp(1, n_groups - 2)
+    } else {
+        0
+    };
+    let (test_groups, train_groups) = order.split_at(n_test);
+    let mut train_sorted = train_groups.to_vec();
+    train_sorted.sort_unstable();
+    let fit_data = if n_test > 0 {
+        data.subset(&train_sorted)
+    } else {
+        data.clone()
+    };
+    progress(&format!(
+        "calibrating {} on {} configurations",
+        model.name,
+        fit_data.len()
+    ));
+    let cal = etalon::methods::constrained::calibrate(robot, &fit_data, constraint, ball_distance.as_ref(), &settings)?;
+    let mut json = report::group_calibration_json(&cal, &model);
+    let mut extra_text = String::new();
+    let lu = model.units.length_name();
+    let figure = |c: &Consistency| {
+        let mut v = json!({ "groups": c.groups, "configurations": c.configurations, "position_rms": c.pos_rms / l });
+        if let Some(r) = c.rot_rms {
+            v["orientation_rms_deg"] = json!(r.to_degrees());
+        }
+        v
+    };
+    let line = |label: &str, c: &Consistency| {
+        format!(
+            "  {label:<22} {:>10.6} {lu}{}\n",
+            c.pos_rms / l,
+            c.rot_rms
+                .map_or(String::new(), |r| format!("   {:>9.5} deg", r.to_degrees()))
+        )
+    };
+    if n_test > 0 {
+        let mut tg = test_groups.to_vec();
+        tg.sort_unstable();
+        let test = data.subset(&tg);
+        let before = consistency(robot, &model.xi(), &test, constraint);
+        let after = consistency(robot, cal.xi(), &test, constraint);
+        json["holdout"] = json!({
+            "measure": constraint.consistency_name(),
+            "groups": tg.iter().map(|&g| data.labels[g].clone()).collect::<Vec<_>>(),
+            "nominal": figure(&before),
+            "calibrated": figure(&after),
+        });
+        extra_text.push_str(&format!(
+            "Held-out groups ({} of {n_groups}: {}), RMS {}:\n",
+            tg.len(),
+            tg.iter()
+                .map(|&g| data.labels[g].as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            constraint.consistency_name()
+        ));
+        extra_text.push_str(&line("nominal", &before));
+        extra_text.push_str(&line("calibrated", &after));
+    }
+    if let Some(k) = a.folds {
+        if k < 2 || k > n_groups {
+            return Err(Failure::Input(format!(
+                "--folds {k} must be between 2 and the number of groups ({n_groups})"
+            )));
+        }
+        progress(&format!("{k}-fold cross-validation over groups"));
+        // Each fold's groups measured by the model fitted to the others.
+        let (mut sp, mut sr, mut n) = (0.0, 0.0, 0usize);
+        for f in 0..k {
+            let held: Vec<usize> = order.iter().copied().skip(f).step_by(k).collect();
+            let mut rest: Vec<usize> = order.iter().copied().filter(|g| !held.contains(g)).collect();
+            rest.sort_unstable();
+            let fold = etalon::methods::constrained::calibrate(
+                robot,
+                &data.subset(&rest),
+                constraint,
+                ball_distance.as_ref(),
+                &settings,
+            )?;
+            let c = consistency(robot, fold.xi(), &data.subset(&held), constraint);
+            sp += c.pos_rms.powi(2) * c.configurations as f64;
+            sr += c.rot_rms.unwrap_or(0.0).powi(2) * c.configurations as f64;
+            n += c.configurations;
+        }
+        let pooled = Consistency {
+            groups: n_groups,
+            configurations: n,
+            pos_rms: (sp / n as f64).sqrt(),
+            rot_rms: constraint_has_orientation(constraint).then(|| (sr / n as f64).sqrt()),
+        };
+        json["cross_validation"] =
+            json!({ "folds": k, "measure": constraint.consistency_name(), "calibrated": figure(&pooled) });
+        extra_text.push_str(&format!(
+            "{k}-fold cross-validation over groups, RMS {}:\n",
+            constraint.consistency_name()
+        ));
+        extra_text.push_str(&line("calibrated", &pooled));
+    }
     if let Some(out) = &a.out {
         let mut header = vec![format!(
             "Calibrated by etalon from {} ({} method, {} configurations).",
             a.data.display(),
             a.method,
-            data.len()
+            fit_data.len()
         )];
         header.extend(cal.notes.iter().cloned());
         if !cal.accepted() {
@@ -367,8 +491,12 @@ fn calibrate_groups(
         write(r, &serde_json::to_string_pretty(&json)?)?;
     }
     print_result(a, &json, cal.accepted(), || {
-        report::group_calibration_text(&cal, &model, data.len())
+        report::group_calibration_text(&cal, &model, fit_data.len()) + &extra_text
     })
+}
+
+fn constraint_has_orientation(c: Constraint) -> bool {
+    c == Constraint::Same { orientation: true }
 }
 
 fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {

@@ -18,7 +18,7 @@
 //! without it the longest joint length is held at its nominal value and the
 //! report says so.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::calibrate::driver::{Experiment, Finished, Unknowns};
 use crate::calibrate::{Calibration, CalibrationError, Settings, robust_sigma};
@@ -724,6 +724,84 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
 
 /// Calibrates `robot` from grouped configurations; `ball_distance` is the
 /// length reference of ball calibration where given.
+/// How well a model agrees with groups it was not fitted to, in the form
+/// each constraint shows without its unknowns (each group's own centre,
+/// plane or pose is fitted to the model's points): ball, the RMS distance of
+/// the tool points from their centre; plane, from their best plane; same
+/// pose, the RMS distance of the positions from their mean (and of the
+/// orientations from their mean, in rad). The base frame does not enter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Consistency {
+    /// Groups evaluated.
+    pub groups: usize,
+    /// Configurations evaluated.
+    pub configurations: usize,
+    /// RMS position disagreement (m).
+    pub pos_rms: f64,
+    /// RMS orientation disagreement (rad), for a same-pose constraint with orientation.
+    pub rot_rms: Option<f64>,
+}
+
+impl Constraint {
+    /// What the held-out figure of this constraint measures.
+    pub fn consistency_name(self) -> &'static str {
+        match self {
+            Constraint::Ball => "spread about each ball's centre",
+            Constraint::Plane => "distance from each plane",
+            Constraint::Same { .. } => "disagreement within each pose group",
+        }
+    }
+}
+
+/// The [`Consistency`] of `robot` at `xi` with `groups`.
+pub fn consistency<R: Robot>(robot: &R, xi: &[f64], groups: &Groups, constraint: Constraint) -> Consistency {
+    let prep = robot.prepare(xi);
+    let (mut sp, mut sr, mut n) = (0.0, 0.0, 0usize);
+    for g in 0..groups.n_groups() {
+        let poses: Vec<Pose> = groups
+            .members(g)
+            .iter()
+            .map(|&i| robot.pose(&prep, &groups.q[i]))
+            .collect();
+        let k = poses.len() as f64;
+        let centre = poses.iter().map(|p| p.pos).sum::<Vector3<f64>>() / k;
+        match constraint {
+            Constraint::Plane => {
+                // The best plane through the centroid: the smallest singular
+                // direction of the centred points.
+                let m = DMatrix::from_fn(poses.len(), 3, |r, c| poses[r].pos[c] - centre[c]);
+                let sv = m.svd(false, false).singular_values;
+                sp += sv.min().powi(2);
+            }
+            _ => {
+                sp += poses.iter().map(|p| (p.pos - centre).norm_squared()).sum::<f64>();
+            }
+        }
+        if constraint == (Constraint::Same { orientation: true }) {
+            // Mean rotation about the first: the mean of the logs.
+            let r0 = poses[0].rot;
+            let mean = poses
+                .iter()
+                .map(|p| crate::pose::log_so3(&(r0.transpose() * p.rot)))
+                .sum::<Vector3<f64>>()
+                / k;
+            let rm = r0 * crate::pose::exp_so3(&mean);
+            sr += poses
+                .iter()
+                .map(|p| crate::pose::rotation_angle(&(rm.transpose() * p.rot)).powi(2))
+                .sum::<f64>();
+        }
+        n += poses.len();
+    }
+    let nf = n.max(1) as f64;
+    Consistency {
+        groups: groups.n_groups(),
+        configurations: n,
+        pos_rms: (sp / nf).sqrt(),
+        rot_rms: (constraint == Constraint::Same { orientation: true }).then(|| (sr / nf).sqrt()),
+    }
+}
+
 pub fn calibrate<R: Robot>(
     robot: &R,
     data: &Groups,
