@@ -1293,4 +1293,46 @@ fn grouped_methods_hold_out_whole_groups() {
         2,
         "number of groups (12)",
     );
+    // Several length references, exact or with their uncertainty, in units.
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "ball",
+            "--data",
+            "b.csv",
+            "--ball-distance",
+            "1,2,300mm",
+            "--ball-distance",
+            "3,4,0.3,1mm",
+        ],
+        &d,
+    );
+    let t = text(&o);
+    assert!(
+        t.contains("the distance 0.3 m between the centres of balls 1 and 2, held exactly"),
+        "{t}"
+    );
+    assert!(
+        t.contains("the distance 0.3 m (+- 0.001 m) between the centres of balls 3 and 4"),
+        "{t}"
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "ball",
+            "--data",
+            "b.csv",
+            "--ball-distance",
+            "1,2",
+        ],
+        &d,
+        2,
+        "--ball-distance takes A,B,D or A,B,D,SIGMA",
+    );
 }

@@ -267,6 +267,9 @@ pub struct GroupOutcome {
     /// The truth `[xi | extras]` in the identified unknowns: the same fit
     /// on a noise-free copy of the data.
     pub truth_identifiable: Vec<f64>,
+    /// The known distance given between the centres of the first two balls
+    /// (m), where one was.
+    pub reference_distance: Option<f64>,
 }
 
 impl GroupOutcome {
@@ -323,7 +326,7 @@ fn grouped_truth_identifiable(
     data: &etalon::data::Groups,
     seats: &[simulate::Seat],
     cal: &Calibration<GroupFit>,
-    distance: Option<(usize, usize, f64)>,
+    distance: Vec<(usize, usize, f64, Option<f64>)>,
 ) -> Result<Vec<f64>, DemoError> {
     use etalon::methods::constrained::{Constraint, GroupProblem};
     let prep = truth.prepare(&truth.model().xi());
@@ -437,7 +440,7 @@ fn run_grouped_with(
         .map_err(DemoError::Setup)?;
     let robot_chain = Chain::new(nominal.clone());
     let mut ball = None;
-    let mut distance = None;
+    let mut distance = Vec::new();
     if ball_distance {
         // The distance between the true centres of the first two balls.
         let d = match (seats[0], seats[1]) {
@@ -448,11 +451,12 @@ fn run_grouped_with(
             a: data.labels[0].clone(),
             b: data.labels[1].clone(),
             distance: d,
+            sigma: None,
         });
-        distance = Some((0, 1, d));
+        distance.push((0, 1, d, None));
     }
     let t0 = Instant::now();
-    let cal = constrained::calibrate(&robot_chain, &data, constraint, ball.as_ref(), &Settings::default())?;
+    let cal = constrained::calibrate(&robot_chain, &data, constraint, ball.as_slice(), &Settings::default())?;
     let time = t0.elapsed();
     let gauge = constrained::gauge_parameters(&nominal, constraint);
     let seen = |xi: &[f64]| {
@@ -476,6 +480,7 @@ fn run_grouped_with(
             .sqrt()
     };
     let holdout = (aligned(&seen(&nominal.xi())), aligned(&seen(&cal.estimate[..cal.p])));
+    let reference_distance = distance.first().map(|d| d.2);
     let truth_identifiable = grouped_truth_identifiable(&robot_chain, &truth, &data, &seats, &cal, distance)?;
     Ok(GroupOutcome {
         robot,
@@ -486,6 +491,7 @@ fn run_grouped_with(
         time,
         truth: xi_true,
         truth_identifiable,
+        reference_distance,
     })
 }
 

@@ -69,7 +69,7 @@ fn methods(c: &mut Criterion) {
             }
             .unwrap();
             g.bench_with_input(BenchmarkId::new(name, data.len()), &data, |b, d| {
-                b.iter(|| constrained::calibrate(&robot, d, constraint, None, &settings).unwrap())
+                b.iter(|| constrained::calibrate(&robot, d, constraint, &[], &settings).unwrap())
             });
         }
         // Vision, fixed camera: the target on the tool.

@@ -33,9 +33,12 @@ pub(crate) struct CalibrateArgs {
     /// Calibrated robot to write (YAML, same schema).
     #[arg(long, value_name = "calibrated.yaml")]
     out: Option<PathBuf>,
-    /// Known distance between two balls' centres (method ball), the length reference: A,B,D (D in the length unit).
-    #[arg(long, value_name = "A,B,D")]
-    ball_distance: Option<String>,
+    /// Known distance between two balls' centres (method ball), the length
+    /// reference: A,B,D (e.g. `1,2,50mm`; bare: the length unit), held
+    /// exactly, or A,B,D,SIGMA with its standard uncertainty. Repeat it for
+    /// several (one per placement of a plate, say).
+    #[arg(long, value_name = "A,B,D[,SIGMA]")]
+    ball_distance: Vec<String>,
     /// Camera and target setup with the initial guesses (method vision).
     #[arg(long, value_name = "setup.yaml")]
     setup: Option<PathBuf>,
@@ -115,7 +118,12 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
         ),
         ("--setup", a.setup.is_some(), m == Method::Vision, "vision"),
         ("--setup-out", a.setup_out.is_some(), m == Method::Vision, "vision"),
-        ("--ball-distance", a.ball_distance.is_some(), m == Method::Ball, "ball"),
+        (
+            "--ball-distance",
+            !a.ball_distance.is_empty(),
+            m == Method::Ball,
+            "ball",
+        ),
         (
             "--sigma-rot",
             a.sigma_rot.is_some(),
@@ -334,23 +342,30 @@ fn calibrate_groups(
     let model = robot.model().clone();
     let data = etalon::data::Groups::read(&a.data, &model, a.method.group_column())?;
     let l = model.units.to_si(Unit::Length);
-    let ball_distance = match &a.ball_distance {
-        None => None,
-        Some(text) => {
+    let ball_distance: Vec<BallDistance> = a
+        .ball_distance
+        .iter()
+        .map(|text| {
             let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+            let length = |t: &str| -> Result<f64> {
+                let v: Length = t
+                    .parse()
+                    .map_err(|e| Failure::Input(format!("--ball-distance `{text}`: {e}")))?;
+                Ok(v.si(l))
+            };
             match parts.as_slice() {
-                [x, y, d] => {
-                    let d: Length = d.parse().map_err(|e| Failure::Input(format!("--ball-distance: {e}")))?;
-                    Some(BallDistance {
-                        a: x.to_string(),
-                        b: y.to_string(),
-                        distance: d.si(l),
-                    })
-                }
-                _ => return Err(Failure::Input(format!("--ball-distance takes A,B,D, not `{text}`"))),
+                [x, y, d] | [x, y, d, _] => Ok(BallDistance {
+                    a: x.to_string(),
+                    b: y.to_string(),
+                    distance: length(d)?,
+                    sigma: parts.get(3).map(|s| length(s)).transpose()?,
+                }),
+                _ => Err(Failure::Input(format!(
+                    "--ball-distance takes A,B,D or A,B,D,SIGMA, not `{text}`"
+                ))),
             }
-        }
-    };
+        })
+        .collect::<Result<_>>()?;
     let settings = Settings {
         sigma_pos: a.sigma_pos.map(|v| v.si(l)),
         sigma_rot: a.sigma_rot.map(Angle::si),
@@ -384,12 +399,34 @@ fn calibrate_groups(
     } else {
         data.clone()
     };
+    for d in &ball_distance {
+        for label in [&d.a, &d.b] {
+            if !data.labels.contains(label) {
+                return Err(Failure::Input(
+                    etalon::calibrate::CalibrationError::UnknownBall {
+                        label: label.clone(),
+                        balls: data.labels.clone(),
+                    }
+                    .to_string(),
+                ));
+            }
+        }
+    }
+    // A distance refers to two balls: it counts where both are fitted.
+    let distances_in = |g: &etalon::data::Groups| -> Vec<BallDistance> {
+        ball_distance
+            .iter()
+            .filter(|d| g.labels.contains(&d.a) && g.labels.contains(&d.b))
+            .cloned()
+            .collect()
+    };
     progress(&format!(
         "calibrating {} on {} configurations",
         model.name,
         fit_data.len()
     ));
-    let cal = etalon::methods::constrained::calibrate(robot, &fit_data, constraint, ball_distance.as_ref(), &settings)?;
+    let cal =
+        etalon::methods::constrained::calibrate(robot, &fit_data, constraint, &distances_in(&fit_data), &settings)?;
     let mut json = report::group_calibration_json(&cal, &model);
     let mut extra_text = String::new();
     let lu = model.units.length_name();
@@ -445,13 +482,9 @@ fn calibrate_groups(
             let held: Vec<usize> = order.iter().copied().skip(f).step_by(k).collect();
             let mut rest: Vec<usize> = order.iter().copied().filter(|g| !held.contains(g)).collect();
             rest.sort_unstable();
-            let fold = etalon::methods::constrained::calibrate(
-                robot,
-                &data.subset(&rest),
-                constraint,
-                ball_distance.as_ref(),
-                &settings,
-            )?;
+            let fit = data.subset(&rest);
+            let fold =
+                etalon::methods::constrained::calibrate(robot, &fit, constraint, &distances_in(&fit), &settings)?;
             let c = consistency(robot, fold.xi(), &data.subset(&held), constraint);
             sp += c.pos_rms.powi(2) * c.configurations as f64;
             sr += c.rot_rms.unwrap_or(0.0).powi(2) * c.configurations as f64;

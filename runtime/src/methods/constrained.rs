@@ -117,9 +117,10 @@ pub struct GroupProblem<'a, R: Robot> {
     pub sigmas: Sigmas,
     /// Configuration of each residual block, and its group's reference.
     blocks: Vec<(usize, usize)>,
-    /// A known distance between two ball centres (groups a, b, metres): one
-    /// more block, `(|c_a - c_b| - D) / sigma` in its first row.
-    pub distance: Option<(usize, usize, f64)>,
+    /// Known distances between ball centres (groups a, b, metres, and the
+    /// distance's sigma where stated): one more block each,
+    /// `(|c_a - c_b| - D) / sigma_D` in its first row.
+    pub distance: Vec<(usize, usize, f64, Option<f64>)>,
 }
 
 impl<'a, R: Robot> GroupProblem<'a, R> {
@@ -152,7 +153,7 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
             plane_frames,
             sigmas,
             blocks,
-            distance: None,
+            distance: Vec::new(),
         }
     }
 
@@ -194,7 +195,7 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
         j: Option<&mut [f64]>,
     ) {
         if k >= self.blocks.len() {
-            return self.distance_block(f, r, j);
+            return self.distance_block(k - self.blocks.len(), f, r, j);
         }
         let (i, i0) = self.blocks[k];
         let g = self.data.group[i];
@@ -275,15 +276,15 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
 }
 
 impl<R: Robot> GroupProblem<'_, R> {
-    /// The known-distance block (rows after the first are zero).
-    fn distance_block(&self, f: &[f64], r: &mut [f64], j: Option<&mut [f64]>) {
+    /// Known-distance block `k` (rows after the first are zero).
+    fn distance_block(&self, k: usize, f: &[f64], r: &mut [f64], j: Option<&mut [f64]>) {
         r.fill(0.0);
-        let Some((a, b, dist)) = self.distance else { return };
+        let (a, b, dist, sigma) = self.distance[k];
         let p = self.p();
         let centre = |g: usize| Vector3::new(f[p + 3 * g], f[p + 3 * g + 1], f[p + 3 * g + 2]);
         let d = centre(a) - centre(b);
         let n = d.norm().max(f64::MIN_POSITIVE);
-        let sp = 1.0 / self.sigmas.pos;
+        let sp = 1.0 / sigma.unwrap_or(1e-3 * self.sigmas.pos);
         r[0] = (n - dist) * sp;
         if let Some(j) = j {
             j.fill(0.0);
@@ -298,7 +299,7 @@ impl<R: Robot> GroupProblem<'_, R> {
 
 impl<R: Robot> Problem for GroupProblem<'_, R> {
     fn n_blocks(&self) -> usize {
-        self.blocks.len() + usize::from(self.distance.is_some())
+        self.blocks.len() + self.distance.len()
     }
     fn block_rows(&self) -> usize {
         self.constraint.rows()
@@ -410,6 +411,10 @@ pub struct BallDistance {
     pub b: String,
     /// The distance between their centres (m).
     pub distance: f64,
+    /// Its standard uncertainty (m); `None` for an exact reference (a
+    /// thousandth of the position noise: the fit then keeps the distance to
+    /// a millionth of what one coordinate's weight would allow).
+    pub sigma: Option<f64>,
 }
 
 /// Whether the robot file fixes a length that sets the scale for this
@@ -479,7 +484,7 @@ pub fn identifiability<R: Robot>(
         sigma_rot: Some(1e-3),
         ..Default::default()
     };
-    match calibrate(robot, data, constraint, None, &settings) {
+    match calibrate(robot, data, constraint, &[], &settings) {
         Ok(c) => (c.identifiability, c.notes),
         Err(e) => (
             crate::identify::Identifiability {
@@ -520,7 +525,7 @@ struct Grouped<'a, R: Robot> {
     robot: &'a R,
     data: &'a Groups,
     constraint: Constraint,
-    distance: Option<(usize, usize, f64)>,
+    distance: Vec<(usize, usize, f64, Option<f64>)>,
     names: Vec<String>,
     units: Vec<Unit>,
     start: Vec<f64>,
@@ -536,7 +541,7 @@ impl<'a, R: Robot> Grouped<'a, R> {
         robot: &'a R,
         data: &'a Groups,
         constraint: Constraint,
-        ball_distance: Option<&BallDistance>,
+        ball_distances: &[BallDistance],
     ) -> Result<Self, CalibrationError> {
         let model = robot.model();
         let xi0 = model.xi();
@@ -563,32 +568,41 @@ impl<'a, R: Robot> Grouped<'a, R> {
                 }
             ));
         }
-        let distance = match ball_distance {
-            None => None,
-            Some(BallDistance { a, b, distance: d }) => {
-                if constraint != Constraint::Ball {
-                    return Err(CalibrationError::DistanceNotBall);
-                }
-                let find = |l: &str| {
-                    data.labels
-                        .iter()
-                        .position(|x| x == l)
-                        .ok_or_else(|| CalibrationError::UnknownBall {
-                            label: l.to_string(),
-                            balls: data.labels.clone(),
-                        })
-                };
-                let (ga, gb) = (find(a)?, find(b)?);
-                if ga == gb || !(d.is_finite() && *d > 0.0) {
-                    return Err(CalibrationError::BadBallDistance);
-                }
-                notes.push(format!(
-                    "length reference: the distance {d} m between the centres of balls {a} and {b}"
-                ));
-                Some((ga, gb, *d))
+        let mut distance = Vec::new();
+        for BallDistance {
+            a,
+            b,
+            distance: d,
+            sigma,
+        } in ball_distances
+        {
+            if constraint != Constraint::Ball {
+                return Err(CalibrationError::DistanceNotBall);
             }
-        };
-        if distance.is_none() && !has_length_reference(model, constraint) {
+            let find = |l: &str| {
+                data.labels
+                    .iter()
+                    .position(|x| x == l)
+                    .ok_or_else(|| CalibrationError::UnknownBall {
+                        label: l.to_string(),
+                        balls: data.labels.clone(),
+                    })
+            };
+            let (ga, gb) = (find(a)?, find(b)?);
+            if ga == gb || !(d.is_finite() && *d > 0.0) || sigma.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
+                return Err(CalibrationError::BadBallDistance);
+            }
+            notes.push(match sigma {
+                None => format!(
+                    "length reference: the distance {d} m between the centres of balls {a} and {b}, held exactly"
+                ),
+                Some(s) => {
+                    format!("length reference: the distance {d} m (+- {s} m) between the centres of balls {a} and {b}")
+                }
+            });
+            distance.push((ga, gb, *d, *sigma));
+        }
+        if distance.is_empty() && !has_length_reference(model, constraint) {
             let k = longest_joint_length(model).ok_or(CalibrationError::NoLengthReference)?;
             candidates.retain(|&c| c != k);
             notes.push(format!(
@@ -654,7 +668,7 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
             self.frames.clone(),
             weights,
         );
-        pr.distance = self.distance;
+        pr.distance = self.distance.clone();
         pr
     }
 
@@ -806,8 +820,8 @@ pub fn calibrate<R: Robot>(
     robot: &R,
     data: &Groups,
     constraint: Constraint,
-    ball_distance: Option<&BallDistance>,
+    ball_distances: &[BallDistance],
     settings: &Settings,
 ) -> Result<Calibration<GroupFit>, CalibrationError> {
-    crate::calibrate::calibrate(&Grouped::new(robot, data, constraint, ball_distance)?, settings)
+    crate::calibrate::calibrate(&Grouped::new(robot, data, constraint, ball_distances)?, settings)
 }

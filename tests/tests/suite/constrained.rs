@@ -232,14 +232,7 @@ fn without_a_length_reference_one_is_chosen_and_said() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
     let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
     let data = groups(&truth, Constraint::Ball, 8);
-    let cal = constrained::calibrate(
-        &Chain::new(nominal),
-        &data,
-        Constraint::Ball,
-        None,
-        &Settings::default(),
-    )
-    .unwrap();
+    let cal = constrained::calibrate(&Chain::new(nominal), &data, Constraint::Ball, &[], &Settings::default()).unwrap();
     assert!(
         cal.notes
             .iter()
@@ -286,4 +279,30 @@ fn a_known_ball_distance_sets_the_scale() {
     );
     // The same bound as with a known link length.
     assert!(o.holdout.1 < 0.1e-3, "held-out {} m", o.holdout.1);
+    // The reference is exact: the fitted centres are the given distance
+    // apart, not a compromise with the ball residuals (weighted like one
+    // coordinate it came out 0.1 % short on real data).
+    let centre = |label: &str| {
+        let at = |c: &str| {
+            cal.names
+                .iter()
+                .position(|n| *n == format!("ball[{label}].{c}"))
+                .unwrap()
+        };
+        etalon::nalgebra::Vector3::new(cal.estimate[at("x")], cal.estimate[at("y")], cal.estimate[at("z")])
+    };
+    let data_labels: Vec<String> = cal
+        .names
+        .iter()
+        .filter_map(|n| {
+            n.strip_prefix("ball[")
+                .and_then(|r| r.split(']').next())
+                .map(str::to_string)
+        })
+        .collect();
+    // The first two balls (three names each in the vector).
+    let (a, b) = (&data_labels[0], &data_labels[3]);
+    let fitted = (centre(a) - centre(b)).norm();
+    let given = o.reference_distance.expect("a distance was given");
+    assert!((fitted - given).abs() < 1e-9, "fitted {fitted} m, given {given} m");
 }
