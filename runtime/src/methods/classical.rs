@@ -230,6 +230,7 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
     let mut start = Start::default();
     let base = frame_indices(robot, ParamRef::Base);
     let tool = frame_indices(robot, ParamRef::Tool).filter(|_| obs.has_orientation());
+    let tool_point = frame_indices(robot, ParamRef::Tool);
     if base.is_none() {
         start
             .notes
@@ -243,7 +244,14 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             xi[idx[i]] = *v;
         }
     };
-    for _round in 0..2 {
+    // Twice (each registration moves the other); with positions and a tool
+    // point to find, four times: the alternation converges linearly.
+    let rounds = if tool_point.is_some() && !obs.has_orientation() {
+        4
+    } else {
+        2
+    };
+    for _round in 0..rounds {
         if let Some(bi) = base {
             let prep = robot.prepare(&xi);
             let model: Vec<Vector3<f64>> = obs.q.iter().map(|q| robot.pose(&prep, q).pos).collect();
@@ -259,6 +267,27 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
                         .push("the measured positions do not span a plane: no base registration".into());
                     break;
                 }
+            }
+        }
+        if let (Some(ti), false) = (tool_point, obs.has_orientation()) {
+            // Positions only: the tool point's offset in the flange frame
+            // that best explains what the registered base leaves,
+            // mean(R_i^T (p_meas - p_i)) (least squares: the R_i are
+            // orthogonal). A marker placed at an unknown offset (written as
+            // zero in the robot file) would otherwise leave the start, and
+            // the "nominal, registered" line, that far off.
+            let prep = robot.prepare(&xi);
+            let mut delta = Vector3::zeros();
+            for i in 0..obs.len() {
+                let m = robot.pose(&prep, &obs.q[i]);
+                delta += m.rot.transpose() * (obs.pos[i] - m.pos);
+            }
+            let delta = delta / obs.len() as f64;
+            // Once moved, refined in every round (the base moves with it).
+            if delta.norm() > TOOL_REGISTRATION_DISTANCE || start.tool_registered {
+                let t = get(&xi, &ti).compose(&Pose::from_parts(Matrix3::identity(), delta));
+                set(&mut xi, &ti, &t);
+                start.tool_registered = true;
             }
         }
         if let Some(ti) = tool {
@@ -284,7 +313,7 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
                 start.tool_registered = true;
             }
         }
-        if base.is_none() && tool.is_none() {
+        if base.is_none() && tool_point.is_none() {
             break;
         }
     }

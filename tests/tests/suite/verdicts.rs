@@ -158,3 +158,45 @@ fn the_verdict_does_not_depend_on_the_kinematics() {
     let dp = (at(&a.model) - at(&b.model)).norm();
     assert!(dxi < 1e-6 && dp < 1e-9, "{dxi} {dp}");
 }
+
+/// A marker at an unknown offset (120 mm out, 40 mm sideways; the robot file
+/// says zero) measured for position only: the start registers the marker's
+/// offset with the base, so the "nominal, registered" line compares the
+/// nominal table fairly (millimetres, not the 120 mm of the marker), and the
+/// fit is accepted.
+#[test]
+fn a_marker_at_an_unknown_offset_is_registered_from_positions() {
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let truth = truth_of(&nominal, 11, |m| {
+        let d = m.value(ParamRef::Tool(ParamKind::D));
+        let r = m.value(ParamRef::Tool(ParamKind::R));
+        m.set_value(ParamRef::Tool(ParamKind::D), d + 0.04);
+        m.set_value(ParamRef::Tool(ParamKind::R), r + 0.12);
+    });
+    let obs = measured(&truth, 40, false, 12);
+    let cal = classical::calibrate(
+        &Chain::new(nominal.clone()),
+        &obs,
+        &Classical::position(),
+        &Settings::default(),
+    )
+    .expect("calibration runs");
+    println!(
+        "marker offset: nominal {:.2} mm, registered {:.3} mm, calibrated {:.4} mm RMS",
+        cal.extra.fit.nominal.pos_rms * 1e3,
+        cal.extra.fit.initial.pos_rms * 1e3,
+        cal.extra.fit.calibrated.pos_rms * 1e3
+    );
+    assert!(cal.extra.registration.tool_registered, "{:?}", cal.extra.registration);
+    assert!(
+        cal.extra.fit.initial.pos_rms < 0.01,
+        "registered start {:?}",
+        cal.extra.fit.initial
+    );
+    assert!(cal.accepted(), "{:?} {:?}", cal.stop, cal.warning);
+    assert!(
+        cal.extra.fit.calibrated.pos_rms < 0.2e-3,
+        "{:?}",
+        cal.extra.fit.calibrated
+    );
+}
