@@ -1336,3 +1336,92 @@ fn grouped_methods_hold_out_whole_groups() {
         "--ball-distance takes A,B,D or A,B,D,SIGMA",
     );
 }
+
+#[test]
+fn board_poses_from_a_camera_on_the_robot_calibrate_like_the_poses_they_invert() {
+    use etalon::Pose;
+    use etalon::nalgebra::Vector3;
+    let d = tmp("invert");
+    let o = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "40", "--out", "d.csv"],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    // The same measurements as a camera on the flange would log them: the
+    // inverse pose, its rotation as a rotation vector (solvePnP's rvec, tvec).
+    let csv = std::fs::read_to_string(d.join("d.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let mut out = String::from("q1,q2,q3,q4,q5,q6,x,y,z,rx,ry,rz\n");
+    for l in lines {
+        let f: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+        let g = |n: &str| f[col(n)];
+        let p = Pose::from_quaternion(g("qw"), g("qx"), g("qy"), g("qz"), Vector3::new(g("x"), g("y"), g("z")));
+        let inv = p.inverse();
+        let w = etalon::pose::log_so3(&inv.rot);
+        let q: Vec<String> = (1..=6).map(|k| format!("{:?}", g(&format!("q{k}")))).collect();
+        out.push_str(&format!(
+            "{},{:?},{:?},{:?},{:?},{:?},{:?}\n",
+            q.join(","),
+            inv.pos.x,
+            inv.pos.y,
+            inv.pos.z,
+            w.x,
+            w.y,
+            w.z
+        ));
+    }
+    std::fs::write(d.join("camera.csv"), out).unwrap();
+    let a = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "pose",
+            "--data",
+            "d.csv",
+            "--out",
+            "a.yaml",
+        ],
+        &d,
+    );
+    let b = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "pose",
+            "--data",
+            "camera.csv",
+            "--invert-poses",
+            "--out",
+            "b.yaml",
+        ],
+        &d,
+    );
+    assert!(a.status.success() && b.status.success(), "{}{}", text(&a), text(&b));
+    let ma = etalon::Model::from_file(&d.join("a.yaml")).unwrap();
+    let mb = etalon::Model::from_file(&d.join("b.yaml")).unwrap();
+    for (x, y) in ma.xi().iter().zip(mb.xi()) {
+        assert!((x - y).abs() < 1e-9 * x.abs().max(1.0), "{x} vs {y}");
+    }
+    // Not an option of the position method.
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--data",
+            "d.csv",
+            "--invert-poses",
+        ],
+        &d,
+        2,
+        "--invert-poses",
+    );
+}

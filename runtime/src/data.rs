@@ -1,6 +1,7 @@
 //! Measurement files: CSV with a header row; readings `q1..qn` in the robot
 //! file's units, positions `x,y,z` in its length unit, orientations
-//! `qw,qx,qy,qz` (unit quaternion). Other columns are ignored. Every mistake
+//! `qw,qx,qy,qz` (unit quaternion) or `rx,ry,rz` (rotation vector in rad,
+//! OpenCV's rvec). Other columns are ignored. Every mistake
 //! names the file, the line and the column.
 
 use std::fmt;
@@ -312,8 +313,16 @@ impl Observations {
         let q = t.readings(model)?;
         let why = "measured position, in the robot file's length unit";
         let xyz = [t.require("x", why)?, t.require("y", why)?, t.require("z", why)?];
-        let why = "measured orientation as a unit quaternion (method pose)";
-        let quat = if orientation {
+        let why =
+            "measured orientation as a unit quaternion qw,qx,qy,qz or a rotation vector rx,ry,rz in rad (method pose)";
+        // A rotation vector (OpenCV's rvec) where the file has no quaternion.
+        let rvec = orientation && t.column("qw").is_none() && t.column("rx").is_some();
+        let rv = if rvec {
+            Some([t.require("rx", why)?, t.require("ry", why)?, t.require("rz", why)?])
+        } else {
+            None
+        };
+        let quat = if orientation && !rvec {
             Some([
                 t.require("qw", why)?,
                 t.require("qx", why)?,
@@ -350,6 +359,10 @@ impl Observations {
                 obs.rot
                     .push(Pose::from_quaternion(v[0], v[1], v[2], v[3], Vector3::zeros()).rot);
             }
+            if let Some(rc) = rv {
+                let w = Vector3::new(t.number(r, rc[0])?, t.number(r, rc[1])?, t.number(r, rc[2])?);
+                obs.rot.push(crate::pose::exp_so3(&w));
+            }
             obs.lines.push(t.line(r));
         }
         if obs.is_empty() {
@@ -361,6 +374,20 @@ impl Observations {
             });
         }
         Ok(obs)
+    }
+
+    /// Each measured pose inverted: where the instrument rides on the robot
+    /// and measures a fixed target (a camera on the flange and a board's pose
+    /// in it), the inverse is the end effector's pose in the target's frame,
+    /// which then is the world. Needs orientations.
+    pub fn inverted(&self) -> Observations {
+        let mut out = self.clone();
+        for (p, r) in out.pos.iter_mut().zip(out.rot.iter_mut()) {
+            let inv = Pose::from_parts(*r, *p).inverse();
+            *p = inv.pos;
+            *r = inv.rot;
+        }
+        out
     }
 
     /// The observations as CSV in the robot file's units.
@@ -410,6 +437,20 @@ mod tests {
 
     fn read(text: &str, orientation: bool) -> Result<Observations, DataError> {
         Observations::from_table(&Table::parse(text, "d.csv")?, &model(), orientation)
+    }
+
+    #[test]
+    fn a_rotation_vector_reads_as_the_same_rotation_and_poses_invert() {
+        let q = "q1,q2,x,y,z,qw,qx,qy,qz\n10,20,0.1,0.2,0.3,0.8775825618903728,0.479425538604203,0,0\n";
+        // 1 rad about x: qw = cos 0.5, qx = sin 0.5.
+        let r = "q1,q2,x,y,z,rx,ry,rz\n10,20,0.1,0.2,0.3,1,0,0\n";
+        let (a, b) = (read(q, true).unwrap(), read(r, true).unwrap());
+        assert!((a.rot[0] - b.rot[0]).norm() < 1e-15);
+        let inv = b.inverted();
+        let back = Pose::from_parts(inv.rot[0], inv.pos[0]).compose(&Pose::from_parts(b.rot[0], b.pos[0]));
+        assert!((back.rot - Matrix3::identity()).norm() < 1e-15 && back.pos.norm() < 1e-15);
+        let e = read("q1,q2,x,y,z\n10,20,0.1,0.2,0.3\n", true).unwrap_err();
+        assert!(e.to_string().contains("rotation vector rx,ry,rz"), "{e}");
     }
 
     #[test]

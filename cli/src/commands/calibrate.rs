@@ -88,6 +88,12 @@ pub(crate) struct CalibrateArgs {
     /// Print the report as JSON instead of the summary.
     #[arg(long)]
     json: bool,
+    /// Method pose: each measured pose is the target in the instrument's
+    /// frame with the instrument on the robot (a camera on the flange and
+    /// the board's pose in it, as solvePnP gives it): invert them, the
+    /// target's frame is then the world and the instrument the tool.
+    #[arg(long)]
+    invert_poses: bool,
 }
 
 /// Options a method does not take are an error, not silently ignored.
@@ -95,7 +101,8 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
     let m = a.method;
     let classical = matches!(m, Method::Position | Method::Pose);
     let grouped = m.constraint().is_some();
-    let checks: [(&str, bool, bool, &str); 9] = [
+    let checks: [(&str, bool, bool, &str); 10] = [
+        ("--invert-poses", a.invert_poses, m == Method::Pose, "pose"),
         ("--plot", a.plot.is_some(), classical, "position and pose"),
         (
             "--holdout",
@@ -177,6 +184,9 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
     let model = robot.model().clone();
     let orientation = a.method == Method::Pose;
     let obs = Observations::read(&a.data, &model, orientation)?;
+    // An instrument on the robot measuring a fixed target: the inverse is
+    // the end effector in the target's frame (then the world).
+    let obs = if a.invert_poses { obs.inverted() } else { obs };
     if !(0.0..0.9).contains(&a.holdout) {
         return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
     }
