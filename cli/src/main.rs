@@ -14,7 +14,7 @@ use clap::{Args, Parser, Subcommand};
 use etalon::Model;
 use etalon::io::write_atomic;
 
-use commands::{calibrate, compensate, demo, fk, identify, simulate, urdf};
+use commands::{calibrate, compensate, demo, fk, identify, plan, simulate, urdf};
 
 #[derive(Parser)]
 #[command(name = "etalon", version, about = "Geometric calibration of serial robots", long_about = None)]
@@ -31,6 +31,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Identifiability report: what a method can identify, from data or random poses.
     Identify(identify::IdentifyArgs),
+    /// Plan which configurations to measure: greedy design for accuracy on new poses.
+    Plan(plan::PlanArgs),
     /// Calibrate a robot from measurements; write the calibrated robot and a report.
     Calibrate(calibrate::CalibrateArgs),
     /// Simulate and calibrate bundled robots with every available method.
@@ -76,6 +78,7 @@ fn main() -> ExitCode {
         Command::Fk(a) => fk::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Identify(a) => identify::run(a),
+        Command::Plan(a) => plan::run(a),
         Command::Calibrate(a) => calibrate::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Compensate(a) => compensate::run(a),

@@ -1425,3 +1425,85 @@ fn board_poses_from_a_camera_on_the_robot_calibrate_like_the_poses_they_invert()
         "--invert-poses",
     );
 }
+
+#[test]
+fn plan_then_measure_the_plan() {
+    let d = tmp("plan");
+    let o = etalon(
+        &[
+            "plan",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--poses",
+            "20",
+            "--candidates",
+            "500",
+            "--out",
+            "plan.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("20 configurations from 500 candidates") && t.contains("random configurations reach"),
+        "{t}"
+    );
+    let plan = std::fs::read_to_string(d.join("plan.csv")).unwrap();
+    assert_eq!(plan.lines().count(), 21);
+    assert!(plan.starts_with("id,q1,q2,q3,q4,q5,q6\n"));
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "position", "--q-file", "plan.csv", "--out", "d.csv",
+        ],
+        &d,
+    );
+    assert!(
+        o.status.success() && text(&o).contains("simulated 20 position measurements"),
+        "{}",
+        text(&o)
+    );
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--data",
+            "d.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    // Too few poses for what the candidates identify: the minimum is said.
+    fails_with(
+        &[
+            "plan",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--poses",
+            "3",
+            "--candidates",
+            "300",
+            "--out",
+            "p.csv",
+        ],
+        &d,
+        2,
+        "need at least 7 position measurements",
+    );
+    assert!(!d.join("p.csv").exists());
+    fails_with(
+        &[
+            "plan", "--robot", "puma560", "--method", "ball", "--poses", "10", "--out", "p.csv",
+        ],
+        &d,
+        2,
+        "not done yet",
+    );
+}

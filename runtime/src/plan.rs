@@ -20,3 +20,221 @@ pub fn random_configurations(model: &Model, n: usize, rng: &mut impl Rng) -> Vec
         })
         .collect()
 }
+
+/// What a plan optimises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Criterion {
+    /// The mean predicted position variance of the calibrated tool point
+    /// over held-out configurations (the accuracy the user cares about).
+    Accuracy,
+    /// D-optimality: log det of the information on the identifiable parameters.
+    D,
+}
+
+/// Settings of [`plan`].
+#[derive(Clone, Copy, Debug)]
+pub struct PlanOptions {
+    /// Random candidate configurations to choose from.
+    pub candidates: usize,
+    /// Distance kept from every joint limit (rad for revolute joints, m for
+    /// prismatic ones).
+    pub margin: f64,
+    /// Whether the instrument measures orientation too (method pose).
+    pub orientation: bool,
+    /// Measurement noise (m, rad per component).
+    pub noise: crate::calibrate::Sigmas,
+    /// The criterion.
+    pub criterion: Criterion,
+    /// Seed of the candidates, the held-out configurations and the random
+    /// comparison.
+    pub seed: u64,
+}
+
+/// A planned experiment.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The configurations to measure, in order (SI readings).
+    pub configs: Vec<Vec<f64>>,
+    /// Names of the parameters the candidates can identify.
+    pub identifiable: Vec<String>,
+    /// Predicted RMS position uncertainty of the calibrated tool point
+    /// (1 sigma, m) after the first 1, 2, ... planned configurations.
+    pub planned: Vec<f64>,
+    /// The same for random configurations (the candidates in random order),
+    /// up to three times as many, for comparison.
+    pub random: Vec<f64>,
+}
+
+/// Why a plan cannot be made.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanError(pub String);
+
+impl std::fmt::Display for PlanError {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for PlanError {}
+
+/// Greedy sequential design: from random candidates within the limits,
+/// each step adds the configuration that most improves the criterion (rank
+/// one to six updates of the information matrix, a weak prior keeping it
+/// invertible before the parameters are determined), skipping
+/// near-duplicates (docs/methods.md, "Planning").
+pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> Result<Plan, PlanError> {
+    use nalgebra::DMatrix;
+    use rand::SeedableRng;
+    use rand::seq::SliceRandom;
+    let model = robot.model();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let limits: Vec<(f64, f64)> = model
+        .moving_joints()
+        .iter()
+        .zip(model.reading_limits())
+        .map(|(&j, (lo, hi))| {
+            let m = if model.joints[j].sigma == crate::model::Sigma::Prismatic {
+                0.0
+            } else {
+                opts.margin
+            };
+            (lo + m, hi - m)
+        })
+        .collect();
+    if let Some(k) = limits.iter().position(|(lo, hi)| hi < lo) {
+        return Err(PlanError(format!(
+            "joint {} has less range than twice the margin",
+            model.moving_joints()[k] + 1
+        )));
+    }
+    let draw = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> {
+        limits
+            .iter()
+            .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
+            .collect()
+    };
+    let cands: Vec<Vec<f64>> = (0..opts.candidates.max(1)).map(|_| draw(&mut rng)).collect();
+    let held: Vec<Vec<f64>> = (0..200).map(|_| draw(&mut rng)).collect();
+    let xi = model.xi();
+    let p = xi.len();
+    let prep = robot.prepare(&xi);
+    let k = if opts.orientation { 6 } else { 3 };
+    let mut cols = vec![[0.0; 6]; p];
+    // Weighted regressor rows of each candidate (k x p).
+    let rows_of = |q: &[f64], cols: &mut Vec<[f64; 6]>, weighted: bool| -> DMatrix<f64> {
+        robot.pose_param_jacobian(&prep, q, cols);
+        let rows = if weighted { k } else { 3 };
+        DMatrix::from_fn(rows, p, |r, c| {
+            let w = if !weighted {
+                1.0
+            } else if r < 3 {
+                1.0 / opts.noise.pos
+            } else {
+                1.0 / opts.noise.rot
+            };
+            cols[c][r] * w
+        })
+    };
+    let blocks: Vec<DMatrix<f64>> = cands.iter().map(|q| rows_of(q, &mut cols, true)).collect();
+    let mut stacked = DMatrix::zeros(blocks.len() * k, p);
+    for (i, b) in blocks.iter().enumerate() {
+        stacked.view_mut((i * k, 0), (k, p)).copy_from(b);
+    }
+    let kept = crate::identify::identifiable_columns(&stacked, 1e-8);
+    if kept.is_empty() {
+        return Err(PlanError("the candidates identify no parameter".into()));
+    }
+    let pk = kept.len();
+    let restrict = |b: &DMatrix<f64>| DMatrix::from_fn(b.nrows(), pk, |r, c| b[(r, kept[c])]);
+    let blocks: Vec<DMatrix<f64>> = blocks.iter().map(restrict).collect();
+    // A: the mean of J_pos^T J_pos over the held-out configurations, so that
+    // tr(M^-1 A) is their mean predicted position variance.
+    let mut a = DMatrix::zeros(pk, pk);
+    for q in &held {
+        let j = restrict(&rows_of(q, &mut cols, false));
+        a += j.transpose() * &j;
+    }
+    a /= held.len() as f64;
+    // A weak prior: a millionth of one average pose's information.
+    let mean_info = blocks.iter().map(|b| b.norm_squared()).sum::<f64>() / (blocks.len() * pk) as f64;
+    let prior = DMatrix::identity(pk, pk) * (1e-6 * mean_info);
+    let variance = |m: &DMatrix<f64>| -> f64 {
+        m.clone()
+            .cholesky()
+            .map_or(f64::INFINITY, |c| (c.inverse() * &a).trace())
+    };
+    // The planned sequence.
+    let mut m = prior.clone();
+    let mut used = vec![false; blocks.len()];
+    let mut chosen: Vec<usize> = Vec::with_capacity(n);
+    let mut planned = Vec::with_capacity(n);
+    for _ in 0..n {
+        let Some(minv) = m.clone().cholesky().map(|c| c.inverse()) else {
+            break;
+        };
+        let g = &minv * &a * &minv;
+        // Each candidate's gain, on two threads (halves of the candidates).
+        let score = |range: std::ops::Range<usize>| -> Option<(usize, f64)> {
+            let mut best: Option<(usize, f64)> = None;
+            for i in range {
+                if used[i] {
+                    continue;
+                }
+                // Near-duplicates of a chosen configuration add nothing new.
+                if chosen
+                    .iter()
+                    .any(|&c| cands[c].iter().zip(&cands[i]).all(|(x, y)| (x - y).abs() < 0.05))
+                {
+                    continue;
+                }
+                let b = &blocks[i];
+                let c = b * &minv;
+                let s = DMatrix::identity(b.nrows(), b.nrows()) + &c * b.transpose();
+                let gain = match opts.criterion {
+                    Criterion::Accuracy => {
+                        let t = b * &g * b.transpose();
+                        s.cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
+                    }
+                    Criterion::D => s.determinant().ln(),
+                };
+                if best.is_none_or(|(_, v)| gain > v) {
+                    best = Some((i, gain));
+                }
+            }
+            best
+        };
+        let half = blocks.len() / 2;
+        let (lo, hi) = std::thread::scope(|sc| {
+            let t = sc.spawn(|| score(half..blocks.len()));
+            (score(0..half), t.join().expect("a planning thread panicked"))
+        });
+        // The lower index wins a tie, as one thread would choose.
+        let best = match (lo, hi) {
+            (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
+            (x, y) => x.or(y),
+        };
+        let Some((i, _)) = best else { break };
+        used[i] = true;
+        chosen.push(i);
+        m += blocks[i].transpose() * &blocks[i];
+        planned.push(variance(&m).sqrt());
+    }
+    // Random configurations for comparison: up to three times as many.
+    let mut order: Vec<usize> = (0..blocks.len()).collect();
+    order.shuffle(&mut rng);
+    let mut mr = prior;
+    let random = order
+        .iter()
+        .take(3 * n)
+        .map(|&i| {
+            mr += blocks[i].transpose() * &blocks[i];
+            variance(&mr).sqrt()
+        })
+        .collect();
+    Ok(Plan {
+        configs: chosen.iter().map(|&i| cands[i].clone()).collect(),
+        identifiable: kept.iter().map(|&c| model.free_names()[c].clone()).collect(),
+        planned,
+        random,
+    })
+}

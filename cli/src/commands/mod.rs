@@ -5,5 +5,6 @@ pub(crate) mod compensate;
 pub(crate) mod demo;
 pub(crate) mod fk;
 pub(crate) mod identify;
+pub(crate) mod plan;
 pub(crate) mod simulate;
 pub(crate) mod urdf;

@@ -7,6 +7,7 @@ mod compensate;
 mod consistency;
 mod constrained;
 mod ik;
+mod planning;
 mod positioner;
 mod reference_fk;
 mod transform_props;

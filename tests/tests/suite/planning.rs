@@ -1,0 +1,115 @@
+//! Planned experiments: on simulated robots, N planned configurations
+//! calibrate better than N random ones, and the plan's predicted accuracy is
+//! what the calibration achieves on new poses.
+
+use etalon::calibrate::{Settings, Sigmas};
+use etalon::methods::classical::{self, Classical};
+use etalon::plan::{Criterion, PlanOptions, plan, random_configurations};
+use etalon::{Chain, Robot};
+use etalon_sim::{ErrorLevels, in_instrument_frame, instrument_frame, measure, perturb};
+use etalon_tests::rng;
+
+const NOISE: Sigmas = Sigmas {
+    pos: 0.05e-3,
+    rot: 0.01f64 * std::f64::consts::PI / 180.0,
+};
+
+/// Held-out RMS position error against the truth after calibrating on `configs`.
+fn achieved(nominal: &etalon::Model, configs: &[Vec<f64>], seed: u64) -> f64 {
+    let mut r = rng(seed);
+    let instrument = instrument_frame(2.0, &mut r);
+    let truth = in_instrument_frame(&perturb(nominal, &ErrorLevels::default(), &mut r), &instrument);
+    let tc = Chain::new(truth.clone());
+    let obs = measure(&tc, &truth.xi(), configs, false, NOISE, &mut r);
+    let settings = Settings {
+        sigma_pos: Some(NOISE.pos),
+        ..Settings::default()
+    };
+    let cal = classical::calibrate(&Chain::new(nominal.clone()), &obs, &Classical::position(), &settings)
+        .expect("calibrates");
+    let cc = Chain::new(cal.model.with_xi(cal.xi()));
+    let (cp, tp) = (cc.prepare(&cc.model().xi()), tc.prepare(&truth.xi()));
+    let test = random_configurations(nominal, 300, &mut r);
+    let ms = test
+        .iter()
+        .map(|q| (cc.pose(&cp, q).pos - tc.pose(&tp, q).pos).norm_squared())
+        .sum::<f64>()
+        / test.len() as f64;
+    ms.sqrt()
+}
+
+#[test]
+fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let n = 20;
+    let opts = PlanOptions {
+        candidates: 1000,
+        margin: 5f64.to_radians(),
+        orientation: false,
+        noise: NOISE,
+        criterion: Criterion::Accuracy,
+        seed: 3,
+    };
+    let p = plan(&robot, n, &opts).expect("plans");
+    assert_eq!(p.configs.len(), n);
+    // The limits and the margin hold.
+    for q in &p.configs {
+        for (v, (lo, hi)) in q.iter().zip(nominal.reading_limits()) {
+            assert!(*v >= lo + 5f64.to_radians() - 1e-12 && *v <= hi - 5f64.to_radians() + 1e-12);
+        }
+    }
+    let d = plan(
+        &robot,
+        n,
+        &PlanOptions {
+            criterion: Criterion::D,
+            ..opts
+        },
+    )
+    .expect("plans");
+    let random = random_configurations(&nominal, n, &mut rng(99));
+    let seeds = 100..106u64;
+    let ms = |configs: &[Vec<f64>]| {
+        seeds
+            .clone()
+            .map(|s| achieved(&nominal, configs, s).powi(2))
+            .sum::<f64>()
+            / 6.0
+    };
+    let (planned, dopt, rand) = (ms(&p.configs).sqrt(), ms(&d.configs).sqrt(), ms(&random).sqrt());
+    let predicted = p.planned[n - 1];
+    println!(
+        "PUMA position, {n} poses, held-out RMS vs truth over 6 seeds: planned {:.4} mm (predicted {:.4}), D-optimal {:.4}, random {:.4}; random needs {:?} poses for the planned prediction",
+        planned * 1e3,
+        predicted * 1e3,
+        dopt * 1e3,
+        rand * 1e3,
+        p.random.iter().position(|v| *v <= predicted).map(|i| i + 1)
+    );
+    assert!(planned < rand, "planned {planned} m, random {rand} m");
+    assert!(planned <= dopt * 1.1, "planned {planned} m, D-optimal {dopt} m");
+    // The prediction is the accuracy achieved (6 seeds: within 35 %).
+    assert!(
+        (planned / predicted - 1.0).abs() < 0.35,
+        "achieved {planned} m, predicted {predicted} m"
+    );
+    // The plan's own comparison says the same.
+    assert!(p.planned[n - 1] < p.random[n - 1]);
+}
+
+#[test]
+fn a_plan_too_small_or_impossible_is_refused() {
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let opts = PlanOptions {
+        candidates: 200,
+        margin: 200f64.to_radians(),
+        orientation: false,
+        noise: NOISE,
+        criterion: Criterion::Accuracy,
+        seed: 1,
+    };
+    let e = plan(&robot, 10, &opts).unwrap_err();
+    assert!(e.0.contains("less range than twice the margin"), "{e}");
+}
