@@ -1104,7 +1104,7 @@ fn compensate_a_program_and_mark_what_cannot_be_reached() {
         ],
         &d,
         2,
-        "bad.csv:2: the quaternion has norm",
+        "bad.csv:2: column `qw,qx,qy,qz`: the quaternion has norm",
     );
     assert!(!d.join("c3.csv").exists());
 }

@@ -210,6 +210,27 @@ impl Table {
         self.rows[row].0
     }
 
+    /// The rotation of the unit quaternion in columns `qc` (w, x, y, z) of
+    /// row `row`; a norm off 1 by more than 1e-6 is an error.
+    pub fn unit_quaternion(&self, row: usize, qc: [usize; 4]) -> Result<Matrix3<f64>, DataError> {
+        let v = [
+            self.number(row, qc[0])?,
+            self.number(row, qc[1])?,
+            self.number(row, qc[2])?,
+            self.number(row, qc[3])?,
+        ];
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > 1e-6 {
+            return Err(DataError {
+                file: self.file.clone(),
+                line: Some(self.line(row)),
+                column: Some("qw,qx,qy,qz".into()),
+                message: format!("the quaternion has norm {norm:.9}, not 1 (within 1e-6)"),
+            });
+        }
+        Ok(Pose::from_quaternion(v[0], v[1], v[2], v[3], Vector3::zeros()).rot)
+    }
+
     /// The readings `q1..qn` of every row, converted to SI.
     pub fn readings(&self, model: &Model) -> Result<Vec<Vec<f64>>, DataError> {
         let n = model.n_readings();
@@ -341,23 +362,7 @@ impl Observations {
             let p = [t.number(r, xyz[0])?, t.number(r, xyz[1])?, t.number(r, xyz[2])?];
             obs.pos.push(Vector3::new(p[0], p[1], p[2]) * ls);
             if let Some(qc) = quat {
-                let v = [
-                    t.number(r, qc[0])?,
-                    t.number(r, qc[1])?,
-                    t.number(r, qc[2])?,
-                    t.number(r, qc[3])?,
-                ];
-                let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                if (norm - 1.0).abs() > 1e-6 {
-                    return Err(DataError {
-                        file: t.file.clone(),
-                        line: Some(t.line(r)),
-                        column: Some("qw,qx,qy,qz".into()),
-                        message: format!("the quaternion has norm {norm:.9}, not 1 (within 1e-6)"),
-                    });
-                }
-                obs.rot
-                    .push(Pose::from_quaternion(v[0], v[1], v[2], v[3], Vector3::zeros()).rot);
+                obs.rot.push(t.unit_quaternion(r, qc)?);
             }
             if let Some(rc) = rv {
                 let w = Vector3::new(t.number(r, rc[0])?, t.number(r, rc[1])?, t.number(r, rc[2])?);

@@ -101,8 +101,8 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
     }
     let ls = cm.units.to_si(Unit::Length);
     let nprep = nom.prepare(&nm.xi());
-    let (file, table) = match (&a.targets, &a.program) {
-        (Some(f), _) | (None, Some(f)) => (f, Table::read(f)?),
+    let table = match (&a.targets, &a.program) {
+        (Some(f), _) | (None, Some(f)) => Table::read(f)?,
         (None, None) => unreachable!("clap requires one"),
     };
     let mut targets: Vec<Target> = Vec::with_capacity(table.len());
@@ -137,21 +137,8 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
             let hint = hints.as_ref().map(|h| h[r].clone());
             targets.push(match &quat {
                 Some(c) => {
-                    let w = [
-                        table.number(r, c[0])?,
-                        table.number(r, c[1])?,
-                        table.number(r, c[2])?,
-                        table.number(r, c[3])?,
-                    ];
-                    let norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
-                    if (norm - 1.0).abs() > 1e-6 {
-                        return Err(Failure::Input(format!(
-                            "{}:{}: the quaternion has norm {norm}, not 1",
-                            file.display(),
-                            table.line(r)
-                        )));
-                    }
-                    Target::pose(Pose::from_quaternion(w[0], w[1], w[2], w[3], p), hint)
+                    let rot = table.unit_quaternion(r, [c[0], c[1], c[2], c[3]])?;
+                    Target::pose(Pose::from_parts(rot, p), hint)
                 }
                 None => Target::position(p, hint),
             });
