@@ -118,13 +118,19 @@ impl Pose {
             .compose(&Pose::translation(0.0, 0.0, r))
     }
 
+    /// The pose of a model's base or tool six-tuple.
     #[cfg(feature = "std")]
+    pub fn of_frame6(f: &crate::model::Frame6) -> Pose {
+        Pose::khalil(f.gamma, f.b, f.alpha, f.d, f.theta, f.r)
+    }
+
     /// The exact inverse of [`Pose::khalil`]: a Khalil six-tuple
     /// (gamma, b, alpha, d, theta, r) that reproduces `self`. The
     /// tuple is singular when z of the frame is parallel to z of the
     /// reference (alpha = 0 or pi); then the common normal is the horizontal
     /// offset (gamma its direction, d its length, b the height, r = 0) and
     /// theta takes the rest of the rotation about z.
+    #[cfg(feature = "std")]
     pub fn to_khalil(&self) -> [f64; 6] {
         let r = &self.rot;
         let z = r.column(2);

@@ -84,7 +84,7 @@ pub fn in_instrument_frame(model: &Model, instrument: &Pose) -> Model {
         return m;
     }
     let b = &model.base;
-    let base = instrument.compose(&Pose::khalil(b.gamma, b.b, b.alpha, b.d, b.theta, b.r));
+    let base = instrument.compose(&Pose::of_frame6(b));
     m.set_frame(etalon::model::ParamRef::Base, base.to_khalil());
     m
 }

@@ -93,8 +93,7 @@ pub fn export(
     }
     let (cf, c_tip) = frames_at_zero(calibrated);
     // The base link moves with frame 0: W' = B' B^-1 in the measurement frame.
-    let six = |f: &crate::model::Frame6| Pose::khalil(f.gamma, f.b, f.alpha, f.d, f.theta, f.r);
-    let world = six(&calibrated.base).compose(&six(&nominal.model.base).inverse());
+    let world = Pose::of_frame6(&calibrated.base).compose(&Pose::of_frame6(&nominal.model.base).inverse());
     let rel = world.inverse();
     let moving = calibrated.moving_joints();
     let mut replace: Vec<(usize, String)> = Vec::new(); // (joint index, new origin element)

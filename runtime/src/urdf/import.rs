@@ -337,8 +337,7 @@ fn frame_text(key: &str, p: &Pose) -> Option<String> {
 /// The frames of a model at zero readings (base through each joint frame)
 /// and the end effector: what the export moves the link frames with.
 pub(crate) fn frames_at_zero(m: &Model) -> (Vec<Pose>, Pose) {
-    let six = |f: &crate::model::Frame6| Pose::khalil(f.gamma, f.b, f.alpha, f.d, f.theta, f.r);
-    let mut cur = six(&m.base);
+    let mut cur = Pose::of_frame6(&m.base);
     let mut out = Vec::with_capacity(m.joints.len());
     for j in &m.joints {
         cur = cur
@@ -349,7 +348,7 @@ pub(crate) fn frames_at_zero(m: &Model) -> (Vec<Pose>, Pose) {
             .compose(&Pose::translation(0.0, 0.0, j.r));
         out.push(cur);
     }
-    let tip = cur.compose(&six(&m.tool));
+    let tip = cur.compose(&Pose::of_frame6(&m.tool));
     (out, tip)
 }
 
