@@ -112,7 +112,9 @@ struct Scaled {
     kept: Vec<usize>,
 }
 
-fn scaled(w: &DMatrix<f64>, tolerance: f64) -> Scaled {
+/// `prefer`: columns of `w` to keep first where the rank allows (an earlier
+/// identifiable set, judged again elsewhere).
+fn scaled(w: &DMatrix<f64>, tolerance: f64, prefer: &[usize]) -> Scaled {
     let p = w.ncols();
     let norms: Vec<f64> = (0..p).map(|c| w.column(c).norm()).collect();
     let nmax = norms.iter().cloned().fold(0.0, f64::max);
@@ -129,8 +131,18 @@ fn scaled(w: &DMatrix<f64>, tolerance: f64) -> Scaled {
     let sv = sorted_singular_values(&r);
     let smax = sv.first().cloned().unwrap_or(0.0);
     let rank = sv.iter().filter(|&&s| s > tolerance * smax).count();
-    let order = norm_pivoted_columns(&r, rank);
-    let mut kept: Vec<usize> = order[..rank].to_vec();
+    let first: Vec<usize> = prefer.iter().filter_map(|c| seen.iter().position(|s| s == c)).collect();
+    let mut kept: Vec<usize> = pivoted_columns(&r, rank, &first)[..rank].to_vec();
+    // The preferred columns may have become dependent: then the plain
+    // pivoting decides.
+    let well_conditioned = |kept: &[usize]| {
+        sorted_singular_values(&select(&r, kept))
+            .last()
+            .is_some_and(|&s| s > tolerance * smax)
+    };
+    if !first.is_empty() && !well_conditioned(&kept) {
+        kept = norm_pivoted_columns(&r, rank)[..rank].to_vec();
+    }
     kept.sort_unstable();
     Scaled {
         seen,
@@ -144,14 +156,39 @@ fn scaled(w: &DMatrix<f64>, tolerance: f64) -> Scaled {
 /// The identifiable columns of regressor `w` (what [`analyse`] keeps),
 /// without the absorption of the others and the kept set's singular values.
 pub fn identifiable_columns(w: &DMatrix<f64>, tolerance: f64) -> Vec<usize> {
-    let s = scaled(w, tolerance);
+    let s = scaled(w, tolerance, &[]);
     s.kept.iter().map(|&k| s.seen[k]).collect()
+}
+
+/// [`analyse`], keeping the columns `keep` (an identifiable set found
+/// before, at another linearisation point) where they are still
+/// independent, and adding what became identifiable: a set judged again
+/// at an estimate does not trade a fitted parameter for an equivalent one
+/// (which would move the fit along the dependency, far at first order).
+pub fn analyse_keeping(
+    w: &DMatrix<f64>,
+    names: &[String],
+    observations: usize,
+    tolerance: f64,
+    keep: &[usize],
+) -> Identifiability {
+    analysis(w, names, observations, tolerance, keep)
 }
 
 /// Analyses regressor `w` whose columns are the parameters `names`, from
 /// `observations` poses. `tolerance` is the rank threshold relative to the
 /// largest singular value.
 pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
+    analysis(w, names, observations, tolerance, &[])
+}
+
+fn analysis(
+    w: &DMatrix<f64>,
+    names: &[String],
+    observations: usize,
+    tolerance: f64,
+    keep: &[usize],
+) -> Identifiability {
     let p = w.ncols();
     let Scaled {
         seen,
@@ -159,7 +196,7 @@ pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, toleranc
         r,
         singular_values: sv,
         kept: kept_local,
-    } = scaled(w, tolerance);
+    } = scaled(w, tolerance, keep);
     let mut dropped: Vec<Dropped> = (0..p)
         .filter(|c| !seen.contains(c))
         .map(|index| Dropped {
@@ -223,6 +260,12 @@ fn sorted_singular_values(m: &DMatrix<f64>) -> Vec<f64> {
 /// last joint absorbs the tool (the usual convention), while a nearly
 /// dependent column is never chosen over a clearly independent one.
 pub fn norm_pivoted_columns(m: &DMatrix<f64>, count: usize) -> Vec<usize> {
+    pivoted_columns(m, count, &[])
+}
+
+/// [`norm_pivoted_columns`] with the columns `first` taken first, in their
+/// order, before the pivoting chooses among the others.
+fn pivoted_columns(m: &DMatrix<f64>, count: usize, first: &[usize]) -> Vec<usize> {
     let (rows, n) = (m.nrows(), m.ncols());
     // Modified Gram-Schmidt on a column-major copy, twice per projection.
     let mut a: Vec<f64> = m.as_slice().to_vec();
@@ -232,10 +275,13 @@ pub fn norm_pivoted_columns(m: &DMatrix<f64>, count: usize) -> Vec<usize> {
     while !left.is_empty() && order.len() < count.min(n) {
         let norms: Vec<f64> = left.iter().map(|&c| norm(&a, c)).collect();
         let best = norms.iter().cloned().fold(0.0, f64::max);
-        let pos = norms
-            .iter()
-            .position(|&v| v >= best * PIVOT_SLACK)
-            .expect("some column reaches the maximum");
+        let preferred = first.get(order.len()).and_then(|f| left.iter().position(|c| c == f));
+        let pos = preferred.unwrap_or_else(|| {
+            norms
+                .iter()
+                .position(|&v| v >= best * PIVOT_SLACK)
+                .expect("some column reaches the maximum")
+        });
         let pick = left.remove(pos);
         order.push(pick);
         let nrm = norms[pos];
@@ -298,6 +344,29 @@ mod tests {
         assert!(id.condition().is_finite());
         let o = id.observability();
         assert!(o.iter().all(|v| *v > 0.0) && o[1] <= 1.0);
+    }
+
+    #[test]
+    fn judged_again_the_earlier_set_is_kept_where_it_still_holds() {
+        // c0 = u, c1 = 3 u (the same after scaling: the earlier is taken),
+        // c2 = v: plain analysis keeps c0 and c2; told to keep c1 it does.
+        let rows = 12;
+        let u = DVector::from_fn(rows, |i, _| (i as f64 * 0.7).sin());
+        let v = DVector::from_fn(rows, |i, _| (i as f64 * 1.3).cos());
+        let w = DMatrix::from_columns(&[u.clone(), 3.0 * &u, v.clone()]);
+        let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+        assert_eq!(analyse(&w, &names, 4, 1e-9).kept, vec![0, 2]);
+        let again = analyse_keeping(&w, &names, 4, 1e-9, &[1]);
+        assert_eq!(again.kept, vec![1, 2]);
+        match &again.dropped[0].absorbed {
+            Absorbed::By(l) => assert!(
+                l.len() == 1 && l[0].0 == 1 && (l[0].1 - 1.0 / 3.0).abs() < 1e-9,
+                "{l:?}"
+            ),
+            other => panic!("{other:?}"),
+        }
+        // A preferred pair that is dependent: the plain pivoting decides.
+        assert_eq!(analyse_keeping(&w, &names, 4, 1e-9, &[1, 0]).kept, vec![0, 2]);
     }
 
     #[test]

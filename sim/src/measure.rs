@@ -186,19 +186,7 @@ pub fn ball_groups<R: Robot>(
         let mut centre = Vector3::zeros();
         for _centre_try in 0..20 {
             centre = robot.pose(&prep, &configurations(robot.model(), 1, rng)[0]).pos;
-            members.clear();
-            let search = Search {
-                target: etalon::ik::Target::Position,
-                spread: 0.3,
-                tries: 60,
-            };
-            while members.len() < per_group {
-                let goal = Pose::from_parts(etalon::nalgebra::Matrix3::identity(), noisy_point(&centre, play, rng));
-                match reach(robot, &prep, &goal, &members, &search, rng) {
-                    Some(q) => members.push(q),
-                    None => break,
-                }
-            }
+            members = seat_ball(robot, &prep, &centre, per_group, play, rng);
             if members.len() == per_group {
                 break;
             }
@@ -213,6 +201,59 @@ pub fn ball_groups<R: Robot>(
         seats.push(Seat::Ball(centre));
     }
     Ok((g, seats))
+}
+
+/// Configurations of `robot` (the truth) holding its end effector in a ball
+/// joint at each of `centres` (a plate of sockets at known spacing),
+/// `per_group` each, with a play of `play` (m); an error naming the ball
+/// where its centre is out of reach.
+pub fn ball_groups_at<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    centres: &[Vector3<f64>],
+    per_group: usize,
+    play: f64,
+    rng: &mut impl Rng,
+) -> Result<Groups, String> {
+    let prep = robot.prepare(xi);
+    let mut g = Groups::default();
+    for (b, centre) in centres.iter().enumerate() {
+        let members = seat_ball(robot, &prep, centre, per_group, play, rng);
+        if members.len() < per_group {
+            return Err(format!(
+                "ball {} at {centre:?}: only {} of {per_group} distinct configurations reach it",
+                b + 1,
+                members.len()
+            ));
+        }
+        g.push_group((b + 1).to_string(), members);
+    }
+    Ok(g)
+}
+
+/// Up to `n` distinct configurations seating the end effector at `centre`.
+fn seat_ball<R: Robot>(
+    robot: &R,
+    prep: &R::Prepared,
+    centre: &Vector3<f64>,
+    n: usize,
+    play: f64,
+    rng: &mut impl Rng,
+) -> Vec<Vec<f64>> {
+    let search = Search {
+        target: etalon::ik::Target::Position,
+        spread: 0.3,
+        tries: 60,
+    };
+    let mut members: Vec<Vec<f64>> = Vec::new();
+    while members.len() < n {
+        let goal = Pose::from_parts(etalon::nalgebra::Matrix3::identity(), noisy_point(centre, play, rng));
+        match reach(robot, prep, &goal, &members, &search, rng) {
+            Some(q) => members.push(q),
+            None => break,
+        }
+    }
+    members
 }
 
 /// Configurations touching `n_groups` planes with the tool tip, `per_group`

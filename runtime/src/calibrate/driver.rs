@@ -9,7 +9,10 @@
 //!    settled on that linear model where the method provides one (classical),
 //!    else a loose first pass.
 //! 3. Levenberg-Marquardt on the identifiable unknowns, repeated while the
-//!    weights estimated from its residuals move (`weights::weight_change`).
+//!    weights estimated from its residuals move (`weights::weight_change`);
+//!    identifiability judged again at the estimate (a start can hide an
+//!    effect: a tool point on the last axis hides its gear) and the fit
+//!    repeated once where that adds unknowns.
 //! 4. Covariance, standard deviations, correlations, the predicted position
 //!    uncertainty, and the plausibility check of the robot parameters.
 
@@ -17,13 +20,17 @@ use crate::calibrate::Sigmas;
 use crate::calibrate::plausibility::{Implausible, implausible_parameters, wrap_angles};
 use crate::calibrate::regressor::RegressorParts;
 use crate::calibrate::result::Calibration;
-use crate::calibrate::uncertainty::predict;
+use crate::calibrate::uncertainty::{chi_square_tail, predict};
 use crate::calibrate::weights::{settle_weights, weight_change};
 use crate::calibrate::{CalibrationError, Settings};
 use crate::identify::{self, Identifiability};
 use crate::model::Unit;
 use crate::robot::Robot;
 use crate::solve::{self, Loss, Problem, Solution, Triangular};
+
+/// The significance level at which unknowns that only the estimate makes
+/// identifiable are kept.
+pub const SIGNIFICANCE: f64 = 0.01;
 
 /// The unknowns of a calibration and where the fit starts.
 #[derive(Clone, Debug)]
@@ -124,6 +131,15 @@ pub struct Finished<'a> {
     pub solution: &'a Solution,
 }
 
+/// The fit before the unknowns the estimate made identifiable were added.
+struct Earlier {
+    solution: Solution,
+    active: Vec<usize>,
+    full: Vec<f64>,
+    id: Identifiability,
+    weights: Sigmas,
+}
+
 /// Moves the offset of each dropped unknown from its reference onto the
 /// kept unknowns that absorb it (exact where they act as a sum, first order
 /// otherwise; the solve polishes), and holds it at the reference.
@@ -158,19 +174,20 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     let loss = exp.loss();
     let linear = exp.linear_model(&u);
     let cand_names: Vec<String> = u.candidates.iter().map(|&c| u.names[c].clone()).collect();
+    // The analysis of the problem linearised at `at` (whitened by `w`),
+    // keeping the set `keep` where it is still independent there.
+    let analyse_at = |at: &[f64], w: Sigmas, keep: &[usize]| {
+        let pr = exp.problem(u.candidates.clone(), at.to_vec(), w);
+        let mut t = Triangular::new(u.candidates.len());
+        pr.linearize(&unknowns_of(at, &u.candidates), 0..pr.n_blocks(), &mut |_, r, j| {
+            t.add(j, r, 1.0)
+        });
+        t.finish();
+        identify::analyse_keeping(&t.r(), &cand_names, u.observations, settings.rank_tolerance, keep)
+    };
     let analyse = |w: Sigmas| match &linear {
         Some(parts) => identify::analyse(&parts.weighted(w), &cand_names, u.observations, settings.rank_tolerance),
-        None => {
-            let pr = exp.problem(u.candidates.clone(), u.start.clone(), w);
-            let mut t = Triangular::new(u.candidates.len());
-            pr.linearize(
-                &unknowns_of(&u.start, &u.candidates),
-                0..pr.n_blocks(),
-                &mut |_, r, j| t.add(j, r, 1.0),
-            );
-            t.finish();
-            identify::analyse(&t.r(), &cand_names, u.observations, settings.rank_tolerance)
-        }
+        None => analyse_at(&u.start, w, &[]),
     };
     // With the plain loss and a linear model the weights settle on it (no
     // refit per estimate), and the identifiable set with them; otherwise a
@@ -198,47 +215,127 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     let mut full = u.start.clone();
     hold_dropped(&id, &u.candidates, &mut full, &u.reference);
     let (mut iterations, mut evaluations, mut passes) = (0, 0, 0);
+    let mut reanalysed: Vec<Vec<String>> = Vec::new();
+    let mut earlier: Option<Earlier> = None;
     let (solution, active) = loop {
-        passes += 1;
-        let active: Vec<usize> = id.kept.iter().map(|&k| u.candidates[k]).collect();
-        // Before the weights are known, a loose fit is enough to estimate them.
-        let mut options = settings.solver;
-        if estimate && !settled && passes == 1 {
-            options.cost_tolerance = options.cost_tolerance.max(1e-2);
-        }
-        // The first fit starts where the regressor was linearised.
-        let first = linear
-            .as_ref()
-            .filter(|parts| passes == 1 && loss == Loss::Squared && full == parts.xi())
-            .map(|parts| parts.first_factor(&active, weights));
-        let pr = exp.problem(active.clone(), full.clone(), weights);
-        let x0 = unknowns_of(&full, &active);
-        let sol = solve::levenberg_marquardt_from(&pr, &x0, loss, &options, first);
-        iterations += sol.iterations;
-        evaluations += sol.evaluations;
-        for (&k, &v) in active.iter().zip(&sol.x) {
-            full[k] = v;
-        }
-        if !estimate || passes >= 5 || !sol.stop.converged() {
-            break (sol, active);
-        }
-        let new = settings.weights_from(exp.estimate_weights(&full), orientation, weights);
-        let change = weight_change(weights, new, orientation, loss == Loss::Squared);
-        weights = new;
-        if passes == 1 && !settled {
-            // A new ratio of two weights may change what is identifiable;
-            // one weight only scales the regressor.
-            if orientation {
-                let again = analyse(weights);
-                if again.kept != id.kept {
-                    hold_dropped(&again, &u.candidates, &mut full, &u.reference);
-                }
-                id = again;
+        let (sol, active) = loop {
+            passes += 1;
+            let active: Vec<usize> = id.kept.iter().map(|&k| u.candidates[k]).collect();
+            // Before the weights are known, a loose fit is enough to estimate them.
+            let mut options = settings.solver;
+            if estimate && !settled && passes == 1 {
+                options.cost_tolerance = options.cost_tolerance.max(1e-2);
             }
-        } else if change < 0.05 {
-            // The weights have settled: this fit used them.
+            // The first fit starts where the regressor was linearised.
+            let first = linear
+                .as_ref()
+                .filter(|parts| passes == 1 && loss == Loss::Squared && full == parts.xi())
+                .map(|parts| parts.first_factor(&active, weights));
+            let pr = exp.problem(active.clone(), full.clone(), weights);
+            let x0 = unknowns_of(&full, &active);
+            let sol = solve::levenberg_marquardt_from(&pr, &x0, loss, &options, first);
+            iterations += sol.iterations;
+            evaluations += sol.evaluations;
+            for (&k, &v) in active.iter().zip(&sol.x) {
+                full[k] = v;
+            }
+            if !estimate || passes >= 5 || !sol.stop.converged() {
+                break (sol, active);
+            }
+            let new = settings.weights_from(exp.estimate_weights(&full), orientation, weights);
+            let change = weight_change(weights, new, orientation, loss == Loss::Squared);
+            weights = new;
+            if passes == 1 && !settled {
+                // A new ratio of two weights may change what is identifiable;
+                // one weight only scales the regressor.
+                if orientation {
+                    let again = analyse(weights);
+                    if again.kept != id.kept {
+                        hold_dropped(&again, &u.candidates, &mut full, &u.reference);
+                    }
+                    id = again;
+                }
+            } else if change < 0.05 {
+                // The weights have settled: this fit used them.
+                break (sol, active);
+            }
+        };
+        // What the data can identify was judged at the start; a tool point
+        // the nominal puts on the last axis hides that axis's gear until its
+        // offset is fitted. Judged again at the estimate, once, keeping what
+        // was fitted (trading it for an equivalent unknown would move the
+        // fit along the dependency, far at first order), and refitted from
+        // there when something became identifiable and the data show it.
+        if let Some(before) = earlier.take() {
+            // A refit that did not converge does not replace a fit that did.
+            if sol.stop.converged() {
+                break (sol, active);
+            }
+            let Earlier {
+                solution,
+                active,
+                full: f,
+                id: i,
+                weights: w,
+            } = before;
+            (full, id, weights) = (f, i, w);
+            reanalysed.clear();
+            break (solution, active);
+        }
+        if !sol.stop.converged() {
             break (sol, active);
         }
+        let again = analyse_at(&full, weights, &id.kept);
+        let gained: Vec<usize> = again.kept.iter().copied().filter(|k| !id.kept.contains(k)).collect();
+        // Only additions: where the earlier set no longer holds at the
+        // estimate, the fit moved too far for a first-order judgement.
+        // An effect the estimate itself creates can be a near-singularity
+        // of the frame parameters (a tool's alpha fitted to 0.01 degree
+        // separates its theta from the last joint's by a thread: the
+        // condition number went from 7.6 to 5e5 on a PUMA pose fit): what is
+        // gained may not worsen the conditioning by more than a factor 10,
+        // unless it stays clear of the rank threshold (its square root).
+        let clear = again.condition() < (1.0 / settings.rank_tolerance.sqrt()).max(10.0 * id.condition());
+        if gained.is_empty() || id.kept.iter().any(|k| !again.kept.contains(k)) || !clear {
+            break (sol, active);
+        }
+        // The gained unknowns are fitted where the data's evidence for them
+        // is significant (effects below the noise would only be fitted to
+        // it: a PUMA wrist seen through a 1 mm tool offset made the held-out
+        // error 34 % worse). The score test: the decrease of the whitened
+        // sum of squares one Gauss-Newton step with them would give, against
+        // chi-square with one degree per unknown, from the linearisation at
+        // the estimate (no refit to reject them).
+        let widened: Vec<usize> = again.kept.iter().map(|&k| u.candidates[k]).collect();
+        let pr = exp.problem(widened.clone(), full.clone(), weights);
+        let mut t = Triangular::new(widened.len());
+        pr.linearize(&unknowns_of(&full, &widened), 0..pr.n_blocks(), &mut |_, r, j| {
+            t.add(j, r, 1.0)
+        });
+        t.finish();
+        let mut r = vec![0.0; pr.n_residuals()];
+        pr.residuals(&unknowns_of(&full, &widened), &mut r);
+        let sum_sq: f64 = r.iter().map(|v| v * v).sum();
+        let dof = m.saturating_sub(widened.len()).max(1);
+        let statistic = t.qtb().norm_squared() / (sum_sq / dof as f64);
+        let p_value = chi_square_tail(statistic, gained.len() as f64);
+        let names: Vec<String> = gained.iter().map(|&k| cand_names[k].clone()).collect();
+        if p_value.is_nan() || p_value >= SIGNIFICANCE {
+            reanalysed = vec![names, vec![format!("{p_value:.2}")]];
+            break (sol, active);
+        }
+        reanalysed = vec![names];
+        exp.check_equations(m, again.rank())?;
+        earlier = Some(Earlier {
+            solution: sol,
+            active,
+            full: full.clone(),
+            id: id.clone(),
+            weights,
+        });
+        id = again;
+        // The weights are estimated already: no loose first pass again.
+        passes = passes.max(1);
     };
     if full.iter().any(|v| !v.is_finite()) {
         return Err(CalibrationError::Diverged);
@@ -307,6 +404,18 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         (own, judged) => own.or(judged),
     };
     let mut notes = u.notes.clone();
+    match reanalysed.as_slice() {
+        [gained] => notes.push(format!(
+            "identifiability judged again at the estimate (the start hid their effect): {} now identified and fitted",
+            gained.join(", ")
+        )),
+        [gained, p_value] => notes.push(format!(
+            "judged again at the estimate, {} would be identifiable, but the data do not show their effect (score test p = {}, against {SIGNIFICANCE}): held",
+            gained.join(", "),
+            p_value[0]
+        )),
+        _ => {}
+    }
     notes.extend(own_notes);
     Ok(Calibration {
         model: model.with_xi(&full[..p]),

@@ -552,7 +552,7 @@ impl<'a, R: Robot> Grouped<'a, R> {
             names.extend(constraint.extra_names(label));
             units.extend(constraint.extra_units());
         }
-        let start: Vec<f64> = xi0.iter().chain(&extras).copied().collect();
+        let mut start: Vec<f64> = xi0.iter().chain(&extras).copied().collect();
         let mut notes = Vec::new();
         // The gauge (the unmeasured world frame), then the length reference.
         let gauge = gauge_parameters(model, constraint);
@@ -601,6 +601,22 @@ impl<'a, R: Robot> Grouped<'a, R> {
                 }
             });
             distance.push((ga, gb, *d, *sigma));
+        }
+        // The centres start at the given distances (each pair moved apart
+        // or together about its midpoint): a nominal robot whose lengths are
+        // off would otherwise start the held-exact distance far from its
+        // value, and its heavy row would make the first steps crawl.
+        let p = xi0.len();
+        for &(ga, gb, d, _) in &distance {
+            let centre = |g: usize| Vector3::new(start[p + 3 * g], start[p + 3 * g + 1], start[p + 3 * g + 2]);
+            let (ca, cb) = (centre(ga), centre(gb));
+            let Some(dir) = (cb - ca).try_normalize(1e-12) else {
+                continue;
+            };
+            let mid = (ca + cb) / 2.0;
+            for (g, c) in [(ga, mid - dir * (d / 2.0)), (gb, mid + dir * (d / 2.0))] {
+                start[p + 3 * g..p + 3 * g + 3].copy_from_slice(c.as_slice());
+            }
         }
         if distance.is_empty() && !has_length_reference(model, constraint) {
             let k = longest_joint_length(model).ok_or(CalibrationError::NoLengthReference)?;

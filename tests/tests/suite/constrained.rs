@@ -306,3 +306,129 @@ fn a_known_ball_distance_sets_the_scale() {
     let given = o.reference_distance.expect("a distance was given");
     assert!((fitted - given).abs() < 1e-9, "fitted {fitted} m, given {given} m");
 }
+
+/// A ball-tipped tool 7 mm off the last axis whose nominal puts it on the
+/// axis, in two sockets 50 mm apart (the length reference), 30 contacts
+/// each, gears free (the schema's default): what one placement of a socket
+/// plate gives. At the nominal the last gear has no effect; at the
+/// estimate it has, and is fitted.
+fn ball_plate(
+    seed: u64,
+    levels: &ErrorLevels,
+    play: f64,
+) -> (etalon::calibrate::Calibration<constrained::GroupFit>, Vec<f64>, f64) {
+    use etalon::Robot;
+    use etalon::methods::constrained::BallDistance;
+    let yaml = etalon_robots::yaml("panda").unwrap();
+    let text: String = yaml
+        .lines()
+        .filter(|l| !l.starts_with("tool:"))
+        .map(|l| format!("{l}\n"))
+        .collect::<String>()
+        + "tool: { r: 0.2 }\n";
+    let nominal = etalon::Model::from_yaml_str(&text, "panda").unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut truth_model = simulate::perturb(&nominal, levels, &mut rng);
+    truth_model.tool.d += 0.007;
+    let truth = Chain::new(truth_model.clone());
+    let xi_true = truth_model.xi();
+    let prep = truth.prepare(&xi_true);
+    let q = simulate::random_configurations(&nominal, 1, &mut rng).remove(0);
+    let c1 = truth.pose(&prep, &q).pos;
+    let c2 = c1 + etalon::nalgebra::Vector3::new(0.05, 0.0, 0.0);
+    let data = simulate::ball_groups_at(&truth, &xi_true, &[c1, c2], 30, play, &mut rng).expect("reachable");
+    let robot = Chain::new(nominal.clone());
+    let distance = BallDistance {
+        a: "1".into(),
+        b: "2".into(),
+        distance: 0.05,
+        sigma: None,
+    };
+    let cal = constrained::calibrate(&robot, &data, Constraint::Ball, &[distance], &Settings::default()).unwrap();
+    // Held out: new contacts in the same sockets, their distance from the
+    // fitted centres (the spread the calibrated model leaves).
+    let new = simulate::ball_groups_at(&truth, &xi_true, &[c1, c2], 20, play, &mut rng).expect("reachable");
+    let fitted = Chain::new(cal.model.clone());
+    let pf = fitted.prepare(&cal.model.xi());
+    let centre = |g: usize| {
+        let at = |c: &str| {
+            cal.names
+                .iter()
+                .position(|n| *n == format!("ball[{}].{c}", g + 1))
+                .unwrap()
+        };
+        etalon::nalgebra::Vector3::new(cal.estimate[at("x")], cal.estimate[at("y")], cal.estimate[at("z")])
+    };
+    let mut ss = 0.0;
+    for g in 0..new.n_groups() {
+        for i in new.members(g) {
+            ss += (fitted.pose(&pf, &new.q[i]).pos - centre(g)).norm_squared();
+        }
+    }
+    let held_out = (ss / new.len() as f64).sqrt();
+    (cal, xi_true, held_out)
+}
+
+/// Issue 11, items 2 and 3: the last axis's gear hidden at the start is
+/// identified at the estimate, and the fit reaches the noise.
+#[test]
+fn a_ball_tool_off_the_last_axis_identifies_its_gear() {
+    let play = 0.02e-3;
+    for seed in 1..=5u64 {
+        let (cal, truth, held_out) = ball_plate(seed, &ErrorLevels::default(), play);
+        let at = |n: &str| cal.names.iter().position(|x| x == n).unwrap();
+        let g7 = at("j7.gear");
+        let sd = cal.std[g7].unwrap_or(f64::NAN);
+        println!(
+            "seed {seed}: residual {:.4} mm, held-out {:.4} mm, j7.gear {:.5} +- {:.5} (true {:.5})",
+            cal.extra.residual_rms.1 * 1e3,
+            held_out * 1e3,
+            cal.estimate[g7],
+            sd,
+            truth[g7]
+        );
+        assert!(cal.accepted(), "seed {seed}: {:?} {:?}", cal.stop, cal.warning);
+        // Judged at the nominal alone, the gear stayed at 1 (residual
+        // 0.018-0.029 mm: its 0.1 % times a 7 mm lever is left in them).
+        assert!(cal.identified.contains(&g7), "seed {seed}: {:?}", cal.notes);
+        assert!(
+            cal.notes
+                .iter()
+                .any(|n| n.contains("judged again at the estimate") && n.contains("j7.gear")),
+            "{:?}",
+            cal.notes
+        );
+        assert!((cal.estimate[g7] - truth[g7]).abs() < 4.0 * sd, "seed {seed}");
+        assert!(
+            cal.extra.residual_rms.1 < 1.1 * play,
+            "seed {seed}: {}",
+            cal.extra.residual_rms.1
+        );
+        assert!(held_out < 0.05e-3, "seed {seed}: held-out {held_out} m");
+    }
+}
+
+/// The analysis at the estimate keeps what was fitted: with 3 mm / 0.3
+/// degree errors (seed 17) it once traded `tool.d` for the equivalent
+/// `j7.theta`, moved the 7 mm offset onto angles at first order and ended
+/// at 0.59 mm with j6.theta turned by pi and j7.gear -0.96.
+#[test]
+fn judging_again_at_the_estimate_keeps_what_was_fitted() {
+    let levels = ErrorLevels {
+        length: 3e-3,
+        angle: 0.3f64.to_radians(),
+        gear: 3e-3,
+    };
+    let play = 0.05e-3;
+    let (cal, _, held_out) = ball_plate(17, &levels, play);
+    println!(
+        "residual {:.4} mm, held-out {:.4} mm",
+        cal.extra.residual_rms.1 * 1e3,
+        held_out * 1e3
+    );
+    assert!(cal.accepted(), "{:?} {:?}", cal.stop, cal.warning);
+    let tool_d = cal.names.iter().position(|x| x == "tool.d").unwrap();
+    assert!(cal.identified.contains(&tool_d), "{:?}", cal.notes);
+    assert!(cal.extra.residual_rms.1 < 1.1 * play, "{}", cal.extra.residual_rms.1);
+    assert!(held_out < 0.1e-3, "held-out {held_out} m");
+}

@@ -113,3 +113,35 @@ fn a_plan_too_small_or_impossible_is_refused() {
     let e = plan(&robot, 10, &opts).unwrap_err();
     assert!(e.0.contains("less range than twice the margin"), "{e}");
 }
+
+/// PUMA position-only with the tool point at the wrist centre (the
+/// nominal): the wrist joints have no effect at the start; at the estimate
+/// the fitted ~1 mm tool offset gives them one, far below the noise. They
+/// stay held (with them the held-out error of the test above was 0.0751 mm
+/// instead of 0.0561 mm), and the report says why.
+#[test]
+fn effects_only_the_estimate_creates_are_kept_only_when_significant() {
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let configs = random_configurations(&nominal, 20, &mut rng(99));
+    let mut r = rng(100);
+    let instrument = instrument_frame(2.0, &mut r);
+    let truth = in_instrument_frame(&perturb(&nominal, &ErrorLevels::default(), &mut r), &instrument);
+    let tc = Chain::new(truth.clone());
+    let obs = measure(&tc, &truth.xi(), &configs, false, NOISE, &mut r);
+    let settings = Settings {
+        sigma_pos: Some(NOISE.pos),
+        ..Settings::default()
+    };
+    let cal = classical::calibrate(&Chain::new(nominal.clone()), &obs, &Classical::position(), &settings)
+        .expect("calibrates");
+    assert!(cal.accepted(), "{:?} {:?}", cal.stop, cal.warning);
+    let wrist = cal.names.iter().position(|n| n == "j5.alpha").unwrap();
+    assert!(!cal.identified.contains(&wrist), "{:?}", cal.notes);
+    assert!(
+        cal.notes
+            .iter()
+            .any(|n| n.contains("j5.alpha") && n.contains("do not show their effect")),
+        "{:?}",
+        cal.notes
+    );
+}
