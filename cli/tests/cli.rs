@@ -1507,3 +1507,126 @@ fn plan_then_measure_the_plan() {
         "not done yet",
     );
 }
+
+/// `--select cv`: the cross-validated choice is reported (text and JSON),
+/// the held parameters stay at their nominal values, the written file keeps
+/// the robot file's `fixed:` list; where nothing is held the result is the
+/// default run's, byte for byte.
+#[test]
+fn select_cv_reports_its_curve_and_holds_what_it_chose() {
+    let d = tmp("select");
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "panda",
+            "--method",
+            "position",
+            "--poses",
+            "20",
+            "--noise",
+            "0.5mm",
+            "--gear-error",
+            "0",
+            "--seed",
+            "3",
+            "--out",
+            "d.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let run = |extra: &[&str], out: &str| {
+        let mut args = vec![
+            "calibrate",
+            "--robot",
+            "panda",
+            "--method",
+            "position",
+            "--data",
+            "d.csv",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        etalon(&args, &d)
+    };
+    let plain = run(&[], "all.yaml");
+    let sel = run(&["--select", "cv", "--report", "r.json"], "cv.yaml");
+    assert!(
+        plain.status.success() && sel.status.success(),
+        "{}{}",
+        text(&plain),
+        text(&sel)
+    );
+    let t = text(&sel);
+    assert!(
+        t.contains("Model selection (5 folds)") && t.contains("<- chosen"),
+        "{t}"
+    );
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+    let s = &json["selection"];
+    let order = s["order"].as_array().unwrap().len();
+    let held: Vec<&str> = s["held"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert!(s["steps"].as_array().unwrap().len() >= 2, "{s}");
+    assert_eq!(s["chosen_joints"].as_u64().unwrap() as usize + held.len(), order, "{s}");
+    let nominal = etalon::Model::from_yaml_str(etalon_robots::yaml("panda").unwrap(), "panda").unwrap();
+    let cv = etalon::Model::from_file(&d.join("cv.yaml")).unwrap();
+    assert_eq!(
+        cv.n_free(),
+        nominal.n_free(),
+        "the written file keeps the robot file's fixed list"
+    );
+    if held.is_empty() {
+        assert_eq!(
+            std::fs::read(d.join("all.yaml")).unwrap(),
+            std::fs::read(d.join("cv.yaml")).unwrap()
+        );
+    } else {
+        let names = nominal.free_names();
+        for h in &held {
+            let k = names.iter().position(|n| n == h).unwrap();
+            assert_eq!(cv.xi()[k], nominal.xi()[k], "{h} is held at its nominal value");
+        }
+        assert!(t.contains("held at their nominal values"), "{t}");
+    }
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "panda",
+            "--method",
+            "position",
+            "--data",
+            "d.csv",
+            "--select",
+            "cv",
+            "--holdout",
+            "0.2",
+        ],
+        &d,
+        2,
+        "use --folds K, not --holdout",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "panda",
+            "--method",
+            "ball",
+            "--data",
+            "d.csv",
+            "--select",
+            "cv",
+        ],
+        &d,
+        2,
+        "--select is not an option of method ball",
+    );
+}

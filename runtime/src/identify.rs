@@ -265,7 +265,7 @@ pub fn norm_pivoted_columns(m: &DMatrix<f64>, count: usize) -> Vec<usize> {
 
 /// [`norm_pivoted_columns`] with the columns `first` taken first, in their
 /// order, before the pivoting chooses among the others.
-fn pivoted_columns(m: &DMatrix<f64>, count: usize, first: &[usize]) -> Vec<usize> {
+pub fn pivoted_columns(m: &DMatrix<f64>, count: usize, first: &[usize]) -> Vec<usize> {
     let (rows, n) = (m.nrows(), m.ncols());
     // Modified Gram-Schmidt on a column-major copy, twice per projection.
     let mut a: Vec<f64> = m.as_slice().to_vec();

@@ -54,6 +54,8 @@ pub mod report;
 #[cfg(feature = "std")]
 pub mod robot;
 #[cfg(feature = "std")]
+pub mod select;
+#[cfg(feature = "std")]
 pub mod solve;
 #[cfg(feature = "std")]
 pub mod urdf;

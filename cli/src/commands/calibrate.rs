@@ -85,6 +85,12 @@ pub(crate) struct CalibrateArgs {
     /// Rank threshold relative to the largest singular value.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
+    /// Which identifiable parameters to fit (methods position and pose):
+    /// `all`, or `cv`: the set, nested strongest first or with the gears
+    /// held, whose K-fold cross-validated prediction of left-out poses
+    /// beats all's by more than its standard error (--folds K, default 5).
+    #[arg(long, default_value = "all", value_parser = ["all", "cv"])]
+    select: String,
     /// Print the report as JSON instead of the summary.
     #[arg(long)]
     json: bool,
@@ -101,7 +107,7 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
     let m = a.method;
     let classical = matches!(m, Method::Position | Method::Pose);
     let grouped = m.constraint().is_some();
-    let checks: [(&str, bool, bool, &str); 10] = [
+    let checks: [(&str, bool, bool, &str); 11] = [
         ("--invert-poses", a.invert_poses, m == Method::Pose, "pose"),
         ("--plot", a.plot.is_some(), classical, "position and pose"),
         (
@@ -117,6 +123,7 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
             "position, pose, ball, plane and self",
         ),
         ("--loss", a.loss != LossKind::None, classical, "position and pose"),
+        ("--select", a.select != "all", classical, "position and pose"),
         (
             "--loss-threshold",
             a.loss_threshold.is_some(),
@@ -215,6 +222,29 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         holdout: a.holdout,
         seed: a.seed,
     };
+    let selection = if a.select == "cv" {
+        if a.holdout != 0.0 {
+            return Err(Failure::Input(
+                "--select cv chooses by cross-validation over every pose; use --folds K, not --holdout".into(),
+            ));
+        }
+        let k = a.folds.unwrap_or(5);
+        if k < 2 || k > obs.len() {
+            return Err(Failure::Input(format!(
+                "--folds {k} must be between 2 and the number of poses ({})",
+                obs.len()
+            )));
+        }
+        progress(&format!("selecting the parameters by {k}-fold cross-validation"));
+        Some(etalon::select::select(robot, &obs, &options, &settings, k)?)
+    } else {
+        None
+    };
+    let held_robot = selection
+        .as_ref()
+        .filter(|s| !s.held().is_empty())
+        .map(|s| Kinematics::load(s.restrict(&model)));
+    let robot = held_robot.as_ref().unwrap_or(robot);
     progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
     let cal = classical::calibrate(robot, &obs, &options, &settings)?;
     let cv = match a.folds {
@@ -231,6 +261,9 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         None => None,
     };
     let mut json = report::calibration_json(&cal, &model);
+    if let Some(sel) = &selection {
+        json["selection"] = report::selection_json(&model, sel);
+    }
     if let Some((k, s)) = &cv {
         json["cross_validation"] = json!({ "folds": k, "errors": report::stats_json(&model, s) });
     }
@@ -308,6 +341,9 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
     }
     print_result(a, &json, cal.accepted(), || {
         let mut text = report::calibration_text(&cal, &model);
+        if let Some(sel) = &selection {
+            text.push_str(&report::selection_text(&model, sel, orientation));
+        }
         if let Some((k, s)) = &cv {
             text.push_str(&report::cross_validation_text(
                 &model,

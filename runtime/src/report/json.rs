@@ -658,6 +658,74 @@ impl VisionCalibrationReport {
     }
 }
 
+/// One nested set of a model selection, errors in file units.
+#[derive(Clone, Debug, Serialize)]
+pub struct SelectionStep {
+    /// What the set is (`12 of 28`: the first 12 of `order`; `gears held`).
+    pub label: String,
+    /// Free joint parameters.
+    pub joints: usize,
+    /// Mean squared whitened prediction error per pose.
+    pub score: f64,
+    /// Its standard error.
+    pub standard_error: f64,
+    /// RMS position error of the cross-validated predictions.
+    pub position_rms: f64,
+    /// RMS orientation error (degrees; 0 for positions only).
+    pub orientation_rms: f64,
+}
+
+/// A model selection by cross-validation over nested sets.
+#[derive(Clone, Debug, Serialize)]
+pub struct SelectionReport {
+    /// Number of folds.
+    pub folds: usize,
+    /// Base and tool parameters, free in every set.
+    pub always: Vec<String>,
+    /// The identifiable joint parameters, strongest first.
+    pub order: Vec<String>,
+    /// The sets evaluated.
+    pub steps: Vec<SelectionStep>,
+    /// Joint parameters fitted.
+    pub chosen_joints: usize,
+    /// Identifiable joint parameters held at their nominal values.
+    pub held: Vec<String>,
+    /// Length unit of the position errors.
+    pub length_unit: String,
+}
+
+impl SelectionReport {
+    /// The report of `sel` in the units of `model`.
+    pub fn of(model: &Model, sel: &crate::select::Selection) -> Self {
+        let l = length_scale(model);
+        SelectionReport {
+            folds: sel.folds,
+            always: sel.always.clone(),
+            order: sel.order.clone(),
+            steps: sel
+                .steps
+                .iter()
+                .map(|s| SelectionStep {
+                    label: s.label.clone(),
+                    joints: s.joints,
+                    score: s.score,
+                    standard_error: s.standard_error,
+                    position_rms: s.position_rms * l,
+                    orientation_rms: s.orientation_rms.to_degrees(),
+                })
+                .collect(),
+            chosen_joints: sel.joints(),
+            held: sel.held().to_vec(),
+            length_unit: model.units.length_name().to_string(),
+        }
+    }
+}
+
+/// JSON of a model selection.
+pub fn selection_json(model: &Model, sel: &crate::select::Selection) -> Value {
+    value(SelectionReport::of(model, sel))
+}
+
 fn value(report: impl Serialize) -> Value {
     serde_json::to_value(report).expect("reports hold only strings, numbers and their lists")
 }

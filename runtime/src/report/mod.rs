@@ -5,10 +5,12 @@
 pub mod json;
 pub mod text;
 
-pub use json::{calibration_json, group_calibration_json, identifiability_json, stats_json, vision_calibration_json};
+pub use json::{
+    calibration_json, group_calibration_json, identifiability_json, selection_json, stats_json, vision_calibration_json,
+};
 pub use text::{
     calibration_text, cross_validation_text, group_calibration_text, identifiability_text, method_notes,
-    vision_calibration_text,
+    selection_text, vision_calibration_text,
 };
 
 use crate::calibrate::Calibration;

@@ -312,6 +312,41 @@ pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &Err
     s
 }
 
+/// The model selection block: the cross-validated error of each nested set
+/// and what was chosen, in the units of the error table.
+pub fn selection_text(model: &Model, sel: &crate::select::Selection, orientation: bool) -> String {
+    let l = length_scale(model);
+    let lu = model.units.length_name();
+    let mut s = format!(
+        "\nModel selection ({} folds): joint parameters fitted, strongest first, against the cross-validated error\n",
+        sel.folds
+    );
+    for (i, st) in sel.steps.iter().enumerate() {
+        let mark = if sel.chosen == Some(i) { "  <- chosen" } else { "" };
+        let _ = write!(s, "  {:<12} position {:.6} {lu} RMS", st.label, st.position_rms * l);
+        if orientation {
+            let _ = write!(s, ", orientation {:.5} deg", st.orientation_rms.to_degrees());
+        }
+        let _ = writeln!(s, ", score {:.4} +- {:.4}{mark}", st.score, st.standard_error);
+    }
+    match sel.chosen {
+        None => s.push_str(
+            "  the folds are too small to fit every identifiable parameter: no smaller set can be shown to predict better; all are fitted\n",
+        ),
+        Some(_) if sel.held().is_empty() => {
+            s.push_str("  every identifiable parameter is fitted: no other set predicts better by more than its standard error\n")
+        }
+        Some(_) => {
+            let _ = writeln!(
+                s,
+                "  held at their nominal values (the chosen set predicts better than all by more than its standard error): {}",
+                sel.held().join(", ")
+            );
+        }
+    }
+    s
+}
+
 /// The readable summary of a constrained or self-calibration.
 pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows: usize) -> String {
     let mut s = String::new();

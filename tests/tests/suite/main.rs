@@ -10,6 +10,7 @@ mod ik;
 mod planning;
 mod positioner;
 mod reference_fk;
+mod selection;
 mod transform_props;
 mod urdf;
 mod user_crate;
