@@ -48,6 +48,10 @@ pub struct PlanOptions {
     /// Seed of the candidates, the held-out configurations and the random
     /// comparison.
     pub seed: u64,
+    /// Where the tool point must be, in the robot's world frame (m):
+    /// `[xmin, xmax, ymin, ymax, zmin, zmax]`; the candidates and the
+    /// configurations the accuracy is predicted over are drawn inside it.
+    pub workspace: Option<[f64; 6]>,
 }
 
 /// A planned experiment.
@@ -113,11 +117,39 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
             .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
             .collect()
     };
-    let cands: Vec<Vec<f64>> = (0..opts.candidates.max(1)).map(|_| draw(&mut rng)).collect();
-    let held: Vec<Vec<f64>> = (0..200).map(|_| draw(&mut rng)).collect();
     let xi = model.xi();
     let p = xi.len();
     let prep = robot.prepare(&xi);
+    // Inside the workspace box, if one is given: drawn until enough are in
+    // it, within a budget of tries.
+    let inside = |q: &[f64]| {
+        opts.workspace.is_none_or(|b| {
+            let t = robot.pose(&prep, q).pos;
+            (0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1])
+        })
+    };
+    let draw_inside = |count: usize, rng: &mut rand_chacha::ChaCha8Rng| -> Result<Vec<Vec<f64>>, PlanError> {
+        let budget = if opts.workspace.is_some() { 200 * count } else { count };
+        let mut out = Vec::with_capacity(count);
+        for _ in 0..budget {
+            let q = draw(rng);
+            if inside(&q) {
+                out.push(q);
+                if out.len() == count {
+                    break;
+                }
+            }
+        }
+        match (out.len(), opts.workspace) {
+            (0, Some(b)) => Err(PlanError(format!(
+                "no configuration of {budget} tried puts the tool point inside the box x {}..{}, y {}..{}, z {}..{} (m, the robot's world frame)",
+                b[0], b[1], b[2], b[3], b[4], b[5]
+            ))),
+            _ => Ok(out),
+        }
+    };
+    let cands: Vec<Vec<f64>> = draw_inside(opts.candidates.max(1), &mut rng)?;
+    let held: Vec<Vec<f64>> = draw_inside(200, &mut rng)?;
     let k = if opts.orientation { 6 } else { 3 };
     let mut cols = vec![[0.0; 6]; p];
     // Weighted regressor rows of each candidate (k x p).

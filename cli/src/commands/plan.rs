@@ -51,6 +51,11 @@ pub(crate) struct PlanArgs {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Where the tool point must be: xmin,xmax,ymin,ymax,zmin,zmax in the
+    /// robot's world frame (e.g. `0.3,0.6,-0.2,0.2,0.1,0.5`; bare: the
+    /// length unit, or each with its unit); the accuracy is predicted there.
+    #[arg(long = "box", value_name = "X0,X1,Y0,Y1,Z0,Z1", value_delimiter = ',')]
+    workspace: Vec<Length>,
     /// The plan to write (q1..qn in file units), ready for `simulate --q-file`.
     #[arg(long, value_name = "plan.csv")]
     out: PathBuf,
@@ -80,6 +85,25 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             CriterionArg::D => Criterion::D,
         },
         seed: a.seed,
+        workspace: match a.workspace.as_slice() {
+            [] => None,
+            b if b.len() == 6 => {
+                let v: Vec<f64> = b.iter().map(|x| x.si(l)).collect();
+                if (0..3).any(|i| v[2 * i].partial_cmp(&v[2 * i + 1]) != Some(std::cmp::Ordering::Less)) {
+                    return Err(Failure::Input(format!(
+                        "--box: each minimum must be below its maximum (x {}..{}, y {}..{}, z {}..{})",
+                        v[0], v[1], v[2], v[3], v[4], v[5]
+                    )));
+                }
+                Some([v[0], v[1], v[2], v[3], v[4], v[5]])
+            }
+            b => {
+                return Err(Failure::Input(format!(
+                    "--box takes six values xmin,xmax,ymin,ymax,zmin,zmax, not {}",
+                    b.len()
+                )));
+            }
+        },
     };
     let rows = if orientation { 6 } else { 3 };
     if a.candidates < a.poses {

@@ -50,6 +50,7 @@ fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
         noise: NOISE,
         criterion: Criterion::Accuracy,
         seed: 3,
+        workspace: None,
     };
     let p = plan(&robot, n, &opts).expect("plans");
     assert_eq!(p.configs.len(), n);
@@ -109,6 +110,7 @@ fn a_plan_too_small_or_impossible_is_refused() {
         noise: NOISE,
         criterion: Criterion::Accuracy,
         seed: 1,
+        workspace: None,
     };
     let e = plan(&robot, 10, &opts).unwrap_err();
     assert!(e.0.contains("less range than twice the margin"), "{e}");
@@ -144,4 +146,38 @@ fn effects_only_the_estimate_creates_are_kept_only_when_significant() {
         "{:?}",
         cal.notes
     );
+}
+
+/// A workspace box: every planned configuration puts the tool point inside
+/// it; a box no configuration reaches is an error that names it.
+#[test]
+fn a_workspace_box_holds_the_plan_and_an_unreachable_one_is_an_error() {
+    let nominal = etalon_robots::model("panda").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let b = [0.3, 0.6, -0.2, 0.2, 0.2, 0.6];
+    let opts = PlanOptions {
+        candidates: 500,
+        margin: 5f64.to_radians(),
+        orientation: false,
+        noise: NOISE,
+        criterion: Criterion::Accuracy,
+        seed: 2,
+        workspace: Some(b),
+    };
+    let p = plan(&robot, 30, &opts).expect("plans");
+    assert_eq!(p.configs.len(), 30);
+    let prep = robot.prepare(&nominal.xi());
+    for q in &p.configs {
+        let t = robot.pose(&prep, q).pos;
+        assert!(
+            (0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1]),
+            "{t:?} outside the box"
+        );
+    }
+    let far = PlanOptions {
+        workspace: Some([5.0, 6.0, 5.0, 6.0, 5.0, 6.0]),
+        ..opts
+    };
+    let e = plan(&robot, 10, &far).unwrap_err();
+    assert!(e.0.contains("inside the box x 5..6"), "{e}");
 }
