@@ -81,11 +81,16 @@ impl std::fmt::Display for PlanError {
 
 impl std::error::Error for PlanError {}
 
-/// Greedy sequential design: from random candidates within the limits,
-/// each step adds the configuration that most improves the criterion (rank
-/// one to six updates of the information matrix, a weak prior keeping it
-/// invertible before the parameters are determined), skipping
-/// near-duplicates (docs/methods.md, "Planning").
+/// Passes of the exchange after the greedy design.
+const EXCHANGE_PASSES: usize = 1;
+
+/// Greedy sequential design, then one exchange pass: from random
+/// candidates within the limits, each step adds the configuration that most
+/// improves the criterion (rank one to six updates of the information
+/// matrix, a weak prior keeping it invertible before the parameters are
+/// determined), skipping near-duplicates; then each chosen one is replaced
+/// by the candidate that best completes the others where that lowers the
+/// criterion (docs/methods.md, "Planning").
 pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> Result<Plan, PlanError> {
     use nalgebra::DMatrix;
     use rand::SeedableRng;
@@ -195,37 +200,38 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
             .cholesky()
             .map_or(f64::INFINITY, |c| (c.inverse() * &a).trace())
     };
-    // The planned sequence.
-    let mut m = prior.clone();
-    let mut used = vec![false; blocks.len()];
-    let mut chosen: Vec<usize> = Vec::with_capacity(n);
-    let mut planned = Vec::with_capacity(n);
-    for _ in 0..n {
-        let Some(minv) = m.clone().cholesky().map(|c| c.inverse()) else {
-            break;
-        };
+    // The best candidate to add to information `m`: each candidate's gain,
+    // on two threads (halves of the candidates); `skip` are the chosen ones
+    // (never taken again, nor their near-duplicates).
+    let transposed: Vec<DMatrix<f64>> = blocks.iter().map(|b| b.transpose()).collect();
+    let best_added = |m: &DMatrix<f64>, skip: &[usize]| -> Option<(usize, f64)> {
+        let minv = m.clone().cholesky().map(|c| c.inverse())?;
         let g = &minv * &a * &minv;
-        // Each candidate's gain, on two threads (halves of the candidates).
         let score = |range: std::ops::Range<usize>| -> Option<(usize, f64)> {
             let mut best: Option<(usize, f64)> = None;
+            // Buffers for the products (every block has k rows).
+            let (mut c, mut bg) = (DMatrix::zeros(k, pk), DMatrix::zeros(k, pk));
+            let (mut s, mut t) = (DMatrix::zeros(k, k), DMatrix::zeros(k, k));
             for i in range {
-                if used[i] {
-                    continue;
-                }
                 // Near-duplicates of a chosen configuration add nothing new.
-                if chosen
+                if skip
                     .iter()
-                    .any(|&c| cands[c].iter().zip(&cands[i]).all(|(x, y)| (x - y).abs() < 0.05))
+                    .any(|&c| c == i || cands[c].iter().zip(&cands[i]).all(|(x, y)| (x - y).abs() < 0.05))
                 {
                     continue;
                 }
                 let b = &blocks[i];
-                let c = b * &minv;
-                let s = DMatrix::identity(b.nrows(), b.nrows()) + &c * b.transpose();
+                // S = I + B M^-1 B^T.
+                let bt = &transposed[i];
+                c.gemm(1.0, b, &minv, 0.0);
+                s.fill_with_identity();
+                s.gemm(1.0, &c, bt, 1.0);
                 let gain = match opts.criterion {
                     Criterion::Accuracy => {
-                        let t = b * &g * b.transpose();
-                        s.cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
+                        // T = B G B^T; the gain is tr(S^-1 T).
+                        bg.gemm(1.0, b, &g, 0.0);
+                        t.gemm(1.0, &bg, bt, 0.0);
+                        s.clone().cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
                     }
                     Criterion::D => s.determinant().ln(),
                 };
@@ -241,16 +247,59 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
             (score(0..half), t.join().expect("a planning thread panicked"))
         });
         // The lower index wins a tie, as one thread would choose.
-        let best = match (lo, hi) {
+        match (lo, hi) {
             (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
             (x, y) => x.or(y),
-        };
-        let Some((i, _)) = best else { break };
-        used[i] = true;
+        }
+    };
+    let info = |i: usize| blocks[i].transpose() * &blocks[i];
+    // The greedy sequence.
+    let mut m = prior.clone();
+    let mut chosen: Vec<usize> = Vec::with_capacity(n);
+    for _ in 0..n {
+        let Some((i, _)) = best_added(&m, &chosen) else { break };
         chosen.push(i);
-        m += blocks[i].transpose() * &blocks[i];
-        planned.push(variance(&m).sqrt());
+        m += info(i);
     }
+    // Exchange (Fedorov): each chosen configuration in turn is replaced by
+    // the candidate that best completes the others, where that lowers the
+    // criterion; the greedy start cannot undo an early choice.
+    let objective = |m: &DMatrix<f64>| match opts.criterion {
+        Criterion::Accuracy => variance(m),
+        Criterion::D => -m.clone().cholesky().map_or(f64::NEG_INFINITY, |c| c.ln_determinant()),
+    };
+    for _pass in 0..EXCHANGE_PASSES {
+        let mut improved = false;
+        for slot in 0..chosen.len() {
+            let i = chosen[slot];
+            let without = &m - info(i);
+            let others: Vec<usize> = chosen.iter().copied().filter(|&c| c != i).collect();
+            let Some((j, _)) = best_added(&without, &others) else {
+                continue;
+            };
+            if j == i {
+                continue;
+            }
+            let swapped = &without + info(j);
+            if objective(&swapped) < objective(&m) * (1.0 - 1e-9) {
+                chosen[slot] = j;
+                m = swapped;
+                improved = true;
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    // The predicted accuracy after the first 1, 2, ... of them.
+    let mut mp = prior.clone();
+    let planned: Vec<f64> = chosen
+        .iter()
+        .map(|&i| {
+            mp += info(i);
+            variance(&mp).sqrt()
+        })
+        .collect();
     // Random configurations for comparison: up to three times as many.
     let mut order: Vec<usize> = (0..blocks.len()).collect();
     order.shuffle(&mut rng);
