@@ -172,23 +172,6 @@ pub fn analyse_keeping(
     tolerance: f64,
     keep: &[usize],
 ) -> Identifiability {
-    analysis(w, names, observations, tolerance, keep)
-}
-
-/// Analyses regressor `w` whose columns are the parameters `names`, from
-/// `observations` poses. `tolerance` is the rank threshold relative to the
-/// largest singular value.
-pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
-    analysis(w, names, observations, tolerance, &[])
-}
-
-fn analysis(
-    w: &DMatrix<f64>,
-    names: &[String],
-    observations: usize,
-    tolerance: f64,
-    keep: &[usize],
-) -> Identifiability {
     let p = w.ncols();
     let Scaled {
         seen,
@@ -236,6 +219,13 @@ fn analysis(
         tolerance,
         observations,
     }
+}
+
+/// Analyses regressor `w` whose columns are the parameters `names`, from
+/// `observations` poses. `tolerance` is the rank threshold relative to the
+/// largest singular value.
+pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
+    analyse_keeping(w, names, observations, tolerance, &[])
 }
 
 /// How much smaller than the best remaining norm a preferred column may be.
