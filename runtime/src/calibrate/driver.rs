@@ -131,6 +131,17 @@ pub struct Finished<'a> {
     pub solution: &'a Solution,
 }
 
+/// What the analysis at the estimate changed.
+enum Reanalysis {
+    /// Nothing (or a refit that did not converge, undone).
+    Unchanged,
+    /// These unknowns were added and fitted.
+    Fitted(Vec<String>),
+    /// These would be identifiable, but the score test's p-value is not
+    /// below [`SIGNIFICANCE`]: held.
+    Held(Vec<String>, f64),
+}
+
 /// The fit before the unknowns the estimate made identifiable were added.
 struct Earlier {
     solution: Solution,
@@ -215,7 +226,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     let mut full = u.start.clone();
     hold_dropped(&id, &u.candidates, &mut full, &u.reference);
     let (mut iterations, mut evaluations, mut passes) = (0, 0, 0);
-    let mut reanalysed: Vec<Vec<String>> = Vec::new();
+    let mut reanalysed = Reanalysis::Unchanged;
     let mut earlier: Option<Earlier> = None;
     let (solution, active) = loop {
         let (sol, active) = loop {
@@ -279,7 +290,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
                 weights: w,
             } = before;
             (full, id, weights) = (f, i, w);
-            reanalysed.clear();
+            reanalysed = Reanalysis::Unchanged;
             break (solution, active);
         }
         if !sol.stop.converged() {
@@ -321,10 +332,10 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         let p_value = chi_square_tail(statistic, gained.len() as f64);
         let names: Vec<String> = gained.iter().map(|&k| cand_names[k].clone()).collect();
         if p_value.is_nan() || p_value >= SIGNIFICANCE {
-            reanalysed = vec![names, vec![format!("{p_value:.2}")]];
+            reanalysed = Reanalysis::Held(names, p_value);
             break (sol, active);
         }
-        reanalysed = vec![names];
+        reanalysed = Reanalysis::Fitted(names);
         exp.check_equations(m, again.rank())?;
         earlier = Some(Earlier {
             solution: sol,
@@ -404,17 +415,16 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         (own, judged) => own.or(judged),
     };
     let mut notes = u.notes.clone();
-    match reanalysed.as_slice() {
-        [gained] => notes.push(format!(
+    match reanalysed {
+        Reanalysis::Fitted(gained) => notes.push(format!(
             "identifiability judged again at the estimate (the start hid their effect): {} now identified and fitted",
             gained.join(", ")
         )),
-        [gained, p_value] => notes.push(format!(
-            "judged again at the estimate, {} would be identifiable, but the data do not show their effect (score test p = {}, against {SIGNIFICANCE}): held",
-            gained.join(", "),
-            p_value[0]
+        Reanalysis::Held(gained, p_value) => notes.push(format!(
+            "judged again at the estimate, {} would be identifiable, but the data do not show their effect (score test p = {p_value:.2}, against {SIGNIFICANCE}): held",
+            gained.join(", ")
         )),
-        _ => {}
+        Reanalysis::Unchanged => {}
     }
     notes.extend(own_notes);
     Ok(Calibration {
