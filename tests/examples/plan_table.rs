@@ -5,12 +5,10 @@
 //!
 //! `cargo run --release -p etalon-tests --example plan_table`
 
-use etalon::calibrate::{Settings, Sigmas};
-use etalon::methods::classical::{self, Classical};
+use etalon::calibrate::Sigmas;
 use etalon::plan::{Criterion, PlanOptions, plan, random_configurations};
-use etalon::{Chain, Model, Robot};
-use etalon_sim::{ErrorLevels, in_instrument_frame, instrument_frame, measure, perturb};
-use etalon_tests::rng;
+use etalon::{Chain, Model};
+use etalon_tests::{held_out_error, rng};
 
 const NOISE: Sigmas = Sigmas {
     pos: 0.05e-3,
@@ -18,39 +16,13 @@ const NOISE: Sigmas = Sigmas {
 };
 
 /// Held-out RMS position error (m) after calibrating on `configs`, over the
-/// seeds (mean square, then the root).
+/// seeds (mean square, then the root); NaN where a calibration fails.
 fn achieved(nominal: &Model, configs: &[Vec<f64>], orientation: bool, seeds: std::ops::Range<u64>) -> f64 {
-    let n = seeds.end - seeds.start;
+    let n = (seeds.end - seeds.start) as f64;
     let ms: f64 = seeds
-        .map(|seed| {
-            let mut r = rng(seed);
-            let instrument = instrument_frame(2.0, &mut r);
-            let truth = in_instrument_frame(&perturb(nominal, &ErrorLevels::default(), &mut r), &instrument);
-            let tc = Chain::new(truth.clone());
-            let obs = measure(&tc, &truth.xi(), configs, orientation, NOISE, &mut r);
-            let settings = Settings {
-                sigma_pos: Some(NOISE.pos),
-                sigma_rot: orientation.then_some(NOISE.rot),
-                ..Settings::default()
-            };
-            let options = if orientation {
-                Classical::pose()
-            } else {
-                Classical::position()
-            };
-            let Ok(cal) = classical::calibrate(&Chain::new(nominal.clone()), &obs, &options, &settings) else {
-                return f64::NAN;
-            };
-            let cc = Chain::new(cal.model.clone());
-            let (cp, tp) = (cc.prepare(&cal.model.xi()), tc.prepare(&truth.xi()));
-            let test = random_configurations(nominal, 300, &mut r);
-            test.iter()
-                .map(|q| (cc.pose(&cp, q).pos - tc.pose(&tp, q).pos).norm_squared())
-                .sum::<f64>()
-                / test.len() as f64
-        })
+        .map(|seed| held_out_error(nominal, configs, orientation, NOISE, seed).map_or(f64::NAN, |e| e * e))
         .sum();
-    (ms / n as f64).sqrt()
+    (ms / n).sqrt()
 }
 
 fn main() {

@@ -128,3 +128,45 @@ pub fn position_error_and_prediction<R: Robot>(
             (a + (robot.pose(&prep, q).pos - truth(i, q)).norm_squared(), p + s * s)
         })
 }
+
+/// Held-out RMS position error (m) of a classical calibration against the
+/// truth: a robot perturbed from `nominal` (~1 mm / ~0.1 degree / 0.1 %)
+/// seen by an instrument 2 m away, measured at `configs` with `noise` (the
+/// weights given), calibrated, then compared on 300 new configurations;
+/// everything drawn from `seed`.
+pub fn held_out_error(
+    nominal: &Model,
+    configs: &[Vec<f64>],
+    orientation: bool,
+    noise: etalon::calibrate::Sigmas,
+    seed: u64,
+) -> Result<f64, etalon::calibrate::CalibrationError> {
+    use etalon::Chain;
+    use etalon::methods::classical::{self, Classical};
+    use etalon_sim::{ErrorLevels, in_instrument_frame, instrument_frame, measure, perturb};
+    let mut r = rng(seed);
+    let instrument = instrument_frame(2.0, &mut r);
+    let truth = in_instrument_frame(&perturb(nominal, &ErrorLevels::default(), &mut r), &instrument);
+    let tc = Chain::new(truth.clone());
+    let obs = measure(&tc, &truth.xi(), configs, orientation, noise, &mut r);
+    let settings = etalon::calibrate::Settings {
+        sigma_pos: Some(noise.pos),
+        sigma_rot: orientation.then_some(noise.rot),
+        ..Default::default()
+    };
+    let options = if orientation {
+        Classical::pose()
+    } else {
+        Classical::position()
+    };
+    let cal = classical::calibrate(&Chain::new(nominal.clone()), &obs, &options, &settings)?;
+    let cc = Chain::new(cal.model.clone());
+    let (cp, tp) = (cc.prepare(&cal.model.xi()), tc.prepare(&truth.xi()));
+    let test = etalon::plan::random_configurations(nominal, 300, &mut r);
+    let ms = test
+        .iter()
+        .map(|q| (cc.pose(&cp, q).pos - tc.pose(&tp, q).pos).norm_squared())
+        .sum::<f64>()
+        / test.len() as f64;
+    Ok(ms.sqrt())
+}

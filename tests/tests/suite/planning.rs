@@ -16,26 +16,7 @@ const NOISE: Sigmas = Sigmas {
 
 /// Held-out RMS position error against the truth after calibrating on `configs`.
 fn achieved(nominal: &etalon::Model, configs: &[Vec<f64>], seed: u64) -> f64 {
-    let mut r = rng(seed);
-    let instrument = instrument_frame(2.0, &mut r);
-    let truth = in_instrument_frame(&perturb(nominal, &ErrorLevels::default(), &mut r), &instrument);
-    let tc = Chain::new(truth.clone());
-    let obs = measure(&tc, &truth.xi(), configs, false, NOISE, &mut r);
-    let settings = Settings {
-        sigma_pos: Some(NOISE.pos),
-        ..Settings::default()
-    };
-    let cal = classical::calibrate(&Chain::new(nominal.clone()), &obs, &Classical::position(), &settings)
-        .expect("calibrates");
-    let cc = Chain::new(cal.model.with_xi(cal.xi()));
-    let (cp, tp) = (cc.prepare(&cc.model().xi()), tc.prepare(&truth.xi()));
-    let test = random_configurations(nominal, 300, &mut r);
-    let ms = test
-        .iter()
-        .map(|q| (cc.pose(&cp, q).pos - tc.pose(&tp, q).pos).norm_squared())
-        .sum::<f64>()
-        / test.len() as f64;
-    ms.sqrt()
+    etalon_tests::held_out_error(nominal, configs, false, NOISE, seed).expect("calibrates")
 }
 
 #[test]
