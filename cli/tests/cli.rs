@@ -683,6 +683,127 @@ fn vision_from_the_command_line() {
     );
 }
 
+/// Hand-eye calibration from the command line: a camera on the flange, a
+/// checkerboard in front of the robot; the setup gives only the image and
+/// the board, the robot file no camera mount. Closed forms start, the
+/// bundle ends at the simulated camera and board.
+#[test]
+fn hand_eye_with_a_board_and_no_guess() {
+    let d = tmp("handeye");
+    let joints = "name: arm\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }\n  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }\n  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }\n";
+    // The truth's camera: 100 mm out, tilted 20 degrees on the flange.
+    std::fs::write(
+        d.join("truth.yaml"),
+        format!("{joints}tool: {{ alpha: 20, d: 0.03, r: 0.1 }}\n"),
+    )
+    .unwrap();
+    std::fs::write(d.join("robot.yaml"), joints).unwrap();
+    let board = "image: { width: 1280, height: 1024 }\nmounting: on-robot\nboard:\n  grid: { cols: 8, rows: 6, spacing: 0.03 }\n";
+    std::fs::write(
+        d.join("sim.yaml"),
+        format!("{board}  pose: [0.35, -0.1, -0.3, 0, 0, 0.3]\nintrinsics: {{ fx: 1000, fy: 1000, cx: 640, cy: 512, k1: -0.1, k2: 0.02 }}\n"),
+    )
+    .unwrap();
+    std::fs::write(d.join("board.yaml"), board).unwrap();
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "truth.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "sim.yaml",
+            "--poses",
+            "25",
+            "--out",
+            "corners.csv",
+            "--truth",
+            "t.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "board.yaml",
+            "--data",
+            "corners.csv",
+            "--out",
+            "cal.yaml",
+            "--setup-out",
+            "camera.yaml",
+            "--report",
+            "r.json",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    for needle in ["Zhang", "hand-eye", "Board in the world", "board.rz"] {
+        assert!(text(&o).contains(needle), "{needle}: {}", text(&o));
+    }
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+    assert_eq!(r["converged"], true);
+    let fx = r["intrinsics"][0]["estimate"].as_f64().unwrap();
+    assert!((fx - 1000.0).abs() < 5.0, "fx {fx}");
+    // The board's pose comes back where it was simulated.
+    let x = r["board"][0]["estimate"].as_f64().unwrap();
+    let rz = r["board"][5]["estimate"].as_f64().unwrap();
+    assert!(
+        (x - 0.35).abs() < 0.005 && (rz - 0.3f64.to_degrees()).abs() < 0.5,
+        "board x {x} rz {rz}"
+    );
+    // The written setup is a setup: the board, its pose, the camera.
+    let cam = std::fs::read_to_string(d.join("camera.yaml")).unwrap();
+    assert!(
+        cam.contains("board:") && cam.contains("  pose: [") && cam.contains("intrinsics:"),
+        "{cam}"
+    );
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "camera.yaml",
+            "--data",
+            "corners.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    // A board that cannot define a pose.
+    std::fs::write(
+        d.join("line.yaml"),
+        "image: { width: 1280, height: 1024 }\nmounting: on-robot\nboard:\n  points: [[0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [0.3, 0, 0]]\n",
+    )
+    .unwrap();
+    fails_with_all(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "line.yaml",
+            "--data",
+            "corners.csv",
+        ],
+        &d,
+        2,
+        &["line.yaml", "board", "one line"],
+    );
+}
+
 /// A shipped robot, by name or as an identical file, runs on the generated
 /// code; any other file on the interpreted chain; both give one answer.
 #[test]

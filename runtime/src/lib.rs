@@ -29,6 +29,8 @@
 extern crate self as etalon;
 
 #[cfg(feature = "std")]
+pub mod board;
+#[cfg(feature = "std")]
 pub mod calibrate;
 #[cfg(feature = "std")]
 pub mod camera;
@@ -38,6 +40,8 @@ pub mod chain;
 pub mod compensate;
 #[cfg(feature = "std")]
 pub mod data;
+#[cfg(feature = "std")]
+pub mod handeye;
 #[cfg(feature = "std")]
 pub mod identify;
 #[cfg(feature = "std")]

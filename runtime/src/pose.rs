@@ -219,6 +219,34 @@ pub fn exp_so3(w: &Vector3<f64>) -> Matrix3<f64> {
     *nalgebra::Rotation3::new(*w).matrix()
 }
 
+#[cfg(feature = "std")]
+/// The pose of a `[x, y, z, rx, ry, rz]` six-vector (rotation vector).
+pub fn pose_of_vector(v: &[f64; 6]) -> Pose {
+    Pose::from_parts(exp_so3(&Vector3::new(v[3], v[4], v[5])), Vector3::new(v[0], v[1], v[2]))
+}
+
+#[cfg(feature = "std")]
+/// The `[x, y, z, rx, ry, rz]` six-vector of a pose (rotation vector).
+pub fn vector_of_pose(p: &Pose) -> [f64; 6] {
+    let w = log_so3(&p.rot);
+    [p.pos.x, p.pos.y, p.pos.z, w.x, w.y, w.z]
+}
+
+#[cfg(feature = "std")]
+/// The right Jacobian of SO(3)'s exponential: `exp(w + d) ~ exp(w)
+/// exp(J_r(w) d)`, with its series near `w = 0`.
+pub fn right_jacobian(w: &Vector3<f64>) -> Matrix3<f64> {
+    let t2 = w.norm_squared();
+    let t = t2.sqrt();
+    let (a, b) = if t < 1e-4 {
+        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    } else {
+        ((1.0 - t.cos()) / t2, (t - t.sin()) / (t2 * t))
+    };
+    let k = skew(w);
+    Matrix3::identity() - a * k + b * k * k
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

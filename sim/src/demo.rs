@@ -582,7 +582,7 @@ pub fn run_vision(
     seed: u64,
     noise_px: f64,
 ) -> Result<VisionOutcome, DemoError> {
-    use etalon::methods::vision::{self, Mounting, Setup};
+    use etalon::methods::vision::{Mounting, Setup};
     use etalon::nalgebra::Vector3;
     use rand::Rng;
     let nominal = grouped_model(robot)?;
@@ -611,35 +611,221 @@ pub fn run_vision(
     let flat = target_grid(centre, if mounting == Mounting::Fixed { 0.05 } else { 0.03 });
     let setup_true = Setup {
         image: (1280.0, 1024.0),
-        intrinsics: VISION_TRUE_K,
+        intrinsics: Some(VISION_TRUE_K),
         mounting,
         points: flat
             .iter()
             .map(|p| p + Vector3::new(0.0, 0.0, rng.random_range(-5e-4..5e-4)))
             .collect(),
+        board: None,
         fixed: Vec::new(),
     };
     let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng)
         .map_err(DemoError::Setup)?;
     let guess = Setup {
-        intrinsics: VISION_GUESS_K,
+        intrinsics: Some(VISION_GUESS_K),
         points: flat,
         ..setup_true.clone()
     };
-    let t0 = Instant::now();
-    let cal = vision::calibrate(&robot_chain, &data, &guess, &Settings::default())?;
-    let time = t0.elapsed();
     let known = Setup {
         fixed: vec!["intrinsics".into(), "distortion".into(), "points".into()],
         ..setup_true.clone()
     };
-    let oracle = vision::calibrate(&robot_chain, &data, &known, &Settings::default())?;
-    let held_poses = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, 0.0, &mut rng)
+    evaluate_vision(&nominal, &truth_model, &setup_true, &guess, &known, data, &mut rng)
+}
+
+/// A rigid-board experiment and its result.
+#[derive(Clone, Debug)]
+pub struct BoardOutcome {
+    /// The vision outcome (held-out error, z-scores).
+    pub vision: VisionOutcome,
+    /// The closed-form start's error against the truth (before the bundle),
+    /// the worse of the two frames it starts (the camera mount and the
+    /// board in the world, or the board on the flange and the camera
+    /// placement): position (m) and angle (rad).
+    pub start_error: (f64, f64),
+}
+
+/// The pose of a rotation vector and a translation.
+fn pose_rt(w: [f64; 3], t: [f64; 3]) -> etalon::Pose {
+    etalon::Pose::from_parts(
+        etalon::pose::exp_so3(&etalon::nalgebra::Vector3::from(w)),
+        etalon::nalgebra::Vector3::from(t),
+    )
+}
+
+/// `truth` moved by `mm` millimetres and `deg` degrees in random directions.
+fn nudged(truth: &etalon::Pose, mm: f64, deg: f64, rng: &mut impl rand::Rng) -> etalon::Pose {
+    use etalon::nalgebra::Vector3;
+    let mut dir = || {
+        Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+        .normalize()
+    };
+    let (dt, dw) = (dir() * mm * 1e-3, dir() * deg.to_radians());
+    etalon::Pose::from_parts(truth.rot * etalon::pose::exp_so3(&dw), truth.pos + dt)
+}
+
+/// Runs a vision experiment with a rigid 8 x 6 board of known geometry and
+/// unknown pose: ~1 mm / ~0.1 degree robot errors, a fixed camera 1.2 m
+/// away looking at a board on the flange (50 mm pitch), or a camera on the
+/// flange looking at a board in front of the robot (30 mm pitch), 30 poses,
+/// With `guess` the setup has intrinsics 4 % off without distortion, the
+/// robot file the mount (camera, or board on the flange) 3 mm / 0.5 degree
+/// off the truth and the setup the board's pose as far off; without it the
+/// setup gives neither intrinsics nor pose and the robot file's tool is the
+/// flange, so the closed forms start the fit.
+pub fn run_board(
+    robot: &'static str,
+    mounting: etalon::methods::vision::Mounting,
+    seed: u64,
+    noise_px: f64,
+    guess: bool,
+) -> Result<BoardOutcome, DemoError> {
+    use etalon::methods::vision::{self, Board, Mounting, Setup};
+    use etalon::nalgebra::Vector3;
+    let yaml = etalon_robots::yaml(robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{robot}`")))?;
+    let text: String = yaml
+        .lines()
+        .filter(|l| !l.starts_with("tool:"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let blind = Model::from_yaml_str(&text, robot).map_err(|e| DemoError::Setup(e.to_string()))?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut truth_model = simulate::perturb(&blind, &ErrorLevels::default(), &mut rng);
+    let chain = Chain::new(blind.clone());
+    let (mount, board_points, board_world) = match mounting {
+        Mounting::Fixed => {
+            let cam = crate::vision::camera_for(&chain, &blind.xi(), 1.2, &mut rng);
+            truth_model.set_frame(ParamRef::Base, cam.to_khalil());
+            // A 0.35 x 0.25 m board on a bracket, tilted on the flange.
+            let on_flange =
+                pose_rt([0.3, 0.2, -0.4], [0.0, 0.0, 0.06]).compose(&etalon::Pose::translation(-0.175, -0.125, 0.0));
+            (on_flange, etalon::board::grid(8, 6, 0.05), None)
+        }
+        Mounting::OnRobot => {
+            let prep = chain.prepare(&blind.xi());
+            let configs = simulate::random_configurations(&blind, 100, &mut rng);
+            let c = configs.iter().map(|q| chain.pose(&prep, q).pos).sum::<Vector3<f64>>() / 100.0;
+            let centre = Vector3::new(0.45, 0.0, c.z - 0.35);
+            // Nearly horizontal in front of the robot, turned about the vertical.
+            let world =
+                pose_rt([0.05, -0.04, 0.3], centre.into()).compose(&etalon::Pose::translation(-0.105, -0.075, 0.0));
+            let camera = pose_rt([0.35, -0.25, 0.6], [0.04, -0.03, 0.12]);
+            (camera, etalon::board::grid(8, 6, 0.03), Some(world))
+        }
+    };
+    truth_model.set_frame(ParamRef::Tool, mount.to_khalil());
+    let (mount_guess, board_guess) = (
+        nudged(&mount, 3.0, 0.5, &mut rng),
+        board_world.map(|b| nudged(&b, 3.0, 0.5, &mut rng)),
+    );
+    let truth = Chain::new(truth_model.clone());
+    let setup_true = Setup {
+        image: (1280.0, 1024.0),
+        intrinsics: Some(VISION_TRUE_K),
+        mounting,
+        points: board_points,
+        board: Some(Board {
+            pose: board_world.map(|b| vision::vector_of_pose(&b)),
+        }),
+        fixed: Vec::new(),
+    };
+    let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng)
+        .map_err(DemoError::Setup)?;
+    let mut nominal = blind.clone();
+    let pose_guess = match (guess, mounting) {
+        (false, _) => None,
+        (true, Mounting::Fixed) => Some(mount_guess),
+        (true, Mounting::OnRobot) => {
+            nominal.set_frame(ParamRef::Tool, mount_guess.to_khalil());
+            board_guess
+        }
+    };
+    let guess_setup = Setup {
+        intrinsics: guess.then_some(VISION_GUESS_K),
+        board: Some(Board {
+            pose: pose_guess.map(|b| vision::vector_of_pose(&b)),
+        }),
+        ..setup_true.clone()
+    };
+    let known = Setup {
+        fixed: if mounting == Mounting::OnRobot {
+            vec!["intrinsics".into(), "distortion".into(), "board".into()]
+        } else {
+            vec!["intrinsics".into(), "distortion".into()]
+        },
+        ..setup_true.clone()
+    };
+    let o = evaluate_vision(
+        &nominal,
+        &truth_model,
+        &setup_true,
+        &guess_setup,
+        &known,
+        data,
+        &mut rng,
+    )?;
+    // The start's frames against the truth.
+    let cal = &o.calibration;
+    let start = nominal.with_xi(&cal.start[..cal.p]);
+    let err = |a: &etalon::Pose, b: &etalon::Pose| {
+        (
+            (a.pos - b.pos).norm(),
+            etalon::pose::rotation_angle(&(a.rot.transpose() * b.rot)),
+        )
+    };
+    let e1 = err(&etalon::Pose::of_frame6(&start.tool), &mount);
+    let e2 = match mounting {
+        Mounting::Fixed => err(
+            &etalon::Pose::of_frame6(&start.base),
+            &etalon::Pose::of_frame6(&truth_model.base),
+        ),
+        Mounting::OnRobot => {
+            let b = vision::pose_of_vector(&std::array::from_fn(|i| {
+                cal.start[cal.p + 8 + 3 * setup_true.points.len() + i]
+            }));
+            err(&b, &board_world.unwrap_or_default())
+        }
+    };
+    Ok(BoardOutcome {
+        vision: o,
+        start_error: (e1.0.max(e2.0), e1.1.max(e2.1)),
+    })
+}
+
+/// Calibrates `data` from `guess` and from `known` (camera and target as
+/// simulated, held) and measures both against the truth.
+fn evaluate_vision(
+    nominal: &Model,
+    truth_model: &Model,
+    setup_true: &etalon::methods::vision::Setup,
+    guess: &etalon::methods::vision::Setup,
+    known: &etalon::methods::vision::Setup,
+    data: etalon::methods::vision::VisionData,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<VisionOutcome, DemoError> {
+    use etalon::methods::vision::{self, Mounting};
+    use etalon::nalgebra::Vector3;
+    let mounting = setup_true.mounting;
+    let robot_chain = Chain::new(nominal.clone());
+    let truth = Chain::new(truth_model.clone());
+    let t0 = Instant::now();
+    let cal = vision::calibrate(&robot_chain, &data, guess, &Settings::default())?;
+    let time = t0.elapsed();
+    let oracle = vision::calibrate(&robot_chain, &data, known, &Settings::default())?;
+    let held_poses = crate::vision::simulate(&truth, &truth_model.xi(), setup_true, 30, 0.0, rng)
         .map_err(DemoError::Setup)?
         .q;
     let p = cal.p;
+    let n_points = setup_true.points.len();
+    let board = setup_true.board_unknowns();
+    let true_points = setup_true.target_points();
     let held_out = |estimate: &[f64]| {
-        let pts: Vec<Vector3<f64>> = (0..setup_true.points.len())
+        let mut pts: Vec<Vector3<f64>> = (0..n_points)
             .map(|j| {
                 Vector3::new(
                     estimate[p + 8 + 3 * j],
@@ -648,11 +834,15 @@ pub fn run_vision(
                 )
             })
             .collect();
+        if board {
+            let b = vision::pose_of_vector(&std::array::from_fn(|i| estimate[p + 8 + 3 * n_points + i]));
+            pts.iter_mut().for_each(|x| *x = b.transform_point(x));
+        }
         let (pm, pt) = (robot_chain.prepare(&estimate[..p]), truth.prepare(&truth_model.xi()));
         let (mut sum, mut count) = (0.0, 0.0);
         for q in &held_poses {
             let (tm, tt) = (robot_chain.pose(&pm, q), truth.pose(&pt, q));
-            for (xm, xt) in pts.iter().zip(&setup_true.points) {
+            for (xm, xt) in pts.iter().zip(&true_points) {
                 let (a, b) = match mounting {
                     Mounting::Fixed => (tm.transform_point(xm), tt.transform_point(xt)),
                     Mounting::OnRobot => (tm.inverse().transform_point(xm), tt.inverse().transform_point(xt)),
@@ -672,6 +862,13 @@ pub fn run_vision(
         .into_iter()
         .chain(VISION_TRUE_K)
         .chain(setup_true.points.iter().flat_map(|x| [x.x, x.y, x.z]))
+        .chain(
+            setup_true
+                .board
+                .iter()
+                .filter(|_| board)
+                .flat_map(|b| b.pose.unwrap_or_default()),
+        )
         .collect();
     let mut exact = data.clone();
     let unit = vision::VisionProblem {
@@ -681,6 +878,7 @@ pub fn run_vision(
         active: Vec::new(),
         full: truth_full,
         sigma: 1.0,
+        board_pose: board,
     };
     let mut r = vec![0.0; etalon::solve::Problem::n_residuals(&unit)];
     etalon::solve::Problem::residuals(&unit, &[], &mut r);
@@ -694,6 +892,7 @@ pub fn run_vision(
         active: cal.identified.clone(),
         full: cal.estimate.clone(),
         sigma: cal.weights.pos,
+        board_pose: board,
     };
     let sol =
         etalon::solve::levenberg_marquardt(&refit, &refit.x0(), etalon::solve::Loss::Squared, &Default::default());

@@ -28,7 +28,8 @@ pub fn camera_for<R: Robot>(robot: &R, xi_without_base: &[f64], distance: f64, r
     frame_z(cam, z, 0.0).inverse()
 }
 
-/// Simulated pixels of `setup_true`'s points for `n` poses of the true
+/// Simulated pixels of `setup_true`'s points (a board's placed by its
+/// pose in the world, or on the flange as the tool frame) for `n` poses of the true
 /// robot: target poses facing the fixed camera, or camera poses looking at
 /// the fixed target, reached by inverse kinematics; points behind the
 /// camera, outside the image or on the target's back are dropped; poses
@@ -42,8 +43,11 @@ pub fn simulate<R: Robot>(
     rng: &mut impl rand::Rng,
 ) -> Result<VisionData, String> {
     let prep = robot.prepare(xi);
-    let k = setup_true.intrinsics;
-    let centre = setup_true.points.iter().sum::<Vector3<f64>>() / setup_true.points.len() as f64;
+    let k = setup_true
+        .intrinsics
+        .ok_or("the simulation needs the camera's intrinsics (intrinsics: in the setup)")?;
+    let points = setup_true.target_points();
+    let centre = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
     let mut d = VisionData::default();
     let opts = etalon::ik::Options::default();
     let mut attempts = 0;
@@ -87,7 +91,7 @@ pub fn simulate<R: Robot>(
         };
         let pose = robot.pose(&prep, &q);
         let mut seen = Vec::new();
-        for (j, x) in setup_true.points.iter().enumerate() {
+        for (j, x) in points.iter().enumerate() {
             let (pc, facing) = match setup_true.mounting {
                 Mounting::Fixed => {
                     let pc = pose.transform_point(x);

@@ -82,14 +82,15 @@ fn methods(c: &mut Criterion) {
             .collect();
         let setup = Setup {
             image: (1280.0, 1024.0),
-            intrinsics: demo::VISION_TRUE_K,
+            intrinsics: Some(demo::VISION_TRUE_K),
             mounting: Mounting::Fixed,
             points,
+            board: None,
             fixed: Vec::new(),
         };
         let data = etalon_sim::vision::simulate(&vtruth, &vt.xi(), &setup, n, 0.2, &mut rng).unwrap();
         let guess = Setup {
-            intrinsics: demo::VISION_GUESS_K,
+            intrinsics: Some(demo::VISION_GUESS_K),
             ..setup.clone()
         };
         g.bench_with_input(BenchmarkId::new("vision", n), &data, |b, d| {

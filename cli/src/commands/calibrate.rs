@@ -581,7 +581,7 @@ fn constraint_has_orientation(c: Constraint) -> bool {
 fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     let model = robot.model().clone();
     let setup_path = a.setup.as_ref().ok_or_else(|| {
-        Failure::Input("method vision needs --setup setup.yaml (image, intrinsics, mounting, points)".into())
+        Failure::Input("method vision needs --setup setup.yaml (image, mounting, a board or target points, intrinsics)".into())
     })?;
     let setup = etalon::methods::vision::Setup::read(setup_path, &model)?;
     let data = etalon::methods::vision::VisionData::read(&a.data, &model, &setup)?;
@@ -615,7 +615,13 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     if let Some(out) = &a.setup_out {
         write(
             out,
-            &setup.to_yaml(&model, &vision::intrinsics(&cal), &vision::points(&cal), &header),
+            &setup.to_yaml(
+                &model,
+                &vision::intrinsics(&cal),
+                &vision::points(&cal),
+                vision::board_pose(&cal),
+                &header,
+            ),
         )?;
     }
     if let Some(r) = &a.report {

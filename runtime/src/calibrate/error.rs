@@ -70,6 +70,21 @@ pub enum CalibrationError {
         /// Its line in the data file.
         line: usize,
     },
+    /// The board's points do not define a pose (vision).
+    Board(String),
+    /// The board's pose cannot be computed from one image (vision).
+    BoardView {
+        /// The pose's label.
+        pose: String,
+        /// The points observed in it.
+        points: usize,
+        /// The data file line of its first observation.
+        line: usize,
+    },
+    /// The closed-form start found no hand-eye transform (vision).
+    HandEye,
+    /// No intrinsics given, and no closed form for them (vision).
+    NoIntrinsics,
 }
 
 impl fmt::Display for CalibrationError {
@@ -128,6 +143,17 @@ impl fmt::Display for CalibrationError {
             CalibrationError::BehindCamera { pose, point, line } => write!(
                 f,
                 "pose `{pose}` point {point} (line {line}) is behind the camera with the initial model: check the mounting and the point coordinates"
+            ),
+            CalibrationError::Board(why) => write!(f, "board: {why}"),
+            CalibrationError::BoardView { pose, points, line } => write!(
+                f,
+                "pose `{pose}` (from line {line}): the board's pose in the camera cannot be computed from its {points} observed points (a degenerate view: too few points, all on a line, or the board seen edge-on); remove the pose or give more points"
+            ),
+            CalibrationError::NoIntrinsics => f.write_str(
+                "the setup gives no intrinsics and they cannot be started in closed form: that needs a flat board (board: grid, or points in one plane) seen in at least 3 differently tilted views; otherwise give intrinsics: { fx, fy, cx, cy }",
+            ),
+            CalibrationError::HandEye => f.write_str(
+                "the camera mount cannot be started in closed form: the poses turn about fewer than two distinct axes; give the mount in the robot file or vary the orientations",
             ),
         }
     }

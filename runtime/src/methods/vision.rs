@@ -15,9 +15,10 @@
 
 use std::path::Path;
 
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 
+pub use crate::board::dlt_pose;
 use crate::calibrate::driver::{Experiment, Finished, Unknowns};
 use crate::calibrate::{Calibration, CalibrationError, Settings, robust_sigma};
 use crate::camera::{INTRINSICS, project};
@@ -25,6 +26,7 @@ use crate::data::{DataError, Table};
 use crate::methods::classical::Sigmas;
 use crate::model::{Model, ModelError, Unit};
 use crate::pose::Pose;
+pub use crate::pose::{pose_of_vector, vector_of_pose};
 use crate::robot::Robot;
 use crate::solve::{BlockVisitor, Problem};
 
@@ -65,13 +67,45 @@ struct RawIntrinsics {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
+struct RawGrid {
+    cols: usize,
+    rows: usize,
+    spacing: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBoard {
+    points: Option<Vec<[f64; 3]>>,
+    grid: Option<RawGrid>,
+    pose: Option<[f64; 6]>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawSetup {
     image: RawImage,
-    intrinsics: RawIntrinsics,
+    intrinsics: Option<RawIntrinsics>,
     mounting: Mounting,
-    points: Vec<[f64; 3]>,
+    points: Option<Vec<[f64; 3]>>,
+    board: Option<RawBoard>,
     #[serde(default)]
     fixed: Vec<String>,
+}
+
+/// A rigid calibration board: its points (in [`Setup::points`]) are known
+/// in its own frame, its pose is estimated. For a camera on the robot that
+/// pose is the board's in the world (6 unknowns `board.x .. board.rz`);
+/// for a fixed camera the board is on the flange and its pose is the tool
+/// frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Board {
+    /// A guess of the board's pose, `[x, y, z, rx, ry, rz]` (metres, and a
+    /// rotation vector in rad): `world_T_board` for a camera on the robot,
+    /// `flange_T_board` (the tool frame) for a fixed camera. A closed form
+    /// (per-image board poses and the hand-eye equation) starts the fit
+    /// when it is `None`.
+    pub pose: Option<[f64; 6]>,
 }
 
 /// The camera and target of a vision experiment (SI inside).
@@ -79,15 +113,20 @@ struct RawSetup {
 pub struct Setup {
     /// Image width and height (pixels).
     pub image: (f64, f64),
-    /// Initial intrinsics, [`INTRINSICS`] order.
-    pub intrinsics: [f64; 8],
+    /// Initial intrinsics, [`INTRINSICS`] order; `None`: a closed form
+    /// from the board's views (Zhang's method), distortion starting at zero.
+    pub intrinsics: Option<[f64; 8]>,
     /// Camera mounting.
     pub mounting: Mounting,
     /// Initial target points (tool frame for a fixed camera, world frame
-    /// for a camera on the robot), metres.
+    /// for a camera on the robot), metres; with a [`Board`], the board's
+    /// points in its own frame (known, never estimated).
     pub points: Vec<Vector3<f64>>,
+    /// A rigid board of known geometry and unknown pose, or `None` for free
+    /// target points.
+    pub board: Option<Board>,
     /// Held quantities: intrinsic names, `intrinsics` (fx fy cx cy),
-    /// `distortion` (k1 k2 p1 p2), `points`, or `point[K]`.
+    /// `distortion` (k1 k2 p1 p2), `points`, `point[K]`, or `board` (its pose).
     pub fixed: Vec<String>,
 }
 
@@ -103,48 +142,134 @@ impl Setup {
             ModelError::new(file, e.path().to_string(), msg).at(loc.map(|l| (l.line(), l.column())))
         })?;
         let bad = |key: &str, message: String| ModelError::new(file, key, message);
-        let i = &raw.intrinsics;
-        let intrinsics = [i.fx, i.fy, i.cx, i.cy, i.k1, i.k2, i.p1, i.p2];
-        if intrinsics.iter().any(|v| !v.is_finite()) || i.fx <= 0.0 || i.fy <= 0.0 {
-            return Err(bad(
-                "intrinsics",
-                "focal lengths must be positive and every value finite".into(),
-            ));
-        }
+        let intrinsics = match &raw.intrinsics {
+            Some(i) => {
+                let k = [i.fx, i.fy, i.cx, i.cy, i.k1, i.k2, i.p1, i.p2];
+                if k.iter().any(|v| !v.is_finite()) || i.fx <= 0.0 || i.fy <= 0.0 {
+                    return Err(bad(
+                        "intrinsics",
+                        "focal lengths must be positive and every value finite".into(),
+                    ));
+                }
+                Some(k)
+            }
+            None => None,
+        };
         if !(raw.image.width > 0.0 && raw.image.height > 0.0) {
             return Err(bad("image", "width and height must be positive".into()));
         }
-        if raw.points.len() < 4 || raw.points.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(bad(
-                "points",
-                format!("at least 4 finite target points are needed, found {}", raw.points.len()),
-            ));
-        }
+        let l = model.units.to_si(Unit::Length);
+        let (points, board) = match (raw.points, raw.board) {
+            (Some(_), Some(_)) => {
+                return Err(bad(
+                    "points",
+                    "give either free target `points` or a rigid `board`, not both".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(bad(
+                    "board",
+                    "the target is missing: give a rigid `board` (points or grid) or free target `points`".into(),
+                ));
+            }
+            (Some(points), None) => {
+                if points.len() < 4 || points.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err(bad(
+                        "points",
+                        format!("at least 4 finite target points are needed, found {}", points.len()),
+                    ));
+                }
+                (
+                    points.iter().map(|p| Vector3::new(p[0], p[1], p[2]) * l).collect(),
+                    None,
+                )
+            }
+            (None, Some(b)) => {
+                let points: Vec<Vector3<f64>> = match (b.points, b.grid) {
+                    (Some(p), None) => {
+                        if p.iter().flatten().any(|v| !v.is_finite()) {
+                            return Err(bad("board.points", "every coordinate must be finite".into()));
+                        }
+                        p.iter().map(|p| Vector3::new(p[0], p[1], p[2]) * l).collect()
+                    }
+                    (None, Some(g)) => {
+                        if !(g.spacing.is_finite() && g.spacing > 0.0) {
+                            return Err(bad("board.grid.spacing", "the spacing must be positive".into()));
+                        }
+                        crate::board::grid(g.cols, g.rows, g.spacing * l)
+                    }
+                    _ => {
+                        return Err(bad(
+                            "board",
+                            "give the board's `points` (in its own frame) or its `grid` (cols, rows, spacing), one of the two".into(),
+                        ));
+                    }
+                };
+                crate::board::shape(&points).map_err(|m| bad("board", m))?;
+                let pose = match b.pose {
+                    Some(v) if v.iter().any(|x| !x.is_finite()) => {
+                        return Err(bad("board.pose", "every value must be finite".into()));
+                    }
+                    Some(v) => Some([v[0] * l, v[1] * l, v[2] * l, v[3], v[4], v[5]]),
+                    None => None,
+                };
+                (points, Some(Board { pose }))
+            }
+        };
         for f in &raw.fixed {
             let ok = INTRINSICS.contains(&f.as_str())
                 || ["intrinsics", "distortion", "points"].contains(&f.as_str())
+                || (f == "board" && board.is_some() && raw.mounting == Mounting::OnRobot)
                 || f.strip_prefix("point[")
                     .and_then(|r| r.strip_suffix(']'))
                     .and_then(|k| k.parse::<usize>().ok())
-                    .is_some_and(|k| k >= 1 && k <= raw.points.len());
+                    .is_some_and(|k| k >= 1 && k <= points.len());
             if !ok {
                 return Err(bad(
                     "fixed",
                     format!(
-                        "`{f}` is not fx, fy, cx, cy, k1, k2, p1, p2, intrinsics, distortion, points or point[K] (1..{})",
-                        raw.points.len()
+                        "`{f}` is not fx, fy, cx, cy, k1, k2, p1, p2, intrinsics, distortion, points, point[K] (1..{}){}",
+                        points.len(),
+                        match (&board, raw.mounting) {
+                            (Some(_), Mounting::OnRobot) => " or board",
+                            (Some(_), Mounting::Fixed) =>
+                                " (a board on the flange is the tool frame: hold it in the robot file)",
+                            _ => "",
+                        }
                     ),
                 ));
             }
         }
-        let l = model.units.to_si(Unit::Length);
+        if raw.fixed.iter().any(|f| f == "board") && board.as_ref().is_some_and(|b| b.pose.is_none()) {
+            return Err(bad("fixed", "`board` is held: give its pose (board.pose)".into()));
+        }
         Ok(Setup {
             image: (raw.image.width, raw.image.height),
             intrinsics,
             mounting: raw.mounting,
-            points: raw.points.iter().map(|p| Vector3::new(p[0], p[1], p[2]) * l).collect(),
+            points,
+            board,
             fixed: raw.fixed,
         })
+    }
+
+    /// Whether the board's pose is estimated as 6 unknowns of its own (a
+    /// board in the world seen by a camera on the robot).
+    pub fn board_unknowns(&self) -> bool {
+        self.board.is_some() && self.mounting == Mounting::OnRobot
+    }
+
+    /// The target points where the problem places them: the tool frame
+    /// for a fixed camera, the world for a camera on the robot (a board's
+    /// points through its pose guess, or its own frame without one).
+    pub fn target_points(&self) -> Vec<Vector3<f64>> {
+        match (&self.board, self.mounting) {
+            (Some(Board { pose: Some(v) }), Mounting::OnRobot) => {
+                let b = pose_of_vector(v);
+                self.points.iter().map(|p| b.transform_point(p)).collect()
+            }
+            _ => self.points.clone(),
+        }
     }
 
     /// Reads a setup file.
@@ -155,9 +280,16 @@ impl Setup {
         Setup::from_yaml_str(&src, &label, model)
     }
 
-    /// The setup as YAML (lengths in `model`'s unit), with `intrinsics` and
-    /// `points` replaced, e.g. by calibrated values.
-    pub fn to_yaml(&self, model: &Model, intrinsics: &[f64; 8], points: &[Vector3<f64>], header: &[String]) -> String {
+    /// The setup as YAML (lengths in `model`'s unit), with `intrinsics`,
+    /// `points` and the board's pose replaced, e.g. by calibrated values.
+    pub fn to_yaml(
+        &self,
+        model: &Model,
+        intrinsics: &[f64; 8],
+        points: &[Vector3<f64>],
+        board_pose: Option<[f64; 6]>,
+        header: &[String],
+    ) -> String {
         let l = 1.0 / model.units.to_si(Unit::Length);
         let mut s: String = header.iter().map(|h| format!("# {h}\n")).collect();
         s.push_str(&format!(
@@ -177,9 +309,26 @@ impl Setup {
                 Mounting::OnRobot => "on-robot",
             }
         ));
-        s.push_str("points:\n");
+        let indent = if self.board.is_some() {
+            s.push_str("board:\n  points:\n");
+            "    "
+        } else {
+            s.push_str("points:\n");
+            "  "
+        };
         for p in points {
-            s.push_str(&format!("  - [{:?}, {:?}, {:?}]\n", p.x * l, p.y * l, p.z * l));
+            s.push_str(&format!("{indent}- [{:?}, {:?}, {:?}]\n", p.x * l, p.y * l, p.z * l));
+        }
+        if let Some(v) = board_pose.or(self.board.as_ref().and_then(|b| b.pose)) {
+            s.push_str(&format!(
+                "  pose: [{:?}, {:?}, {:?}, {:?}, {:?}, {:?}]\n",
+                v[0] * l,
+                v[1] * l,
+                v[2] * l,
+                v[3],
+                v[4],
+                v[5]
+            ));
         }
         if !self.fixed.is_empty() {
             s.push_str(&format!("fixed: [{}]\n", self.fixed.join(", ")));
@@ -187,16 +336,23 @@ impl Setup {
         s
     }
 
-    /// Whether unknown `k` of `[intrinsics | points]` (0-based) is held.
+    /// Whether unknown `k` of `[intrinsics | points | board pose]` (0-based)
+    /// is held; a board's points always are (its geometry is known).
     fn held(&self, k: usize) -> bool {
         let has = |s: &str| self.fixed.iter().any(|f| f == s);
+        let j = 8 + 3 * self.points.len();
         if k < 8 {
             has(INTRINSICS[k]) || (k < 4 && has("intrinsics")) || (k >= 4 && has("distortion"))
+        } else if k < j {
+            self.board.is_some() || has("points") || has(&format!("point[{}]", (k - 8) / 3 + 1))
         } else {
-            has("points") || has(&format!("point[{}]", (k - 8) / 3 + 1))
+            has("board")
         }
     }
 }
+
+/// One observed point: (pose, point, pixel, data file line), 0-based indices.
+pub type Observation = (usize, usize, [f64; 2], usize);
 
 /// Observed pixels of target points.
 #[derive(Clone, Debug, Default)]
@@ -206,7 +362,7 @@ pub struct VisionData {
     /// Label of each pose.
     pub labels: Vec<String>,
     /// (pose, point, pixel, line) of each observation.
-    pub obs: Vec<(usize, usize, [f64; 2], usize)>,
+    pub obs: Vec<Observation>,
 }
 
 impl VisionData {
@@ -303,6 +459,10 @@ pub struct VisionProblem<'a, R: Robot> {
     pub full: Vec<f64>,
     /// Pixel standard deviation.
     pub sigma: f64,
+    /// Whether the points are a board's, in its own frame, placed in the
+    /// world by the last 6 unknowns `[x y z rx ry rz]` (a camera on the
+    /// robot; [`Setup::board_unknowns`]).
+    pub board_pose: bool,
 }
 
 impl<R: Robot> VisionProblem<'_, R> {
@@ -329,6 +489,9 @@ impl<R: Robot> VisionProblem<'_, R> {
         let p = self.robot.n_params();
         let base = p + 8 + 3 * k;
         let x = Vector3::new(f[base], f[base + 1], f[base + 2]);
+        if self.board_pose {
+            return self.board_point(f, pose, cols, base, &x, dp);
+        }
         match self.mounting {
             Mounting::Fixed => {
                 let pc = pose.transform_point(&x);
@@ -358,6 +521,43 @@ impl<R: Robot> VisionProblem<'_, R> {
                 pc
             }
         }
+    }
+
+    /// The camera-frame point of board point `x` (board frame, at `base`
+    /// in `f`) for a camera on the robot, `P_c = mT_E^-1 B x` with `B` the
+    /// board's pose (the last 6 entries of `f`), and its derivatives: the
+    /// robot's through the twist columns, the board's translation through
+    /// `mT_E^-1`'s rotation, its rotation vector `w` through the right
+    /// Jacobian, `d(R(w) x)/dw = -R [x]x J_r(w)` (`docs/methods.md`).
+    fn board_point(
+        &self,
+        f: &[f64],
+        pose: &Pose,
+        cols: Option<&[[f64; 6]]>,
+        base: usize,
+        x: &Vector3<f64>,
+        dp: Option<&mut [Vector3<f64>]>,
+    ) -> Vector3<f64> {
+        let nb = f.len() - 6;
+        let w = Vector3::new(f[nb + 3], f[nb + 4], f[nb + 5]);
+        let r = crate::pose::exp_so3(&w);
+        let xw = r * x + Vector3::new(f[nb], f[nb + 1], f[nb + 2]);
+        let rt = pose.rot.transpose();
+        let pc = rt * (xw - pose.pos);
+        if let (Some(cols), Some(dp)) = (cols, dp) {
+            for (i, c) in cols.iter().enumerate() {
+                let wc = Vector3::new(c[3], c[4], c[5]);
+                dp[i] = -(rt * (Vector3::new(c[0], c[1], c[2]) + wc.cross(&(xw - pose.pos))));
+            }
+            let rr = rt * r;
+            let dw = -(rr * crate::pose::skew(x) * crate::pose::right_jacobian(&w));
+            for a in 0..3 {
+                dp[base + a] = rr.column(a).into();
+                dp[nb + a] = rt.column(a).into();
+                dp[nb + 3 + a] = dw.column(a).into();
+            }
+        }
+        pc
     }
 
     fn intrinsics(&self, f: &[f64]) -> [f64; 8] {
@@ -440,51 +640,6 @@ impl<R: Robot> Problem for VisionProblem<'_, R> {
     }
 }
 
-/// The rigid transform T with `project(T P) ~ (x, y)` for normalised image
-/// coordinates, by the direct linear transform on all correspondences
-/// (Hartley-normalised), projected onto a rotation.
-pub fn dlt_pose(points: &[Vector3<f64>], xy: &[(f64, f64)]) -> Option<Pose> {
-    let n = points.len();
-    if n < 6 {
-        return None;
-    }
-    let c = points.iter().sum::<Vector3<f64>>() / n as f64;
-    let s = (points.iter().map(|p| (p - c).norm()).sum::<f64>() / n as f64).max(1e-12);
-    let mut a = DMatrix::zeros(2 * n, 12);
-    for (i, (p, &(x, y))) in points.iter().zip(xy).enumerate() {
-        let q = (p - c) / s;
-        let h = [q.x, q.y, q.z, 1.0];
-        for k in 0..4 {
-            a[(2 * i, k)] = h[k];
-            a[(2 * i, 8 + k)] = -x * h[k];
-            a[(2 * i + 1, 4 + k)] = h[k];
-            a[(2 * i + 1, 8 + k)] = -y * h[k];
-        }
-    }
-    let svd = a.svd(false, true);
-    let vt = svd.v_t?;
-    let (imin, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|x, y| x.1.total_cmp(y.1))?;
-    let m = vt.row(imin);
-    let mut am = Matrix3::new(m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10]);
-    let mut b = Vector3::new(m[3], m[7], m[11]);
-    if am.determinant() < 0.0 {
-        am = -am;
-        b = -b;
-    }
-    let sv = am.svd(true, true);
-    let (u, v_t) = (sv.u?, sv.v_t?);
-    let scale = sv.singular_values.mean();
-    let rot = u * v_t;
-    // For normalised points q = (p - c)/s the camera point is R q + t'
-    // (t' = b/scale), i.e. (R p + s t' - R c)/s: the same ray as R p + t with
-    // t = s t' - R c. The determinant's sign made the depth positive.
-    Some(Pose::from_parts(rot, (b / scale) * s - rot * c))
-}
-
 /// What a vision calibration reports besides the common result.
 #[derive(Clone, Debug)]
 pub struct VisionFit {
@@ -497,10 +652,12 @@ pub fn intrinsics(cal: &Calibration<VisionFit>) -> [f64; 8] {
     std::array::from_fn(|i| cal.estimate[cal.p + i])
 }
 
-/// The estimated target points of a vision calibration.
+/// The estimated target points of a vision calibration (a board's, in its
+/// own frame, as given).
 pub fn points(cal: &Calibration<VisionFit>) -> Vec<Vector3<f64>> {
     let base = cal.p + 8;
-    (0..(cal.estimate.len() - base) / 3)
+    let n = cal.names.iter().filter(|n| n.starts_with("point[")).count();
+    (0..n / 3)
         .map(|j| {
             Vector3::new(
                 cal.estimate[base + 3 * j],
@@ -509,6 +666,13 @@ pub fn points(cal: &Calibration<VisionFit>) -> Vec<Vector3<f64>> {
             )
         })
         .collect()
+}
+
+/// The estimated pose of the board in the world, `[x, y, z, rx, ry, rz]`
+/// (SI, rotation vector), for a board seen by a camera on the robot.
+pub fn board_pose(cal: &Calibration<VisionFit>) -> Option<[f64; 6]> {
+    let k = cal.names.iter().position(|n| n == "board.x")?;
+    Some(std::array::from_fn(|i| cal.estimate[k + i]))
 }
 
 /// A vision calibration as the driver sees it.
@@ -553,6 +717,7 @@ impl<R: Robot> Experiment for Images<'_, R> {
             active,
             full,
             sigma: weights.pos,
+            board_pose: self.setup.board_unknowns(),
         }
     }
 
@@ -603,36 +768,26 @@ impl<R: Robot> Experiment for Images<'_, R> {
     }
 }
 
-/// Calibrates robot, camera and target together.
-pub fn calibrate<R: Robot>(
+/// Start of a free-points calibration: the camera placement by DLT over
+/// all observations, with the initial intrinsics (distortion ignored for
+/// the start), where the nominal placement reprojects worse than 5 % of the
+/// image width: rewriting a good nominal camera mount as a new six-tuple
+/// would put its alpha near 0, where the tuple is nearly singular.
+fn place_camera<R: Robot>(
     robot: &R,
     data: &VisionData,
     setup: &Setup,
-    settings: &Settings,
-) -> Result<Calibration<VisionFit>, CalibrationError> {
-    use crate::methods::constrained::{Constraint, gauge_parameters, has_length_reference};
+    k0: [f64; 8],
+    xi: &mut [f64],
+    notes: &mut Vec<String>,
+) -> Result<(), CalibrationError> {
     use crate::model::{ParamKind, ParamRef};
     let model = robot.model();
-    let p = model.n_free();
-    let mut xi = model.xi();
-    let mut notes = Vec::new();
-    // Every pose needs a visible point.
-    for (i, label) in data.labels.iter().enumerate() {
-        if !data.obs.iter().any(|o| o.0 == i) {
-            return Err(CalibrationError::NoVisiblePoint { pose: label.clone() });
-        }
-    }
-    // Start: the camera placement by DLT over all observations, with the
-    // initial intrinsics (distortion ignored for the start), where the
-    // nominal placement reprojects worse than 5 % of the image width:
-    // rewriting a good nominal camera mount as a new six-tuple would put its
-    // alpha near 0, where the tuple is nearly singular.
-    let k0 = setup.intrinsics;
     let nominal_rms = {
         let start0: Vec<f64> = xi
             .iter()
             .copied()
-            .chain(setup.intrinsics)
+            .chain(k0)
             .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
             .collect();
         let pr = VisionProblem {
@@ -642,6 +797,7 @@ pub fn calibrate<R: Robot>(
             active: Vec::new(),
             full: start0,
             sigma: 1.0,
+            board_pose: false,
         };
         let mut r = vec![0.0; pr.n_residuals()];
         pr.residuals(&[], &mut r);
@@ -661,7 +817,7 @@ pub fn calibrate<R: Robot>(
                 .map(|k| model.free_params().position(|q| q.at == ParamRef::Base(*k)))
                 .collect();
             if let Some(bi) = base {
-                let mut x0 = xi.clone();
+                let mut x0 = xi.to_vec();
                 for &k in &bi {
                     x0[k] = 0.0;
                 }
@@ -685,7 +841,7 @@ pub fn calibrate<R: Robot>(
                 .map(|k| model.free_params().position(|q| q.at == ParamRef::Tool(*k)))
                 .collect();
             if let Some(ti) = tool {
-                let mut x0 = xi.clone();
+                let mut x0 = xi.to_vec();
                 for &k in &ti {
                     x0[k] = 0.0;
                 }
@@ -710,20 +866,334 @@ pub fn calibrate<R: Robot>(
             }
         }
     }
+    Ok(())
+}
+
+/// The observations of each pose.
+fn by_pose(data: &VisionData) -> Vec<Vec<&Observation>> {
+    let mut seen = vec![Vec::new(); data.q.len()];
+    for o in &data.obs {
+        seen[o.0].push(o);
+    }
+    seen
+}
+
+/// The intrinsics the fit starts from: the setup's, or Zhang's closed
+/// form from the homographies of a flat board's views (distortion zero).
+fn start_intrinsics(data: &VisionData, setup: &Setup, notes: &mut Vec<String>) -> Result<[f64; 8], CalibrationError> {
+    if let Some(k) = setup.intrinsics {
+        return Ok(k);
+    }
+    let plane = match setup.board.as_ref().map(|_| crate::board::shape(&setup.points)) {
+        Some(Ok(crate::board::Shape::Flat(plane))) => plane,
+        Some(Err(why)) => return Err(CalibrationError::Board(why)),
+        _ => return Err(CalibrationError::NoIntrinsics),
+    };
+    let hs: Vec<Matrix3<f64>> = by_pose(data)
+        .iter()
+        .enumerate()
+        .map(|(i, obs)| {
+            type Pairs = Vec<(f64, f64)>;
+            let (ab, uv): (Pairs, Pairs) = obs
+                .iter()
+                .map(|o| {
+                    let q = plane.transform_point(&setup.points[o.1]);
+                    ((q.x, q.y), (o.2[0], o.2[1]))
+                })
+                .unzip();
+            crate::board::homography(&ab, &uv).ok_or_else(|| CalibrationError::BoardView {
+                pose: data.labels[i].clone(),
+                points: obs.len(),
+                line: obs.first().map_or(0, |o| o.3),
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let k = crate::board::zhang(&hs, setup.image).ok_or(CalibrationError::NoIntrinsics)?;
+    notes.push(format!(
+        "the intrinsics were started in closed form from {} views of the board (Zhang): fx {:.1}, fy {:.1}, cx {:.1}, cy {:.1} px",
+        hs.len(),
+        k[0],
+        k[1],
+        k[2],
+        k[3]
+    ));
+    Ok([k[0], k[1], k[2], k[3], 0.0, 0.0, 0.0, 0.0])
+}
+
+/// At most this many views refine the intrinsics of the start.
+const START_VIEWS: usize = 40;
+
+/// The closed-form start refined on the pixels, camera alone (see
+/// [`crate::board::refine_views`]): the intrinsics (unless the setup holds
+/// one) on at most [`START_VIEWS`] views spread over the data, then each
+/// view's board pose on its own with those intrinsics. A refinement that
+/// does not lower the reprojection keeps the closed form.
+fn refine_start(setup: &Setup, seen: &[Vec<&Observation>], k0: &mut [f64; 8], cams: &mut [Pose]) {
+    let flat = |views: &[usize]| -> Vec<(usize, usize, [f64; 2])> {
+        views
+            .iter()
+            .enumerate()
+            .flat_map(|(v, &i)| seen[i].iter().map(move |o| (v, o.1, o.2)))
+            .collect()
+    };
+    if (0..8).all(|k| !setup.held(k)) {
+        let step = cams.len().div_ceil(START_VIEWS);
+        let views: Vec<usize> = (0..cams.len()).step_by(step.max(1)).collect();
+        let poses: Vec<Pose> = views.iter().map(|&i| cams[i]).collect();
+        if let Some((k, _)) = crate::board::refine_views(&setup.points, &flat(&views), *k0, &poses, false) {
+            *k0 = k;
+        }
+    }
+    for (i, cam) in cams.iter_mut().enumerate() {
+        if let Some((_, p)) = crate::board::refine_views(&setup.points, &flat(&[i]), *k0, &[*cam], true) {
+            *cam = p[0];
+        }
+    }
+}
+
+/// Reprojection RMS (pixels) of `full` with every unknown held.
+fn rms_at<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: Vec<f64>) -> f64 {
+    let pr = VisionProblem {
+        robot,
+        data,
+        mounting: setup.mounting,
+        active: Vec::new(),
+        full,
+        sigma: 1.0,
+        board_pose: setup.board_unknowns(),
+    };
+    let mut r = vec![0.0; pr.n_residuals()];
+    pr.residuals(&[], &mut r);
+    (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
+}
+
+/// Start of a board calibration, in closed form (`docs/methods.md`, vision
+/// with a board): the board's pose in the camera of each image (a
+/// homography, or the DLT for a solid board), then the hand-eye equation
+/// `A X = X B` over every pair of images for the mount the fit estimates
+/// (the camera on the flange, or the board on the flange), then the
+/// remaining frame (the board in the world, or the camera placement) as the
+/// mean over the images. The robot file's frames and the setup's board pose
+/// compete with the closed form; the start that reprojects best wins.
+/// Writes the mount and placement into `xi`; returns the board's pose in
+/// the world for a camera on the robot.
+fn board_start<R: Robot>(
+    robot: &R,
+    data: &VisionData,
+    setup: &Setup,
+    k0: &mut [f64; 8],
+    xi: &mut [f64],
+    notes: &mut Vec<String>,
+) -> Result<Option<[f64; 6]>, CalibrationError> {
+    use crate::model::{ParamKind, ParamRef};
+    let model = robot.model();
+    let shape = crate::board::shape(&setup.points).map_err(CalibrationError::Board)?;
+    let seen = by_pose(data);
+    let mut cams: Vec<Pose> = seen
+        .iter()
+        .enumerate()
+        .map(|(i, obs)| {
+            let pts: Vec<Vector3<f64>> = obs.iter().map(|o| setup.points[o.1]).collect();
+            let xy: Vec<(f64, f64)> = obs
+                .iter()
+                .map(|o| ((o.2[0] - k0[2]) / k0[0], (o.2[1] - k0[3]) / k0[1]))
+                .collect();
+            crate::board::pose_in_camera(shape, &pts, &xy).ok_or_else(|| CalibrationError::BoardView {
+                pose: data.labels[i].clone(),
+                points: obs.len(),
+                line: obs.first().map_or(0, |o| o.3),
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    refine_start(setup, &seen, k0, &mut cams);
+    let frame = |at: fn(ParamKind) -> ParamRef| -> Option<Vec<usize>> {
+        ParamKind::FRAME6
+            .iter()
+            .map(|k| model.free_params().position(|q| q.at == at(*k)))
+            .collect()
+    };
+    let of = |x: &[f64], i: &[usize]| Pose::khalil(x[i[0]], x[i[1]], x[i[2]], x[i[3]], x[i[4]], x[i[5]]);
+    let fixed = setup.mounting == Mounting::Fixed;
+    // The mount the hand-eye equation gives (the tool frame either way) and,
+    // for a fixed camera, its placement (the base frame): zeroed in the
+    // flange poses when they are free, part of them when they are not.
+    let tool = frame(ParamRef::Tool);
+    let base = if fixed { frame(ParamRef::Base) } else { None };
+    let mut x0 = xi.to_vec();
+    for &k in tool.iter().chain(base.iter()).flatten() {
+        x0[k] = 0.0;
+    }
+    let prep = robot.prepare(&x0);
+    let flange: Vec<Pose> = data.q.iter().map(|q| robot.pose(&prep, q)).collect();
+    let mut tools = Vec::new();
+    let guess = setup.board.as_ref().and_then(|b| b.pose).map(|v| pose_of_vector(&v));
+    match (&tool, fixed, guess) {
+        (Some(_), true, Some(g)) => tools.push(g),
+        (None, true, Some(_)) => notes
+            .push("some tool parameters are fixed: the board's pose on the flange from the setup is not used".into()),
+        _ => {}
+    }
+    tools.push(tool.as_ref().map_or(Pose::identity(), |t| of(xi, t)));
+    let mut hand_eye = None;
+    if tool.is_some() {
+        let motions: Vec<(Pose, Pose)> = crate::handeye::pairs(data.q.len(), 2000)
+            .into_iter()
+            .map(|(i, j)| {
+                let a = flange[j].inverse().compose(&flange[i]);
+                let b = if fixed {
+                    cams[j].inverse().compose(&cams[i])
+                } else {
+                    cams[j].compose(&cams[i].inverse())
+                };
+                (a, b)
+            })
+            .collect();
+        hand_eye = crate::handeye::solve_ax_xb(&motions);
+        match hand_eye {
+            Some(x) => tools.push(x),
+            None => notes.push(
+                "the poses turn about fewer than two distinct axes: the mount cannot be started in closed form, the robot file's starts the fit".into(),
+            ),
+        }
+    }
+    // Candidates: (tool, base or board pose) and their reprojection.
+    let mut best: Option<(f64, usize, Pose, Option<Pose>)> = None;
+    for (ti, t) in tools.iter().enumerate() {
+        // The other frame: the camera placement (camera_T_world = C_i T^-1
+        // F_i^-1 over the images) for a fixed camera, the board in the world
+        // (F_i T C_i) for a camera on the robot; `None` where it is not free.
+        let placed: Vec<Pose> = cams
+            .iter()
+            .zip(&flange)
+            .map(|(c, f)| {
+                if fixed {
+                    c.compose(&t.inverse()).compose(&f.inverse())
+                } else {
+                    f.compose(t).compose(c)
+                }
+            })
+            .collect();
+        let others: Vec<Option<Pose>> = match (fixed, &base) {
+            (true, None) => vec![None],
+            (true, Some(b)) => [Some(of(xi, b)), crate::handeye::mean(&placed)]
+                .into_iter()
+                .filter(Option::is_some)
+                .collect(),
+            // A held board stays where the setup puts it.
+            (false, _) if setup.held(8 + 3 * setup.points.len()) => vec![guess],
+            (false, _) => [crate::handeye::mean(&placed), guess]
+                .into_iter()
+                .filter(Option::is_some)
+                .collect(),
+        };
+        for other in others {
+            let mut x = xi.to_vec();
+            if let Some(ix) = &tool {
+                for (k, v) in ix.iter().zip(t.to_khalil()) {
+                    x[*k] = v;
+                }
+            }
+            let mut board = Vec::new();
+            match (fixed, &base, other) {
+                (true, Some(ix), Some(b)) => {
+                    for (k, v) in ix.iter().zip(b.to_khalil()) {
+                        x[*k] = v;
+                    }
+                }
+                (false, _, Some(b)) => board.extend(vector_of_pose(&b)),
+                _ => {}
+            }
+            let full: Vec<f64> = x
+                .iter()
+                .copied()
+                .chain(*k0)
+                .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
+                .chain(board)
+                .collect();
+            let rms = rms_at(robot, data, setup, full);
+            if best.as_ref().is_none_or(|b| rms < b.0) {
+                best = Some((rms, ti, *t, other));
+            }
+        }
+    }
+    let Some((rms, ti, t, other)) = best else {
+        return Err(CalibrationError::HandEye);
+    };
+    if let Some(ix) = &tool {
+        for (k, v) in ix.iter().zip(t.to_khalil()) {
+            xi[*k] = v;
+        }
+    }
+    if hand_eye.is_some() && ti == tools.len() - 1 {
+        notes.push(format!(
+            "the {} was started in closed form (board poses per image, hand-eye AX = XB): {rms:.1} px at the start",
+            if fixed {
+                "board's pose on the flange"
+            } else {
+                "camera mount"
+            }
+        ));
+    }
+    match (fixed, &base, other) {
+        (true, Some(ix), Some(b)) => {
+            for (k, v) in ix.iter().zip(b.to_khalil()) {
+                xi[*k] = v;
+            }
+            Ok(None)
+        }
+        (false, _, Some(b)) => Ok(Some(vector_of_pose(&b))),
+        (false, _, None) => Err(CalibrationError::HandEye),
+        _ => Ok(None),
+    }
+}
+
+/// Calibrates robot, camera and target together.
+pub fn calibrate<R: Robot>(
+    robot: &R,
+    data: &VisionData,
+    setup: &Setup,
+    settings: &Settings,
+) -> Result<Calibration<VisionFit>, CalibrationError> {
+    use crate::methods::constrained::{Constraint, gauge_parameters, has_length_reference};
+
+    let model = robot.model();
+    let p = model.n_free();
+    let mut xi = model.xi();
+    let mut notes = Vec::new();
+    // Every pose needs a visible point.
+    for (i, label) in data.labels.iter().enumerate() {
+        if !data.obs.iter().any(|o| o.0 == i) {
+            return Err(CalibrationError::NoVisiblePoint { pose: label.clone() });
+        }
+    }
+    let mut k0 = start_intrinsics(data, setup, &mut notes)?;
+    let board = if setup.board.is_some() {
+        board_start(robot, data, setup, &mut k0, &mut xi, &mut notes)?
+    } else {
+        place_camera(robot, data, setup, k0, &mut xi, &mut notes)?;
+        None
+    };
     let mut names = model.free_names();
     names.extend(INTRINSICS.iter().map(|s| s.to_string()));
     for k in 1..=setup.points.len() {
         names.extend(["x", "y", "z"].iter().map(|c| format!("point[{k}].{c}")));
     }
+    if board.is_some() {
+        names.extend(["x", "y", "z", "rx", "ry", "rz"].iter().map(|c| format!("board.{c}")));
+    }
     let start: Vec<f64> = xi
         .iter()
         .copied()
-        .chain(setup.intrinsics)
+        .chain(k0)
         .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
+        .chain(board.into_iter().flatten())
         .collect();
     let mut candidates: Vec<usize> = (0..names.len()).filter(|&k| k < p || !setup.held(k - p)).collect();
     let points_fixed = (0..setup.points.len() * 3).all(|k| setup.held(8 + k));
-    if setup.mounting == Mounting::OnRobot && !points_fixed {
+    // A board placed by unknowns of its own moves the world with it, like
+    // free points do.
+    let board_free = board.is_some() && !setup.held(8 + 3 * setup.points.len());
+    if setup.mounting == Mounting::OnRobot && (!points_fixed || board_free) {
         let gauge = gauge_parameters(model, Constraint::Ball);
         candidates.retain(|k| !gauge.contains(k));
         notes.push(format!(
@@ -750,6 +1220,7 @@ pub fn calibrate<R: Robot>(
             active: Vec::new(),
             full: start.clone(),
             sigma: 1.0,
+            board_pose: setup.board_unknowns(),
         };
         let mut r = vec![0.0; pr.n_residuals()];
         pr.residuals(&[], &mut r);
@@ -767,6 +1238,21 @@ pub fn calibrate<R: Robot>(
         .map(|p| p.unit())
         .chain([Unit::Ratio; 8])
         .chain(std::iter::repeat_n(Unit::Length, 3 * setup.points.len()))
+        .chain(
+            board
+                .map(|_| {
+                    [
+                        Unit::Length,
+                        Unit::Length,
+                        Unit::Length,
+                        Unit::Angle,
+                        Unit::Angle,
+                        Unit::Angle,
+                    ]
+                })
+                .into_iter()
+                .flatten(),
+        )
         .collect();
     let unknowns = Unknowns {
         units,
@@ -785,4 +1271,98 @@ pub fn calibrate<R: Robot>(
         unknowns,
     };
     crate::calibrate::calibrate(&images, settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> Model {
+        Model::from_yaml_str(
+            "name: arm\nunits: { length: mm, angle: rad }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n",
+            "arm.yaml",
+        )
+        .unwrap()
+    }
+
+    fn setup(target: &str) -> Result<Setup, ModelError> {
+        let src = format!("image: {{ width: 640, height: 480 }}\nmounting: on-robot\n{target}");
+        Setup::from_yaml_str(&src, "setup.yaml", &model())
+    }
+
+    #[test]
+    fn a_board_grid_is_read_in_the_files_unit() {
+        let s = setup("board:\n  grid: { cols: 9, rows: 6, spacing: 25 }\n  pose: [100, 0, 0, 0, 0, 0.5]\n").unwrap();
+        assert_eq!(s.points.len(), 54);
+        assert!((s.points[1].x - 0.025).abs() < 1e-15);
+        assert_eq!(
+            s.board,
+            Some(Board {
+                pose: Some([0.1, 0.0, 0.0, 0.0, 0.0, 0.5])
+            })
+        );
+        assert!(s.intrinsics.is_none());
+        assert!(s.board_unknowns());
+        // The target points go through the pose.
+        assert!((s.target_points()[0].x - 0.1).abs() < 1e-15);
+        // Written back, read again: the same setup.
+        let again = Setup::from_yaml_str(
+            &s.to_yaml(
+                &model(),
+                &[1000.0, 1000.0, 320.0, 240.0, 0.0, 0.0, 0.0, 0.0],
+                &s.points,
+                None,
+                &[],
+            ),
+            "again.yaml",
+            &model(),
+        )
+        .unwrap();
+        // Lengths go through millimetres and back: equal to rounding.
+        assert!(again.points.iter().zip(&s.points).all(|(a, b)| (a - b).norm() < 1e-15));
+        let (a, b) = (again.board.unwrap().pose.unwrap(), s.board.unwrap().pose.unwrap());
+        assert!(a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-15), "{a:?} {b:?}");
+    }
+
+    #[test]
+    fn bad_boards_are_named() {
+        let cases = [
+            (
+                "board:\n  points: [[0, 0, 0], [1, 0, 0], [0, 1, 0]]\n",
+                "board",
+                "at least 4 points",
+            ),
+            (
+                "board:\n  points: [[0, 0, 0], [1, 1, 0], [2, 2, 0], [3, 3, 0]]\n",
+                "board",
+                "one line",
+            ),
+            (
+                "board:\n  grid: { cols: 3, rows: 3, spacing: -1 }\n",
+                "board.grid.spacing",
+                "positive",
+            ),
+            ("board:\n  pose: [0, 0, 0, 0, 0, 0]\n", "board", "`points`"),
+            (
+                "points: [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]\nboard:\n  grid: { cols: 3, rows: 3, spacing: 1 }\n",
+                "points",
+                "not both",
+            ),
+            ("", "board", "target is missing"),
+            (
+                "board:\n  grid: { cols: 3, rows: 3, spacing: 1 }\nfixed: [board]\n",
+                "fixed",
+                "give its pose",
+            ),
+        ];
+        for (target, key, message) in cases {
+            let e = setup(target).expect_err(target);
+            assert_eq!(e.key, key, "{target}: {e}");
+            assert!(e.to_string().contains(message), "{target}: {e}");
+        }
+        // A board on the flange is the tool frame: holding it is the robot file's job.
+        let src = "image: { width: 640, height: 480 }\nmounting: fixed\nboard:\n  grid: { cols: 3, rows: 3, spacing: 1 }\nfixed: [board]\n";
+        let e = Setup::from_yaml_str(src, "setup.yaml", &model()).unwrap_err();
+        assert!(e.to_string().contains("hold it in the robot file"), "{e}");
+    }
 }

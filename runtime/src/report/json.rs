@@ -607,8 +607,13 @@ pub struct VisionCalibrationReport {
     pub reprojection_rms_px: Reprojection,
     /// Camera intrinsics.
     pub intrinsics: Vec<IntrinsicRow>,
-    /// Target points in the file's length unit.
+    /// Target points in the file's length unit (a board's in its own frame).
     pub points: Vec<[f64; 3]>,
+    /// A board's pose in the world (`board.x` .. `board.rz`: translation
+    /// in the file's length unit, rotation vector in its angle unit), for
+    /// a board seen by a camera on the robot.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub board: Vec<VisionParameterRow>,
     /// What the user should know.
     pub notes: Vec<String>,
     /// The robot's free parameters.
@@ -641,6 +646,18 @@ impl VisionCalibrationReport {
             points: vision::points(cal)
                 .iter()
                 .map(|p| [p.x * l, p.y * l, p.z * l])
+                .collect(),
+            board: (0..cal.names.len())
+                .filter(|&i| cal.names[i].starts_with("board."))
+                .map(|i| {
+                    let f = |v: f64| in_file_units(nominal, cal.units[i], v);
+                    VisionParameterRow {
+                        name: cal.names[i].clone(),
+                        start: f(cal.start[i]),
+                        estimate: f(cal.estimate[i]),
+                        std: cal.std[i].map(f),
+                    }
+                })
                 .collect(),
             notes: cal.notes.clone(),
             parameters: (0..cal.p)

@@ -432,19 +432,29 @@ pub fn vision_calibration_text(cal: &Calibration<VisionFit>, nominal: &Model, po
             cal.estimate[cal.p + i]
         );
     }
-    let _ = writeln!(s, "\nRobot parameters (file units)      start       estimate     std");
-    for i in 0..cal.p {
-        let unit = cal.units[i];
-        let f = |v: f64| in_file_units(nominal, unit, v);
-        let sd = cal.std[i].map_or("held".to_string(), |v| format!("{:.3e}", f(v)));
-        let _ = writeln!(
-            s,
-            "  {:<14} {:>14.6} {:>14.6} {sd}",
-            cal.names[i],
-            f(cal.start[i]),
-            f(cal.estimate[i])
-        );
+    let rows = |s: &mut String, indices: &mut dyn Iterator<Item = usize>| {
+        for i in indices {
+            let unit = cal.units[i];
+            let f = |v: f64| in_file_units(nominal, unit, v);
+            let sd = cal.std[i].map_or("held".to_string(), |v| format!("{:.3e}", f(v)));
+            let _ = writeln!(
+                s,
+                "  {:<14} {:>14.6} {:>14.6} {sd}",
+                cal.names[i],
+                f(cal.start[i]),
+                f(cal.estimate[i])
+            );
+        }
+    };
+    let mut board = (0..cal.names.len())
+        .filter(|&i| cal.names[i].starts_with("board."))
+        .peekable();
+    if board.peek().is_some() {
+        let _ = writeln!(s, "\nBoard in the world (file units, rotation vector)");
+        rows(&mut s, &mut board);
     }
+    let _ = writeln!(s, "\nRobot parameters (file units)      start       estimate     std");
+    rows(&mut s, &mut (0..cal.p));
     if let Some(w) = &cal.warning {
         let _ = writeln!(s, "WARNING: {w}");
     }

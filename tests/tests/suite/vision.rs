@@ -134,16 +134,21 @@ fn camera_on_panda() {
 }
 
 /// The full residual Jacobian (robot, intrinsics and points, both
-/// mountings) against central differences.
+/// mountings, and a board placed in the world by a pose of its own) against
+/// central differences.
 #[test]
 fn residual_jacobian_matches_central_differences() {
     use etalon::Chain;
-    use etalon::methods::vision::{Setup, VisionProblem};
+    use etalon::methods::vision::{Board, Setup, VisionProblem};
     use etalon::nalgebra::Vector3;
     use rand::SeedableRng;
     let nominal = demo::grouped_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
-    for mounting in [Mounting::Fixed, Mounting::OnRobot] {
+    for (mounting, board) in [
+        (Mounting::Fixed, false),
+        (Mounting::OnRobot, false),
+        (Mounting::OnRobot, true),
+    ] {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let mut model = nominal.clone();
         let centre = if mounting == Mounting::Fixed {
@@ -154,16 +159,21 @@ fn residual_jacobian_matches_central_differences() {
             Vector3::new(0.45, 0.0, -0.4)
         };
         let placed = Chain::new(model.clone());
+        // A board: its points about its own origin, its pose (a turn of
+        // 0.4 rad, away from the rotation vector's zero) puts them at `centre`.
+        let pose = [centre.x, centre.y, centre.z, 0.3, -0.2, 0.2];
+        let origin = if board { Vector3::zeros() } else { centre };
         let points: Vec<Vector3<f64>> = (0..7)
             .flat_map(|i| {
-                (0..5).map(move |j| centre + Vector3::new((i as f64 - 3.0) * 0.04, (j as f64 - 2.0) * 0.04, 0.0))
+                (0..5).map(move |j| origin + Vector3::new((i as f64 - 3.0) * 0.04, (j as f64 - 2.0) * 0.04, 0.0))
             })
             .collect();
         let setup = Setup {
             image: (1280.0, 1024.0),
-            intrinsics: demo::VISION_TRUE_K,
+            intrinsics: Some(demo::VISION_TRUE_K),
             mounting,
             points: points.clone(),
+            board: board.then_some(Board { pose: Some(pose) }),
             fixed: Vec::new(),
         };
         let data = etalon_sim::vision::simulate(&placed, &model.xi(), &setup, 4, 0.2, &mut rng).expect("simulated");
@@ -172,6 +182,7 @@ fn residual_jacobian_matches_central_differences() {
             .into_iter()
             .chain(demo::VISION_TRUE_K)
             .chain(points.iter().flat_map(|p| [p.x + 1e-3, p.y, p.z - 1e-3]))
+            .chain(pose.into_iter().filter(|_| board).map(|v| v + 1e-3))
             .collect();
         let pr = VisionProblem {
             robot: &placed,
@@ -180,6 +191,7 @@ fn residual_jacobian_matches_central_differences() {
             active: (0..full.len()).collect(),
             full: full.clone(),
             sigma: 0.5,
+            board_pose: board,
         };
         // Steps relative to the unknown's size (focal lengths are ~1000).
         let worst = etalon_tests::worst_jacobian_error(&pr, &pr.x0(), |_, v| 1e-6 * v.abs().max(1e-2));
@@ -188,7 +200,7 @@ fn residual_jacobian_matches_central_differences() {
         // sign or chain-rule term gives O(1).
         assert!(
             worst < 1e-4,
-            "{mounting:?}: Jacobian differs from central differences by {worst:e}"
+            "{mounting:?} (board {board}): Jacobian differs from central differences by {worst:e}"
         );
     }
 }

@@ -1,0 +1,150 @@
+//! Vision with a rigid board of known geometry and unknown pose (a
+//! checkerboard), both mountings: from a rough guess (intrinsics 4 % off,
+//! the mount and the board's pose 3 mm / 0.5 degree off) and from no guess
+//! at all (intrinsics by Zhang's closed form, board poses per image, the
+//! hand-eye equation AX = XB, the camera refined alone, then the bundle).
+
+use etalon::methods::vision::{self, Mounting};
+use etalon_sim::demo::{self, BoardOutcome};
+
+const TRUE_K: [f64; 8] = demo::VISION_TRUE_K;
+
+fn report(label: &str, o: &BoardOutcome) {
+    let cal = &o.vision.calibration;
+    let k = vision::intrinsics(cal);
+    println!(
+        "{label}: {} of {} identifiable, reprojection {:.2} -> {:.3} px, start off by {:.2} mm / {:.3} deg, held-out {:.4} mm (camera and board known: {:.4} mm), fx {:.2} fy {:.2} cx {:.2} cy {:.2}",
+        cal.identifiability.rank(),
+        cal.names.len(),
+        cal.extra.reprojection_rms.0,
+        cal.extra.reprojection_rms.1,
+        o.start_error.0 * 1e3,
+        o.start_error.1.to_degrees(),
+        o.vision.holdout.1 * 1e3,
+        o.vision.known_camera_holdout * 1e3,
+        k[0],
+        k[1],
+        k[2],
+        k[3]
+    );
+}
+
+/// The z-scores of the frames a board calibration places: the board (in
+/// the world, or on the flange as the tool), the camera (its mount as the
+/// tool, or its placement as the base).
+fn frame_z(o: &BoardOutcome) -> Vec<(String, f64)> {
+    o.vision
+        .z_scores()
+        .into_iter()
+        .filter(|(n, _)| n.starts_with("board.") || n.starts_with("tool.") || n.starts_with("base."))
+        .collect()
+}
+
+fn check(robot: &'static str, mounting: Mounting, seed: u64) {
+    let with = demo::run_board(robot, mounting, seed, 0.2, true).expect("runs");
+    let blind = demo::run_board(robot, mounting, seed, 0.2, false).expect("runs");
+    for (label, o) in [("guess", &with), ("no guess", &blind)] {
+        report(&format!("{robot} {mounting:?} {label}"), o);
+        let cal = &o.vision.calibration;
+        assert!(cal.accepted(), "{label}: {:?} {:?}", cal.stop, cal.warning);
+        let k = vision::intrinsics(cal);
+        for i in 0..4 {
+            assert!(
+                (k[i] - TRUE_K[i]).abs() < 0.005 * TRUE_K[i],
+                "{label}: {} = {} against {}",
+                etalon::camera::INTRINSICS[i],
+                k[i],
+                TRUE_K[i]
+            );
+        }
+        // At the noise-limited optimum: every identified unknown against
+        // the truth in identifiable form through the reported covariance,
+        // d^2/k ~ 1 (k ~ 50, standard deviation 0.2) and no single z past 4.
+        let zs = o.vision.z_scores();
+        let worst = zs.iter().map(|(_, z)| z.abs()).fold(0.0, f64::max);
+        let (d2, dof) = o.vision.chi_square().expect("a covariance");
+        println!("  worst |z| {worst:.2} over {}, d^2/k {:.3}", zs.len(), d2 / dof as f64);
+        assert!(
+            worst < 4.0,
+            "{label}: an unknown {worst:.2} standard deviations from the truth"
+        );
+        assert!(
+            (0.6..1.5).contains(&(d2 / dof as f64)),
+            "{label}: d^2/k = {}",
+            d2 / dof as f64
+        );
+    }
+    // No guess converges as with a guess: to the same estimate.
+    let (a, b) = (&with.vision.calibration, &blind.vision.calibration);
+    let worst = (0..a.names.len())
+        .filter_map(|i| a.std[i].map(|s| (a.estimate[i] - b.estimate[i]).abs() / s))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-3,
+        "the runs with and without a guess differ by {worst} standard deviations"
+    );
+    // The closed-form start alone lands within a few mm and a degree of
+    // the truth (the robot's own ~1 mm / 0.1 degree errors included;
+    // measured 1.0-5.8 mm and 0.2-0.5 degree over seeds 30..35).
+    assert!(
+        blind.start_error.0 < 10e-3 && blind.start_error.1 < 1f64.to_radians(),
+        "closed-form start off by {:.2} mm / {:.3} deg",
+        blind.start_error.0 * 1e3,
+        blind.start_error.1.to_degrees()
+    );
+    // Without noise the truth comes back from no guess; with noise the
+    // error scales with it, which a bias or a local minimum would not.
+    let exact = demo::run_board(robot, mounting, seed, 0.0, false).expect("runs");
+    let half = demo::run_board(robot, mounting, seed, 0.1, false).expect("runs");
+    let (held, h_exact, h_half) = (blind.vision.holdout.1, exact.vision.holdout.1, half.vision.holdout.1);
+    println!(
+        "  held-out without noise {:.2e} mm, with 0.1 px {:.4} mm, with 0.2 px {:.4} mm",
+        h_exact * 1e3,
+        h_half * 1e3,
+        held * 1e3
+    );
+    assert!(h_exact < 1e-5, "noise-free held-out {h_exact} m");
+    assert!(
+        (1.3..3.0).contains(&(held / h_half)),
+        "held-out at 0.2 px / at 0.1 px = {}",
+        held / h_half
+    );
+}
+
+#[test]
+fn board_on_the_flange_seen_by_a_fixed_camera() {
+    check("panda", Mounting::Fixed, 21);
+}
+
+#[test]
+fn camera_on_the_robot_sees_a_board() {
+    check("panda", Mounting::OnRobot, 22);
+}
+
+/// The board's pose and the hand-eye transform against the truth through
+/// their reported standard deviations, pooled over seeds and both
+/// mountings: every |z| within 3.5 (80 z-scores: 4 % to see one past
+/// 3.5 by chance) and their RMS near 1 (0.6..1.4), which a covariance off
+/// by a factor of 2 would miss.
+#[test]
+fn board_and_hand_eye_within_their_reported_uncertainty() {
+    let mut zs = Vec::new();
+    for seed in 40..44 {
+        for mounting in [Mounting::Fixed, Mounting::OnRobot] {
+            let o = demo::run_board("panda", mounting, seed, 0.2, false).expect("runs");
+            assert!(o.vision.calibration.accepted(), "seed {seed} {mounting:?}");
+            zs.extend(
+                frame_z(&o)
+                    .into_iter()
+                    .map(|(n, z)| (format!("{seed} {mounting:?} {n}"), z)),
+            );
+        }
+    }
+    let rms = (zs.iter().map(|(_, z)| z * z).sum::<f64>() / zs.len() as f64).sqrt();
+    let (name, worst) = zs
+        .iter()
+        .fold(("", 0.0), |a, (n, z)| if z.abs() > a.1 { (n, z.abs()) } else { a });
+    println!("{} frame z-scores: RMS {rms:.2}, worst {worst:.2} ({name})", zs.len());
+    assert!(worst < 3.5, "{name} is {worst:.2} standard deviations from the truth");
+    assert!((0.6..1.4).contains(&rms), "RMS z {rms}");
+}
