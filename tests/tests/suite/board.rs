@@ -148,3 +148,47 @@ fn board_and_hand_eye_within_their_reported_uncertainty() {
     assert!(worst < 3.5, "{name} is {worst:.2} standard deviations from the truth");
     assert!((0.6..1.4).contains(&rms), "RMS z {rms}");
 }
+
+/// An image whose board pose cannot be computed (its observed corners on
+/// one line: the board seen edge-on, or a detection that kept one row) is
+/// an error naming the image and its line in the data file.
+#[test]
+fn a_degenerate_view_is_named() {
+    use etalon::Chain;
+    use etalon::calibrate::CalibrationError;
+    use etalon::methods::vision::{Board, Setup};
+    use rand::SeedableRng;
+    let nominal = demo::grouped_model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let setup = Setup {
+        image: (1280.0, 1024.0),
+        intrinsics: Some(TRUE_K),
+        mounting: Mounting::OnRobot,
+        points: etalon::board::grid(8, 6, 0.03),
+        board: Some(Board {
+            pose: Some([0.35, -0.1, -0.4, 0.0, 0.0, 0.3]),
+        }),
+        fixed: Vec::new(),
+    };
+    let mut data = etalon_sim::vision::simulate(&robot, &nominal.xi(), &setup, 8, 0.2, &mut rng).expect("simulated");
+    for (i, o) in data.obs.iter_mut().enumerate() {
+        o.3 = i + 2;
+    }
+    // Pose 3 keeps only corners of the board's first row.
+    data.obs.retain(|o| o.0 != 2 || o.1 < 8);
+    let line = data.obs.iter().find(|o| o.0 == 2).expect("a corner of the first row seen").3;
+    let blind = Setup {
+        intrinsics: None,
+        board: Some(Board { pose: None }),
+        ..setup.clone()
+    };
+    for s in [&setup, &blind] {
+        let e = vision::calibrate(&robot, &data, s, &Default::default()).expect_err("a degenerate view");
+        assert!(
+            matches!(&e, CalibrationError::BoardView { pose, line: l, .. } if pose == "3" && *l == line),
+            "{e}"
+        );
+        assert!(e.to_string().contains("pose `3`"), "{e}");
+    }
+}
