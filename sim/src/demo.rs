@@ -644,6 +644,15 @@ pub struct BoardOutcome {
     /// board in the world, or the board on the flange and the camera
     /// placement): position (m) and angle (rad).
     pub start_error: (f64, f64),
+    /// The robot file the calibration started from.
+    pub nominal: Model,
+    /// The simulated robot (its tool the true mount, its base the true
+    /// camera placement for a fixed camera).
+    pub truth: Model,
+    /// The simulated setup (true intrinsics and board pose).
+    pub setup: etalon::methods::vision::Setup,
+    /// The pixels.
+    pub data: etalon::methods::vision::VisionData,
 }
 
 /// The pose of a rotation vector and a translation.
@@ -766,7 +775,7 @@ pub fn run_board(
         &setup_true,
         &guess_setup,
         &known,
-        data,
+        data.clone(),
         &mut rng,
     )?;
     // The start's frames against the truth.
@@ -794,6 +803,10 @@ pub fn run_board(
     Ok(BoardOutcome {
         vision: o,
         start_error: (e1.0.max(e2.0), e1.1.max(e2.1)),
+        nominal,
+        truth: truth_model,
+        setup: setup_true,
+        data,
     })
 }
 

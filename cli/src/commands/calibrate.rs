@@ -581,7 +581,9 @@ fn constraint_has_orientation(c: Constraint) -> bool {
 fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     let model = robot.model().clone();
     let setup_path = a.setup.as_ref().ok_or_else(|| {
-        Failure::Input("method vision needs --setup setup.yaml (image, mounting, a board or target points, intrinsics)".into())
+        Failure::Input(
+            "method vision needs --setup setup.yaml (image, mounting, a board or target points, intrinsics)".into(),
+        )
     })?;
     let setup = etalon::methods::vision::Setup::read(setup_path, &model)?;
     let data = etalon::methods::vision::VisionData::read(&a.data, &model, &setup)?;

@@ -118,7 +118,9 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     let mut chain = Chain::new(truth.clone());
     if a.method == Method::Vision {
         let path = a.setup.as_ref().ok_or_else(|| {
-            Failure::Input("method vision needs --setup setup.yaml (image, mounting, a board or target points, intrinsics)".into())
+            Failure::Input(
+                "method vision needs --setup setup.yaml (image, mounting, a board or target points, intrinsics)".into(),
+            )
         })?;
         let setup = etalon::methods::vision::Setup::read(path, &nominal)?;
         if setup.mounting == etalon::methods::vision::Mounting::Fixed

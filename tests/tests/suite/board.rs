@@ -177,7 +177,12 @@ fn a_degenerate_view_is_named() {
     }
     // Pose 3 keeps only corners of the board's first row.
     data.obs.retain(|o| o.0 != 2 || o.1 < 8);
-    let line = data.obs.iter().find(|o| o.0 == 2).expect("a corner of the first row seen").3;
+    let line = data
+        .obs
+        .iter()
+        .find(|o| o.0 == 2)
+        .expect("a corner of the first row seen")
+        .3;
     let blind = Setup {
         intrinsics: None,
         board: Some(Board { pose: None }),
@@ -191,4 +196,99 @@ fn a_degenerate_view_is_named() {
         );
         assert!(e.to_string().contains("pose `3`"), "{e}");
     }
+}
+
+/// A board-pose log (camera-from-board per image, as solvePnP gives it)
+/// calibrates, with `--method pose` and the poses inverted, to the model the
+/// pixels give: the camera's pose in the board frame predicted by both fits
+/// over the measured configurations agrees to within the error each has
+/// against the truth, and both are near the truth.
+#[test]
+fn a_board_pose_log_calibrates_like_the_pixels() {
+    use etalon::methods::classical::{self, Classical};
+    use etalon::nalgebra::Vector3;
+    use etalon::{Chain, Robot};
+    let o = demo::run_board("panda", Mounting::OnRobot, 23, 0.2, true).expect("runs");
+    let pixels = &o.vision.calibration;
+    let k = vision::intrinsics(pixels);
+    let shape = etalon::board::shape(&o.setup.points).unwrap();
+    // The log: each image's board pose from its pixels alone, with the
+    // calibrated camera (what a user's PnP step gives).
+    let (mut pos, mut rot) = (Vec::new(), Vec::new());
+    for i in 0..o.data.q.len() {
+        let seen: Vec<_> = o.data.obs.iter().filter(|x| x.0 == i).collect();
+        let pts: Vec<Vector3<f64>> = seen.iter().map(|x| o.setup.points[x.1]).collect();
+        let xy: Vec<(f64, f64)> = seen
+            .iter()
+            .map(|x| ((x.2[0] - k[2]) / k[0], (x.2[1] - k[3]) / k[1]))
+            .collect();
+        let c0 = etalon::board::pose_in_camera(shape, &pts, &xy).expect("a view");
+        let flat: Vec<(usize, usize, [f64; 2])> = seen.iter().map(|x| (0, x.1, x.2)).collect();
+        let (_, c) = etalon::board::refine_views(&o.setup.points, &flat, k, &[c0], true).expect("refined");
+        // Measured: the camera (tool) in the board (measurement) frame.
+        let cam_in_board = c[0].inverse();
+        pos.push(cam_in_board.pos);
+        rot.push(cam_in_board.rot);
+    }
+    let log = etalon::data::Observations {
+        q: o.data.q.clone(),
+        pos,
+        rot,
+        lines: vec![0; o.data.q.len()],
+    };
+    let robot = Chain::new(o.nominal.clone());
+    let fit = classical::calibrate(&robot, &log, &Classical::pose(), &Default::default()).expect("calibrates");
+    assert!(fit.accepted(), "{:?} {:?}", fit.stop, fit.warning);
+    // Camera in the board frame, predicted: by the pixel fit through its
+    // board pose, by the log fit directly, and by the truth.
+    let board = etalon::pose::pose_of_vector(&vision::board_pose(pixels).unwrap());
+    let truth_board = etalon::pose::pose_of_vector(&o.setup.board.as_ref().unwrap().pose.unwrap());
+    let (a, b, t) = (
+        Chain::new(pixels.model.clone()),
+        Chain::new(fit.model.clone()),
+        Chain::new(o.truth.clone()),
+    );
+    let (pa, pb, pt) = (
+        a.prepare(&pixels.model.xi()),
+        b.prepare(&fit.model.xi()),
+        t.prepare(&o.truth.xi()),
+    );
+    let rms = |f: &dyn Fn(&[f64]) -> etalon::Pose, g: &dyn Fn(&[f64]) -> etalon::Pose| {
+        let (mut dp, mut da) = (0.0, 0.0);
+        for q in &o.data.q {
+            let (x, y) = (f(q), g(q));
+            dp += (x.pos - y.pos).norm_squared();
+            da += etalon::pose::rotation_angle(&(x.rot.transpose() * y.rot)).powi(2);
+        }
+        let n = o.data.q.len() as f64;
+        ((dp / n).sqrt(), (da / n).sqrt())
+    };
+    let by_pixels = |q: &[f64]| board.inverse().compose(&a.pose(&pa, q));
+    let by_log = |q: &[f64]| b.pose(&pb, q);
+    let by_truth = |q: &[f64]| truth_board.inverse().compose(&t.pose(&pt, q));
+    let (pix, lg, between) = (
+        rms(&by_pixels, &by_truth),
+        rms(&by_log, &by_truth),
+        rms(&by_pixels, &by_log),
+    );
+    println!(
+        "camera in the board frame against the truth: pixels {:.4} mm / {:.4} deg, log {:.4} mm / {:.4} deg; between them {:.4} mm / {:.4} deg",
+        pix.0 * 1e3,
+        pix.1.to_degrees(),
+        lg.0 * 1e3,
+        lg.1.to_degrees(),
+        between.0 * 1e3,
+        between.1.to_degrees()
+    );
+    // The log carries more noise than its pixels: a pose from one image is
+    // worst along the line of sight (depth), and the pose fit weighs each
+    // coordinate alike (measured 0.11 mm from the pixels, 0.34 mm from the
+    // log, seed 23); a wrong inversion or frame would be off by centimetres.
+    assert!(
+        pix.0 < 0.2e-3 && lg.0 < 0.5e-3,
+        "pixels {} m, log {} m off the truth",
+        pix.0,
+        lg.0
+    );
+    assert!(between.0 < 2.0 * pix.0.max(lg.0), "the fits differ by {} m", between.0);
 }
