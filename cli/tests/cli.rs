@@ -780,6 +780,42 @@ fn hand_eye_with_a_board_and_no_guess() {
         &d,
     );
     assert!(o.status.success(), "{}", text(&o));
+    // Whole images held out and cross-validated: predicted from the
+    // readings alone, they reproject to the pixel noise (0.2 px), the
+    // closed-form start to pixels.
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "board.yaml",
+            "--data",
+            "corners.csv",
+            "--holdout",
+            "0.2",
+            "--folds",
+            "3",
+            "--report",
+            "h.json",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("Held-out images (5 of 25"), "{}", text(&o));
+    let h: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("h.json")).unwrap()).unwrap();
+    let (start, after) = (
+        h["holdout"]["start"].as_f64().unwrap(),
+        h["holdout"]["calibrated"].as_f64().unwrap(),
+    );
+    let cv = h["cross_validation"]["calibrated"].as_f64().unwrap();
+    assert!(
+        (0.15..0.3).contains(&after) && start > 1.0,
+        "held-out {start} -> {after} px"
+    );
+    assert!((0.15..0.3).contains(&cv), "cross-validated {cv} px");
     // A board that cannot define a pose.
     std::fs::write(
         d.join("line.yaml"),

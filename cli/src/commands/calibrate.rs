@@ -113,14 +113,14 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
         (
             "--holdout",
             a.holdout != 0.0,
-            classical || grouped,
-            "position, pose, ball, plane and self",
+            classical || grouped || m == Method::Vision,
+            "position, pose, ball, plane, self and vision",
         ),
         (
             "--folds",
             a.folds.is_some(),
-            classical || grouped,
-            "position, pose, ball, plane and self",
+            classical || grouped || m == Method::Vision,
+            "position, pose, ball, plane, self and vision",
         ),
         ("--loss", a.loss != LossKind::None, classical, "position and pose"),
         ("--select", a.select != "all", classical, "position and pose"),
@@ -597,13 +597,80 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
         rank_tolerance: a.rank_tolerance,
         ..Settings::default()
     };
+    // Whole images held out, measured by their reprojection from the
+    // readings alone.
+    let n_images = data.q.len();
+    let mut order: Vec<usize> = (0..n_images).collect();
+    order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(a.seed));
+    if !(0.0..0.9).contains(&a.holdout) {
+        return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
+    }
+    let n_test = if a.holdout > 0.0 {
+        if n_images < 4 {
+            return Err(Failure::Input(format!(
+                "--holdout holds out whole images: {} has {n_images}, at least 4 are needed",
+                a.data.display()
+            )));
+        }
+        ((a.holdout * n_images as f64).round() as usize).clamp(1, n_images - 3)
+    } else {
+        0
+    };
+    let (test, train) = order.split_at(n_test);
+    let (mut test, mut train) = (test.to_vec(), train.to_vec());
+    test.sort_unstable();
+    train.sort_unstable();
+    let fit_data = if n_test > 0 { data.subset(&train) } else { data.clone() };
     progress(&format!(
         "calibrating {} on {} observed points",
         model.name,
-        data.obs.len()
+        fit_data.obs.len()
     ));
-    let cal = etalon::methods::vision::calibrate(robot, &data, &setup, &settings)?;
-    let json = report::vision_calibration_json(&cal, &model);
+    let cal = etalon::methods::vision::calibrate(robot, &fit_data, &setup, &settings)?;
+    let mut json = report::vision_calibration_json(&cal, &model);
+    let mut extra_text = String::new();
+    if n_test > 0 {
+        let held = data.subset(&test);
+        let before = vision::reprojection_rms(robot, &held, &setup, &cal.start);
+        let after = vision::reprojection_rms(robot, &held, &setup, &cal.estimate);
+        json["holdout"] = json!({
+            "measure": "reprojection RMS (px)",
+            "images": held.labels,
+            "start": before,
+            "calibrated": after,
+        });
+        extra_text.push_str(&format!(
+            "Held-out images ({} of {n_images}: {}), reprojection RMS:\n  start      {before:>10.3} px\n  calibrated {after:>10.3} px\n",
+            held.labels.len(),
+            held.labels.join(", ")
+        ));
+    }
+    if let Some(k) = a.folds {
+        if k < 2 || k > n_images {
+            return Err(Failure::Input(format!(
+                "--folds {k} must be between 2 and the number of images ({n_images})"
+            )));
+        }
+        progress(&format!("{k}-fold cross-validation over images"));
+        // Each fold's images predicted by the model fitted to the others.
+        let (mut sum, mut count) = (0.0, 0usize);
+        for f in 0..k {
+            let mut held: Vec<usize> = order.iter().copied().skip(f).step_by(k).collect();
+            held.sort_unstable();
+            let rest: Vec<usize> = (0..n_images).filter(|i| !held.contains(i)).collect();
+            let fold = etalon::methods::vision::calibrate(robot, &data.subset(&rest), &setup, &settings)?;
+            let test = data.subset(&held);
+            let rms = vision::reprojection_rms(robot, &test, &setup, &fold.estimate);
+            sum += rms * rms * test.obs.len() as f64;
+            count += test.obs.len();
+        }
+        let pooled = (sum / count as f64).sqrt();
+        json["cross_validation"] = json!({ "folds": k, "measure": "reprojection RMS (px)", "calibrated": pooled });
+        extra_text.push_str(&format!(
+            "{k}-fold cross-validation over images, reprojection RMS:\n  calibrated {pooled:>10.3} px\n"
+        ));
+    }
+    let data = fit_data;
     let header = vec![format!(
         "Calibrated by etalon from {} (vision, {} poses).",
         a.data.display(),
@@ -630,6 +697,6 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
         write(r, &serde_json::to_string_pretty(&json)?)?;
     }
     print_result(a, &json, cal.accepted(), || {
-        report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len())
+        report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len()) + &extra_text
     })
 }

@@ -427,6 +427,25 @@ impl VisionData {
         Ok(d)
     }
 
+    /// The images `keep` (indices into the poses, in that order), with
+    /// their observations.
+    pub fn subset(&self, keep: &[usize]) -> VisionData {
+        let mut new = vec![usize::MAX; self.q.len()];
+        for (k, &i) in keep.iter().enumerate() {
+            new[i] = k;
+        }
+        VisionData {
+            q: keep.iter().map(|&i| self.q[i].clone()).collect(),
+            labels: keep.iter().map(|&i| self.labels[i].clone()).collect(),
+            obs: self
+                .obs
+                .iter()
+                .filter(|o| new[o.0] != usize::MAX)
+                .map(|o| (new[o.0], o.1, o.2, o.3))
+                .collect(),
+        }
+    }
+
     /// The observations as CSV in the robot file's units.
     pub fn to_csv(&self, model: &Model) -> String {
         let mut s = String::from("pose,point,u,v");
@@ -949,6 +968,15 @@ fn refine_start(setup: &Setup, seen: &[Vec<&Observation>], k0: &mut [f64; 8], ca
             *cam = p[0];
         }
     }
+}
+
+/// Reprojection RMS (pixels) of the images `data` predicted by a vision
+/// calibration's `full` vector (`[xi | intrinsics | points | board]`, e.g.
+/// [`Calibration::estimate`] or `start`): the error on images it was not
+/// fitted to, from the readings alone. A point the model puts behind the
+/// camera counts as a miss of 1e6 px.
+pub fn reprojection_rms<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: &[f64]) -> f64 {
+    rms_at(robot, data, setup, full.to_vec())
 }
 
 /// Reprojection RMS (pixels) of `full` with every unknown held.
