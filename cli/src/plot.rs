@@ -66,8 +66,24 @@ fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
         .map_err(failed)
 }
 
+/// What the before series is in the classical plots.
+const NOMINAL: &str = "before (nominal, registered)";
+
 /// A bar chart of two series over the same poses (1-based on the x axis).
 pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<String, String> {
+    bars_over(title, "pose", NOMINAL, unit, before, after)
+}
+
+/// [`bars`] over items named `x` (pose, image, group), the first series
+/// labelled `before_label`.
+pub fn bars_over(
+    title: &str,
+    x: &str,
+    before_label: &str,
+    unit: &str,
+    before: &[f64],
+    after: &[f64],
+) -> Result<String, String> {
     let n = before.len().max(after.len()).max(1);
     let top = top_of(&[before, after]);
     let mut s = String::new();
@@ -77,7 +93,7 @@ pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<St
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .x_desc("pose")
+            .x_desc(x)
             .y_desc(format!("error ({unit})"))
             .x_labels(n.min(12))
             .x_label_formatter(&|v| format!("{v:.0}"))
@@ -86,7 +102,7 @@ pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<St
             .draw()
             .map_err(failed)?;
         for (series, colour, offset, label) in [
-            (before, BEFORE, -0.4, "before (nominal, registered)"),
+            (before, BEFORE, -0.4, before_label),
             (after, AFTER, 0.0, "after (calibrated)"),
         ] {
             chart
@@ -106,6 +122,17 @@ pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<St
 
 /// Histograms of two series on 30 shared bins, counts on the y axis.
 pub fn histogram(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<String, String> {
+    histogram_of(title, NOMINAL, unit, before, after)
+}
+
+/// [`histogram`] with the first series labelled `before_label`.
+pub fn histogram_of(
+    title: &str,
+    before_label: &str,
+    unit: &str,
+    before: &[f64],
+    after: &[f64],
+) -> Result<String, String> {
     const BINS: usize = 30;
     let max = before.iter().chain(after).cloned().fold(0.0, f64::max);
     let width = if max > 0.0 {
@@ -140,7 +167,7 @@ pub fn histogram(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Resu
             .draw()
             .map_err(failed)?;
         for (counts, colour, offset, label) in [
-            (&cb, BEFORE, 0.0, "before (nominal, registered)"),
+            (&cb, BEFORE, 0.0, before_label),
             (&ca, AFTER, 0.5, "after (calibrated)"),
         ] {
             chart
@@ -224,6 +251,33 @@ mod tests {
                 assert!(counts.len() >= 4, "{t:?}");
                 assert!(!t.iter().any(|s| s.ends_with(".500") || s.ends_with(".000")), "{t:?}");
             }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// The vision plots: images on the x axis, pixels, the start as the
+    /// first series.
+    #[test]
+    fn vision_plots_name_images_pixels_and_the_start() {
+        let before: Vec<f64> = (0..25).map(|i| 3.0 + (i % 7) as f64 * 0.3).collect();
+        let after: Vec<f64> = (0..25).map(|i| 0.2 + (i % 5) as f64 * 0.01).collect();
+        let dir = std::env::temp_dir().join(format!("etalon-vision-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let svg = bars_over(
+            "Reprojection error per image",
+            "image",
+            "before (start)",
+            "px",
+            &before,
+            &after,
+        )
+        .unwrap();
+        let (w, h, inked) = render(&svg, &dir.join("per_image.png"));
+        assert_eq!((w, h), SIZE);
+        assert!((0.02..0.6).contains(&inked), "{inked} of the pixels inked");
+        let t = texts(&svg);
+        for needle in ["image", "error (px)", "before (start)"] {
+            assert!(t.iter().any(|s| s == needle), "{needle}: {t:?}");
         }
         std::fs::remove_dir_all(&dir).ok();
     }

@@ -741,10 +741,22 @@ fn hand_eye_with_a_board_and_no_guess() {
             "camera.yaml",
             "--report",
             "r.json",
+            "--plot",
+            "plots",
         ],
         &d,
     );
     assert!(o.status.success(), "{}", text(&o));
+    for (file, needle) in [
+        ("reprojection_per_image.svg", "image"),
+        ("reprojection_histogram.svg", "count"),
+    ] {
+        let svg = std::fs::read_to_string(d.join("plots").join(file)).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains(needle) && svg.contains("(px)"),
+            "{file}"
+        );
+    }
     for needle in ["Zhang", "hand-eye", "Board in the world", "board.rz"] {
         assert!(text(&o).contains(needle), "{needle}: {}", text(&o));
     }

@@ -109,7 +109,12 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
     let grouped = m.constraint().is_some();
     let checks: [(&str, bool, bool, &str); 11] = [
         ("--invert-poses", a.invert_poses, m == Method::Pose, "pose"),
-        ("--plot", a.plot.is_some(), classical, "position and pose"),
+        (
+            "--plot",
+            a.plot.is_some(),
+            classical || m == Method::Vision,
+            "position, pose and vision",
+        ),
         (
             "--holdout",
             a.holdout != 0.0,
@@ -695,6 +700,49 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     }
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("cannot create `{}`: {e}", dir.display())))?;
+        // Pixel errors of the fitted images, at the start and calibrated.
+        let (eb, ea) = (
+            vision::pixel_errors(robot, &data, &setup, &cal.start),
+            vision::pixel_errors(robot, &data, &setup, &cal.estimate),
+        );
+        let per_image = |e: &[f64]| -> Vec<f64> {
+            let mut sum = vec![(0.0, 0usize); data.q.len()];
+            for (o, v) in data.obs.iter().zip(e) {
+                sum[o.0].0 += v * v;
+                sum[o.0].1 += 1;
+            }
+            sum.iter().map(|(s, n)| (s / (*n).max(1) as f64).sqrt()).collect()
+        };
+        let start = "before (start)";
+        for (file, svg) in [
+            (
+                "reprojection_per_image.svg",
+                plot::bars_over(
+                    "Reprojection error per image (RMS): start vs calibrated",
+                    "image",
+                    start,
+                    "px",
+                    &per_image(&eb),
+                    &per_image(&ea),
+                ),
+            ),
+            (
+                "reprojection_histogram.svg",
+                // A point the start put behind the camera is no bin.
+                plot::histogram_of(
+                    "Reprojection error histogram (per point)",
+                    start,
+                    "px",
+                    &eb.iter().copied().filter(|v| *v < 1e5).collect::<Vec<_>>(),
+                    &ea,
+                ),
+            ),
+        ] {
+            write(&dir.join(file), &svg.map_err(Failure::Input)?)?;
+        }
     }
     print_result(a, &json, cal.accepted(), || {
         report::vision_calibration_text(&cal, &model, data.q.len(), data.obs.len()) + &extra_text

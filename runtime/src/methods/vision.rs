@@ -979,6 +979,25 @@ pub fn reprojection_rms<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, f
     rms_at(robot, data, setup, full.to_vec())
 }
 
+/// The reprojection error (pixels, the distance between the observed and
+/// the predicted pixel) of every observation of `data` at `full` (see
+/// [`reprojection_rms`]); 1e6 px where the model puts the point behind
+/// the camera.
+pub fn pixel_errors<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: &[f64]) -> Vec<f64> {
+    let pr = VisionProblem {
+        robot,
+        data,
+        mounting: setup.mounting,
+        active: Vec::new(),
+        full: full.to_vec(),
+        sigma: 1.0,
+        board_pose: setup.board_unknowns(),
+    };
+    let mut r = vec![0.0; pr.n_residuals()];
+    pr.residuals(&[], &mut r);
+    r.chunks(2).map(|d| d[0].hypot(d[1]).min(BEHIND)).collect()
+}
+
 /// Reprojection RMS (pixels) of `full` with every unknown held.
 fn rms_at<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: Vec<f64>) -> f64 {
     let pr = VisionProblem {
