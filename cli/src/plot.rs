@@ -185,6 +185,65 @@ pub fn histogram_of(
     Ok(s)
 }
 
+/// Two curves over the number of poses, `(n, value)`, on a logarithmic
+/// value axis (an uncertainty falling like 1/sqrt(n) over a decade or two):
+/// where more poses stop paying.
+pub fn curves(
+    title: &str,
+    unit: &str,
+    first: (&str, &[(f64, f64)]),
+    second: (&str, &[(f64, f64)]),
+) -> Result<String, String> {
+    let pts = || first.1.iter().chain(second.1).filter(|p| p.1.is_finite() && p.1 > 0.0);
+    let (xmax, ymin, ymax) = pts().fold((1.0f64, f64::INFINITY, 0.0f64), |a, p| {
+        (a.0.max(p.0), a.1.min(p.1), a.2.max(p.1))
+    });
+    if ymax <= 0.0 {
+        return Err("cannot draw the plot: no finite values".into());
+    }
+    let mut s = String::new();
+    {
+        let area = root(&mut s);
+        // The value axis in log10, labelled in values: plotters' own log
+        // axis leaves the lowest decade without labels.
+        let (lo, hi) = ((ymin * 0.8).log10(), (ymax * 1.25).log10());
+        let mut chart = chart(&area, title, 0f64..xmax * 1.02, lo..hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("poses")
+            .y_desc(format!("predicted uncertainty ({unit})"))
+            .x_labels(12)
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_labels(12)
+            .y_label_formatter(&|v| {
+                let x = 10f64.powf(*v);
+                // Three significant digits, whatever the decade.
+                let decimals = (2.0 - x.log10().floor()).clamp(0.0, 9.0) as usize;
+                format!("{x:.decimals$}")
+            })
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .draw()
+            .map_err(failed)?;
+        for ((label, series), colour) in [(first, AFTER), (second, BEFORE)] {
+            chart
+                .draw_series(LineSeries::new(
+                    series
+                        .iter()
+                        .filter(|p| p.1.is_finite() && p.1 > 0.0)
+                        .map(|p| (p.0, p.1.log10())),
+                    colour.stroke_width(2),
+                ))
+                .map_err(failed)?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], colour.stroke_width(2)));
+        }
+        legend(&mut chart).map_err(failed)?;
+        area.present().map_err(failed)?;
+    }
+    Ok(s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -252,6 +311,28 @@ mod tests {
                 assert!(!t.iter().any(|s| s.ends_with(".500") || s.ends_with(".000")), "{t:?}");
             }
         }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// The plan's curve: poses on the x axis, a logarithmic value axis
+    /// with ticks, both series in the legend.
+    #[test]
+    fn the_plan_curve_renders_with_both_series() {
+        let planned: Vec<(f64, f64)> = (10..=40).map(|n| (n as f64, 0.2 / (n as f64 - 8.0).sqrt())).collect();
+        let random: Vec<(f64, f64)> = (10..=120).map(|n| (n as f64, 0.5 / (n as f64 - 9.5).sqrt())).collect();
+        let svg = curves("Predicted accuracy", "mm", ("planned", &planned), ("random", &random)).unwrap();
+        let dir = std::env::temp_dir().join(format!("etalon-curve-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (w, h, inked) = render(&svg, &dir.join("curve.png"));
+        assert_eq!((w, h), SIZE);
+        assert!((0.01..0.6).contains(&inked), "{inked} of the pixels inked");
+        let t = texts(&svg);
+        for needle in ["poses", "predicted uncertainty (mm)", "planned", "random"] {
+            assert!(t.iter().any(|s| s == needle), "{needle}: {t:?}");
+        }
+        let numbers = t.iter().filter(|s| s.parse::<f64>().is_ok()).count();
+        assert!(numbers >= 8, "{t:?}");
+        assert!(curves("x", "mm", ("a", &[]), ("b", &[(1.0, f64::NAN)])).is_err());
         std::fs::remove_dir_all(&dir).ok();
     }
 

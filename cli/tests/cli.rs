@@ -1611,15 +1611,21 @@ fn plan_then_measure_the_plan() {
             "500",
             "--out",
             "plan.csv",
+            "--plot",
+            "curve.svg",
         ],
         &d,
     );
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     assert!(
-        t.contains("20 configurations from 500 candidates") && t.contains("random configurations reach"),
+        t.contains("20 configurations from 500 candidates")
+            && t.contains("random configurations reach")
+            && t.contains("wrote curve.svg"),
         "{t}"
     );
+    let svg = std::fs::read_to_string(d.join("curve.svg")).unwrap();
+    assert!(svg.contains("planned") && svg.contains("random") && svg.contains("(mm)"));
     let plan = std::fs::read_to_string(d.join("plan.csv")).unwrap();
     assert_eq!(plan.lines().count(), 21);
     assert!(plan.starts_with("id,q1,q2,q3,q4,q5,q6\n"));

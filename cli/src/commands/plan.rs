@@ -56,6 +56,10 @@ pub(crate) struct PlanArgs {
     /// length unit, or each with its unit); the accuracy is predicted there.
     #[arg(long = "box", value_name = "X0,X1,Y0,Y1,Z0,Z1", value_delimiter = ',')]
     workspace: Vec<Length>,
+    /// An SVG of the predicted accuracy against the number of poses,
+    /// planned and random (mm).
+    #[arg(long, value_name = "curve.svg")]
+    plot: Option<PathBuf>,
     /// The plan to write (q1..qn in file units), ready for `simulate --q-file`.
     #[arg(long, value_name = "plan.csv")]
     out: PathBuf,
@@ -171,6 +175,29 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             ),
         }
     }
+    if let Some(path) = &a.plot {
+        let mm = |v: &[f64]| -> Vec<(f64, f64)> {
+            v.iter()
+                .enumerate()
+                .skip(min.saturating_sub(1))
+                .map(|(k, x)| ((k + 1) as f64, x * 1e3))
+                .collect()
+        };
+        let svg = crate::plot::curves(
+            &format!(
+                "Predicted accuracy of the calibrated {} against the number of poses",
+                model.name
+            ),
+            "mm",
+            ("planned", &mm(&p.planned)),
+            ("random", &mm(&p.random)),
+        )
+        .map_err(Failure::Input)?;
+        write(path, &svg)?;
+    }
     println!("wrote {}", a.out.display());
+    if let Some(path) = &a.plot {
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
