@@ -1418,10 +1418,20 @@ fn grouped_methods_hold_out_whole_groups() {
             "b.csv",
             "--holdout",
             "0.25",
+            "--plot",
+            "plots",
         ],
         &d,
     );
     assert!(text(&o).contains("Held-out groups (3 of 12"), "{}", text(&o));
+    // The fitted balls drawn per ball and per contact, in mm.
+    for (file, needle) in [("per_group.svg", "ball"), ("histogram.svg", "count")] {
+        let svg = std::fs::read_to_string(d.join("plots").join(file)).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains(needle) && svg.contains("(mm)"),
+            "{file}"
+        );
+    }
     // Too few groups to hold one out.
     let o = etalon(
         &[

@@ -107,14 +107,8 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
     let m = a.method;
     let classical = matches!(m, Method::Position | Method::Pose);
     let grouped = m.constraint().is_some();
-    let checks: [(&str, bool, bool, &str); 11] = [
+    let checks: [(&str, bool, bool, &str); 10] = [
         ("--invert-poses", a.invert_poses, m == Method::Pose, "pose"),
-        (
-            "--plot",
-            a.plot.is_some(),
-            classical || m == Method::Vision,
-            "position, pose and vision",
-        ),
         (
             "--holdout",
             a.holdout != 0.0,
@@ -573,6 +567,57 @@ fn calibrate_groups(
     }
     if let Some(r) = &a.report {
         write(r, &serde_json::to_string_pretty(&json)?)?;
+    }
+    if let Some(dir) = &a.plot {
+        std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("cannot create `{}`: {e}", dir.display())))?;
+        // The fitted groups in the form the constraint shows without its
+        // unknowns, nominal against calibrated, in mm.
+        let errors = |xi: &[f64]| -> Vec<f64> {
+            etalon::methods::constrained::configuration_errors(robot, xi, &fit_data, constraint)
+                .into_iter()
+                .map(|e| e * 1e3)
+                .collect()
+        };
+        let (eb, ea) = (errors(cal.xi_start()), errors(cal.xi()));
+        let per_group = |e: &[f64]| -> Vec<f64> {
+            (0..fit_data.n_groups())
+                .map(|g| {
+                    let m = fit_data.members(g);
+                    (m.iter().map(|&i| e[i] * e[i]).sum::<f64>() / m.len().max(1) as f64).sqrt()
+                })
+                .collect()
+        };
+        let what = constraint.consistency_name();
+        let group = match a.method.group_column() {
+            "pair" => "pose group",
+            g => g,
+        };
+        let nominal = "before (nominal)";
+        for (file, svg) in [
+            (
+                "per_group.svg",
+                plot::bars_over(
+                    &format!("RMS {what}, per {group}"),
+                    group,
+                    nominal,
+                    "mm",
+                    &per_group(&eb),
+                    &per_group(&ea),
+                ),
+            ),
+            (
+                "histogram.svg",
+                plot::histogram_of(
+                    &format!("Histogram of the {what} (per configuration)"),
+                    nominal,
+                    "mm",
+                    &eb,
+                    &ea,
+                ),
+            ),
+        ] {
+            write(&dir.join(file), &svg.map_err(Failure::Input)?)?;
+        }
     }
     print_result(a, &json, cal.accepted(), || {
         report::group_calibration_text(&cal, &model, fit_data.len()) + &extra_text

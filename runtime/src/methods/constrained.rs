@@ -752,8 +752,6 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
     }
 }
 
-/// Calibrates `robot` from grouped configurations; `ball_distance` is the
-/// length reference of ball calibration where given.
 /// How well a model agrees with groups it was not fitted to, in the form
 /// each constraint shows without its unknowns (each group's own centre,
 /// plane or pose is fitted to the model's points): ball, the RMS distance of
@@ -832,6 +830,41 @@ pub fn consistency<R: Robot>(robot: &R, xi: &[f64], groups: &Groups, constraint:
     }
 }
 
+/// How far each configuration's tool point is from what its group shares,
+/// the per-configuration form of [`consistency`] (metres): the distance
+/// from its group's centre (ball, same pose), or from its group's best
+/// plane (plane). In configuration order.
+pub fn configuration_errors<R: Robot>(robot: &R, xi: &[f64], groups: &Groups, constraint: Constraint) -> Vec<f64> {
+    let prep = robot.prepare(xi);
+    let mut out = vec![0.0; groups.q.len()];
+    for g in 0..groups.n_groups() {
+        let members = groups.members(g);
+        let pts: Vec<Vector3<f64>> = members.iter().map(|&i| robot.pose(&prep, &groups.q[i]).pos).collect();
+        let centre = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+        let normal = (constraint == Constraint::Plane)
+            .then(|| {
+                let m = DMatrix::from_fn(pts.len(), 3, |r, c| pts[r][c] - centre[c]);
+                let svd = m.svd(false, true);
+                let (k, _) = svd
+                    .singular_values
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.total_cmp(b.1))?;
+                svd.v_t.map(|vt| Vector3::new(vt[(k, 0)], vt[(k, 1)], vt[(k, 2)]))
+            })
+            .flatten();
+        for (&i, p) in members.iter().zip(&pts) {
+            out[i] = match normal {
+                Some(n) => n.dot(&(p - centre)).abs(),
+                None => (p - centre).norm(),
+            };
+        }
+    }
+    out
+}
+
+/// Calibrates `robot` from grouped configurations; `ball_distance` is the
+/// length reference of ball calibration where given.
 pub fn calibrate<R: Robot>(
     robot: &R,
     data: &Groups,

@@ -432,3 +432,30 @@ fn judging_again_at_the_estimate_keeps_what_was_fitted() {
     assert!(cal.extra.residual_rms.1 < 1.1 * play, "{}", cal.extra.residual_rms.1);
     assert!(held_out < 0.1e-3, "held-out {held_out} m");
 }
+
+/// The per-configuration errors the plots draw are the consistency the
+/// holdout reports, configuration by configuration: their RMS is its RMS
+/// (ball and same pose: distances from the centre; plane: from the best
+/// plane), and they see the play: a wrong plane normal or centre would not.
+#[test]
+fn configuration_errors_are_the_consistency_per_configuration() {
+    let truth = Chain::new(demo::grouped_model("puma560").unwrap());
+    for (constraint, seed) in [
+        (Constraint::Ball, 1),
+        (Constraint::Plane, 2),
+        (Constraint::Same { orientation: false }, 3),
+    ] {
+        let g = groups(&truth, constraint, seed);
+        let xi = etalon::Robot::model(&truth).xi();
+        let e = constrained::configuration_errors(&truth, &xi, &g, constraint);
+        let c = constrained::consistency(&truth, &xi, &g, constraint);
+        let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
+        assert_eq!(e.len(), g.len());
+        assert!(
+            (rms - c.pos_rms).abs() < 1e-12 * c.pos_rms.max(1e-9),
+            "{constraint:?}: {rms} against {}",
+            c.pos_rms
+        );
+        assert!(c.pos_rms > 0.0, "{constraint:?}: the play is seen");
+    }
+}
