@@ -1,6 +1,7 @@
 //! Solve time of each calibration method at 30, 300 and 3,000 poses
 //! (configurations) on the PUMA 560: classical pose, ball, plane,
-//! self-calibration and vision (fixed camera). Data are simulated once per
+//! self-calibration, vision (fixed camera, free target points) and vision
+//! with a board (camera on the robot, no guesses). Data are simulated once per
 //! size; the benchmark times `calibrate` alone. Each benchmark is labelled
 //! with its number of configurations (planes need at least 75 contacts:
 //! one equation each).
@@ -95,6 +96,39 @@ fn methods(c: &mut Criterion) {
         };
         g.bench_with_input(BenchmarkId::new("vision", n), &data, |b, d| {
             b.iter(|| vision::calibrate(&robot, d, &guess, &settings).unwrap())
+        });
+        // Vision, camera on the flange, a checkerboard of unknown pose and
+        // no guesses (intrinsics and hand-eye in closed form); its own
+        // random stream, so that the cases above keep theirs. The camera is
+        // tilted on the flange: one looking along the flange axis puts the
+        // tool's alpha at 0, where the Khalil six-tuple cannot turn about
+        // y at first order and the solve creeps (56-102 iterations against 3).
+        let mut brng = rand_chacha::ChaCha8Rng::seed_from_u64(8 + n as u64);
+        let mut tilted = truth_model.clone();
+        let mount = etalon::Pose::from_parts(
+            etalon::pose::exp_so3(&Vector3::new(0.35, -0.25, 0.6)),
+            Vector3::new(0.04, -0.03, 0.12),
+        );
+        tilted.set_frame(etalon::model::ParamRef::Tool, mount.to_khalil());
+        let btruth = Chain::new(tilted.clone());
+        let board = Setup {
+            image: (1280.0, 1024.0),
+            intrinsics: Some(demo::VISION_TRUE_K),
+            mounting: Mounting::OnRobot,
+            points: etalon::board::grid(8, 6, 0.03),
+            board: Some(vision::Board {
+                pose: Some([0.35, -0.1, -0.4, 0.0, 0.0, 0.3]),
+            }),
+            fixed: Vec::new(),
+        };
+        let data = etalon_sim::vision::simulate(&btruth, &tilted.xi(), &board, n, 0.2, &mut brng).unwrap();
+        let blind = Setup {
+            intrinsics: None,
+            board: Some(vision::Board { pose: None }),
+            ..board.clone()
+        };
+        g.bench_with_input(BenchmarkId::new("vision_board", n), &data, |b, d| {
+            b.iter(|| vision::calibrate(&robot, d, &blind, &settings).unwrap())
         });
     }
     g.finish();
