@@ -440,7 +440,7 @@ fn ball_plane_and_self_calibration_from_the_command_line() {
             text(&o)
         );
         // What the method does not take is an error, not silently ignored.
-        for (option, value) in [("--plot", "plots"), ("--loss", "huber"), ("--setup", "s.yaml")] {
+        for (option, value) in [("--select", "cv"), ("--loss", "huber"), ("--setup", "s.yaml")] {
             fails_with_all(
                 &[&calibrate[..], &[option, value]].concat(),
                 &d,

@@ -420,22 +420,7 @@ fn calibrate_groups(
     // Whole groups held out (a ball, a plane, a pose group), measured in the
     // form the constraint shows without its unknowns.
     let n_groups = data.n_groups();
-    let mut order: Vec<usize> = (0..n_groups).collect();
-    order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(a.seed));
-    if !(0.0..0.9).contains(&a.holdout) {
-        return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
-    }
-    let n_test = if a.holdout > 0.0 {
-        if n_groups < 3 {
-            return Err(Failure::Input(format!(
-                "--holdout holds out whole groups: {} has {n_groups}, at least 3 are needed",
-                a.data.display()
-            )));
-        }
-        ((a.holdout * n_groups as f64).round() as usize).clamp(1, n_groups - 2)
-    } else {
-        0
-    };
+    let (order, n_test) = holdout_split(a, n_groups, "groups", 2)?;
     let (test_groups, train_groups) = order.split_at(n_test);
     let mut train_sorted = train_groups.to_vec();
     train_sorted.sort_unstable();
@@ -624,6 +609,29 @@ fn calibrate_groups(
     })
 }
 
+/// Whole items (groups, images) held out by `--holdout`: the items in the
+/// seeded shuffled order (the folds use it too) and how many of its first
+/// are held out, leaving at least `keep` to fit.
+fn holdout_split(a: &CalibrateArgs, n: usize, what: &str, keep: usize) -> Result<(Vec<usize>, usize)> {
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(a.seed));
+    if !(0.0..0.9).contains(&a.holdout) {
+        return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
+    }
+    if a.holdout == 0.0 {
+        return Ok((order, 0));
+    }
+    if n <= keep {
+        return Err(Failure::Input(format!(
+            "--holdout holds out whole {what}: {} has {n}, at least {} are needed",
+            a.data.display(),
+            keep + 1
+        )));
+    }
+    let n_test = ((a.holdout * n as f64).round() as usize).clamp(1, n - keep);
+    Ok((order, n_test))
+}
+
 fn constraint_has_orientation(c: Constraint) -> bool {
     c == Constraint::Same { orientation: true }
 }
@@ -650,22 +658,7 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     // Whole images held out, measured by their reprojection from the
     // readings alone.
     let n_images = data.q.len();
-    let mut order: Vec<usize> = (0..n_images).collect();
-    order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(a.seed));
-    if !(0.0..0.9).contains(&a.holdout) {
-        return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
-    }
-    let n_test = if a.holdout > 0.0 {
-        if n_images < 4 {
-            return Err(Failure::Input(format!(
-                "--holdout holds out whole images: {} has {n_images}, at least 4 are needed",
-                a.data.display()
-            )));
-        }
-        ((a.holdout * n_images as f64).round() as usize).clamp(1, n_images - 3)
-    } else {
-        0
-    };
+    let (order, n_test) = holdout_split(a, n_images, "images", 3)?;
     let (test, train) = order.split_at(n_test);
     let (mut test, mut train) = (test.to_vec(), train.to_vec());
     test.sort_unstable();

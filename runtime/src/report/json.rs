@@ -625,6 +625,15 @@ impl VisionCalibrationReport {
     pub fn of(cal: &Calibration<VisionFit>, nominal: &Model) -> Self {
         let l = length_scale(nominal);
         let k = vision::intrinsics(cal);
+        let row = |i: usize| {
+            let f = |v: f64| in_file_units(nominal, cal.units[i], v);
+            VisionParameterRow {
+                name: cal.names[i].clone(),
+                start: f(cal.start[i]),
+                estimate: f(cal.estimate[i]),
+                std: cal.std[i].map(f),
+            }
+        };
         VisionCalibrationReport {
             outcome: Outcome::of(cal, nominal),
             method: "vision",
@@ -649,28 +658,10 @@ impl VisionCalibrationReport {
                 .collect(),
             board: (0..cal.names.len())
                 .filter(|&i| cal.names[i].starts_with("board."))
-                .map(|i| {
-                    let f = |v: f64| in_file_units(nominal, cal.units[i], v);
-                    VisionParameterRow {
-                        name: cal.names[i].clone(),
-                        start: f(cal.start[i]),
-                        estimate: f(cal.estimate[i]),
-                        std: cal.std[i].map(f),
-                    }
-                })
+                .map(row)
                 .collect(),
             notes: cal.notes.clone(),
-            parameters: (0..cal.p)
-                .map(|i| {
-                    let f = |v: f64| in_file_units(nominal, cal.units[i], v);
-                    VisionParameterRow {
-                        name: cal.names[i].clone(),
-                        start: f(cal.start[i]),
-                        estimate: f(cal.estimate[i]),
-                        std: cal.std[i].map(f),
-                    }
-                })
-                .collect(),
+            parameters: (0..cal.p).map(row).collect(),
         }
     }
 }
