@@ -109,6 +109,22 @@ pub fn dlt_pose(points: &[Vector3<f64>], xy: &[(f64, f64)]) -> Option<Pose> {
     Some(Pose::from_parts(rot, (b / scale) * s - rot * c))
 }
 
+/// The unit vector `x` minimising `|A x|` (the right singular vector of the
+/// smallest singular value), where it is unique: `None` when the second
+/// smallest singular value does not stand clear of it (a null space of
+/// more than one dimension: the equations do not determine `x`).
+fn null_vector(a: DMatrix<f64>) -> Option<Vec<f64>> {
+    let svd = a.svd(false, true);
+    let vt = svd.v_t?;
+    let mut sv: Vec<(usize, f64)> = svd.singular_values.iter().copied().enumerate().collect();
+    sv.sort_by(|x, y| x.1.total_cmp(&y.1));
+    let largest = sv.last()?.1;
+    if sv.len() < 2 || sv[1].1 < 1e-9 * largest {
+        return None;
+    }
+    Some(vt.row(sv[0].0).iter().copied().collect())
+}
+
 /// The homography `H` (up to scale) with `H (x, y, 1) ~ (u, v, 1)` by the
 /// Hartley-normalised direct linear transform; `None` when the points do
 /// not determine one (fewer than 4, or 3 of them on a line).
@@ -141,16 +157,7 @@ pub fn homography(from: &[(f64, f64)], to: &[(f64, f64)]) -> Option<Matrix3<f64>
             }
         }
     }
-    let svd = a.svd(false, true);
-    let vt = svd.v_t?;
-    let mut sv: Vec<(usize, f64)> = svd.singular_values.iter().copied().enumerate().collect();
-    sv.sort_by(|x, y| x.1.total_cmp(&y.1));
-    // A unique homography has a one-dimensional null space: the second
-    // smallest singular value must stand clear of the smallest.
-    if sv[1].1 < 1e-9 * sv[8].1 {
-        return None;
-    }
-    let h = vt.row(sv[0].0);
+    let h = null_vector(a)?;
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
     let h = tb.try_inverse()? * hn * ta;
     // A view along the board's plane maps it onto a line: a singular H.
@@ -241,14 +248,7 @@ pub fn zhang(homographies: &[Matrix3<f64>], image: (f64, f64)) -> Option<[f64; 4
     }
     // Zero skew: b12 = 0, as one more equation.
     a[(2 * homographies.len(), 1)] = 1.0;
-    let svd = a.svd(false, true);
-    let vt = svd.v_t?;
-    let mut sv: Vec<(usize, f64)> = svd.singular_values.iter().copied().enumerate().collect();
-    sv.sort_by(|x, y| x.1.total_cmp(&y.1));
-    if sv[1].1 < 1e-9 * sv[5].1 {
-        return None;
-    }
-    let b = vt.row(sv[0].0);
+    let b = null_vector(a)?;
     let (b11, b12, b22, b13, b23, b33) = (b[0], b[1], b[2], b[3], b[4], b[5]);
     let den = b11 * b22 - b12 * b12;
     let v0 = (b12 * b13 - b11 * b23) / den;
