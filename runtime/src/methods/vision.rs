@@ -495,11 +495,23 @@ impl<R: Robot> VisionProblem<'_, R> {
         crate::calibrate::unknowns_of(&self.full, &self.active)
     }
 
+    /// The board's rotation `R(w)` and the right Jacobian `J_r(w)` at `f`
+    /// (once per evaluation, not per observation), where the board has a
+    /// pose of its own.
+    fn board_rotation(&self, f: &[f64]) -> Option<(Matrix3<f64>, Matrix3<f64>)> {
+        self.board_pose.then(|| {
+            let nb = f.len() - 6;
+            let w = Vector3::new(f[nb + 3], f[nb + 4], f[nb + 5]);
+            (crate::pose::exp_so3(&w), crate::pose::right_jacobian(&w))
+        })
+    }
+
     /// Camera-frame point and its derivatives (3 x width, column-major by
-    /// unknown) of observation `o`.
+    /// unknown) of observation `o`; `board` from [`Self::board_rotation`].
     fn point(
         &self,
         f: &[f64],
+        board: Option<&(Matrix3<f64>, Matrix3<f64>)>,
         pose: &Pose,
         cols: Option<&[[f64; 6]]>,
         k: usize,
@@ -508,8 +520,8 @@ impl<R: Robot> VisionProblem<'_, R> {
         let p = self.robot.n_params();
         let base = p + 8 + 3 * k;
         let x = Vector3::new(f[base], f[base + 1], f[base + 2]);
-        if self.board_pose {
-            return self.board_point(f, pose, cols, base, &x, dp);
+        if let Some(rotation) = board {
+            return self.board_point(f, rotation, pose, cols, base, &x, dp);
         }
         match self.mounting {
             Mounting::Fixed => {
@@ -548,9 +560,11 @@ impl<R: Robot> VisionProblem<'_, R> {
     /// robot's through the twist columns, the board's translation through
     /// `mT_E^-1`'s rotation, its rotation vector `w` through the right
     /// Jacobian, `d(R(w) x)/dw = -R [x]x J_r(w)` (`docs/methods.md`).
+    #[allow(clippy::too_many_arguments)] // the point's inputs, and where its derivatives go
     fn board_point(
         &self,
         f: &[f64],
+        (r, jr): &(Matrix3<f64>, Matrix3<f64>),
         pose: &Pose,
         cols: Option<&[[f64; 6]]>,
         base: usize,
@@ -558,8 +572,6 @@ impl<R: Robot> VisionProblem<'_, R> {
         dp: Option<&mut [Vector3<f64>]>,
     ) -> Vector3<f64> {
         let nb = f.len() - 6;
-        let w = Vector3::new(f[nb + 3], f[nb + 4], f[nb + 5]);
-        let r = crate::pose::exp_so3(&w);
         let xw = r * x + Vector3::new(f[nb], f[nb + 1], f[nb + 2]);
         let rt = pose.rot.transpose();
         let pc = rt * (xw - pose.pos);
@@ -569,7 +581,7 @@ impl<R: Robot> VisionProblem<'_, R> {
                 dp[i] = -(rt * (Vector3::new(c[0], c[1], c[2]) + wc.cross(&(xw - pose.pos))));
             }
             let rr = rt * r;
-            let dw = -(rr * crate::pose::skew(x) * crate::pose::right_jacobian(&w));
+            let dw = -(rr * crate::pose::skew(x) * jr);
             for a in 0..3 {
                 dp[base + a] = rr.column(a).into();
                 dp[nb + a] = rt.column(a).into();
@@ -603,8 +615,9 @@ impl<R: Robot> Problem for VisionProblem<'_, R> {
         let prep = self.robot.prepare(&f[..self.robot.n_params()]);
         let k = self.intrinsics(&f);
         let poses: Vec<Pose> = self.data.q.iter().map(|q| self.robot.pose(&prep, q)).collect();
+        let board = self.board_rotation(&f);
         for (i, &(pose, point, uv, _)) in self.data.obs.iter().enumerate() {
-            let pc = self.point(&f, &poses[pose], None, point, None);
+            let pc = self.point(&f, board.as_ref(), &poses[pose], None, point, None);
             match project(&k, &pc) {
                 Some(pr) => {
                     r[2 * i] = (uv[0] - pr.uv[0]) / self.sigma;
@@ -627,6 +640,7 @@ impl<R: Robot> Problem for VisionProblem<'_, R> {
         let n = self.active.len();
         let mut j = vec![0.0; 2 * n];
         let mut last: Option<(usize, Pose)> = None;
+        let board = self.board_rotation(&f);
         for b in blocks {
             let (pose_i, point, uv, _) = self.data.obs[b];
             let pose = match &last {
@@ -638,7 +652,7 @@ impl<R: Robot> Problem for VisionProblem<'_, R> {
                 }
             };
             dp.iter_mut().for_each(|v| *v = Vector3::zeros());
-            let pc = self.point(&f, &pose, Some(&cols), point, Some(&mut dp));
+            let pc = self.point(&f, board.as_ref(), &pose, Some(&cols), point, Some(&mut dp));
             let Some(pr) = project(&k, &pc) else {
                 visit(b, &[BEHIND, BEHIND], &j);
                 continue;
