@@ -719,10 +719,7 @@ struct Images<'a, R: Robot> {
 impl<R: Robot> Images<'_, R> {
     /// Reprojection RMS (pixels) at `full`.
     fn rms_px(&self, full: &[f64]) -> f64 {
-        let pr = self.problem(Vec::new(), full.to_vec(), Sigmas { pos: 1.0, rot: 1.0 });
-        let mut r = vec![0.0; pr.n_residuals()];
-        pr.residuals(&[], &mut r);
-        (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
+        rms_at(self.robot, self.data, self.setup, full.to_vec())
     }
 }
 
@@ -816,26 +813,13 @@ fn place_camera<R: Robot>(
 ) -> Result<(), CalibrationError> {
     use crate::model::{ParamKind, ParamRef};
     let model = robot.model();
-    let nominal_rms = {
-        let start0: Vec<f64> = xi
-            .iter()
-            .copied()
-            .chain(k0)
-            .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
-            .collect();
-        let pr = VisionProblem {
-            robot,
-            data,
-            mounting: setup.mounting,
-            active: Vec::new(),
-            full: start0,
-            sigma: 1.0,
-            board_pose: false,
-        };
-        let mut r = vec![0.0; pr.n_residuals()];
-        pr.residuals(&[], &mut r);
-        (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
-    };
+    let start0: Vec<f64> = xi
+        .iter()
+        .copied()
+        .chain(k0)
+        .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
+        .collect();
+    let nominal_rms = rms_at(robot, data, setup, start0);
     let place = nominal_rms > 0.05 * setup.image.0;
     let xy: Vec<(f64, f64)> = data
         .obs
@@ -998,22 +982,15 @@ pub fn reprojection_rms<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, f
 /// [`reprojection_rms`]); 1e6 px where the model puts the point behind
 /// the camera.
 pub fn pixel_errors<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: &[f64]) -> Vec<f64> {
-    let pr = VisionProblem {
-        robot,
-        data,
-        mounting: setup.mounting,
-        active: Vec::new(),
-        full: full.to_vec(),
-        sigma: 1.0,
-        board_pose: setup.board_unknowns(),
-    };
-    let mut r = vec![0.0; pr.n_residuals()];
-    pr.residuals(&[], &mut r);
-    r.chunks(2).map(|d| d[0].hypot(d[1]).min(BEHIND)).collect()
+    pixel_residuals(robot, data, setup, full.to_vec())
+        .chunks(2)
+        .map(|d| d[0].hypot(d[1]).min(BEHIND))
+        .collect()
 }
 
-/// Reprojection RMS (pixels) of `full` with every unknown held.
-fn rms_at<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: Vec<f64>) -> f64 {
+/// The residuals (pixels, `u` and `v` of each observation) of `full` with
+/// every unknown held; [`BEHIND`] for a point behind the camera.
+fn pixel_residuals<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: Vec<f64>) -> Vec<f64> {
     let pr = VisionProblem {
         robot,
         data,
@@ -1025,6 +1002,12 @@ fn rms_at<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: Vec<f64>)
     };
     let mut r = vec![0.0; pr.n_residuals()];
     pr.residuals(&[], &mut r);
+    r
+}
+
+/// Reprojection RMS (pixels) of `full` with every unknown held.
+fn rms_at<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: Vec<f64>) -> f64 {
+    let r = pixel_residuals(robot, data, setup, full);
     (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
 }
 
@@ -1274,17 +1257,7 @@ pub fn calibrate<R: Robot>(
     }
     // Every observation in front of the camera at the start.
     {
-        let pr = VisionProblem {
-            robot,
-            data,
-            mounting: setup.mounting,
-            active: Vec::new(),
-            full: start.clone(),
-            sigma: 1.0,
-            board_pose: setup.board_unknowns(),
-        };
-        let mut r = vec![0.0; pr.n_residuals()];
-        pr.residuals(&[], &mut r);
+        let r = pixel_residuals(robot, data, setup, start.clone());
         if let Some(i) = (0..data.obs.len()).find(|&i| r[2 * i] == BEHIND) {
             let o = data.obs[i];
             return Err(CalibrationError::BehindCamera {
