@@ -1100,6 +1100,18 @@ fn board_start<R: Robot>(
             ),
         }
     }
+    // A candidate written into `x`: the mount as the tool, a fixed camera's
+    // placement as the base; a board's world pose is returned.
+    let place = |x: &mut [f64], t: &Pose, other: Option<Pose>| -> Option<[f64; 6]> {
+        for (ix, frame) in [(&tool, Some(*t)), (&base, other.filter(|_| fixed))] {
+            if let (Some(ix), Some(f)) = (ix, frame) {
+                for (k, v) in ix.iter().zip(f.to_khalil()) {
+                    x[*k] = v;
+                }
+            }
+        }
+        other.filter(|_| !fixed).map(|b| vector_of_pose(&b))
+    };
     // Candidates: (tool, base or board pose) and their reprojection.
     let mut best: Option<(f64, usize, Pose, Option<Pose>)> = None;
     for (ti, t) in tools.iter().enumerate() {
@@ -1132,27 +1144,13 @@ fn board_start<R: Robot>(
         };
         for other in others {
             let mut x = xi.to_vec();
-            if let Some(ix) = &tool {
-                for (k, v) in ix.iter().zip(t.to_khalil()) {
-                    x[*k] = v;
-                }
-            }
-            let mut board = Vec::new();
-            match (fixed, &base, other) {
-                (true, Some(ix), Some(b)) => {
-                    for (k, v) in ix.iter().zip(b.to_khalil()) {
-                        x[*k] = v;
-                    }
-                }
-                (false, _, Some(b)) => board.extend(vector_of_pose(&b)),
-                _ => {}
-            }
+            let board = place(&mut x, t, other);
             let full: Vec<f64> = x
                 .iter()
                 .copied()
                 .chain(*k0)
                 .chain(setup.points.iter().flat_map(|v| [v.x, v.y, v.z]))
-                .chain(board)
+                .chain(board.into_iter().flatten())
                 .collect();
             let rms = rms_at(robot, data, setup, full);
             if best.as_ref().is_none_or(|b| rms < b.0) {
@@ -1163,11 +1161,6 @@ fn board_start<R: Robot>(
     let Some((rms, ti, t, other)) = best else {
         return Err(CalibrationError::HandEye);
     };
-    if let Some(ix) = &tool {
-        for (k, v) in ix.iter().zip(t.to_khalil()) {
-            xi[*k] = v;
-        }
-    }
     if hand_eye.is_some() && ti == tools.len() - 1 {
         notes.push(format!(
             "the {} was started in closed form (board poses per image, hand-eye AX = XB): {rms:.1} px at the start",
@@ -1178,17 +1171,11 @@ fn board_start<R: Robot>(
             }
         ));
     }
-    match (fixed, &base, other) {
-        (true, Some(ix), Some(b)) => {
-            for (k, v) in ix.iter().zip(b.to_khalil()) {
-                xi[*k] = v;
-            }
-            Ok(None)
-        }
-        (false, _, Some(b)) => Ok(Some(vector_of_pose(&b))),
-        (false, _, None) => Err(CalibrationError::HandEye),
-        _ => Ok(None),
+    let board = place(xi, &t, other);
+    if !fixed && board.is_none() {
+        return Err(CalibrationError::HandEye);
     }
+    Ok(board)
 }
 
 /// Calibrates robot, camera and target together.
