@@ -255,8 +255,16 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
             }
             let new = settings.weights_from(exp.estimate_weights(&full), orientation, weights);
             let change = weight_change(weights, new, orientation, loss == Loss::Squared);
+            let first_unsettled = passes == 1 && !settled;
+            if !first_unsettled && change < 0.05 {
+                // The weights have settled: this fit used weights within 5 %
+                // of their new estimate, and they are the ones reported (and
+                // that the covariance is scaled with), so that the same
+                // weights given reproduce this estimate.
+                break (sol, active);
+            }
             weights = new;
-            if passes == 1 && !settled {
+            if first_unsettled {
                 // A new ratio of two weights may change what is identifiable;
                 // one weight only scales the regressor.
                 if orientation {
@@ -266,9 +274,6 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
                     }
                     id = again;
                 }
-            } else if change < 0.05 {
-                // The weights have settled: this fit used them.
-                break (sol, active);
             }
         };
         // What the data can identify was judged at the start; a tool point

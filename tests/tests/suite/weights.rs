@@ -135,9 +135,23 @@ fn weights_settle_on_the_first_linearisation() {
         ..settings.clone()
     };
     let fixed = calibrate(&robot, &obs, &options, &given).unwrap();
+    let worst = (0..cal.xi().len())
+        .filter_map(|k| cal.std[k].map(|sd| ((cal.xi()[k] - fixed.xi()[k]).abs() / sd, k)))
+        .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
+    println!(
+        "estimated against given weights: worst difference {:.2e} std ({})",
+        worst.0, cal.names[worst.1]
+    );
+    // The reported weights are the ones the last fit used.
     for k in 0..cal.xi().len() {
         if let Some(sd) = cal.std[k] {
-            assert!((cal.xi()[k] - fixed.xi()[k]).abs() < 0.05 * sd, "{}", cal.names[k]);
+            assert!(
+                (cal.xi()[k] - fixed.xi()[k]).abs() < 1e-3 * sd,
+                "{}: {} against {} (std {sd})",
+                cal.names[k],
+                cal.xi()[k],
+                fixed.xi()[k]
+            );
         }
     }
 }
