@@ -51,18 +51,20 @@ fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
     )
     .expect("plans");
     let random = random_configurations(&nominal, n, &mut rng(99));
-    let seeds = 100..106u64;
+    // 40 seeds: with 6 the mean square of a 20-pose fit still varies by
+    // +-10 % between seed sets, as much as the difference judged.
+    let seeds = 100..140u64;
     let ms = |configs: &[Vec<f64>]| {
         seeds
             .clone()
             .map(|s| achieved(&nominal, configs, s).powi(2))
             .sum::<f64>()
-            / 6.0
+            / seeds.clone().count() as f64
     };
     let (planned, dopt, rand) = (ms(&p.configs).sqrt(), ms(&d.configs).sqrt(), ms(&random).sqrt());
     let predicted = p.planned[n - 1];
     println!(
-        "PUMA position, {n} poses, held-out RMS vs truth over 6 seeds: planned {:.4} mm (predicted {:.4}), D-optimal {:.4}, random {:.4}; random needs {:?} poses for the planned prediction",
+        "PUMA position, {n} poses, held-out RMS vs truth over 40 seeds: planned {:.4} mm (predicted {:.4}), D-optimal {:.4}, random {:.4}; random needs {:?} poses for the planned prediction",
         planned * 1e3,
         predicted * 1e3,
         dopt * 1e3,
@@ -71,9 +73,10 @@ fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
     );
     assert!(planned < rand, "planned {planned} m, random {rand} m");
     assert!(planned <= dopt * 1.1, "planned {planned} m, D-optimal {dopt} m");
-    // The prediction is the accuracy achieved (6 seeds: within 35 %).
+    // The prediction is the accuracy achieved: mean squares within 20 %
+    // over the 40 seeds (issue 15's target).
     assert!(
-        (planned / predicted - 1.0).abs() < 0.35,
+        ((planned / predicted).powi(2) - 1.0).abs() < 0.2,
         "achieved {planned} m, predicted {predicted} m"
     );
     // The plan's own comparison says the same.
