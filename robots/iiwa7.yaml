@@ -13,4 +13,4 @@ joints:
   - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0.40, limits: [-170, 170] }
   - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0,    limits: [-120, 120] }
   - { sigma: 0, alpha: 90,  d: 0, theta: 0, r: 0,    limits: [-175, 175] }
-tool: { r: 0.126 }
+tool: { z: 0.126 }

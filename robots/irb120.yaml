@@ -10,4 +10,4 @@ joints:
   - { sigma: 0, alpha: -90, d: 0.07, theta: 0,   r: 0.302, limits: [-160, 160] }
   - { sigma: 0, alpha: 90,  d: 0,    theta: 0,   r: 0,     limits: [-120, 120] }
   - { sigma: 0, alpha: -90, d: 0,    theta: 0,   r: 0,     limits: [-400, 400] }
-tool: { r: 0.072 }
+tool: { z: 0.072 }

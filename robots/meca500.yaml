@@ -11,4 +11,4 @@ joints:
   - { sigma: 0, alpha: -90, d: 38,  theta: 0,   r: 120, limits: [-170, 170] }
   - { sigma: 0, alpha: 90,  d: 0,   theta: 0,   r: 0,   limits: [-115, 115] }
   - { sigma: 0, alpha: -90, d: 0,   theta: 0,   r: 0,   limits: [-180, 180] }
-tool: { r: 70 }
+tool: { z: 70 }

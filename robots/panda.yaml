@@ -12,4 +12,4 @@ joints:
   - { sigma: 0, alpha: -90, d: -0.0825, theta: 0, r: 0.384, limits: [-166, 166] }
   - { sigma: 0, alpha: 90,  d: 0,       theta: 0, r: 0,     limits: [-1, 215] }
   - { sigma: 0, alpha: 90,  d: 0.088,   theta: 0, r: 0,     limits: [-166, 166] }
-tool: { r: 0.107 }
+tool: { z: 0.107 }

@@ -5,7 +5,7 @@
 # Joint limits: Staubli RX 90 B characteristics sheet.
 name: rx90
 units: { length: m, angle: deg }
-base: { r: 0.42 }
+base: { z: 0.42 }
 joints:
   - { sigma: 0, alpha: 0,   d: 0,    theta: 0, r: 0,    limits: [-160, 160] }
   - { sigma: 0, alpha: 90,  d: 0,    theta: 0, r: 0,    limits: [-200, 35] }
@@ -13,4 +13,4 @@ joints:
   - { sigma: 0, alpha: -90, d: 0,    theta: 0, r: 0.45, limits: [-270, 270] }
   - { sigma: 0, alpha: 90,  d: 0,    theta: 0, r: 0,    limits: [-105, 120] }
   - { sigma: 0, alpha: -90, d: 0,    theta: 0, r: 0,    limits: [-270, 270] }
-tool: { r: 0.10 }
+tool: { z: 0.10 }

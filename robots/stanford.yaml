@@ -11,4 +11,4 @@ joints:
   - { sigma: 0, alpha: 0,   d: 0, theta: 0, r: 0,     limits: [-170, 170] }
   - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0,     limits: [-90, 90] }
   - { sigma: 0, alpha: 90,  d: 0, theta: 0, r: 0,     limits: [-170, 170] }
-tool: { r: 0.263 }
+tool: { z: 0.263 }

@@ -1680,7 +1680,7 @@ fn plan_then_measure_the_plan() {
         ],
         &d,
         2,
-        "need at least 7 position measurements",
+        "need at least 8 position measurements",
     );
     assert!(!d.join("p.csv").exists());
     fails_with(
@@ -1814,4 +1814,76 @@ fn select_cv_reports_its_curve_and_holds_what_it_chose() {
         2,
         "--select is not an option of method ball",
     );
+}
+
+/// A user's file with the base and a tool point in Khalil's form where its
+/// z axes are parallel (gamma and theta, b and r one motion; the tool point's
+/// sideways offset in polar form): `calibrate` estimates and writes both in
+/// the `x .. yaw` form, says so, and the written robot reproduces the
+/// simulated one to the noise.
+#[test]
+fn a_frame_at_khalils_singularity_is_estimated_in_the_other_form() {
+    use etalon::Robot;
+    let d = tmp("frame_form");
+    let yaml = etalon_robots::yaml("puma560").unwrap();
+    let text_of: String = yaml
+        .lines()
+        .filter(|l| !l.starts_with("tool:") && !l.starts_with("base:"))
+        .map(|l| format!("{l}\n"))
+        .collect::<String>()
+        + "base: { gamma: 0, b: 0.2, alpha: 0, d: 0, theta: 0, r: 0 }\ntool: { d: 0.03, r: 0.1 }\n";
+    std::fs::write(d.join("arm.yaml"), &text_of).unwrap();
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "arm.yaml",
+            "--poses",
+            "60",
+            "--seed",
+            "9",
+            "--out",
+            "m.csv",
+            "--truth",
+            "true.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "arm.yaml",
+            "--data",
+            "m.csv",
+            "--out",
+            "cal.yaml",
+        ],
+        &d,
+    );
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    for frame in ["base", "tool"] {
+        assert!(
+            out.contains(&format!(
+                "the {frame} frame is estimated and written as x, y, z, roll, pitch, yaw"
+            )),
+            "{out}"
+        );
+    }
+    let cal = etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
+    assert_eq!(cal.base.form, etalon::model::FrameForm::XyzRpy);
+    assert_eq!(cal.tool.form, etalon::model::FrameForm::XyzRpy);
+    let truth = etalon::Model::from_file(&d.join("true.yaml")).unwrap();
+    // Same robot in the measurement frame: positions agree to the noise on
+    // configurations the fit did not see.
+    let (a, b) = (etalon::Chain::new(cal.clone()), etalon::Chain::new(truth.clone()));
+    let (pa, pb) = (a.prepare(&cal.xi()), b.prepare(&truth.xi()));
+    let mut worst: f64 = 0.0;
+    for i in 0..50 {
+        let q: Vec<f64> = (0..6).map(|j| ((i * 7 + j * 3) % 11) as f64 * 0.3 - 1.5).collect();
+        worst = worst.max((a.pose(&pa, &q).pos - b.pose(&pb, &q).pos).norm());
+    }
+    assert!(worst < 1e-3, "worst position difference {worst} m");
 }

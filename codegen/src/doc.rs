@@ -37,7 +37,10 @@ pub(crate) fn table(model: &Model, file: &str) -> String {
         ("base", ParamRef::Base as fn(ParamKind) -> ParamRef),
         ("tool", ParamRef::Tool),
     ] {
-        let parts: Vec<String> = ParamKind::FRAME6
+        let parts: Vec<String> = model
+            .frame(mk)
+            .form
+            .kinds()
             .iter()
             .map(|&k| format!("{} {}", k.key(), model.value_in_file_units(mk(k))))
             .collect();

@@ -12,7 +12,8 @@
 //! its origin, `s3`, `c3` the sine and cosine of joint 3's variable angle.
 //! A suffix names the motion a value comes out of where it is not the
 //! frame's last: `a` alpha, `b` beta (or the base's and tool's b), `d` d,
-//! `g` gamma (`z3a_x` is z of frame 3 after its alpha). Sines and cosines of
+//! `g` gamma, and in the `x .. yaw` form of base and tool `x`, `y`, `w`
+//! yaw, `p` pitch (`z3a_x` is z of frame 3 after its alpha). Sines and cosines of
 //! angles that do not move (prepared once) are `sa3`, `ca3` and so on; the
 //! twist of a rotation has its lever `l3a_*` (end effector minus the axis'
 //! origin) and linear part `v3a_*`.
@@ -79,15 +80,19 @@ fn frame_label(at: ParamRef) -> String {
     }
 }
 
-/// The suffix of the values a motion produces: none for theta and r (the
-/// frame's last rotation and translation).
+/// The suffix of the values a motion produces: none for theta and r, z and
+/// roll (the frame's last rotation and translation in either form).
 fn stage(kind: ParamKind) -> &'static str {
     match kind {
         ParamKind::Gamma => "g",
         ParamKind::B | ParamKind::Beta => "b",
         ParamKind::Alpha => "a",
         ParamKind::D => "d",
-        ParamKind::Theta | ParamKind::R | ParamKind::Gear => "",
+        ParamKind::X => "x",
+        ParamKind::Y => "y",
+        ParamKind::Yaw => "w",
+        ParamKind::Pitch => "p",
+        ParamKind::Theta | ParamKind::R | ParamKind::Z | ParamKind::Roll | ParamKind::Gear => "",
     }
 }
 
@@ -96,6 +101,8 @@ fn letter(kind: ParamKind) -> &'static str {
     match kind {
         ParamKind::Theta => "t",
         ParamKind::R => "r",
+        ParamKind::Roll => "o",
+        ParamKind::Z => "z",
         other => stage(other),
     }
 }

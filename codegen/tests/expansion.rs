@@ -47,14 +47,14 @@ fn a_fixed_quarter_turn_costs_no_sine_and_folds_to_literals() {
     assert_eq!(s.fk_sin_cos, 2);
 }
 
-/// The PUMA 560 with every parameter free caches 36 distinct values: the
-/// base frame (9 rotation and 3 position entries; z's last entry is cos
-/// alpha itself), the base's alpha and d axis (x after gamma: cos and sin of
-/// gamma, its z is 0), the origin of its theta axis (2: its z is `base.b`,
-/// read from xi), the theta and r axes being the frame's own z; and the sine
-/// and cosine of each constant angle: six alphas, j3's beta, the tool's
-/// gamma, alpha and theta (20). A value exported twice (the first generator
-/// cached 46 slots) or a constant exported at all breaks the count.
+/// The PUMA 560 with every parameter free caches 31 distinct values: the
+/// base frame in the `x .. yaw` form (its origin is xi itself; its x column
+/// after the pitch, 2 products and the sine of the pitch, which roll leaves
+/// alone; its y and z columns, 6) and the sine and cosine of its yaw, which
+/// the pitch axis needs (11); and the sine and cosine of each constant
+/// angle: six alphas, j3's beta, the tool's yaw, pitch and roll (20). A
+/// value exported twice (the first generator cached 46 slots) or a constant
+/// exported at all breaks the count.
 #[test]
 fn every_cached_value_is_cached_once() {
     let puma = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/puma560.yaml")).unwrap();
@@ -69,7 +69,7 @@ fn every_cached_value_is_cached_once() {
         .unwrap()
         .trim()
         .replace('\n', " ");
-    assert_eq!(stats(&model).cached, 36, "{fields}");
+    assert_eq!(stats(&model).cached, 31, "{fields}");
     // No generated local is a bare counter: names say their frame.
     assert!(!code.contains("let t1:"));
     for name in [

@@ -45,47 +45,86 @@ impl Sigma {
     }
 }
 
-/// A base or tool frame: Rz(gamma) Tz(b) Rx(alpha) Tx(d) Rz(theta) Tz(r), SI.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Frame6 {
-    /// Rotation about z.
-    pub gamma: f64,
-    /// Translation along z.
-    pub b: f64,
-    /// Rotation about x.
-    pub alpha: f64,
-    /// Translation along x.
-    pub d: f64,
-    /// Rotation about z.
-    pub theta: f64,
-    /// Translation along z.
-    pub r: f64,
+/// How a base or tool frame is written: Khalil's six-tuple, or a
+/// translation and URDF's roll-pitch-yaw.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FrameForm {
+    /// Rz(gamma) Tz(b) Rx(alpha) Tx(d) Rz(theta) Tz(r): singular where the
+    /// frame's z is parallel to its parent's (alpha = 0 or pi), which is
+    /// where gamma and theta, b and r become one motion.
+    Khalil,
+    /// Trans(x, y, z) Rz(yaw) Ry(pitch) Rx(roll), as URDF writes an origin:
+    /// singular only where the frame's x is along its parent's z (pitch =
+    /// +-pi/2), small and exact where the z axes are nearly parallel. The
+    /// form of a frame the file leaves out (the identity).
+    #[default]
+    XyzRpy,
 }
 
-impl Frame6 {
-    /// Value of one of the six parameters.
-    pub fn get(&self, k: ParamKind) -> f64 {
-        match k {
-            ParamKind::Gamma => self.gamma,
-            ParamKind::B => self.b,
-            ParamKind::Alpha => self.alpha,
-            ParamKind::D => self.d,
-            ParamKind::Theta => self.theta,
-            ParamKind::R => self.r,
-            ParamKind::Beta | ParamKind::Gear => 0.0,
+impl FrameForm {
+    /// The six parameter kinds, in parameter (and file) order.
+    pub fn kinds(self) -> [ParamKind; 6] {
+        match self {
+            FrameForm::Khalil => ParamKind::FRAME6,
+            FrameForm::XyzRpy => ParamKind::XYZ_RPY,
         }
     }
 
-    pub(crate) fn set(&mut self, k: ParamKind, v: f64) {
-        match k {
-            ParamKind::Gamma => self.gamma = v,
-            ParamKind::B => self.b = v,
-            ParamKind::Alpha => self.alpha = v,
-            ParamKind::D => self.d = v,
-            ParamKind::Theta => self.theta = v,
-            ParamKind::R => self.r = v,
-            ParamKind::Beta | ParamKind::Gear => {}
+    /// The six kinds in the order of their motions along the chain.
+    pub fn motion_kinds(self) -> [ParamKind; 6] {
+        match self {
+            FrameForm::Khalil => ParamKind::FRAME6,
+            FrameForm::XyzRpy => [
+                ParamKind::X,
+                ParamKind::Y,
+                ParamKind::Z,
+                ParamKind::Yaw,
+                ParamKind::Pitch,
+                ParamKind::Roll,
+            ],
         }
+    }
+}
+
+/// A base or tool frame in one of the two forms, SI.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Frame6 {
+    /// The form the values are in.
+    pub form: FrameForm,
+    /// The six values, in the order of [`FrameForm::kinds`].
+    pub values: [f64; 6],
+}
+
+impl Frame6 {
+    /// A frame in Khalil's form.
+    pub fn khalil(gamma: f64, b: f64, alpha: f64, d: f64, theta: f64, r: f64) -> Frame6 {
+        Frame6 {
+            form: FrameForm::Khalil,
+            values: [gamma, b, alpha, d, theta, r],
+        }
+    }
+
+    /// A frame in the `x .. yaw` form.
+    pub fn xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Frame6 {
+        Frame6 {
+            form: FrameForm::XyzRpy,
+            values: [xyz[0], xyz[1], xyz[2], rpy[0], rpy[1], rpy[2]],
+        }
+    }
+
+    /// Value of one of the six parameters (0 for a kind the form does not have).
+    pub fn get(&self, k: ParamKind) -> f64 {
+        self.form
+            .kinds()
+            .iter()
+            .position(|&x| x == k)
+            .map_or(0.0, |i| self.values[i])
+    }
+
+    pub(crate) fn set(&mut self, k: ParamKind, v: f64) {
+        let i = self.form.kinds().iter().position(|&x| x == k);
+        let i = i.unwrap_or_else(|| panic!("a frame in the {:?} form has no `{}`", self.form, k.key()));
+        self.values[i] = v;
     }
 }
 
@@ -124,7 +163,7 @@ impl Joint {
             ParamKind::R => self.r,
             ParamKind::Beta => self.beta.unwrap_or(0.0),
             ParamKind::Gear => self.gear,
-            ParamKind::Gamma | ParamKind::B => 0.0,
+            _ => 0.0,
         }
     }
 
@@ -136,7 +175,7 @@ impl Joint {
             ParamKind::R => self.r = v,
             ParamKind::Beta => self.beta = Some(v),
             ParamKind::Gear => self.gear = v,
-            ParamKind::Gamma | ParamKind::B => {}
+            _ => {}
         }
     }
 }
@@ -259,13 +298,47 @@ impl Model {
         }
     }
 
+    /// The base frame (`frame` is `ParamRef::Base`) or the tool frame.
+    pub fn frame(&self, frame: fn(ParamKind) -> ParamRef) -> &Frame6 {
+        match frame(ParamKind::X) {
+            ParamRef::Base(_) => &self.base,
+            _ => &self.tool,
+        }
+    }
+
     /// Sets the six parameters of the base or the tool frame (`frame` is
-    /// `ParamRef::Base` or `ParamRef::Tool`) to a Khalil six-tuple
-    /// `(gamma, b, alpha, d, theta, r)`, SI.
+    /// `ParamRef::Base` or `ParamRef::Tool`), SI, in the order of the
+    /// frame's form ([`FrameForm::kinds`]).
     pub fn set_frame(&mut self, frame: fn(ParamKind) -> ParamRef, values: [f64; 6]) {
-        for (k, v) in ParamKind::FRAME6.iter().zip(values) {
+        let kinds = self.frame(frame).form.kinds();
+        for (k, v) in kinds.iter().zip(values) {
             self.set_value(frame(*k), v);
         }
+    }
+
+    /// The same robot with the base or the tool frame (`frame`) written in
+    /// `form` with `values` (SI, that form's order): the parameters of the
+    /// frame are renamed, keep their place in the layout and their fixed
+    /// flags, and take `values` as their nominal values too.
+    pub fn with_frame_form(&self, frame: fn(ParamKind) -> ParamRef, form: FrameForm, values: [f64; 6]) -> Model {
+        let mut m = self.clone();
+        let f = Frame6 { form, values };
+        let old = self.frame(frame).form.kinds();
+        match frame(ParamKind::X) {
+            ParamRef::Base(_) => m.base = f,
+            _ => m.tool = f,
+        }
+        for p in &mut m.params {
+            let Some(i) = old.iter().position(|&k| p.at == frame(k)) else {
+                continue;
+            };
+            let k = form.kinds()[i];
+            p.at = frame(k);
+            p.name = p.at.name();
+            p.nominal = values[i];
+            p.nominal_in_file = self.units.value_from_si(k.unit(), values[i]);
+        }
+        m
     }
 
     /// A copy whose free parameters take the values `xi` (SI, vector order).
@@ -302,7 +375,7 @@ impl Model {
     pub fn motions(&self) -> Vec<Motion> {
         let mut out = Vec::with_capacity(12 + 5 * self.joints.len());
         let fixed = |at| Motion { at, reading: None };
-        out.extend(ParamKind::FRAME6.iter().map(|&k| fixed(ParamRef::Base(k))));
+        out.extend(self.base.form.motion_kinds().iter().map(|&k| fixed(ParamRef::Base(k))));
         for (j, jt) in self.joints.iter().enumerate() {
             if jt.beta.is_some() {
                 out.push(fixed(ParamRef::Joint(j, ParamKind::Beta)));
@@ -314,7 +387,7 @@ impl Model {
                 });
             }
         }
-        out.extend(ParamKind::FRAME6.iter().map(|&k| fixed(ParamRef::Tool(k))));
+        out.extend(self.tool.form.motion_kinds().iter().map(|&k| fixed(ParamRef::Tool(k))));
         out
     }
 
@@ -381,18 +454,18 @@ mod tests {
         assert_eq!(
             &names[..7],
             [
-                "base.gamma",
-                "base.b",
-                "base.alpha",
-                "base.d",
-                "base.theta",
-                "base.r",
+                "base.x",
+                "base.y",
+                "base.z",
+                "base.roll",
+                "base.pitch",
+                "base.yaw",
                 "j1.alpha"
             ]
         );
         assert!(names.contains(&"j2.beta".to_string()));
         assert_eq!(names.len(), 6 + 5 + 6 + 5 + 6);
-        assert_eq!(m.tool.r, 0.1);
+        assert_eq!(m.tool.get(ParamKind::R), 0.1);
     }
 
     #[test]
@@ -493,12 +566,43 @@ mod tests {
     }
 
     #[test]
+    fn base_and_tool_take_either_form_but_not_both() {
+        let src = "name: f\nunits: { length: mm, angle: deg }\nbase: { x: 10, yaw: 90 }\ntool: { alpha: 90, r: 50 }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n";
+        let m = Model::from_yaml_str(src, "f.yaml").unwrap();
+        assert_eq!(m.base.form, FrameForm::XyzRpy);
+        assert_eq!(m.tool.form, FrameForm::Khalil);
+        assert_eq!(m.base.values, [0.01, 0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2]);
+        assert_eq!(
+            m.free_names()[..6],
+            ["base.x", "base.y", "base.z", "base.roll", "base.pitch", "base.yaw"]
+        );
+        assert_eq!(m.free_names()[m.n_free() - 6..][0], "tool.gamma");
+        // Motions: x, y, z, then yaw, pitch, roll.
+        let kinds: Vec<ParamKind> = m.motions()[..6].iter().map(|mo| mo.at.kind()).collect();
+        use ParamKind::*;
+        assert_eq!(kinds, [X, Y, Z, Yaw, Pitch, Roll]);
+        // Written back in the same form and units.
+        let again = Model::from_yaml_str(&m.to_yaml(&[]), "again.yaml").unwrap();
+        assert_eq!(again, m);
+        let text = m.to_yaml(&[]);
+        assert!(
+            text.contains("base: { x: 10.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 0.0, yaw: 90.0 }"),
+            "{text}"
+        );
+        let e =
+            err("name: f\nbase: { x: 0.1, alpha: 0.2 }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n");
+        assert_eq!(e.key, "base.x");
+        assert_eq!(e.line, Some(2));
+        assert!(e.message.contains("mixes Khalil's keys (alpha)"), "{}", e.message);
+    }
+
+    #[test]
     fn with_xi_round_trips() {
         let m = Model::from_yaml_str(PLANAR, "p.yaml").unwrap();
         let mut xi = m.xi();
         xi[0] = 0.25;
         let m2 = m.with_xi(&xi);
-        assert_eq!(m2.base.gamma, 0.25);
+        assert_eq!(m2.base.get(ParamKind::X), 0.25);
         assert_eq!(m2.xi(), xi);
     }
 }

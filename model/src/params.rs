@@ -1,11 +1,13 @@
 //! The parameter vector: which geometric quantities are identified, in what
 //! order, under what names.
 //!
-//! Order (the documented contract): `base.gamma, base.b, base.alpha, base.d,
-//! base.theta, base.r`, then for each frame j = 1..n `jK.beta` (where
-//! present), `jK.alpha, jK.d, jK.theta, jK.r`, `jK.gear` (joints with a
-//! reading), then `tool.gamma .. tool.r`. Parameters listed in `fixed` are
-//! left out of the vector and folded as constants.
+//! Order (the documented contract): the base frame's six (`base.gamma,
+//! base.b, base.alpha, base.d, base.theta, base.r`, or `base.x, base.y,
+//! base.z, base.roll, base.pitch, base.yaw` in that form), then for each
+//! frame j = 1..n `jK.beta` (where present), `jK.alpha, jK.d, jK.theta,
+//! jK.r`, `jK.gear` (joints with a reading), then the tool frame's six in
+//! its form. Parameters listed in `fixed` are left out of the vector and
+//! folded as constants.
 
 /// Which elementary motion a parameter drives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -26,6 +28,18 @@ pub enum ParamKind {
     Beta,
     /// Transmission ratio from reading to joint variable.
     Gear,
+    /// Translation along x (base and tool in the `x .. yaw` form).
+    X,
+    /// Translation along y (base and tool in the `x .. yaw` form).
+    Y,
+    /// Translation along z (base and tool in the `x .. yaw` form).
+    Z,
+    /// Rotation about x, applied last (URDF's roll).
+    Roll,
+    /// Rotation about y, between yaw and roll (URDF's pitch).
+    Pitch,
+    /// Rotation about z, applied first after the translation (URDF's yaw).
+    Yaw,
 }
 
 impl ParamKind {
@@ -40,33 +54,53 @@ impl ParamKind {
             ParamKind::R => "r",
             ParamKind::Beta => "beta",
             ParamKind::Gear => "gear",
+            ParamKind::X => "x",
+            ParamKind::Y => "y",
+            ParamKind::Z => "z",
+            ParamKind::Roll => "roll",
+            ParamKind::Pitch => "pitch",
+            ParamKind::Yaw => "yaw",
         }
     }
 
     /// The physical unit of the parameter.
     pub fn unit(self) -> Unit {
         match self {
-            ParamKind::Gamma | ParamKind::Alpha | ParamKind::Theta | ParamKind::Beta => Unit::Angle,
-            ParamKind::B | ParamKind::D | ParamKind::R => Unit::Length,
+            ParamKind::Gamma
+            | ParamKind::Alpha
+            | ParamKind::Theta
+            | ParamKind::Beta
+            | ParamKind::Roll
+            | ParamKind::Pitch
+            | ParamKind::Yaw => Unit::Angle,
+            ParamKind::B | ParamKind::D | ParamKind::R | ParamKind::X | ParamKind::Y | ParamKind::Z => Unit::Length,
             ParamKind::Gear => Unit::Ratio,
         }
     }
 
-    /// Whether the motion is a rotation (gamma, alpha, theta, beta) rather
-    /// than a translation (b, d, r). A gear ratio is neither; it answers false.
+    /// Whether the motion is a rotation (gamma, alpha, theta, beta, roll,
+    /// pitch, yaw) rather than a translation (b, d, r, x, y, z). A gear ratio
+    /// is neither; it answers false.
     pub fn is_rotation(self) -> bool {
         matches!(
             self,
-            ParamKind::Gamma | ParamKind::Alpha | ParamKind::Theta | ParamKind::Beta
+            ParamKind::Gamma
+                | ParamKind::Alpha
+                | ParamKind::Theta
+                | ParamKind::Beta
+                | ParamKind::Roll
+                | ParamKind::Pitch
+                | ParamKind::Yaw
         )
     }
 
     /// The axis of the current frame the motion acts about or along: 0 (x)
-    /// for alpha and d, 1 (y) for beta, 2 (z) for gamma, b, theta and r.
+    /// for alpha, d, x and roll, 1 (y) for beta, y and pitch, 2 (z) for
+    /// gamma, b, theta, r, z and yaw.
     pub fn axis(self) -> usize {
         match self {
-            ParamKind::Alpha | ParamKind::D => 0,
-            ParamKind::Beta => 1,
+            ParamKind::Alpha | ParamKind::D | ParamKind::X | ParamKind::Roll => 0,
+            ParamKind::Beta | ParamKind::Y | ParamKind::Pitch => 1,
             _ => 2,
         }
     }
@@ -79,6 +113,17 @@ impl ParamKind {
         ParamKind::D,
         ParamKind::Theta,
         ParamKind::R,
+    ];
+
+    /// The six kinds of a base or tool frame in the `x .. yaw` form, in
+    /// parameter order (the motions run x, y, z, yaw, pitch, roll).
+    pub const XYZ_RPY: [ParamKind; 6] = [
+        ParamKind::X,
+        ParamKind::Y,
+        ParamKind::Z,
+        ParamKind::Roll,
+        ParamKind::Pitch,
+        ParamKind::Yaw,
     ];
 }
 

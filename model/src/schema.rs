@@ -38,21 +38,85 @@ pub(crate) struct RawUnits {
     pub angle: AngleUnit,
 }
 
+/// A base or tool frame: Khalil's keys or the `x .. yaw` keys, each
+/// optional (0 where left out); which form it is follows from the keys.
 #[derive(Deserialize, Default, Clone, Copy)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawFrame6 {
     #[serde(default)]
-    pub gamma: Finite,
+    pub gamma: Option<Finite>,
     #[serde(default)]
-    pub b: Finite,
+    pub b: Option<Finite>,
     #[serde(default)]
-    pub alpha: Finite,
+    pub alpha: Option<Finite>,
     #[serde(default)]
-    pub d: Finite,
+    pub d: Option<Finite>,
     #[serde(default)]
-    pub theta: Finite,
+    pub theta: Option<Finite>,
     #[serde(default)]
-    pub r: Finite,
+    pub r: Option<Finite>,
+    #[serde(default)]
+    pub x: Option<Finite>,
+    #[serde(default)]
+    pub y: Option<Finite>,
+    #[serde(default)]
+    pub z: Option<Finite>,
+    #[serde(default)]
+    pub roll: Option<Finite>,
+    #[serde(default)]
+    pub pitch: Option<Finite>,
+    #[serde(default)]
+    pub yaw: Option<Finite>,
+}
+
+impl RawFrame6 {
+    /// The six values in the order of `form`'s kinds, in file units.
+    pub fn values(&self, form: crate::model::FrameForm) -> [f64; 6] {
+        let v = |f: Option<Finite>| f.map_or(0.0, |f| f.0);
+        match form {
+            crate::model::FrameForm::Khalil => [
+                v(self.gamma),
+                v(self.b),
+                v(self.alpha),
+                v(self.d),
+                v(self.theta),
+                v(self.r),
+            ],
+            crate::model::FrameForm::XyzRpy => [
+                v(self.x),
+                v(self.y),
+                v(self.z),
+                v(self.roll),
+                v(self.pitch),
+                v(self.yaw),
+            ],
+        }
+    }
+
+    /// The Khalil keys and the `x .. yaw` keys present.
+    pub fn keys(&self) -> (Vec<&'static str>, Vec<&'static str>) {
+        let pick = |pairs: &[(&'static str, Option<Finite>)]| {
+            pairs.iter().filter(|(_, v)| v.is_some()).map(|(k, _)| *k).collect()
+        };
+        (
+            pick(&[
+                ("gamma", self.gamma),
+                ("b", self.b),
+                ("alpha", self.alpha),
+                ("d", self.d),
+                ("theta", self.theta),
+                ("r", self.r),
+            ]),
+            pick(&[
+                ("x", self.x),
+                ("y", self.y),
+                ("z", self.z),
+                ("roll", self.roll),
+                ("pitch", self.pitch),
+                ("yaw", self.yaw),
+            ]),
+        )
+    }
 }
 
 #[derive(Deserialize)]

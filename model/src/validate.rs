@@ -4,7 +4,7 @@
 //! located in the file.
 
 use crate::error::ModelError;
-use crate::model::{Frame6, Joint, Model, Sigma, Units};
+use crate::model::{Frame6, FrameForm, Joint, Model, Sigma, Units};
 use crate::params::{Param, ParamKind, ParamRef, Unit};
 use crate::schema::{BetaSpec, RawFrame6, RawRobot};
 use crate::spans;
@@ -45,17 +45,35 @@ fn strip_location(text: &str) -> String {
     format!("{}{}", &text[..i], &after_col[digits(after_col)..])
 }
 
-fn frame6(raw: RawFrame6, units: &Units) -> Frame6 {
-    let a = |v: f64| units.value_to_si(Unit::Angle, v);
-    let l = |v: f64| units.value_to_si(Unit::Length, v);
-    Frame6 {
-        gamma: a(raw.gamma.0),
-        b: l(raw.b.0),
-        alpha: a(raw.alpha.0),
-        d: l(raw.d.0),
-        theta: a(raw.theta.0),
-        r: l(raw.r.0),
+/// The frame under `key` (`base` or `tool`) in SI and in file units; a
+/// frame that mixes the two forms' keys is a mistake.
+fn frame6(raw: &RawFrame6, units: &Units, src: &str, file: &str, key: &str) -> Result<(Frame6, [f64; 6]), ModelError> {
+    let (khalil, rpy) = raw.keys();
+    if !khalil.is_empty() && !rpy.is_empty() {
+        return Err(ModelError::new(
+            file,
+            format!("{key}.{}", rpy[0]),
+            format!(
+                "`{key}` mixes Khalil's keys ({}) with the x, y, z, roll, pitch, yaw form ({}): write the frame in one form",
+                khalil.join(", "),
+                rpy.join(", ")
+            ),
+        )
+        .at(spans::locate(src, key, None, Some(rpy[0]))));
     }
+    // A frame written with none of Khalil's keys (or not at all) is in the
+    // x .. yaw form: the identity is Khalil's singular point.
+    let form = if khalil.is_empty() {
+        FrameForm::XyzRpy
+    } else {
+        FrameForm::Khalil
+    };
+    let in_file = raw.values(form);
+    let mut values = [0.0; 6];
+    for ((v, k), f) in values.iter_mut().zip(form.kinds()).zip(in_file) {
+        *v = units.value_to_si(k.unit(), f);
+    }
+    Ok((Frame6 { form, values }, in_file))
 }
 
 pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, ModelError> {
@@ -172,18 +190,17 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
             fixed: false,
         })
     };
-    let base_si = frame6(raw.base, &units);
-    let tool_si = frame6(raw.tool, &units);
-    let raw6 = |f: &RawFrame6, k: ParamKind| match k {
-        ParamKind::Gamma => f.gamma.0,
-        ParamKind::B => f.b.0,
-        ParamKind::Alpha => f.alpha.0,
-        ParamKind::D => f.d.0,
-        ParamKind::Theta => f.theta.0,
-        _ => f.r.0,
+    let mut frame = |key: &str, raw: &RawFrame6| match frame6(raw, &units, src, file, key) {
+        Ok(f) => Some(f),
+        Err(e) => {
+            mistakes.push(e);
+            None
+        }
     };
-    for k in ParamKind::FRAME6 {
-        push(ParamRef::Base(k), base_si.get(k), raw6(&raw.base, k));
+    let (base_si, base_file) = frame("base", &raw.base).unwrap_or_default();
+    let (tool_si, tool_file) = frame("tool", &raw.tool).unwrap_or_default();
+    for (i, k) in base_si.form.kinds().into_iter().enumerate() {
+        push(ParamRef::Base(k), base_si.values[i], base_file[i]);
     }
     for (j, (jt, rj)) in joints.iter().zip(&raw.joints).enumerate() {
         if let Some(b) = jt.beta {
@@ -205,8 +222,8 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
             push(ParamRef::Joint(j, ParamKind::Gear), jt.gear, jt.gear);
         }
     }
-    for k in ParamKind::FRAME6 {
-        push(ParamRef::Tool(k), tool_si.get(k), raw6(&raw.tool, k));
+    for (i, k) in tool_si.form.kinds().into_iter().enumerate() {
+        push(ParamRef::Tool(k), tool_si.values[i], tool_file[i]);
     }
 
     for (i, entry) in raw.fixed.iter().enumerate() {
@@ -223,7 +240,7 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
                     file,
                     format!("fixed[{i}]"),
                     format!(
-                        "`{entry}` names no parameter of this robot; use a name such as `j2.alpha`, `base.r`, `tool.gamma` or a kind: gear, beta, base, tool, alpha, d, theta, r, jK (all of frame K)"
+                        "`{entry}` names no parameter of this robot; use a name such as `j2.alpha`, `base.z`, `tool.yaw` or a kind: gear, beta, base, tool, alpha, d, theta, r, jK (all of frame K)"
                     ),
                 )
                 .at(at),

@@ -41,7 +41,10 @@ impl Model {
             self.units.angle_name()
         );
         let frame = |s: &mut String, key: &str, mk: fn(ParamKind) -> ParamRef| {
-            let parts: Vec<String> = ParamKind::FRAME6
+            let parts: Vec<String> = self
+                .frame(mk)
+                .form
+                .kinds()
                 .iter()
                 .map(|&k| format!("{}: {}", k.key(), num(self.value_in_file_units(mk(k)))))
                 .collect();

@@ -118,10 +118,57 @@ impl Pose {
             .compose(&Pose::translation(0.0, 0.0, r))
     }
 
+    /// Trans(x, y, z) Rz(yaw) Ry(pitch) Rx(roll): an origin as URDF writes it.
+    #[cfg(feature = "std")]
+    pub fn xyz_rpy(x: f64, y: f64, z: f64, roll: f64, pitch: f64, yaw: f64) -> Pose {
+        Pose::translation(x, y, z)
+            .compose(&Pose::rot_z(yaw))
+            .compose(&Pose::rot_y(pitch))
+            .compose(&Pose::rot_x(roll))
+    }
+
+    /// The pose of six frame values `v` in `form` (SI, the form's order).
+    #[cfg(feature = "std")]
+    pub fn of_form(form: crate::model::FrameForm, v: &[f64; 6]) -> Pose {
+        match form {
+            crate::model::FrameForm::Khalil => Pose::khalil(v[0], v[1], v[2], v[3], v[4], v[5]),
+            crate::model::FrameForm::XyzRpy => Pose::xyz_rpy(v[0], v[1], v[2], v[3], v[4], v[5]),
+        }
+    }
+
     /// The pose of a model's base or tool six-tuple.
     #[cfg(feature = "std")]
     pub fn of_frame6(f: &crate::model::Frame6) -> Pose {
-        Pose::khalil(f.gamma, f.b, f.alpha, f.d, f.theta, f.r)
+        Pose::of_form(f.form, &f.values)
+    }
+
+    /// The six values in `form` that reproduce `self` (the exact inverse of
+    /// [`Pose::of_form`]).
+    #[cfg(feature = "std")]
+    pub fn to_form(&self, form: crate::model::FrameForm) -> [f64; 6] {
+        match form {
+            crate::model::FrameForm::Khalil => self.to_khalil(),
+            crate::model::FrameForm::XyzRpy => self.to_xyz_rpy(),
+        }
+    }
+
+    /// The exact inverse of [`Pose::xyz_rpy`]: `(x, y, z, roll, pitch,
+    /// yaw)`, pitch in [-pi/2, pi/2]. At pitch = +-pi/2 (the frame's x along
+    /// the reference's z) yaw and roll are one motion: yaw is taken as 0.
+    #[cfg(feature = "std")]
+    pub fn to_xyz_rpy(&self) -> [f64; 6] {
+        let r = &self.rot;
+        let p = self.pos;
+        // R = Rz(y) Ry(p) Rx(r): first column (cy cp, sy cp, -sp), last row
+        // (-sp, cp sr, cp cr).
+        let cp = r[(0, 0)].hypot(r[(1, 0)]);
+        let pitch = (-r[(2, 0)]).atan2(cp);
+        let (roll, yaw) = if cp <= 1e-12 {
+            ((-r[(1, 2)]).atan2(r[(1, 1)]), 0.0)
+        } else {
+            (r[(2, 1)].atan2(r[(2, 2)]), r[(1, 0)].atan2(r[(0, 0)]))
+        };
+        [p.x, p.y, p.z, roll, pitch, yaw]
     }
 
     /// The exact inverse of [`Pose::khalil`]: a Khalil six-tuple

@@ -150,15 +150,22 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, DemoError> {
         etalon_robots::yaml(s.robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{}`", s.robot)))?;
     let mut nominal = Model::from_yaml_str(yaml, s.robot).map_err(|e| DemoError::Setup(e.to_string()))?;
     // The target's nominal place on the flange is part of the robot file.
+    // Along the flange's x and z: d and r in Khalil's form, x and z in the other.
+    let (along_x, along_z) = match nominal.tool.form {
+        etalon::model::FrameForm::Khalil => (ParamKind::D, ParamKind::R),
+        etalon::model::FrameForm::XyzRpy => (ParamKind::X, ParamKind::Z),
+    };
     for p in nominal.params.iter_mut() {
-        match p.at {
-            ParamRef::Tool(ParamKind::D) => p.nominal += s.target.0,
-            ParamRef::Tool(ParamKind::R) => p.nominal += s.target.1,
-            _ => {}
+        if p.at == ParamRef::Tool(along_x) {
+            p.nominal += s.target.0;
+        } else if p.at == ParamRef::Tool(along_z) {
+            p.nominal += s.target.1;
         }
     }
-    nominal.tool.d += s.target.0;
-    nominal.tool.r += s.target.1;
+    for (k, add) in [(along_x, s.target.0), (along_z, s.target.1)] {
+        let at = ParamRef::Tool(k);
+        nominal.set_value(at, nominal.value(at) + add);
+    }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let orientation = s.method == Method::Pose;
     let simulate::Experiment { truth, configs, obs } =
@@ -377,6 +384,12 @@ fn grouped_truth_identifiable(
 /// 50 mm sideways and 100 mm out of the flange (what makes the wrist
 /// visible to contacts) and a known link length as the length reference.
 pub fn grouped_model(robot: &str) -> Result<Model, DemoError> {
+    grouped_model_in(robot, etalon::model::FrameForm::XyzRpy)
+}
+
+/// [`grouped_model`] with the stylus written in `form` (`x: 0.05, z: ..` or
+/// Khalil's `d: 0.05, r: ..`, the same transform).
+pub fn grouped_model_in(robot: &str, form: etalon::model::FrameForm) -> Result<Model, DemoError> {
     let yaml = etalon_robots::yaml(robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{robot}`")))?;
     let base = Model::from_yaml_str(yaml, robot).map_err(|e| DemoError::Setup(e.to_string()))?;
     let reference = etalon::methods::constrained::longest_joint_length(&base)
@@ -387,9 +400,15 @@ pub fn grouped_model(robot: &str) -> Result<Model, DemoError> {
         .filter(|l| !l.starts_with("tool:"))
         .map(|l| format!("{l}\n"))
         .collect();
+    let keys = match form {
+        etalon::model::FrameForm::XyzRpy => ("x", "z"),
+        etalon::model::FrameForm::Khalil => ("d", "r"),
+    };
     text.push_str(&format!(
-        "tool: {{ d: 0.05, r: {} }}\nfixed: [{reference}]\n",
-        0.1 + base.tool.r
+        "tool: {{ {}: 0.05, {}: {} }}\nfixed: [{reference}]\n",
+        keys.0,
+        keys.1,
+        0.1 + etalon::Pose::of_frame6(&base.tool).pos.z
     ));
     Model::from_yaml_str(&text, robot).map_err(|e| DemoError::Setup(e.to_string()))
 }
@@ -582,10 +601,22 @@ pub fn run_vision(
     seed: u64,
     noise_px: f64,
 ) -> Result<VisionOutcome, DemoError> {
+    run_vision_in(robot, mounting, seed, noise_px, etalon::model::FrameForm::XyzRpy)
+}
+
+/// [`run_vision`] with the robot file's tool written in `form`: Khalil's
+/// puts a camera looking along the flange axis at its singularity.
+pub fn run_vision_in(
+    robot: &'static str,
+    mounting: etalon::methods::vision::Mounting,
+    seed: u64,
+    noise_px: f64,
+    form: etalon::model::FrameForm,
+) -> Result<VisionOutcome, DemoError> {
     use etalon::methods::vision::{Mounting, Setup};
     use etalon::nalgebra::Vector3;
     use rand::Rng;
-    let nominal = grouped_model(robot)?;
+    let nominal = grouped_model_in(robot, form)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let robot_chain = Chain::new(nominal.clone());
@@ -605,7 +636,7 @@ pub fn run_vision(
     };
     if mounting == Mounting::Fixed {
         let cam = crate::vision::camera_for(&robot_chain, &nominal.xi(), 1.2, &mut rng);
-        truth_model.set_frame(etalon::model::ParamRef::Base, cam.to_khalil());
+        etalon::frames::set_pose(&mut truth_model, etalon::model::ParamRef::Base, &cam);
     }
     let truth = Chain::new(truth_model.clone());
     let flat = target_grid(centre, if mounting == Mounting::Fixed { 0.05 } else { 0.03 });
@@ -694,14 +725,51 @@ pub fn run_board(
     noise_px: f64,
     guess: bool,
 ) -> Result<BoardOutcome, DemoError> {
+    run_board_case(robot, mounting, seed, noise_px, guess, &BoardCase::default())
+}
+
+/// Variations of [`run_board`].
+#[derive(Clone, Copy, Debug)]
+pub struct BoardCase {
+    /// Images measured.
+    pub images: usize,
+    /// A camera on the robot looking along the flange axis (its mount
+    /// turns only about that axis) instead of tilted off it.
+    pub on_axis: bool,
+    /// The form of the robot file's tool (the flange).
+    pub tool_form: etalon::model::FrameForm,
+}
+
+impl Default for BoardCase {
+    fn default() -> Self {
+        BoardCase {
+            images: 30,
+            on_axis: false,
+            tool_form: etalon::model::FrameForm::XyzRpy,
+        }
+    }
+}
+
+/// [`run_board`] with the variations of `case`.
+pub fn run_board_case(
+    robot: &'static str,
+    mounting: etalon::methods::vision::Mounting,
+    seed: u64,
+    noise_px: f64,
+    guess: bool,
+    case: &BoardCase,
+) -> Result<BoardOutcome, DemoError> {
     use etalon::methods::vision::{self, Board, Mounting, Setup};
     use etalon::nalgebra::Vector3;
     let yaml = etalon_robots::yaml(robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{robot}`")))?;
-    let text: String = yaml
+    let mut text: String = yaml
         .lines()
         .filter(|l| !l.starts_with("tool:"))
         .map(|l| format!("{l}\n"))
         .collect();
+    if case.tool_form == etalon::model::FrameForm::Khalil {
+        text.push_str("tool: { r: 0 }\n");
+    }
     let blind = Model::from_yaml_str(&text, robot).map_err(|e| DemoError::Setup(e.to_string()))?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut truth_model = simulate::perturb(&blind, &ErrorLevels::default(), &mut rng);
@@ -709,7 +777,7 @@ pub fn run_board(
     let (mount, board_points, board_world) = match mounting {
         Mounting::Fixed => {
             let cam = crate::vision::camera_for(&chain, &blind.xi(), 1.2, &mut rng);
-            truth_model.set_frame(ParamRef::Base, cam.to_khalil());
+            etalon::frames::set_pose(&mut truth_model, ParamRef::Base, &cam);
             // A 0.35 x 0.25 m board on a bracket, tilted on the flange.
             let on_flange =
                 pose_rt([0.3, 0.2, -0.4], [0.0, 0.0, 0.06]).compose(&etalon::Pose::translation(-0.175, -0.125, 0.0));
@@ -723,11 +791,16 @@ pub fn run_board(
             // Nearly horizontal in front of the robot, turned about the vertical.
             let world =
                 pose_rt([0.05, -0.04, 0.3], centre.into()).compose(&etalon::Pose::translation(-0.105, -0.075, 0.0));
-            let camera = pose_rt([0.35, -0.25, 0.6], [0.04, -0.03, 0.12]);
+            let turn = if case.on_axis {
+                [0.0, 0.0, 0.6]
+            } else {
+                [0.35, -0.25, 0.6]
+            };
+            let camera = pose_rt(turn, [0.04, -0.03, 0.12]);
             (camera, etalon::board::grid(8, 6, 0.03), Some(world))
         }
     };
-    truth_model.set_frame(ParamRef::Tool, mount.to_khalil());
+    etalon::frames::set_pose(&mut truth_model, ParamRef::Tool, &mount);
     let (mount_guess, board_guess) = (
         nudged(&mount, 3.0, 0.5, &mut rng),
         board_world.map(|b| nudged(&b, 3.0, 0.5, &mut rng)),
@@ -743,14 +816,14 @@ pub fn run_board(
         }),
         fixed: Vec::new(),
     };
-    let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng)
+    let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, case.images, noise_px, &mut rng)
         .map_err(DemoError::Setup)?;
     let mut nominal = blind.clone();
     let pose_guess = match (guess, mounting) {
         (false, _) => None,
         (true, Mounting::Fixed) => Some(mount_guess),
         (true, Mounting::OnRobot) => {
-            nominal.set_frame(ParamRef::Tool, mount_guess.to_khalil());
+            etalon::frames::set_pose(&mut nominal, ParamRef::Tool, &mount_guess);
             board_guess
         }
     };

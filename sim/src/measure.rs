@@ -10,7 +10,7 @@ use etalon::Robot;
 use etalon::data::{Groups, Observations};
 use etalon::methods::classical::Sigmas;
 use etalon::methods::constrained::Constraint;
-use etalon::model::{Model, ParamKind, ParamRef, Unit};
+use etalon::model::{Model, ParamRef, Unit};
 use etalon::plan::random_configurations as configurations;
 use etalon::pose::{Pose, exp_so3, perpendiculars};
 
@@ -77,15 +77,11 @@ pub fn instrument_frame(distance: f64, rng: &mut impl Rng) -> Pose {
 /// is known and the model is returned unchanged).
 pub fn in_instrument_frame(model: &Model, instrument: &Pose) -> Model {
     let mut m = model.clone();
-    let all_free = ParamKind::FRAME6
-        .iter()
-        .all(|k| model.free_params().any(|p| p.at == ParamRef::Base(*k)));
-    if !all_free {
+    if etalon::frames::free_indices(model, ParamRef::Base).is_none() {
         return m;
     }
-    let b = &model.base;
-    let base = instrument.compose(&Pose::of_frame6(b));
-    m.set_frame(etalon::model::ParamRef::Base, base.to_khalil());
+    let base = instrument.compose(&Pose::of_frame6(&model.base));
+    etalon::frames::set_pose(&mut m, ParamRef::Base, &base);
     m
 }
 

@@ -82,6 +82,9 @@ pub(crate) struct CalibrateArgs {
     /// The robot file's `fixed` flags, per parameter, before `--only`.
     #[arg(skip)]
     file_fixed: Vec<bool>,
+    /// What choosing the base's and tool's form changed, for the report.
+    #[arg(skip)]
+    frame_notes: Vec<String>,
     /// Rank threshold relative to the largest singular value.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
@@ -174,6 +177,11 @@ pub(crate) fn run(mut a: CalibrateArgs) -> Result<()> {
         let only: Vec<&str> = a.only.iter().map(String::as_str).collect();
         model.hold_all_but(&only).map_err(Failure::Input)?;
     }
+    // A free frame is estimated in the form that is well conditioned at its
+    // nominal pose (Khalil's six-tuple is singular where the z axes are
+    // parallel): see `etalon::frames`.
+    let (model, notes) = crate::conditioned(&model);
+    a.frame_notes = notes;
     let robot = Kinematics::load(model);
     progress(&format!("reading {}", a.data.display()));
     if let Some(constraint) = a.method.constraint() {
@@ -245,7 +253,8 @@ fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Re
         .map(|s| Kinematics::load(s.restrict(&model)));
     let robot = held_robot.as_ref().unwrap_or(robot);
     progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
-    let cal = classical::calibrate(robot, &obs, &options, &settings)?;
+    let mut cal = classical::calibrate(robot, &obs, &options, &settings)?;
+    cal.notes.splice(0..0, a.frame_notes.iter().cloned());
     let cv = match a.folds {
         Some(k) if k < 2 || k > obs.len() => {
             return Err(Failure::Input(format!(
@@ -455,8 +464,9 @@ fn calibrate_groups(
         model.name,
         fit_data.len()
     ));
-    let cal =
+    let mut cal =
         etalon::methods::constrained::calibrate(robot, &fit_data, constraint, &distances_in(&fit_data), &settings)?;
+    cal.notes.splice(0..0, a.frame_notes.iter().cloned());
     let mut json = report::group_calibration_json(&cal, &model);
     let mut extra_text = String::new();
     let lu = model.units.length_name();
@@ -669,7 +679,8 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
         model.name,
         fit_data.obs.len()
     ));
-    let cal = etalon::methods::vision::calibrate(robot, &fit_data, &setup, &settings)?;
+    let mut cal = etalon::methods::vision::calibrate(robot, &fit_data, &setup, &settings)?;
+    cal.notes.splice(0..0, a.frame_notes.iter().cloned());
     let mut json = report::vision_calibration_json(&cal, &model);
     let mut extra_text = String::new();
     if n_test > 0 {

@@ -50,7 +50,11 @@ pub(crate) struct IdentifyArgs {
 }
 
 pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
-    let robot = Kinematics::load(load_robot(&a.robot)?);
+    let (model, notes) = crate::conditioned(&load_robot(&a.robot)?);
+    for n in notes {
+        eprintln!("etalon: note: {n}");
+    }
+    let robot = Kinematics::load(model);
     let model = robot.model();
     let orientation = a.method == Method::Pose;
     if a.method == Method::Vision {

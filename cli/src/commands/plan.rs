@@ -72,7 +72,11 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             a.method
         )));
     }
-    let robot = Kinematics::load(load_robot(&a.robot)?);
+    let (model, notes) = crate::conditioned(&load_robot(&a.robot)?);
+    for n in notes {
+        eprintln!("etalon: note: {n}");
+    }
+    let robot = Kinematics::load(model);
     let model = robot.model().clone();
     let l = model.units.to_si(Unit::Length);
     let orientation = a.method == Method::Pose;

@@ -123,12 +123,10 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
             )
         })?;
         let setup = etalon::methods::vision::Setup::read(path, &nominal)?;
-        if setup.mounting == etalon::methods::vision::Mounting::Fixed
-            && nominal.base == etalon::model::Frame6::default()
-        {
+        if setup.mounting == etalon::methods::vision::Mounting::Fixed && nominal.base.values == [0.0; 6] {
             // A fixed camera must look at the robot: place it 1.2 m away.
             let cam = etalon_sim::vision::camera_for(&Chain::new(nominal.clone()), &nominal.xi(), 1.2, &mut rng);
-            truth.set_frame(etalon::model::ParamRef::Base, cam.to_khalil());
+            etalon::frames::set_pose(&mut truth, etalon::model::ParamRef::Base, &cam);
             chain = Chain::new(truth.clone());
             println!(
                 "the robot file's base is the identity: the simulated camera is placed 1.2 m from the workspace (see the truth file)"

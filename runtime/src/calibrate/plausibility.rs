@@ -15,7 +15,7 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::{DMatrix, DVector};
 
 use crate::identify::{Absorbed, Identifiability};
-use crate::model::{Model, ParamRef, Unit};
+use crate::model::{Model, ParamKind, ParamRef, Unit};
 
 /// Puts every angle of the robot parameters (the first `nominal.len()` of
 /// `xi`) within half a turn of its nominal value: whole turns change no
@@ -96,14 +96,30 @@ fn allowance(size: f64, unit: Unit, nominal: f64) -> f64 {
 /// in identifiable form: what the dropped unknowns can take along their
 /// absorption relations (first order) is moved onto them first, as little
 /// of it onto dropped joint parameters as the allowances weigh.
+/// The tool frame's lengths as the size of the robot counts them: d and r
+/// (the offsets of the tool point) in Khalil's form, x, y, z in the other.
+fn tool_reach(tool: &crate::model::Frame6) -> f64 {
+    let kinds = tool.form.kinds();
+    kinds
+        .iter()
+        .zip(tool.values)
+        .filter(|(k, _)| {
+            matches!(
+                k,
+                ParamKind::D | ParamKind::R | ParamKind::X | ParamKind::Y | ParamKind::Z
+            )
+        })
+        .map(|(_, v)| v.abs())
+        .sum()
+}
+
 pub fn implausible_parameters(
     model: &Model,
     nominal: &[f64],
     xi: &[f64],
     analysis: Option<(&Identifiability, &[usize])>,
 ) -> Vec<Implausible> {
-    let size: f64 =
-        model.joints.iter().map(|j| j.d.abs() + j.r.abs()).sum::<f64>() + model.tool.d.abs() + model.tool.r.abs();
+    let size: f64 = model.joints.iter().map(|j| j.d.abs() + j.r.abs()).sum::<f64>() + tool_reach(&model.tool);
     let params: Vec<_> = model.free_params().collect();
     let p = nominal.len();
     let judged = |k: usize| k < p && matches!(params[k].at, ParamRef::Joint(..));
@@ -165,7 +181,7 @@ mod tests {
     use super::*;
     use crate::identify::Dropped;
 
-    const ARM: &str = "name: arm\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 1, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 90, d: 0.3, theta: 0, r: 0.1 }\n  - { sigma: 0, alpha: 0, d: 0.4, theta: 0, r: 0 }\ntool: { r: 0.1 }\n";
+    const ARM: &str = "name: arm\nunits: { length: m, angle: deg }\nbase: { r: 0 }\njoints:\n  - { sigma: 1, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 90, d: 0.3, theta: 0, r: 0.1 }\n  - { sigma: 0, alpha: 0, d: 0.4, theta: 0, r: 0 }\ntool: { r: 0.1 }\n";
 
     fn index(m: &Model, name: &str) -> usize {
         m.free_params().position(|p| p.name == name).expect(name)

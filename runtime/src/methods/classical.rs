@@ -19,7 +19,7 @@ use crate::calibrate::{
 };
 use crate::data::Observations;
 use crate::identify::{self, Identifiability};
-use crate::model::{ParamKind, ParamRef};
+use crate::model::ParamRef;
 use crate::pose::{Pose, vee};
 use crate::robot::Robot;
 use crate::solve::{self, BlockVisitor, Loss, Options, Problem};
@@ -194,15 +194,6 @@ pub fn mean_rotation(rs: &[Matrix3<f64>]) -> Matrix3<f64> {
     }
 }
 
-fn frame_indices<R: Robot>(robot: &R, mk: fn(ParamKind) -> ParamRef) -> Option<[usize; 6]> {
-    let m = robot.model();
-    let mut out = [0; 6];
-    for (i, k) in ParamKind::FRAME6.iter().enumerate() {
-        out[i] = m.free_params().position(|p| p.at == mk(*k))?;
-    }
-    Some(out)
-}
-
 /// The tool frame is re-registered only when it is off by more than this
 /// angle (rad) ...
 pub const TOOL_REGISTRATION_ANGLE: f64 = 0.035;
@@ -228,21 +219,18 @@ pub struct Start {
 pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f64>, Start) {
     let mut xi = xi.to_vec();
     let mut start = Start::default();
-    let base = frame_indices(robot, ParamRef::Base);
-    let tool = frame_indices(robot, ParamRef::Tool).filter(|_| obs.has_orientation());
-    let tool_point = frame_indices(robot, ParamRef::Tool);
+    let model = robot.model();
+    let base = crate::frames::free_indices(model, ParamRef::Base);
+    let tool = crate::frames::free_indices(model, ParamRef::Tool).filter(|_| obs.has_orientation());
+    let tool_point = crate::frames::free_indices(model, ParamRef::Tool);
     if base.is_none() {
         start
             .notes
             .push("some base parameters are fixed: the base frame is not registered".into());
     }
-    let get = |xi: &[f64], idx: &[usize; 6]| {
-        Pose::khalil(xi[idx[0]], xi[idx[1]], xi[idx[2]], xi[idx[3]], xi[idx[4]], xi[idx[5]])
-    };
-    let set = |xi: &mut Vec<f64>, idx: &[usize; 6], p: &Pose| {
-        for (i, v) in p.to_khalil().iter().enumerate() {
-            xi[idx[i]] = *v;
-        }
+    let get = |xi: &[f64], which: crate::frames::Which, idx: &[usize; 6]| crate::frames::pose_in(model, which, idx, xi);
+    let set = |xi: &mut Vec<f64>, which: crate::frames::Which, idx: &[usize; 6], p: &Pose| {
+        crate::frames::write_in(model, which, idx, p, xi)
     };
     // Twice (each registration moves the other); with positions and a tool
     // point to find, four times: the alternation converges linearly.
@@ -257,8 +245,8 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             let model: Vec<Vector3<f64>> = obs.q.iter().map(|q| robot.pose(&prep, q).pos).collect();
             match register(&model, &obs.pos) {
                 Some(t) => {
-                    let b = t.compose(&get(&xi, &bi));
-                    set(&mut xi, &bi, &b);
+                    let b = t.compose(&get(&xi, ParamRef::Base, &bi));
+                    set(&mut xi, ParamRef::Base, &bi, &b);
                     start.base_registered = true;
                 }
                 None => {
@@ -285,8 +273,8 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             let delta = delta / obs.len() as f64;
             // Once moved, refined in every round (the base moves with it).
             if delta.norm() > TOOL_REGISTRATION_DISTANCE || start.tool_registered {
-                let t = get(&xi, &ti).compose(&Pose::from_parts(Matrix3::identity(), delta));
-                set(&mut xi, &ti, &t);
+                let t = get(&xi, ParamRef::Tool, &ti).compose(&Pose::from_parts(Matrix3::identity(), delta));
+                set(&mut xi, ParamRef::Tool, &ti, &t);
                 start.tool_registered = true;
             }
         }
@@ -308,8 +296,8 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             if crate::pose::rotation_angle(&delta.rot) > TOOL_REGISTRATION_ANGLE
                 || delta.pos.norm() > TOOL_REGISTRATION_DISTANCE
             {
-                let t = get(&xi, &ti).compose(&delta);
-                set(&mut xi, &ti, &t);
+                let t = get(&xi, ParamRef::Tool, &ti).compose(&delta);
+                set(&mut xi, ParamRef::Tool, &ti, &t);
                 start.tool_registered = true;
             }
         }

@@ -811,7 +811,7 @@ fn place_camera<R: Robot>(
     xi: &mut [f64],
     notes: &mut Vec<String>,
 ) -> Result<(), CalibrationError> {
-    use crate::model::{ParamKind, ParamRef};
+    use crate::model::ParamRef;
     let model = robot.model();
     let start0: Vec<f64> = xi
         .iter()
@@ -829,10 +829,7 @@ fn place_camera<R: Robot>(
     match setup.mounting {
         _ if !place => {}
         Mounting::Fixed => {
-            let base: Option<Vec<usize>> = ParamKind::FRAME6
-                .iter()
-                .map(|k| model.free_params().position(|q| q.at == ParamRef::Base(*k)))
-                .collect();
+            let base = crate::frames::free_indices(model, ParamRef::Base);
             if let Some(bi) = base {
                 let mut x0 = xi.to_vec();
                 for &k in &bi {
@@ -845,18 +842,13 @@ fn place_camera<R: Robot>(
                     .map(|o| robot.pose(&prep, &data.q[o.0]).transform_point(&setup.points[o.1]))
                     .collect();
                 let t = dlt_pose(&pts, &xy).ok_or(CalibrationError::CameraPlacement)?;
-                for (i, v) in t.to_khalil().iter().enumerate() {
-                    xi[bi[i]] = *v;
-                }
+                crate::frames::write_in(model, ParamRef::Base, &bi, &t, xi);
             } else {
                 notes.push("some base parameters are fixed: the camera placement is not initialised".into());
             }
         }
         Mounting::OnRobot => {
-            let tool: Option<Vec<usize>> = ParamKind::FRAME6
-                .iter()
-                .map(|k| model.free_params().position(|q| q.at == ParamRef::Tool(*k)))
-                .collect();
+            let tool = crate::frames::free_indices(model, ParamRef::Tool);
             if let Some(ti) = tool {
                 let mut x0 = xi.to_vec();
                 for &k in &ti {
@@ -875,9 +867,7 @@ fn place_camera<R: Robot>(
                     })
                     .collect();
                 let t = dlt_pose(&pts, &xy).ok_or(CalibrationError::CameraPlacement)?;
-                for (i, v) in t.inverse().to_khalil().iter().enumerate() {
-                    xi[ti[i]] = *v;
-                }
+                crate::frames::write_in(model, ParamRef::Tool, &ti, &t.inverse(), xi);
             } else {
                 notes.push("some tool parameters are fixed: the camera mount is not initialised".into());
             }
@@ -1029,7 +1019,7 @@ fn board_start<R: Robot>(
     xi: &mut [f64],
     notes: &mut Vec<String>,
 ) -> Result<Option<[f64; 6]>, CalibrationError> {
-    use crate::model::{ParamKind, ParamRef};
+    use crate::model::ParamRef;
     let model = robot.model();
     let shape = crate::board::shape(&setup.points).map_err(CalibrationError::Board)?;
     let seen = by_pose(data);
@@ -1050,13 +1040,8 @@ fn board_start<R: Robot>(
         })
         .collect::<Result<_, _>>()?;
     refine_start(setup, &seen, k0, &mut cams);
-    let frame = |at: fn(ParamKind) -> ParamRef| -> Option<Vec<usize>> {
-        ParamKind::FRAME6
-            .iter()
-            .map(|k| model.free_params().position(|q| q.at == at(*k)))
-            .collect()
-    };
-    let of = |x: &[f64], i: &[usize]| Pose::khalil(x[i[0]], x[i[1]], x[i[2]], x[i[3]], x[i[4]], x[i[5]]);
+    let frame = |at: crate::frames::Which| crate::frames::free_indices(model, at);
+    let of = |x: &[f64], i: &[usize; 6]| crate::frames::pose_in(model, ParamRef::Tool, i, x);
     let fixed = setup.mounting == Mounting::Fixed;
     // The mount the hand-eye equation gives (the tool frame either way) and,
     // for a fixed camera, its placement (the base frame): zeroed in the
@@ -1103,11 +1088,12 @@ fn board_start<R: Robot>(
     // A candidate written into `x`: the mount as the tool, a fixed camera's
     // placement as the base; a board's world pose is returned.
     let place = |x: &mut [f64], t: &Pose, other: Option<Pose>| -> Option<[f64; 6]> {
-        for (ix, frame) in [(&tool, Some(*t)), (&base, other.filter(|_| fixed))] {
+        for (which, ix, frame) in [
+            (ParamRef::Tool as crate::frames::Which, &tool, Some(*t)),
+            (ParamRef::Base, &base, other.filter(|_| fixed)),
+        ] {
             if let (Some(ix), Some(f)) = (ix, frame) {
-                for (k, v) in ix.iter().zip(f.to_khalil()) {
-                    x[*k] = v;
-                }
+                crate::frames::write_in(model, which, ix, &f, x);
             }
         }
         other.filter(|_| !fixed).map(|b| vector_of_pose(&b))

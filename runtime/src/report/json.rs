@@ -351,6 +351,8 @@ pub struct CalibrationReport {
     pub weights: ClassicalWeights,
     /// The start.
     pub start: StartReport,
+    /// Notes of the calibration (the frames' form, a re-analysis).
+    pub notes: Vec<String>,
     /// Parameters the robot file holds.
     pub fixed_in_robot_file: Vec<String>,
     /// Every free parameter.
@@ -428,6 +430,7 @@ impl CalibrationReport {
                 tool_registered: r.tool_registered,
                 notes: r.notes.clone(),
             },
+            notes: cal.notes.clone(),
             fixed_in_robot_file: nominal
                 .params
                 .iter()

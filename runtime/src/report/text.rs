@@ -200,8 +200,7 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
         weights_origin(cal),
         cal.variance_factor
     );
-    s.push('\n');
-    s.push_str(&identifiability_text(&cal.identifiability, "Identifiability"));
+    identifiability_and_notes(&mut s, cal);
     s.push('\n');
     let head = if orientation {
         "   orientation: mean rms max"

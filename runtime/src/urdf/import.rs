@@ -316,21 +316,24 @@ fn yaml_name(s: &str) -> String {
     }
 }
 
-/// The six-tuple of a base or tool frame, nonzero entries only.
+/// A base or tool frame, nonzero entries only: in the `x .. yaw` form
+/// (URDF's own), or Khalil's where that one is singular (the frame's x
+/// along its parent's z), see `etalon::frames::best_form`.
 fn frame_text(key: &str, p: &Pose) -> Option<String> {
-    let k = p.to_khalil();
-    let names = ["gamma", "b", "alpha", "d", "theta", "r"];
-    let parts: Vec<String> = names
+    let form = crate::frames::best_form(crate::model::FrameForm::XyzRpy, p);
+    let parts: Vec<String> = form
+        .kinds()
         .iter()
-        .zip(k)
-        .enumerate()
-        .map(|(i, (n, v))| {
-            let t = if matches!(i, 0 | 2 | 4) { angle(v) } else { length(v) };
-            (n, t)
+        .zip(p.to_form(form))
+        .map(|(k, v)| {
+            let t = if k.is_rotation() { angle(v) } else { length(v) };
+            (k.key(), t)
         })
         .filter(|(_, t)| t != "0")
         .map(|(n, t)| format!("{n}: {t}"))
         .collect();
+    // Khalil's form is chosen only away from the identity, so it always
+    // writes one of its keys (which is what marks the form).
     (!parts.is_empty()).then(|| format!("{key}: {{ {} }}\n", parts.join(", ")))
 }
 

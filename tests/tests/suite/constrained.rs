@@ -329,7 +329,8 @@ fn ball_plate(
     let nominal = etalon::Model::from_yaml_str(&text, "panda").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut truth_model = simulate::perturb(&nominal, levels, &mut rng);
-    truth_model.tool.d += 0.007;
+    let at = etalon::model::ParamRef::Tool(etalon::model::ParamKind::D);
+    truth_model.set_value(at, truth_model.value(at) + 0.007);
     let truth = Chain::new(truth_model.clone());
     let xi_true = truth_model.xi();
     let prep = truth.prepare(&xi_true);

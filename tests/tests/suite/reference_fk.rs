@@ -23,7 +23,7 @@ fn check<R: Robot>(robot: &R, key: &str) {
         assert!((f("alpha").to_radians() - j.alpha).abs() < 1e-15);
         assert!((f("d") - j.d).abs() < 1e-15 && (f("r") - j.r).abs() < 1e-15);
     }
-    assert!((entry["tool_r_m"].as_f64().unwrap() - model.tool.r).abs() < 1e-15);
+    assert!((entry["tool_r_m"].as_f64().unwrap() - etalon::Pose::of_frame6(&model.tool).pos.z).abs() < 1e-15);
     let prep = robot.prepare(&model.xi());
     let samples = entry["samples"].as_array().expect("samples");
     assert_eq!(samples.len(), 25);

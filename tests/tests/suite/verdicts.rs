@@ -53,8 +53,8 @@ fn an_unknown_marker_yaw_is_accepted_and_written_within_half_a_turn() {
     let nominal = etalon_robots::model("puma560").unwrap();
     let yaw = 200f64.to_radians();
     let truth = truth_of(&nominal, 7, |m| {
-        let g = m.value(ParamRef::Tool(ParamKind::Gamma));
-        m.set_value(ParamRef::Tool(ParamKind::Gamma), g + yaw);
+        let g = m.value(ParamRef::Tool(ParamKind::Yaw));
+        m.set_value(ParamRef::Tool(ParamKind::Yaw), g + yaw);
     });
     let obs = measured(&truth, 40, true, 8);
     let cal = classical::calibrate(
@@ -71,7 +71,7 @@ fn an_unknown_marker_yaw_is_accepted_and_written_within_half_a_turn() {
         "{:?}",
         cal.extra.fit.calibrated
     );
-    for name in ["j6.theta", "tool.gamma"] {
+    for name in ["j6.theta", "tool.yaw"] {
         let moved = value(&cal.model, name) - value(&nominal, name);
         assert!(moved.abs() <= std::f64::consts::PI, "{name} moved {moved} rad");
     }
@@ -134,8 +134,8 @@ fn a_unit_mistake_is_still_refused_and_named() {
 fn the_verdict_does_not_depend_on_the_kinematics() {
     let nominal = etalon_robots::model("puma560").unwrap();
     let truth = truth_of(&nominal, 7, |m| {
-        let g = m.value(ParamRef::Tool(ParamKind::Gamma));
-        m.set_value(ParamRef::Tool(ParamKind::Gamma), g + 1.3);
+        let g = m.value(ParamRef::Tool(ParamKind::Yaw));
+        m.set_value(ParamRef::Tool(ParamKind::Yaw), g + 1.3);
     });
     let obs = measured(&truth, 40, true, 8);
     let compiled = etalon_robots::Kinematics::load(nominal.clone());
@@ -168,10 +168,10 @@ fn the_verdict_does_not_depend_on_the_kinematics() {
 fn a_marker_at_an_unknown_offset_is_registered_from_positions() {
     let nominal = etalon_robots::model("puma560").unwrap();
     let truth = truth_of(&nominal, 11, |m| {
-        let d = m.value(ParamRef::Tool(ParamKind::D));
-        let r = m.value(ParamRef::Tool(ParamKind::R));
-        m.set_value(ParamRef::Tool(ParamKind::D), d + 0.04);
-        m.set_value(ParamRef::Tool(ParamKind::R), r + 0.12);
+        let d = m.value(ParamRef::Tool(ParamKind::X));
+        let r = m.value(ParamRef::Tool(ParamKind::Z));
+        m.set_value(ParamRef::Tool(ParamKind::X), d + 0.04);
+        m.set_value(ParamRef::Tool(ParamKind::Z), r + 0.12);
     });
     let obs = measured(&truth, 40, false, 12);
     let cal = classical::calibrate(

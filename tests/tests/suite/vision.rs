@@ -153,7 +153,7 @@ fn residual_jacobian_matches_central_differences() {
         let mut model = nominal.clone();
         let centre = if mounting == Mounting::Fixed {
             let cam = etalon_sim::vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
-            model.set_frame(etalon::model::ParamRef::Base, cam.to_khalil());
+            etalon::frames::set_pose(&mut model, etalon::model::ParamRef::Base, &cam);
             Vector3::zeros()
         } else {
             Vector3::new(0.45, 0.0, -0.4)
@@ -202,5 +202,43 @@ fn residual_jacobian_matches_central_differences() {
             worst < 1e-4,
             "{mounting:?} (board {board}): Jacobian differs from central differences by {worst:e}"
         );
+    }
+}
+
+/// A camera looking along the flange axis, a board in front of the robot,
+/// 100 images, no guesses: the robot file's tool (the flange) written in
+/// Khalil's form is at its singularity (no parameter turns the camera about
+/// its y at first order) and the bundle creeps; in the `x .. yaw` form,
+/// which `calibrate` chooses for such a file (`etalon::frames::condition`),
+/// it converges in a few iterations, to the noise.
+#[test]
+fn a_camera_along_the_flange_axis_converges_in_the_x_yaw_form() {
+    use etalon::model::FrameForm;
+    let flange = etalon::Model::from_yaml_str(
+        "name: a\ntool: { r: 0 }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n",
+        "a.yaml",
+    )
+    .unwrap();
+    assert_eq!(
+        etalon::frames::condition(&flange, [None, None]).0.tool.form,
+        FrameForm::XyzRpy
+    );
+    for (robot, seed) in [("panda", 61), ("puma560", 62), ("panda", 63)] {
+        let case = |tool_form| demo::BoardCase {
+            images: 100,
+            on_axis: true,
+            tool_form,
+        };
+        let run = |form| demo::run_board_case(robot, Mounting::OnRobot, seed, 0.2, false, &case(form)).unwrap();
+        let (o, k) = (run(FrameForm::XyzRpy), run(FrameForm::Khalil));
+        let (c, ck) = (&o.vision.calibration, &k.vision.calibration);
+        println!(
+            "{robot} seed {seed}: x..yaw {} iterations, reprojection {:.4} px, {:?}; Khalil: {} iterations, {:.4} px, {:?}",
+            c.iterations, c.extra.reprojection_rms.1, c.stop, ck.iterations, ck.extra.reprojection_rms.1, ck.stop
+        );
+        assert!(c.accepted(), "{:?} {:?}", c.stop, c.warning);
+        assert!(c.iterations <= 12, "{} iterations", c.iterations);
+        // At the noise: 0.2 px per coordinate.
+        assert!(c.extra.reprojection_rms.1 < 0.21, "{}", c.extra.reprojection_rms.1);
     }
 }
