@@ -1887,3 +1887,74 @@ fn a_frame_at_khalils_singularity_is_estimated_in_the_other_form() {
     }
     assert!(worst < 1e-3, "worst position difference {worst} m");
 }
+
+/// The form is chosen where the start registers the base, not at the file's
+/// nominal: a tracker that sees the robot's x along its own z (pitch 90
+/// degrees, the `x .. yaw` form's singularity) gets the base in Khalil's
+/// form, and the fit converges.
+#[test]
+fn a_base_registered_at_the_x_yaw_singularity_is_estimated_in_khalils_form() {
+    use etalon::Robot;
+    let d = tmp("frame_form_started");
+    let yaml = etalon_robots::yaml("puma560").unwrap();
+    let without_base: String = yaml
+        .lines()
+        .filter(|l| !l.starts_with("base:"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    // The simulated robot's base: x along the world's z.
+    std::fs::write(
+        d.join("seen.yaml"),
+        format!("{without_base}base: {{ b: 0.3, alpha: 90, theta: 90 }}\n"),
+    )
+    .unwrap();
+    std::fs::write(d.join("user.yaml"), &without_base).unwrap();
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "seen.yaml",
+            "--poses",
+            "60",
+            "--seed",
+            "4",
+            "--distance",
+            "0",
+            "--out",
+            "m.csv",
+            "--truth",
+            "true.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "user.yaml",
+            "--data",
+            "m.csv",
+            "--out",
+            "cal.yaml",
+        ],
+        &d,
+    );
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("the base frame is estimated and written as gamma, b, alpha, d, theta, r"),
+        "{out}"
+    );
+    let cal = etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
+    assert_eq!(cal.base.form, etalon::model::FrameForm::Khalil);
+    let truth = etalon::Model::from_file(&d.join("true.yaml")).unwrap();
+    let (a, b) = (etalon::Chain::new(cal.clone()), etalon::Chain::new(truth.clone()));
+    let (pa, pb) = (a.prepare(&cal.xi()), b.prepare(&truth.xi()));
+    let mut worst: f64 = 0.0;
+    for i in 0..50 {
+        let q: Vec<f64> = (0..6).map(|j| ((i * 5 + j * 7) % 13) as f64 * 0.25 - 1.5).collect();
+        worst = worst.max((a.pose(&pa, &q).pos - b.pose(&pb, &q).pos).norm());
+    }
+    assert!(worst < 1e-3, "worst position difference {worst} m");
+}

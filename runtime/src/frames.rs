@@ -51,13 +51,23 @@ pub fn conditioning(pose: &Pose) -> (f64, f64) {
 /// the common normal's perpendicular needs gamma and theta to swing apart.
 pub const KHALIL_LIMIT: f64 = 0.173_648_177_666_930_35;
 
-/// The form a free frame at `pose` is best estimated in: Khalil's where it
-/// is well conditioned (kept as the file wrote it), else `x .. yaw`, which
-/// is then as far from its own singularity as Khalil's is close to its.
+/// Whether Khalil's six-tuple of `pose` writes it as large values that
+/// cancel: b, d and r together more than twice the frame's distance (and
+/// more than 1 mm), as where the z axes meet far from both origins.
+pub fn khalil_cancels(pose: &Pose) -> bool {
+    let k = pose.to_khalil();
+    k[1].abs() + k[3].abs() + k[5].abs() > 2.0 * pose.pos.norm() + 1e-3
+}
+
+/// The form a free frame at `pose` is best estimated in: the current one
+/// unless it is ill conditioned there, or (Khalil's) writes the frame as
+/// large cancelling values while the other form is well conditioned.
 pub fn best_form(current: FrameForm, pose: &Pose) -> FrameForm {
     let (khalil, rpy) = conditioning(pose);
     match current {
-        FrameForm::Khalil if khalil < KHALIL_LIMIT && rpy > khalil => FrameForm::XyzRpy,
+        FrameForm::Khalil if rpy >= KHALIL_LIMIT && (khalil < KHALIL_LIMIT || khalil_cancels(pose)) => {
+            FrameForm::XyzRpy
+        }
         FrameForm::XyzRpy if rpy < KHALIL_LIMIT && khalil > rpy => FrameForm::Khalil,
         f => f,
     }
@@ -90,6 +100,9 @@ pub fn condition(model: &Model, poses: [Option<Pose>; 2]) -> (Model, Vec<String>
         }
         m = m.with_frame_form(which, form, nominal.to_form(form));
         let why = match form {
+            FrameForm::XyzRpy if conditioning(&pose).0 >= KHALIL_LIMIT => {
+                "Khalil's b, d and r would be large values that cancel".to_string()
+            }
             FrameForm::XyzRpy => format!(
                 "its z axis is within 10 degrees of {parent} z, where Khalil's gamma and theta (b and r) are one motion"
             ),
@@ -144,6 +157,14 @@ mod tests {
         assert!(conditioning(&side).1 < 1e-12);
         assert_eq!(best_form(FrameForm::Khalil, &side), FrameForm::Khalil);
         assert_eq!(best_form(FrameForm::XyzRpy, &side), FrameForm::Khalil);
+        // A tilted frame far out: Khalil's form is regular but writes b and
+        // r as metres that cancel; x .. yaw is chosen.
+        let far = Pose::khalil(2.05, 2.371, 0.592, 1.337, -2.974, -2.441);
+        assert!(conditioning(&far).0 > KHALIL_LIMIT && khalil_cancels(&far));
+        assert_eq!(best_form(FrameForm::Khalil, &far), FrameForm::XyzRpy);
+        // The positioner's base (alpha 90 degrees, b 0.525, r 0.7) is kept.
+        let positioner = Pose::khalil(0.0, 0.525, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.7);
+        assert_eq!(best_form(FrameForm::Khalil, &positioner), FrameForm::Khalil);
     }
 
     #[test]

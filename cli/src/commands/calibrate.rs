@@ -177,30 +177,48 @@ pub(crate) fn run(mut a: CalibrateArgs) -> Result<()> {
         let only: Vec<&str> = a.only.iter().map(String::as_str).collect();
         model.hold_all_but(&only).map_err(Failure::Input)?;
     }
+    progress(&format!("reading {}", a.data.display()));
+    if a.method.constraint().is_none() && a.method != Method::Vision {
+        return calibrate_classical(&mut a, model, t0);
+    }
     // A free frame is estimated in the form that is well conditioned at its
     // nominal pose (Khalil's six-tuple is singular where the z axes are
     // parallel): see `etalon::frames`.
     let (model, notes) = crate::conditioned(&model);
     a.frame_notes = notes;
     let robot = Kinematics::load(model);
-    progress(&format!("reading {}", a.data.display()));
     if let Some(constraint) = a.method.constraint() {
         return calibrate_groups(&a, &robot, constraint);
     }
-    if a.method == Method::Vision {
-        return calibrate_vision(&a, &robot);
-    }
-    calibrate_classical(&a, &robot, t0)
+    calibrate_vision(&a, &robot)
 }
 
-/// Classical calibration (position or pose) on `robot`.
-fn calibrate_classical(a: &CalibrateArgs, robot: &Kinematics, t0: Instant) -> Result<()> {
-    let model = robot.model().clone();
+/// Classical calibration (position or pose) of `file` (the robot file,
+/// with `--only` applied).
+fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Result<()> {
     let orientation = a.method == Method::Pose;
-    let obs = Observations::read(&a.data, &model, orientation)?;
+    let obs = Observations::read(&a.data, &file, orientation)?;
     // An instrument on the robot measuring a fixed target: the inverse is
     // the end effector in the target's frame (then the world).
     let obs = if a.invert_poses { obs.inverted() } else { obs };
+    // Each free frame is estimated in the form that is well conditioned where
+    // the start puts it (the base registered on the measurements, which may
+    // see it turned any way): see `etalon::frames`.
+    let started = {
+        let robot = Kinematics::load(file.clone());
+        let (xi0, _) = classical::initial_xi(&robot, &obs, &file.xi());
+        file.with_xi(&xi0)
+    };
+    let (model, notes) = etalon::frames::condition(
+        &file,
+        [
+            Some(etalon::Pose::of_frame6(&started.base)),
+            Some(etalon::Pose::of_frame6(&started.tool)),
+        ],
+    );
+    a.frame_notes = notes;
+    let a = &*a;
+    let robot = &Kinematics::load(model.clone());
     if !(0.0..0.9).contains(&a.holdout) {
         return Err(Failure::Input(format!("--holdout {} must be in [0, 0.9)", a.holdout)));
     }
