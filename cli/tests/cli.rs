@@ -1816,6 +1816,20 @@ fn select_cv_reports_its_curve_and_holds_what_it_chose() {
     );
 }
 
+/// The calibrated robot puts the tool where the simulated one does, to
+/// within the noise, on 50 configurations the fit did not see.
+fn assert_same_positions(cal: &etalon::Model, truth: &etalon::Model) {
+    use etalon::Robot;
+    let (a, b) = (etalon::Chain::new(cal.clone()), etalon::Chain::new(truth.clone()));
+    let (pa, pb) = (a.prepare(&cal.xi()), b.prepare(&truth.xi()));
+    let mut worst: f64 = 0.0;
+    for i in 0..50 {
+        let q: Vec<f64> = (0..6).map(|j| ((i * 7 + j * 3) % 11) as f64 * 0.3 - 1.5).collect();
+        worst = worst.max((a.pose(&pa, &q).pos - b.pose(&pb, &q).pos).norm());
+    }
+    assert!(worst < 1e-3, "worst position difference {worst} m");
+}
+
 /// A user's file with the base and a tool point in Khalil's form where its
 /// z axes are parallel (gamma and theta, b and r one motion; the tool point's
 /// sideways offset in polar form): `calibrate` estimates and writes both in
@@ -1823,7 +1837,6 @@ fn select_cv_reports_its_curve_and_holds_what_it_chose() {
 /// simulated one to the noise.
 #[test]
 fn a_frame_at_khalils_singularity_is_estimated_in_the_other_form() {
-    use etalon::Robot;
     let d = tmp("frame_form");
     let yaml = etalon_robots::yaml("puma560").unwrap();
     let text_of: String = yaml
@@ -1878,14 +1891,7 @@ fn a_frame_at_khalils_singularity_is_estimated_in_the_other_form() {
     let truth = etalon::Model::from_file(&d.join("true.yaml")).unwrap();
     // Same robot in the measurement frame: positions agree to the noise on
     // configurations the fit did not see.
-    let (a, b) = (etalon::Chain::new(cal.clone()), etalon::Chain::new(truth.clone()));
-    let (pa, pb) = (a.prepare(&cal.xi()), b.prepare(&truth.xi()));
-    let mut worst: f64 = 0.0;
-    for i in 0..50 {
-        let q: Vec<f64> = (0..6).map(|j| ((i * 7 + j * 3) % 11) as f64 * 0.3 - 1.5).collect();
-        worst = worst.max((a.pose(&pa, &q).pos - b.pose(&pb, &q).pos).norm());
-    }
-    assert!(worst < 1e-3, "worst position difference {worst} m");
+    assert_same_positions(&cal, &truth);
 }
 
 /// The form is chosen where the start registers the base, not at the file's
@@ -1894,7 +1900,6 @@ fn a_frame_at_khalils_singularity_is_estimated_in_the_other_form() {
 /// form, and the fit converges.
 #[test]
 fn a_base_registered_at_the_x_yaw_singularity_is_estimated_in_khalils_form() {
-    use etalon::Robot;
     let d = tmp("frame_form_started");
     let yaml = etalon_robots::yaml("puma560").unwrap();
     let without_base: String = yaml
@@ -1949,12 +1954,5 @@ fn a_base_registered_at_the_x_yaw_singularity_is_estimated_in_khalils_form() {
     let cal = etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
     assert_eq!(cal.base.form, etalon::model::FrameForm::Khalil);
     let truth = etalon::Model::from_file(&d.join("true.yaml")).unwrap();
-    let (a, b) = (etalon::Chain::new(cal.clone()), etalon::Chain::new(truth.clone()));
-    let (pa, pb) = (a.prepare(&cal.xi()), b.prepare(&truth.xi()));
-    let mut worst: f64 = 0.0;
-    for i in 0..50 {
-        let q: Vec<f64> = (0..6).map(|j| ((i * 5 + j * 7) % 13) as f64 * 0.25 - 1.5).collect();
-        worst = worst.max((a.pose(&pa, &q).pos - b.pose(&pb, &q).pos).norm());
-    }
-    assert!(worst < 1e-3, "worst position difference {worst} m");
+    assert_same_positions(&cal, &truth);
 }
