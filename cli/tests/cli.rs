@@ -1956,3 +1956,79 @@ fn a_base_registered_at_the_x_yaw_singularity_is_estimated_in_khalils_form() {
     let truth = etalon::Model::from_file(&d.join("true.yaml")).unwrap();
     assert_same_positions(&cal, &truth);
 }
+
+/// A fixed camera in front of the robot looking along its x (the robot's x
+/// is the optical axis: pitch 90 degrees in the `x .. yaw` form the file's
+/// identity base is in): the form is chosen where the hand-eye start places
+/// the camera, Khalil's here, and the bundle converges in a few iterations.
+#[test]
+fn a_camera_facing_the_robot_is_placed_in_khalils_form() {
+    let d = tmp("frame_form_vision");
+    let joints = "name: arm\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }\n  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }\n  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }\n";
+    std::fs::write(d.join("robot.yaml"), joints).unwrap();
+    std::fs::write(
+        d.join("truth.yaml"),
+        format!("{joints}base: {{ y: 0.3, z: 1.5, roll: 90, pitch: -90 }}\ntool: {{ x: 0.02, z: 0.15, pitch: 10 }}\n"),
+    )
+    .unwrap();
+    let board =
+        "image: { width: 1280, height: 1024 }\nmounting: fixed\nboard:\n  grid: { cols: 8, rows: 6, spacing: 0.04 }\n";
+    std::fs::write(d.join("board.yaml"), board).unwrap();
+    std::fs::write(
+        d.join("sim.yaml"),
+        format!("{board}intrinsics: {{ fx: 1000, fy: 1000, cx: 640, cy: 512, k1: -0.1, k2: 0.02 }}\n"),
+    )
+    .unwrap();
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "truth.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "sim.yaml",
+            "--poses",
+            "40",
+            "--out",
+            "c.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "robot.yaml",
+            "--method",
+            "vision",
+            "--setup",
+            "board.yaml",
+            "--data",
+            "c.csv",
+            "--out",
+            "cal.yaml",
+            "--report",
+            "r.json",
+        ],
+        &d,
+    );
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("the base frame is estimated and written as gamma, b, alpha, d, theta, r"),
+        "{out}"
+    );
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("r.json")).unwrap()).unwrap();
+    assert_eq!(r["converged"], true, "{out}");
+    let cal = etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
+    assert_eq!(cal.base.form, etalon::model::FrameForm::Khalil);
+    // The camera where it was simulated, 1.5 m out, to within 5 mm.
+    let base = etalon::Pose::of_frame6(&cal.base);
+    assert!(
+        (base.pos - etalon::nalgebra::Vector3::new(0.0, 0.3, 1.5)).norm() < 5e-3,
+        "{:?}",
+        base.pos
+    );
+}

@@ -178,19 +178,19 @@ pub(crate) fn run(mut a: CalibrateArgs) -> Result<()> {
         model.hold_all_but(&only).map_err(Failure::Input)?;
     }
     progress(&format!("reading {}", a.data.display()));
-    if a.method.constraint().is_none() && a.method != Method::Vision {
-        return calibrate_classical(&mut a, model, t0);
+    if a.method == Method::Vision {
+        return calibrate_vision(&mut a, model);
     }
+    let Some(constraint) = a.method.constraint() else {
+        return calibrate_classical(&mut a, model, t0);
+    };
     // A free frame is estimated in the form that is well conditioned at its
     // nominal pose (Khalil's six-tuple is singular where the z axes are
     // parallel): see `etalon::frames`.
     let (model, notes) = crate::conditioned(&model);
     a.frame_notes = notes;
     let robot = Kinematics::load(model);
-    if let Some(constraint) = a.method.constraint() {
-        return calibrate_groups(&a, &robot, constraint);
-    }
-    calibrate_vision(&a, &robot)
+    calibrate_groups(&a, &robot, constraint)
 }
 
 /// Classical calibration (position or pose) of `file` (the robot file,
@@ -664,8 +664,9 @@ fn constraint_has_orientation(c: Constraint) -> bool {
     c == Constraint::Same { orientation: true }
 }
 
-fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
-    let model = robot.model().clone();
+/// Vision calibration of `file` (the robot file, with `--only` applied).
+fn calibrate_vision(a: &mut CalibrateArgs, file: Model) -> Result<()> {
+    let model = file;
     let setup_path = a.setup.as_ref().ok_or_else(|| {
         Failure::Input(
             "method vision needs --setup setup.yaml (image, mounting, a board or target points, intrinsics)".into(),
@@ -692,6 +693,21 @@ fn calibrate_vision(a: &CalibrateArgs, robot: &Kinematics) -> Result<()> {
     test.sort_unstable();
     train.sort_unstable();
     let fit_data = if n_test > 0 { data.subset(&train) } else { data.clone() };
+    // Each free frame is estimated in the form that is well conditioned where
+    // the closed-form start puts it (a fixed camera sees the robot's x along
+    // its optical axis as often as not): see `etalon::frames`. A start that
+    // fails is reported by the calibration itself.
+    let started = etalon::methods::vision::started_model(&Kinematics::load(model.clone()), &fit_data, &setup).ok();
+    let poses = started.map_or([None, None], |m| {
+        [
+            Some(etalon::Pose::of_frame6(&m.base)),
+            Some(etalon::Pose::of_frame6(&m.tool)),
+        ]
+    });
+    let (model, notes) = etalon::frames::condition(&model, poses);
+    a.frame_notes = notes;
+    let a = &*a;
+    let robot = &Kinematics::load(model.clone());
     progress(&format!(
         "calibrating {} on {} observed points",
         model.name,

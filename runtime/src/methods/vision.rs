@@ -1165,6 +1165,22 @@ fn board_start<R: Robot>(
 }
 
 /// Calibrates robot, camera and target together.
+/// The robot where [`calibrate`]'s start places it: the model with the
+/// camera mount and placement (and, for a fixed camera, the board on the
+/// flange) from the closed forms, before the bundle. What the command line
+/// chooses the frames' form at (`crate::frames::condition`).
+pub fn started_model<R: Robot>(robot: &R, data: &VisionData, setup: &Setup) -> Result<Model, CalibrationError> {
+    let mut xi = robot.model().xi();
+    let mut notes = Vec::new();
+    let mut k0 = start_intrinsics(data, setup, &mut notes)?;
+    if setup.board.is_some() {
+        board_start(robot, data, setup, &mut k0, &mut xi, &mut notes)?;
+    } else {
+        place_camera(robot, data, setup, k0, &mut xi, &mut notes)?;
+    }
+    Ok(robot.model().with_xi(&xi))
+}
+
 pub fn calibrate<R: Robot>(
     robot: &R,
     data: &VisionData,
