@@ -687,10 +687,14 @@ fn vision_from_the_command_line() {
 /// checkerboard in front of the robot; the setup gives only the image and
 /// the board, the robot file no camera mount. Closed forms start, the
 /// bundle ends at the simulated camera and board.
+/// A PUMA-like arm with limits, no base and no tool: the robot file of the
+/// hand-eye tests.
+const ARM_JOINTS: &str = "name: arm\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }\n  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }\n  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }\n";
+
 #[test]
 fn hand_eye_with_a_board_and_no_guess() {
     let d = tmp("handeye");
-    let joints = "name: arm\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }\n  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }\n  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }\n";
+    let joints = ARM_JOINTS;
     // The truth's camera: 100 mm out, tilted 20 degrees on the flange.
     std::fs::write(
         d.join("truth.yaml"),
@@ -1964,7 +1968,7 @@ fn a_base_registered_at_the_x_yaw_singularity_is_estimated_in_khalils_form() {
 #[test]
 fn a_camera_facing_the_robot_is_placed_in_khalils_form() {
     let d = tmp("frame_form_vision");
-    let joints = "name: arm\nunits: { length: m, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }\n  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }\n  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }\n  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }\n  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }\n";
+    let joints = ARM_JOINTS;
     std::fs::write(d.join("robot.yaml"), joints).unwrap();
     std::fs::write(
         d.join("truth.yaml"),
