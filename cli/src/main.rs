@@ -107,7 +107,7 @@ pub(crate) fn progress(msg: &str) {
 /// at its nominal pose (`etalon::frames::condition`), with a note per
 /// rewritten frame.
 pub(crate) fn conditioned(model: &Model) -> (Model, Vec<String>) {
-    etalon::frames::condition(model, [None, None])
+    etalon::frames::condition(model, None)
 }
 
 /// Every mistake of a robot file, each on an `etalon: error:` line.

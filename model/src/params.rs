@@ -66,15 +66,9 @@ impl ParamKind {
     /// The physical unit of the parameter.
     pub fn unit(self) -> Unit {
         match self {
-            ParamKind::Gamma
-            | ParamKind::Alpha
-            | ParamKind::Theta
-            | ParamKind::Beta
-            | ParamKind::Roll
-            | ParamKind::Pitch
-            | ParamKind::Yaw => Unit::Angle,
-            ParamKind::B | ParamKind::D | ParamKind::R | ParamKind::X | ParamKind::Y | ParamKind::Z => Unit::Length,
             ParamKind::Gear => Unit::Ratio,
+            k if k.is_rotation() => Unit::Angle,
+            _ => Unit::Length,
         }
     }
 

@@ -70,52 +70,50 @@ pub(crate) struct RawFrame6 {
 }
 
 impl RawFrame6 {
-    /// The six values in the order of `form`'s kinds, in file units.
-    pub fn values(&self, form: crate::model::FrameForm) -> [f64; 6] {
-        let v = |f: Option<Finite>| f.map_or(0.0, |f| f.0);
-        match form {
-            crate::model::FrameForm::Khalil => [
-                v(self.gamma),
-                v(self.b),
-                v(self.alpha),
-                v(self.d),
-                v(self.theta),
-                v(self.r),
-            ],
-            crate::model::FrameForm::XyzRpy => [
-                v(self.x),
-                v(self.y),
-                v(self.z),
-                v(self.roll),
-                v(self.pitch),
-                v(self.yaw),
-            ],
-        }
+    /// Each key with its value, where written.
+    fn entries(&self) -> [(&'static str, Option<Finite>); 12] {
+        [
+            ("gamma", self.gamma),
+            ("b", self.b),
+            ("alpha", self.alpha),
+            ("d", self.d),
+            ("theta", self.theta),
+            ("r", self.r),
+            ("x", self.x),
+            ("y", self.y),
+            ("z", self.z),
+            ("roll", self.roll),
+            ("pitch", self.pitch),
+            ("yaw", self.yaw),
+        ]
     }
 
-    /// The Khalil keys and the `x .. yaw` keys present.
+    /// The six values in the order of `form`'s kinds, in file units (0
+    /// where left out).
+    pub fn values(&self, form: crate::model::FrameForm) -> [f64; 6] {
+        let entries = self.entries();
+        form.kinds().map(|k| {
+            entries
+                .iter()
+                .find(|(key, _)| *key == k.key())
+                .and_then(|(_, v)| *v)
+                .map_or(0.0, |f| f.0)
+        })
+    }
+
+    /// The keys written of each form: Khalil's, then `x .. yaw`.
     pub fn keys(&self) -> (Vec<&'static str>, Vec<&'static str>) {
-        let pick = |pairs: &[(&'static str, Option<Finite>)]| {
-            pairs.iter().filter(|(_, v)| v.is_some()).map(|(k, _)| *k).collect()
+        let written: Vec<&'static str> = self
+            .entries()
+            .iter()
+            .filter(|(_, v)| v.is_some())
+            .map(|(k, _)| *k)
+            .collect();
+        let of = |form: crate::model::FrameForm| {
+            let keys = form.kinds().map(|k| k.key());
+            written.iter().copied().filter(|k| keys.contains(k)).collect()
         };
-        (
-            pick(&[
-                ("gamma", self.gamma),
-                ("b", self.b),
-                ("alpha", self.alpha),
-                ("d", self.d),
-                ("theta", self.theta),
-                ("r", self.r),
-            ]),
-            pick(&[
-                ("x", self.x),
-                ("y", self.y),
-                ("z", self.z),
-                ("roll", self.roll),
-                ("pitch", self.pitch),
-                ("yaw", self.yaw),
-            ]),
-        )
+        (of(crate::model::FrameForm::Khalil), of(crate::model::FrameForm::XyzRpy))
     }
 }
 

@@ -73,27 +73,25 @@ pub fn best_form(current: FrameForm, pose: &Pose) -> FrameForm {
     }
 }
 
-/// The model with each wholly free frame whose form is ill conditioned at
-/// the pose `poses` gives for it (`None`: its own nominal pose) rewritten
-/// in the other form, the same transform; with a sentence per change for
-/// the report. A frame with some parameters fixed keeps its form, since
-/// the fixed values are the user's.
-pub fn condition(model: &Model, poses: [Option<Pose>; 2]) -> (Model, Vec<String>) {
+/// The model with each wholly free frame whose form is ill conditioned where
+/// `started` (the same robot where a fit starts; `None`: `model` itself, at
+/// its nominal) puts it rewritten in the other form, the same transform; with
+/// a sentence per change for the report. A frame with some parameters fixed
+/// keeps its form, since the fixed values are the user's.
+pub fn condition(model: &Model, started: Option<&Model>) -> (Model, Vec<String>) {
+    let at = started.unwrap_or(model);
     let mut m = model.clone();
     let mut notes = Vec::new();
-    for ((which, label, parent), at) in [
+    for (which, label, parent) in [
         (ParamRef::Base as Which, "base", "the world's"),
         (ParamRef::Tool as Which, "tool", "the flange's"),
-    ]
-    .into_iter()
-    .zip(poses)
-    {
+    ] {
         if free_indices(&m, which).is_none() {
             continue;
         }
         let f = *m.frame(which);
         let nominal = Pose::of_frame6(&f);
-        let pose = at.unwrap_or(nominal);
+        let pose = Pose::of_frame6(at.frame(which));
         let form = best_form(f.form, &pose);
         if form == f.form {
             continue;
@@ -171,7 +169,7 @@ mod tests {
     fn condition_rewrites_a_free_frame_and_keeps_a_held_one() {
         let src = "name: t\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 90, d: 0.3, theta: 0, r: 0 }\nbase: { b: 0.2 }\ntool: { r: 0.1 }\nfixed: [base.b]\n";
         let m = Model::from_yaml_str(src, "t.yaml").unwrap();
-        let (c, notes) = condition(&m, [None, None]);
+        let (c, notes) = condition(&m, None);
         assert_eq!(
             c.base.form,
             FrameForm::Khalil,

@@ -209,13 +209,7 @@ fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Resul
         let (xi0, _) = classical::initial_xi(&robot, &obs, &file.xi());
         file.with_xi(&xi0)
     };
-    let (model, notes) = etalon::frames::condition(
-        &file,
-        [
-            Some(etalon::Pose::of_frame6(&started.base)),
-            Some(etalon::Pose::of_frame6(&started.tool)),
-        ],
-    );
+    let (model, notes) = etalon::frames::condition(&file, Some(&started));
     a.frame_notes = notes;
     let a = &*a;
     let robot = &Kinematics::load(model.clone());
@@ -698,13 +692,7 @@ fn calibrate_vision(a: &mut CalibrateArgs, file: Model) -> Result<()> {
     // its optical axis as often as not): see `etalon::frames`. A start that
     // fails is reported by the calibration itself.
     let started = etalon::methods::vision::started_model(&Kinematics::load(model.clone()), &fit_data, &setup).ok();
-    let poses = started.map_or([None, None], |m| {
-        [
-            Some(etalon::Pose::of_frame6(&m.base)),
-            Some(etalon::Pose::of_frame6(&m.tool)),
-        ]
-    });
-    let (model, notes) = etalon::frames::condition(&model, poses);
+    let (model, notes) = etalon::frames::condition(&model, started.as_ref());
     a.frame_notes = notes;
     let a = &*a;
     let robot = &Kinematics::load(model.clone());

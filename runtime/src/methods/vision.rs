@@ -1171,14 +1171,27 @@ fn board_start<R: Robot>(
 /// chooses the frames' form at (`crate::frames::condition`).
 pub fn started_model<R: Robot>(robot: &R, data: &VisionData, setup: &Setup) -> Result<Model, CalibrationError> {
     let mut xi = robot.model().xi();
-    let mut notes = Vec::new();
-    let mut k0 = start_intrinsics(data, setup, &mut notes)?;
-    if setup.board.is_some() {
-        board_start(robot, data, setup, &mut k0, &mut xi, &mut notes)?;
-    } else {
-        place_camera(robot, data, setup, k0, &mut xi, &mut notes)?;
-    }
+    start(robot, data, setup, &mut xi, &mut Vec::new())?;
     Ok(robot.model().with_xi(&xi))
+}
+
+/// The closed-form start: the intrinsics, and the camera's frames written
+/// into `xi`; with a board, the board's world pose (camera on the robot).
+fn start<R: Robot>(
+    robot: &R,
+    data: &VisionData,
+    setup: &Setup,
+    xi: &mut [f64],
+    notes: &mut Vec<String>,
+) -> Result<([f64; 8], Option<[f64; 6]>), CalibrationError> {
+    let mut k0 = start_intrinsics(data, setup, notes)?;
+    let board = if setup.board.is_some() {
+        board_start(robot, data, setup, &mut k0, xi, notes)?
+    } else {
+        place_camera(robot, data, setup, k0, xi, notes)?;
+        None
+    };
+    Ok((k0, board))
 }
 
 pub fn calibrate<R: Robot>(
@@ -1199,13 +1212,7 @@ pub fn calibrate<R: Robot>(
             return Err(CalibrationError::NoVisiblePoint { pose: label.clone() });
         }
     }
-    let mut k0 = start_intrinsics(data, setup, &mut notes)?;
-    let board = if setup.board.is_some() {
-        board_start(robot, data, setup, &mut k0, &mut xi, &mut notes)?
-    } else {
-        place_camera(robot, data, setup, k0, &mut xi, &mut notes)?;
-        None
-    };
+    let (k0, board) = start(robot, data, setup, &mut xi, &mut notes)?;
     let mut names = model.free_names();
     names.extend(INTRINSICS.iter().map(|s| s.to_string()));
     for k in 1..=setup.points.len() {

@@ -219,10 +219,7 @@ fn a_camera_along_the_flange_axis_converges_in_the_x_yaw_form() {
         "a.yaml",
     )
     .unwrap();
-    assert_eq!(
-        etalon::frames::condition(&flange, [None, None]).0.tool.form,
-        FrameForm::XyzRpy
-    );
+    assert_eq!(etalon::frames::condition(&flange, None).0.tool.form, FrameForm::XyzRpy);
     for (robot, seed) in [("panda", 61), ("puma560", 62), ("panda", 63)] {
         let case = |tool_form| demo::BoardCase {
             images: 100,
