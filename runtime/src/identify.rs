@@ -9,6 +9,8 @@
 
 use nalgebra::DMatrix;
 
+use crate::solve::Arrow;
+
 /// Why a parameter is left out.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Absorbed {
@@ -115,9 +117,16 @@ struct Scaled {
 /// `prefer`: columns of `w` to keep first where the rank allows (an earlier
 /// identifiable set, judged again elsewhere).
 fn scaled(w: &DMatrix<f64>, tolerance: f64, prefer: &[usize]) -> Scaled {
-    let p = w.ncols();
-    let norms: Vec<f64> = (0..p).map(|c| w.column(c).norm()).collect();
+    let norms: Vec<f64> = (0..w.ncols()).map(|c| w.column(c).norm()).collect();
     let nmax = norms.iter().cloned().fold(0.0, f64::max);
+    scaled_with(w, norms, nmax, tolerance, prefer)
+}
+
+/// [`scaled`] with the columns' norms given (those of the whole regressor
+/// where `w` is a reduced one) and the largest norm `nmax` columns are
+/// judged against.
+fn scaled_with(w: &DMatrix<f64>, norms: Vec<f64>, nmax: f64, tolerance: f64, prefer: &[usize]) -> Scaled {
+    let p = w.ncols();
     let seen: Vec<usize> = (0..p)
         .filter(|&c| norms[c] > 1e-12 * nmax.max(f64::MIN_POSITIVE))
         .collect();
@@ -173,13 +182,20 @@ pub fn analyse_keeping(
     keep: &[usize],
 ) -> Identifiability {
     let p = w.ncols();
+    let scaled = scaled(w, tolerance, keep);
+    absorption(p, scaled, names, observations, tolerance)
+}
+
+/// The report from the scaled columns: the dropped ones written as
+/// combinations of the kept ones.
+fn absorption(p: usize, scaled: Scaled, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
     let Scaled {
         seen,
         norms,
         r,
         singular_values: sv,
         kept: kept_local,
-    } = scaled(w, tolerance, keep);
+    } = scaled;
     let mut dropped: Vec<Dropped> = (0..p)
         .filter(|c| !seen.contains(c))
         .map(|index| Dropped {
@@ -219,6 +235,82 @@ pub fn analyse_keeping(
         tolerance,
         observations,
     }
+}
+
+/// [`analyse_keeping`] of a regressor with groups of unknowns that only
+/// their own rows see (a ball's centre; [`Arrow`]): a group's unknowns are
+/// identifiable where its own triangle is well conditioned (within
+/// `tolerance`, columns scaled to unit norm), and the shared unknowns are
+/// analysed on their Schur complement, the groups' unknowns free: the
+/// singular values and the absorptions are those of the shared unknowns
+/// once the groups' are eliminated. The columns are scaled by their norms
+/// in the whole regressor, so that the rank is judged as on it. `None`
+/// where a group's own triangle is not well conditioned (the caller then
+/// analyses the whole regressor).
+pub fn analyse_arrow(
+    arrow: &Arrow,
+    names: &[String],
+    observations: usize,
+    tolerance: f64,
+    keep: &[usize],
+) -> Option<Identifiability> {
+    let st = arrow.structure();
+    let norms: Vec<f64> = arrow
+        .column_norms_squared(names.len())
+        .iter()
+        .map(|v| v.sqrt())
+        .collect();
+    let nmax = norms.iter().cloned().fold(0.0, f64::max);
+    for (g, group) in st.groups.iter().enumerate() {
+        let mut r = arrow.local(g);
+        for (j, &c) in group.iter().enumerate() {
+            if norms[c] <= 1e-12 * nmax.max(f64::MIN_POSITIVE) {
+                return None;
+            }
+            r.column_mut(j).scale_mut(1.0 / norms[c]);
+        }
+        let sv = sorted_singular_values(&r);
+        if sv.last().is_none_or(|&smin| smin <= tolerance * sv[0]) {
+            return None;
+        }
+    }
+    let shared_norms: Vec<f64> = st.shared.iter().map(|&c| norms[c]).collect();
+    let shared_names: Vec<String> = st.shared.iter().map(|&c| names[c].clone()).collect();
+    let prefer: Vec<usize> = keep
+        .iter()
+        .filter_map(|k| st.shared.iter().position(|c| c == k))
+        .collect();
+    let reduced = scaled_with(&arrow.reduced(), shared_norms, nmax, tolerance, &prefer);
+    let id = absorption(st.shared.len(), reduced, &shared_names, observations, tolerance);
+    let at = |k: usize| st.shared[k];
+    let mut kept: Vec<usize> = id
+        .kept
+        .iter()
+        .map(|&k| at(k))
+        .chain(st.groups.iter().flatten().copied())
+        .collect();
+    kept.sort_unstable();
+    let mut dropped: Vec<Dropped> = id
+        .dropped
+        .into_iter()
+        .map(|d| Dropped {
+            index: at(d.index),
+            absorbed: match d.absorbed {
+                Absorbed::NoEffect => Absorbed::NoEffect,
+                Absorbed::By(list) => Absorbed::By(list.into_iter().map(|(k, c)| (at(k), c)).collect()),
+            },
+        })
+        .collect();
+    dropped.sort_by_key(|d| d.index);
+    Some(Identifiability {
+        names: names.to_vec(),
+        kept,
+        dropped,
+        singular_values: id.singular_values,
+        kept_singular_values: id.kept_singular_values,
+        tolerance,
+        observations,
+    })
 }
 
 /// Analyses regressor `w` whose columns are the parameters `names`, from

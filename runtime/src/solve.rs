@@ -8,9 +8,14 @@
 //! in MINPACK), never the normal equations. Columns are scaled by their
 //! norms (D), robust losses enter by iteratively reweighted least squares
 //! over blocks of rows (one block per observation), and the reason for
-//! stopping is reported.
+//! stopping is reported. Where groups of unknowns are seen by their own
+//! blocks alone (a ball's centre), [`Problem::structure`] says so and the
+//! factor is built and used group by group ([`Arrow`]).
 
 use nalgebra::{DMatrix, DVector};
+
+mod arrow;
+pub use arrow::{Arrow, Structure};
 
 /// Receives `(block, residual rows, Jacobian rows row-major)`.
 pub type BlockVisitor<'a> = dyn FnMut(usize, &[f64], &[f64]) + 'a;
@@ -33,6 +38,13 @@ pub trait Problem: Sync {
     /// `visit(block, r_i, j_i)` with `j_i` row-major, `block_rows x
     /// n_unknowns`.
     fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>);
+    /// The unknowns only some blocks see, where there are any: the solver
+    /// then eliminates them group by group ([`Arrow`]). The rows
+    /// `linearize` gives must be zero outside the block's group and the
+    /// shared unknowns.
+    fn structure(&self) -> Option<Structure> {
+        None
+    }
 }
 
 /// The triangular factor R and `Q^T b` of a tall system `[A | b]`, built
@@ -318,8 +330,146 @@ pub struct Solution {
     pub stop: Stop,
     /// Final IRLS weight of each block (1 for plain least squares).
     pub weights: Vec<f64>,
-    /// Upper-triangular R of the final weighted Jacobian (p x p).
-    pub r: DMatrix<f64>,
+    /// The factor of the final weighted Jacobian.
+    pub factor: Factor,
+}
+
+/// The factor R of a weighted Jacobian (`R^T R = J^T J`).
+#[derive(Clone, Debug)]
+pub enum Factor {
+    /// Upper triangular, p x p.
+    Dense(DMatrix<f64>),
+    /// Block-angular, the groups' unknowns eliminated first.
+    Arrow(Arrow),
+}
+
+impl Factor {
+    /// The covariance `s^2 (R^T R)^-1` over the unknowns `index`; `None`
+    /// where R is singular.
+    pub fn covariance(&self, variance_factor: f64, index: &[usize]) -> Option<Covariance> {
+        match self {
+            Factor::Dense(r) => Covariance::from_factor(r, variance_factor, index),
+            Factor::Arrow(a) => a.covariance(variance_factor, index),
+        }
+    }
+}
+
+/// A linearisation during the solve: the dense triangle, or the arrow.
+enum Linear {
+    Dense(Triangular),
+    Arrow(Arrow),
+}
+
+impl Linear {
+    fn factor(&self) -> Factor {
+        match self {
+            Linear::Dense(t) => Factor::Dense(t.r()),
+            Linear::Arrow(a) => Factor::Arrow(a.clone()),
+        }
+    }
+
+    fn into_factor(self) -> Factor {
+        match self {
+            Linear::Dense(t) => Factor::Dense(t.r()),
+            Linear::Arrow(a) => Factor::Arrow(a),
+        }
+    }
+}
+
+/// One iteration's view of the linearisation: the dense triangle as a
+/// matrix with `Q^T r` (the factor was built on r, the step solves `R dx =
+/// -Q^T r`), or the arrow.
+enum View<'a> {
+    Dense(DMatrix<f64>, DVector<f64>),
+    Arrow(&'a Arrow),
+}
+
+impl View<'_> {
+    /// `|J e_c|^2 = |R e_c|^2` of every column.
+    fn column_norms_squared(&self, p: usize) -> Vec<f64> {
+        match self {
+            View::Dense(r, _) => (0..p).map(|c| r.column(c).norm_squared()).collect(),
+            View::Arrow(a) => a.column_norms_squared(p),
+        }
+    }
+
+    fn column_norm(&self, c: usize, norms_squared: &[f64]) -> f64 {
+        match self {
+            View::Dense(r, _) => r.column(c).norm(),
+            View::Arrow(_) => norms_squared[c].sqrt(),
+        }
+    }
+
+    fn qtb_norm_squared(&self) -> f64 {
+        match self {
+            View::Dense(_, q) => q.norm_squared(),
+            View::Arrow(a) => a.qtb_norm_squared(),
+        }
+    }
+
+    /// `R^T Q^T r`.
+    fn gradient(&self, p: usize) -> Vec<f64> {
+        match self {
+            View::Dense(r, q) => r.tr_mul(q).iter().copied().collect(),
+            View::Arrow(a) => a.gradient(p),
+        }
+    }
+
+    /// The scaled step y of `min |[R D^-1; sqrt(l) I] y + [Q^T r; 0]|`
+    /// (`dx = D^-1 y`); `None` where the damped triangle is singular.
+    fn damped_step(&self, diag: &[f64], lambda: f64) -> Option<DVector<f64>> {
+        match self {
+            View::Dense(r, q) => {
+                // The triangle plus p diagonal rows, folded by the same
+                // updater.
+                let p = diag.len();
+                let rd: Vec<f64> = (0..p * p).map(|i| r[(i / p, i % p)] / diag[i % p]).collect();
+                let neg_qtr: Vec<f64> = q.iter().map(|v| -v).collect();
+                let mut t = Triangular::new(p);
+                t.add(&rd, &neg_qtr, 1.0);
+                let sl = lambda.sqrt();
+                let mut damping = vec![0.0; p * p];
+                for c in 0..p {
+                    damping[c * p + c] = sl;
+                }
+                t.add(&damping, &vec![0.0; p], 1.0);
+                t.finish();
+                t.r().solve_upper_triangular(&t.qtb())
+            }
+            View::Arrow(a) => a.damped_step(diag, lambda).map(DVector::from_vec),
+        }
+    }
+
+    /// The decrease of the linear model's cost by the step dx.
+    fn predicted_decrease(&self, dx: &[f64]) -> f64 {
+        match self {
+            View::Dense(r, q) => {
+                let jdx = r * DVector::from_column_slice(dx);
+                0.5 * (q.norm_squared() - (q + &jdx).norm_squared())
+            }
+            View::Arrow(a) => 0.5 * (a.qtb_norm_squared() - a.model_residual_squared(dx)),
+        }
+    }
+}
+
+/// The reweighted factor at `x`, arrow-shaped where the problem has a
+/// structure.
+fn linearise<P: Problem>(
+    problem: &P,
+    structure: &Option<std::sync::Arc<Structure>>,
+    x: &[f64],
+    loss: Loss,
+) -> (Linear, f64, Vec<f64>, bool) {
+    match structure {
+        Some(st) => {
+            let (a, c, w, f) = Arrow::factor(problem, st, x, loss);
+            (Linear::Arrow(a), c, w, f)
+        }
+        None => {
+            let (t, c, w, f) = factor(problem, x, loss);
+            (Linear::Dense(t), c, w, f)
+        }
+    }
 }
 
 fn robust_cost(loss: Loss, r: &[f64], b: usize) -> f64 {
@@ -460,14 +610,15 @@ pub fn levenberg_marquardt_from<P: Problem>(
 ) -> Solution {
     let p = problem.n_unknowns();
     let b = problem.block_rows().max(1);
+    let structure = problem.structure().map(std::sync::Arc::new);
     let mut x = x0.to_vec();
     let mut r_new = vec![0.0; problem.n_residuals()];
-    let (mut tri, initial_cost, weights, finite) = match first {
-        Some((t, cost)) if loss == Loss::Squared && t.p == p => {
+    let (mut lin, initial_cost, weights, finite) = match first {
+        Some((t, cost)) if loss == Loss::Squared && t.p == p && structure.is_none() => {
             let finite = cost.is_finite() && t.r.iter().chain(&t.qtb).all(|v| v.is_finite());
-            (t, cost, vec![1.0; problem.n_blocks()], finite)
+            (Linear::Dense(t), cost, vec![1.0; problem.n_blocks()], finite)
         }
-        _ => factor(problem, &x, loss),
+        _ => linearise(problem, &structure, &x, loss),
     };
     let mut sol = Solution {
         x: x.clone(),
@@ -477,7 +628,7 @@ pub fn levenberg_marquardt_from<P: Problem>(
         evaluations: 1,
         stop: Stop::MaxIterations,
         weights,
-        r: tri.r(),
+        factor: lin.factor(),
     };
     if !finite || !initial_cost.is_finite() {
         sol.stop = Stop::NonFinite;
@@ -488,20 +639,23 @@ pub fn levenberg_marquardt_from<P: Problem>(
     let mut lambda: Option<f64> = None;
     for iter in 0..opts.max_iterations {
         sol.iterations = iter + 1;
-        let rmat = tri.r();
-        // -Q^T r: the factor was built on r, the step solves R dx = -Q^T r.
-        let qtr = tri.qtb();
+        let view = match &lin {
+            Linear::Dense(tri) => View::Dense(tri.r(), tri.qtb()),
+            Linear::Arrow(a) => View::Arrow(a),
+        };
+        let norms_sq = view.column_norms_squared(p);
+        let qtr_sq = view.qtb_norm_squared();
+        let g = view.gradient(p);
         // Column scaling (More): never decreasing; |J e_c| = |R e_c|.
         for c in 0..p {
-            let n = rmat.column(c).norm();
+            let n = view.column_norm(c, &norms_sq);
             diag[c] = diag[c].max(if n > 0.0 { n } else { 1.0 });
         }
         // The Gauss-Newton step would lower the cost by |Q^T r|^2 / 2: where
         // that is below the tolerance, this is the last iteration: one
         // trial, kept if it lowers the cost, and no more trials (they would
         // only see rounding) nor a new factor.
-        let last = 0.5 * qtr.norm_squared() <= opts.cost_tolerance * cost;
-        let g = rmat.tr_mul(&qtr);
+        let last = 0.5 * qtr_sq <= opts.cost_tolerance * cost;
         let gmax = (0..p).map(|c| (g[c] / diag[c]).abs()).fold(0.0, f64::max);
         if gmax <= opts.gradient_tolerance * (2.0 * cost).sqrt().max(f64::MIN_POSITIVE) {
             sol.stop = Stop::GradientConverged;
@@ -510,28 +664,14 @@ pub fn levenberg_marquardt_from<P: Problem>(
         let lam = lambda.get_or_insert_with(|| {
             let mut mx: f64 = 0.0;
             for c in 0..p {
-                mx = mx.max(rmat.column(c).norm_squared() / (diag[c] * diag[c]));
+                mx = mx.max(norms_sq[c] / (diag[c] * diag[c]));
             }
             INITIAL_DAMPING * mx.max(1e-12)
         });
         let mut accepted = false;
         let mut stop = None;
-        // R D^-1 row-major, the start of every damped system.
-        let rd: Vec<f64> = (0..p * p).map(|i| rmat[(i / p, i % p)] / diag[i % p]).collect();
-        let neg_qtr: Vec<f64> = qtr.iter().map(|v| -v).collect();
-        let mut damping = vec![0.0; p * p];
         for _trial in 0..if last { 1 } else { 60 } {
-            // min |[R D^-1; sqrt(l) I] y + [Q^T r; 0]|, dx = D^-1 y: the
-            // triangle plus p diagonal rows, folded by the same updater.
-            let mut t = Triangular::new(p);
-            t.add(&rd, &neg_qtr, 1.0);
-            let sl = lam.sqrt();
-            for c in 0..p {
-                damping[c * p + c] = sl;
-            }
-            t.add(&damping, &vec![0.0; p], 1.0);
-            t.finish();
-            let Some(y) = t.r().solve_upper_triangular(&t.qtb()) else {
+            let Some(y) = view.damped_step(diag.as_slice(), *lam) else {
                 *lam *= 4.0;
                 continue;
             };
@@ -541,8 +681,7 @@ pub fn levenberg_marquardt_from<P: Problem>(
             sol.evaluations += 1;
             let cost_new = robust_cost(loss, &r_new, b);
             // Predicted decrease of the reweighted linear model.
-            let jdx = &rmat * DVector::from_column_slice(&dx);
-            let predicted = 0.5 * (qtr.norm_squared() - (&qtr + &jdx).norm_squared());
+            let predicted = view.predicted_decrease(&dx);
             let actual = cost - cost_new;
             let ratio = if predicted > 0.0 { actual / predicted } else { -1.0 };
             let ynorm = y.norm();
@@ -573,8 +712,8 @@ pub fn levenberg_marquardt_from<P: Problem>(
         // Relinearise at the new point, unless the solve has converged on a
         // step too small to change R (the uncertainties use R).
         if accepted && stop != Some(Stop::CostConverged) {
-            let (t, c, w, _) = factor(problem, &x, loss);
-            tri = t;
+            let (l, c, w, _) = linearise(problem, &structure, &x, loss);
+            lin = l;
             cost = c;
             sol.weights = w;
             sol.evaluations += 1;
@@ -588,7 +727,7 @@ pub fn levenberg_marquardt_from<P: Problem>(
             break;
         }
     }
-    sol.r = tri.r();
+    sol.factor = lin.into_factor();
     sol.x = x;
     sol.cost = cost;
     sol

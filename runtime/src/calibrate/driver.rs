@@ -26,7 +26,8 @@ use crate::calibrate::{CalibrationError, Settings};
 use crate::identify::{self, Identifiability};
 use crate::model::Unit;
 use crate::robot::Robot;
-use crate::solve::{self, Loss, Problem, Solution, Triangular};
+use crate::solve::{self, Arrow, Loss, Problem, Solution, Triangular};
+use std::sync::Arc;
 
 /// The significance level at which unknowns that only the estimate makes
 /// identifiable are kept.
@@ -189,10 +190,18 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     // keeping the set `keep` where it is still independent there.
     let analyse_at = |at: &[f64], w: Sigmas, keep: &[usize]| {
         let pr = exp.problem(u.candidates.clone(), at.to_vec(), w);
+        let x = unknowns_of(at, &u.candidates);
+        // Groups of unknowns only their own rows see are eliminated first
+        // (unless one of them is not determined by its rows).
+        if let Some(st) = pr.structure() {
+            let (arrow, ..) = Arrow::factor(&pr, &Arc::new(st), &x, Loss::Squared);
+            let tol = settings.rank_tolerance;
+            if let Some(id) = identify::analyse_arrow(&arrow, &cand_names, u.observations, tol, keep) {
+                return id;
+            }
+        }
         let mut t = Triangular::new(u.candidates.len());
-        pr.linearize(&unknowns_of(at, &u.candidates), 0..pr.n_blocks(), &mut |_, r, j| {
-            t.add(j, r, 1.0)
-        });
+        pr.linearize(&x, 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
         t.finish();
         identify::analyse_keeping(&t.r(), &cand_names, u.observations, settings.rank_tolerance, keep)
     };
@@ -324,16 +333,23 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         // the estimate (no refit to reject them).
         let widened: Vec<usize> = again.kept.iter().map(|&k| u.candidates[k]).collect();
         let pr = exp.problem(widened.clone(), full.clone(), weights);
-        let mut t = Triangular::new(widened.len());
-        pr.linearize(&unknowns_of(&full, &widened), 0..pr.n_blocks(), &mut |_, r, j| {
-            t.add(j, r, 1.0)
-        });
-        t.finish();
+        let xw = unknowns_of(&full, &widened);
+        let decrease = match pr.structure() {
+            Some(st) => Arrow::factor(&pr, &Arc::new(st), &xw, Loss::Squared)
+                .0
+                .qtb_norm_squared(),
+            None => {
+                let mut t = Triangular::new(widened.len());
+                pr.linearize(&xw, 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
+                t.finish();
+                t.qtb().norm_squared()
+            }
+        };
         let mut r = vec![0.0; pr.n_residuals()];
-        pr.residuals(&unknowns_of(&full, &widened), &mut r);
+        pr.residuals(&xw, &mut r);
         let sum_sq: f64 = r.iter().map(|v| v * v).sum();
         let dof = m.saturating_sub(widened.len()).max(1);
-        let statistic = t.qtb().norm_squared() / (sum_sq / dof as f64);
+        let statistic = decrease / (sum_sq / dof as f64);
         let p_value = chi_square_tail(statistic, gained.len() as f64);
         let names: Vec<String> = gained.iter().map(|&k| cand_names[k].clone()).collect();
         if p_value.is_nan() || p_value >= SIGNIFICANCE {
@@ -366,7 +382,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     } else {
         f64::NAN
     };
-    let covariance = solve::Covariance::from_factor(&solution.r, variance_factor, &active);
+    let covariance = solution.factor.covariance(variance_factor, &active);
     let mut correlations = Vec::new();
     if let Some(cov) = &covariance {
         for a in 0..r {

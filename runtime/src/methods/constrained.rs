@@ -27,7 +27,7 @@ use crate::methods::classical::Sigmas;
 use crate::model::Unit;
 use crate::pose::{Pose, vee};
 use crate::robot::Robot;
-use crate::solve::{BlockVisitor, Problem};
+use crate::solve::{self, BlockVisitor, Problem};
 
 /// Which constraint ties a group together.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -347,6 +347,40 @@ impl<R: Robot> Problem for GroupProblem<'_, R> {
             }
             visit(k, &r, &j);
         }
+    }
+    /// A group's centre or plane is seen by its own configurations alone,
+    /// except the balls a known distance ties (shared, with the robot).
+    fn structure(&self) -> Option<solve::Structure> {
+        let (p, e) = (self.p(), self.constraint.extras());
+        let tied: Vec<usize> = self.distance.iter().flat_map(|&(a, b, ..)| [a, b]).collect();
+        let mut shared = Vec::new();
+        let mut own = vec![Vec::new(); self.data.n_groups()];
+        for (at, &k) in self.active.iter().enumerate() {
+            match (k >= p && e > 0).then(|| (k - p) / e) {
+                Some(g) if !tied.contains(&g) => own[g].push(at),
+                _ => shared.push(at),
+            }
+        }
+        // Groups with unknowns, renumbered.
+        let mut number = vec![None; own.len()];
+        let mut groups = Vec::new();
+        for (g, list) in own.into_iter().enumerate() {
+            if !list.is_empty() {
+                number[g] = Some(groups.len());
+                groups.push(list);
+            }
+        }
+        if groups.is_empty() {
+            return None;
+        }
+        let block_group = (0..self.n_blocks())
+            .map(|k| self.blocks.get(k).and_then(|&(i, _)| number[self.data.group[i]]))
+            .collect();
+        Some(solve::Structure {
+            shared,
+            groups,
+            block_group,
+        })
     }
 }
 

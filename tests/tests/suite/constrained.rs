@@ -460,3 +460,125 @@ fn configuration_errors_are_the_consistency_per_configuration() {
         assert!(c.pos_rms > 0.0, "{constraint:?}: the play is seen");
     }
 }
+
+/// The problem with its structure hidden: solved on the dense factor.
+struct Dense<'a, P: etalon::solve::Problem>(&'a P);
+
+impl<P: etalon::solve::Problem> etalon::solve::Problem for Dense<'_, P> {
+    fn n_blocks(&self) -> usize {
+        self.0.n_blocks()
+    }
+    fn block_rows(&self) -> usize {
+        self.0.block_rows()
+    }
+    fn n_unknowns(&self) -> usize {
+        self.0.n_unknowns()
+    }
+    fn residuals(&self, x: &[f64], r: &mut [f64]) {
+        self.0.residuals(x, r)
+    }
+    fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut etalon::solve::BlockVisitor<'_>) {
+        self.0.linearize(x, blocks, visit)
+    }
+}
+
+/// The solver eliminates each ball's centre and each plane's unknowns group
+/// by group (the Schur complement, `etalon::solve::Arrow`), so that time
+/// grows linearly with the groups. The same problems with the structure
+/// hidden, on the dense factor: the same identifiable set, estimate and
+/// covariance (to rounding). Balls with and without a known distance (which
+/// ties two centres to the shared unknowns), planes; 300 and more blocks,
+/// past the two-thread split.
+#[test]
+fn eliminating_the_groups_unknowns_matches_the_dense_solve() {
+    use etalon::identify;
+    use etalon::solve::{Arrow, Loss, Options, Problem, Triangular, levenberg_marquardt};
+    let nominal = demo::grouped_model("puma560").unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
+    let truth = Chain::new(truth_model.clone());
+    let robot = Chain::new(nominal.clone());
+    let xi = nominal.xi();
+    for (constraint, tie) in [
+        (Constraint::Ball, false),
+        (Constraint::Ball, true),
+        (Constraint::Plane, false),
+    ] {
+        let (data, centres) = match constraint {
+            Constraint::Ball => simulate::ball_groups(&truth, &truth_model.xi(), 20, 15, 0.01e-3, &mut rng),
+            _ => simulate::plane_groups(&truth, &truth_model.xi(), 12, 25, 0.01e-3, &mut rng),
+        }
+        .expect("simulated");
+        let (extras, frames) = constrained::initial_extras(&robot, &data, constraint, &xi);
+        let full: Vec<f64> = xi.iter().chain(&extras).copied().collect();
+        let gauge = constrained::gauge_parameters(&nominal, constraint);
+        let reference = constrained::longest_joint_length(&nominal).unwrap();
+        let candidates: Vec<usize> = (0..full.len())
+            .filter(|c| !gauge.contains(c) && *c != reference)
+            .collect();
+        let problem = |active: Vec<usize>| {
+            let sigmas = Sigmas {
+                pos: 0.01e-3,
+                rot: 1e-3,
+            };
+            let mut pr = GroupProblem::new(&robot, &data, constraint, active, full.clone(), frames.clone(), sigmas);
+            if tie {
+                let at = |k: usize| match centres[k] {
+                    simulate::Seat::Ball(c) => c,
+                    _ => unreachable!("balls"),
+                };
+                pr.distance = vec![(0, 1, (at(0) - at(1)).norm(), None)];
+            }
+            pr
+        };
+        let label = format!("{constraint:?}, distance {tie}");
+        // What is identifiable, with the groups eliminated and without.
+        let pr = problem(candidates.clone());
+        let x0 = pr.x0();
+        let st = pr.structure().expect("grouped unknowns");
+        assert_eq!(st.groups.len(), data.n_groups() - if tie { 2 } else { 0 }, "{label}");
+        let (arrow, ..) = Arrow::factor(&pr, &std::sync::Arc::new(st), &x0, Loss::Squared);
+        let names: Vec<String> = candidates.iter().map(|c| format!("u{c}")).collect();
+        let by_groups = identify::analyse_arrow(&arrow, &names, data.len(), 1e-8, &[]).expect("well-posed groups");
+        let mut t = Triangular::new(candidates.len());
+        pr.linearize(&x0, 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
+        t.finish();
+        let whole = identify::analyse(&t.r(), &names, data.len(), 1e-8);
+        assert_eq!(by_groups.kept, whole.kept, "{label}");
+        let dropped = |id: &identify::Identifiability| id.dropped.iter().map(|d| d.index).collect::<Vec<_>>();
+        assert!(
+            !whole.dropped.is_empty() && dropped(&by_groups) == dropped(&whole),
+            "{label}"
+        );
+        // The fit of what is identifiable.
+        let active: Vec<usize> = whole.kept.iter().map(|&k| candidates[k]).collect();
+        let pr = problem(active.clone());
+        let sa = levenberg_marquardt(&pr, &pr.x0(), Loss::Squared, &Options::default());
+        let sd = levenberg_marquardt(&Dense(&pr), &pr.x0(), Loss::Squared, &Options::default());
+        assert!(
+            sa.stop.converged() && sd.stop.converged(),
+            "{label}: {:?} {:?}",
+            sa.stop,
+            sd.stop
+        );
+        assert!(matches!(sa.factor, etalon::solve::Factor::Arrow(_)), "{label}");
+        let index: Vec<usize> = (0..active.len()).collect();
+        let ca = sa.factor.covariance(1.0, &index).expect("regular");
+        let cd = sd.factor.covariance(1.0, &index).expect("regular");
+        for c in 0..active.len() {
+            let std = cd.matrix[(c, c)].sqrt();
+            assert!(
+                (sa.x[c] - sd.x[c]).abs() < 1e-6 * std,
+                "{label}: unknown {c} differs by {:e} std",
+                (sa.x[c] - sd.x[c]).abs() / std
+            );
+            for d in 0..active.len() {
+                let scale = (cd.matrix[(c, c)] * cd.matrix[(d, d)]).sqrt();
+                assert!(
+                    (ca.matrix[(c, d)] - cd.matrix[(c, d)]).abs() < 1e-8 * scale,
+                    "{label}: covariance {c} {d}"
+                );
+            }
+        }
+    }
+}

@@ -78,7 +78,7 @@ fn only_the_ratio_of_the_weights_moves_the_estimate() {
         };
         let (x, sol) = refit(&robot, &obs, &xi, &active, &spec);
         let vf = 2.0 * sol.cost / (6 * obs.len() - active.len()) as f64;
-        let std = solve::standard_deviations(solve::Covariance::from_factor(&sol.r, vf, &active).as_ref(), xi.len());
+        let std = solve::standard_deviations(sol.factor.covariance(vf, &active).as_ref(), xi.len());
         (x, std)
     };
     let (a, sa) = fit(Sigmas { pos: 1e-4, rot: 1e-3 });
