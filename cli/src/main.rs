@@ -4,6 +4,7 @@
 
 mod commands;
 mod plot;
+mod sites;
 mod values;
 
 use std::io::IsTerminal;

@@ -1307,7 +1307,7 @@ fn simulate_measures_a_given_plan() {
     assert_eq!(row[q2].parse::<f64>().unwrap(), -50.0);
     fails_with(
         &[
-            "simulate", "--robot", "puma560", "--method", "ball", "--q-file", "plan.csv", "--out", "b.csv",
+            "simulate", "--robot", "puma560", "--method", "self", "--q-file", "plan.csv", "--out", "b.csv",
         ],
         &d,
         2,
@@ -1689,7 +1689,7 @@ fn plan_then_measure_the_plan() {
     assert!(!d.join("p.csv").exists());
     fails_with(
         &[
-            "plan", "--robot", "puma560", "--method", "ball", "--poses", "10", "--out", "p.csv",
+            "plan", "--robot", "puma560", "--method", "self", "--poses", "10", "--out", "p.csv",
         ],
         &d,
         2,
@@ -2035,4 +2035,106 @@ fn a_camera_facing_the_robot_is_placed_in_khalils_form() {
         "{:?}",
         base.pos
     );
+}
+
+/// Contacts planned at given ball sockets, made in simulation from the
+/// planned configurations, calibrate; the plan names each contact's ball.
+/// Unreachable or missing sockets, and sites of the wrong kind, are errors
+/// that say so.
+#[test]
+fn plan_ball_contacts_then_make_them() {
+    let d = tmp("plan_ball");
+    let balls = [
+        "--ball",
+        "0.5,0.2,0.1",
+        "--ball",
+        "400mm,-300mm,200mm",
+        "--ball",
+        "0.3,0.3,-0.2",
+    ];
+    let args = |head: &[&'static str]| -> Vec<&'static str> { head.iter().chain(&balls).copied().collect() };
+    let o = etalon(
+        &args(&[
+            "plan",
+            "--robot",
+            "puma560",
+            "--method",
+            "ball",
+            "--poses",
+            "24",
+            "--candidates",
+            "300",
+            "--out",
+            "plan.csv",
+        ]),
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("24 configurations from 300 candidates"),
+        "{}",
+        text(&o)
+    );
+    let plan = std::fs::read_to_string(d.join("plan.csv")).unwrap();
+    assert!(plan.starts_with("ball,q1,q2,q3,q4,q5,q6\n"), "{plan}");
+    // Every socket gets contacts.
+    for label in ["1", "2", "3"] {
+        assert!(
+            plan.lines()
+                .skip(1)
+                .filter(|l| l.split(',').next() == Some(label))
+                .count()
+                >= 2,
+            "ball {label}: {plan}"
+        );
+    }
+    let o = etalon(
+        &args(&[
+            "simulate", "--robot", "puma560", "--method", "ball", "--q-file", "plan.csv", "--out", "d.csv",
+        ]),
+        &d,
+    );
+    assert!(
+        o.status.success() && text(&o).contains("simulated 24 ball measurements"),
+        "{}",
+        text(&o)
+    );
+    let o = etalon(
+        &["calibrate", "--robot", "puma560", "--method", "ball", "--data", "d.csv"],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    fails_with(
+        &[
+            "plan", "--robot", "puma560", "--method", "ball", "--ball", "3,0,0", "--poses", "10", "--out", "x.csv",
+        ],
+        &d,
+        2,
+        "ball 1 at (3.0000, 0.0000, 0.0000) m: 0 configurations",
+    );
+    fails_with(
+        &[
+            "plan", "--robot", "puma560", "--method", "ball", "--poses", "10", "--out", "x.csv",
+        ],
+        &d,
+        2,
+        "give each ball (--ball",
+    );
+    fails_with(
+        &[
+            "plan", "--robot", "puma560", "--method", "plane", "--ball", "0.5,0,0", "--poses", "10", "--out", "x.csv",
+        ],
+        &d,
+        2,
+        "method plane takes planes (--plane), not balls",
+    );
+    fails_with(
+        &[
+            "simulate", "--robot", "puma560", "--method", "ball", "--q-file", "plan.csv", "--out", "x.csv",
+        ],
+        &d,
+        2,
+        "give the sites the plan was made for",
+    );
+    assert!(!d.join("x.csv").exists());
 }

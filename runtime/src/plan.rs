@@ -8,6 +8,9 @@ use rand::Rng;
 
 use crate::model::Model;
 
+mod contacts;
+pub use contacts::{Site, plan_contacts};
+
 /// `n` readings drawn uniformly within the joint limits (SI).
 pub fn random_configurations(model: &Model, n: usize, rng: &mut impl Rng) -> Vec<Vec<f64>> {
     let limits = model.reading_limits();
@@ -67,6 +70,9 @@ pub struct Plan {
     /// The same for random configurations (the candidates in random order),
     /// up to three times as many, for comparison.
     pub random: Vec<f64>,
+    /// The site (ball or plane label) of each planned configuration; empty
+    /// for the classical methods.
+    pub labels: Vec<String>,
 }
 
 /// Why a plan cannot be made.
@@ -80,6 +86,76 @@ impl std::fmt::Display for PlanError {
 }
 
 impl std::error::Error for PlanError {}
+
+/// The readings' limits less `margin` (rad; none for a prismatic joint).
+fn margin_limits(model: &Model, margin: f64) -> Result<Vec<(f64, f64)>, PlanError> {
+    let limits: Vec<(f64, f64)> = model
+        .moving_joints()
+        .iter()
+        .zip(model.reading_limits())
+        .map(|(&j, (lo, hi))| {
+            let m = if model.joints[j].sigma == crate::model::Sigma::Prismatic {
+                0.0
+            } else {
+                margin
+            };
+            (lo + m, hi - m)
+        })
+        .collect();
+    if let Some(k) = limits.iter().position(|(lo, hi)| hi < lo) {
+        return Err(PlanError(format!(
+            "joint {} has less range than twice the margin",
+            model.moving_joints()[k] + 1
+        )));
+    }
+    Ok(limits)
+}
+
+/// Readings drawn uniformly within `limits`.
+fn draw_within(limits: &[(f64, f64)], rng: &mut impl Rng) -> Vec<f64> {
+    limits
+        .iter()
+        .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
+        .collect()
+}
+
+/// Configurations closer than this (rad or m, every joint) add nothing new.
+const DUPLICATE: f64 = 0.05;
+
+fn near(a: &[f64], b: &[f64]) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() < DUPLICATE)
+}
+
+/// The gain of adding the whitened block `b` (`bt` its transpose) to the
+/// information whose inverse is `minv` (`g = M^-1 A M^-1`): the decrease
+/// of `tr(M^-1 A)` (accuracy), or of `-log det M` (D). `c`, `bg`, `s`, `t`
+/// are buffers of the block's shape.
+#[allow(clippy::too_many_arguments)]
+fn gain(
+    criterion: Criterion,
+    b: &nalgebra::DMatrix<f64>,
+    bt: &nalgebra::DMatrix<f64>,
+    minv: &nalgebra::DMatrix<f64>,
+    g: &nalgebra::DMatrix<f64>,
+    c: &mut nalgebra::DMatrix<f64>,
+    bg: &mut nalgebra::DMatrix<f64>,
+    s: &mut nalgebra::DMatrix<f64>,
+    t: &mut nalgebra::DMatrix<f64>,
+) -> f64 {
+    // S = I + B M^-1 B^T.
+    c.gemm(1.0, b, minv, 0.0);
+    s.fill_with_identity();
+    s.gemm(1.0, c, bt, 1.0);
+    match criterion {
+        Criterion::Accuracy => {
+            // T = B G B^T; the gain is tr(S^-1 T).
+            bg.gemm(1.0, b, g, 0.0);
+            t.gemm(1.0, bg, bt, 0.0);
+            s.clone().cholesky().map_or(0.0, |ch| ch.solve(t).trace())
+        }
+        Criterion::D => s.determinant().ln(),
+    }
+}
 
 /// Passes of the exchange after the greedy design.
 const EXCHANGE_PASSES: usize = 1;
@@ -97,31 +173,8 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     use rand::seq::SliceRandom;
     let model = robot.model();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
-    let limits: Vec<(f64, f64)> = model
-        .moving_joints()
-        .iter()
-        .zip(model.reading_limits())
-        .map(|(&j, (lo, hi))| {
-            let m = if model.joints[j].sigma == crate::model::Sigma::Prismatic {
-                0.0
-            } else {
-                opts.margin
-            };
-            (lo + m, hi - m)
-        })
-        .collect();
-    if let Some(k) = limits.iter().position(|(lo, hi)| hi < lo) {
-        return Err(PlanError(format!(
-            "joint {} has less range than twice the margin",
-            model.moving_joints()[k] + 1
-        )));
-    }
-    let draw = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<f64> {
-        limits
-            .iter()
-            .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
-            .collect()
-    };
+    let limits = margin_limits(model, opts.margin)?;
+    let draw = |rng: &mut rand_chacha::ChaCha8Rng| draw_within(&limits, rng);
     let xi = model.xi();
     let p = xi.len();
     let prep = robot.prepare(&xi);
@@ -214,27 +267,11 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
             let (mut s, mut t) = (DMatrix::zeros(k, k), DMatrix::zeros(k, k));
             for i in range {
                 // Near-duplicates of a chosen configuration add nothing new.
-                if skip
-                    .iter()
-                    .any(|&c| c == i || cands[c].iter().zip(&cands[i]).all(|(x, y)| (x - y).abs() < 0.05))
-                {
+                if skip.iter().any(|&c| c == i || near(&cands[c], &cands[i])) {
                     continue;
                 }
-                let b = &blocks[i];
-                // S = I + B M^-1 B^T.
-                let bt = &transposed[i];
-                c.gemm(1.0, b, &minv, 0.0);
-                s.fill_with_identity();
-                s.gemm(1.0, &c, bt, 1.0);
-                let gain = match opts.criterion {
-                    Criterion::Accuracy => {
-                        // T = B G B^T; the gain is tr(S^-1 T).
-                        bg.gemm(1.0, b, &g, 0.0);
-                        t.gemm(1.0, &bg, bt, 0.0);
-                        s.clone().cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
-                    }
-                    Criterion::D => s.determinant().ln(),
-                };
+                let (b, bt) = (&blocks[i], &transposed[i]);
+                let gain = gain(opts.criterion, b, bt, &minv, &g, &mut c, &mut bg, &mut s, &mut t);
                 if best.is_none_or(|(_, v)| gain > v) {
                     best = Some((i, gain));
                 }
@@ -317,5 +354,6 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         identifiable: kept.iter().map(|&c| model.free_names()[c].clone()).collect(),
         planned,
         random,
+        labels: Vec::new(),
     })
 }

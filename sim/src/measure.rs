@@ -227,6 +227,62 @@ pub fn ball_groups_at<R: Robot>(
     Ok(g)
 }
 
+/// The configurations `robot` (the truth) takes when a plan's contacts are
+/// made (`plan`: the planned readings with their site's label): from each
+/// planned configuration the tool point is brought into the site's ball
+/// joint (its centre, scattered by `play`, m per coordinate) or onto its
+/// plane (the nearest point of the plane, scattered by `play` along the
+/// normal). An error names the planned row no configuration reaches and a
+/// label `sites` does not name.
+pub fn contacts_from_plan<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    plan: &Groups,
+    sites: &[(String, etalon::plan::Site)],
+    play: f64,
+    rng: &mut impl Rng,
+) -> Result<Groups, String> {
+    use etalon::plan::Site;
+    let prep = robot.prepare(xi);
+    let mut out = Groups {
+        labels: plan.labels.clone(),
+        ..Groups::default()
+    };
+    let opts = etalon::ik::Options::default();
+    for (i, q) in plan.q.iter().enumerate() {
+        let label = &plan.labels[plan.group[i]];
+        let site = &sites
+            .iter()
+            .find(|(l, _)| l == label)
+            .ok_or_else(|| {
+                format!(
+                    "planned row {}: site `{label}` is not among those given ({})",
+                    i + 1,
+                    sites.iter().map(|(l, _)| l.as_str()).collect::<Vec<_>>().join(", ")
+                )
+            })?
+            .1;
+        let goal = match site {
+            Site::Ball(c) => noisy_point(c, play, rng),
+            Site::Plane { point, normal, .. } => {
+                let at = robot.pose(&prep, q).pos;
+                at - normal * normal.dot(&(at - point)) + normal * gauss(rng, play)
+            }
+        };
+        let goal = Pose::from_parts(etalon::nalgebra::Matrix3::identity(), goal);
+        let reached = etalon::ik::solve(robot, &prep, &goal, q, etalon::ik::Target::Position, &opts).map_err(|e| {
+            format!(
+                "planned row {} (site `{label}`): the robot does not reach it ({e})",
+                i + 1
+            )
+        })?;
+        out.group.push(plan.group[i]);
+        out.q.push(reached);
+        out.lines.push(0);
+    }
+    Ok(out)
+}
+
 /// Up to `n` distinct configurations seating the end effector at `centre`.
 fn seat_ball<R: Robot>(
     robot: &R,

@@ -8,9 +8,10 @@ use etalon::Robot;
 use etalon::calibrate::Sigmas;
 use etalon::methods::Method;
 use etalon::model::Unit;
-use etalon::plan::{Criterion, PlanOptions, plan};
+use etalon::plan::{Criterion, PlanOptions, plan, plan_contacts};
 use etalon_robots::Kinematics;
 
+use crate::sites::SiteArgs;
 use crate::values::{Angle, Length};
 use crate::{Failure, Result, RobotArg, load_robot, write};
 
@@ -27,9 +28,12 @@ pub(crate) enum CriterionArg {
 pub(crate) struct PlanArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position or pose.
+    /// position, pose, ball (at the --ball centres) or plane (on the --plane
+    /// patches).
     #[arg(long, default_value = "pose")]
     method: Method,
+    #[command(flatten)]
+    sites: SiteArgs,
     /// Number of configurations to plan.
     #[arg(long)]
     poses: usize,
@@ -66,9 +70,9 @@ pub(crate) struct PlanArgs {
 }
 
 pub(crate) fn run(a: PlanArgs) -> Result<()> {
-    if !matches!(a.method, Method::Position | Method::Pose) {
+    if !matches!(a.method, Method::Position | Method::Pose | Method::Ball | Method::Plane) {
         return Err(Failure::Input(format!(
-            "plan covers the position and pose methods; for {} it is not done yet",
+            "plan covers the position, pose, ball and plane methods; for {} it is not done yet",
             a.method
         )));
     }
@@ -113,36 +117,74 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             }
         },
     };
-    let rows = if orientation { 6 } else { 3 };
     if a.candidates < a.poses {
         return Err(Failure::Input(format!(
             "--candidates {} is fewer than --poses {}",
             a.candidates, a.poses
         )));
     }
-    let p = plan(&robot, a.poses, &opts).map_err(|e| Failure::Input(e.to_string()))?;
-    let min = p.identifiable.len().div_ceil(rows);
-    if a.poses < min {
+    let sites = a.sites.sites(a.method, l)?;
+    let grouped = a.method.constraint().is_some();
+    if grouped && sites.is_empty() {
         return Err(Failure::Input(format!(
-            "--poses {}: the {} identifiable parameters need at least {min} {} measurements ({rows} rows each)",
+            "method {} plans contacts where they can be made: give each {} (--{} ...)",
+            a.method,
+            a.method.group_column(),
+            a.method.group_column()
+        )));
+    }
+    let (p, rows, site_unknowns) = if grouped {
+        let p = plan_contacts(&robot, a.poses, &sites, &opts).map_err(|e| Failure::Input(e.to_string()))?;
+        (p, if a.method == Method::Ball { 3 } else { 1 }, 3 * sites.len())
+    } else {
+        let p = plan(&robot, a.poses, &opts).map_err(|e| Failure::Input(e.to_string()))?;
+        (p, if orientation { 6 } else { 3 }, 0)
+    };
+    let min = (p.identifiable.len() + site_unknowns).div_ceil(rows);
+    if a.poses < min {
+        let sites_too = if grouped {
+            let n = sites.len();
+            format!(
+                " and the {site_unknowns} unknowns of {n} {}",
+                if n == 1 { "site" } else { "sites" }
+            )
+        } else {
+            String::new()
+        };
+        return Err(Failure::Input(format!(
+            "--poses {}: the {} identifiable parameters{sites_too} need at least {min} {} measurements ({rows} rows each)",
             a.poses,
             p.identifiable.len(),
             a.method
         )));
     }
-    let n = model.n_readings();
-    let mut csv = String::from("id");
-    for k in 1..=n {
-        let _ = write!(csv, ",q{k}");
-    }
-    csv.push('\n');
-    for (i, q) in p.configs.iter().enumerate() {
-        let _ = write!(csv, "{}", i + 1);
-        for v in model.readings_from_si(q) {
-            let _ = write!(csv, ",{v:?}");
+    let csv = if grouped {
+        let groups = etalon::data::Groups {
+            group: p
+                .labels
+                .iter()
+                .map(|l| sites.iter().position(|(s, _)| s == l).expect("a planned site"))
+                .collect(),
+            labels: sites.iter().map(|(l, _)| l.clone()).collect(),
+            q: p.configs.clone(),
+            lines: vec![0; p.configs.len()],
+        };
+        groups.to_csv(&model, a.method.group_column())
+    } else {
+        let mut csv = String::from("id");
+        for k in 1..=model.n_readings() {
+            let _ = write!(csv, ",q{k}");
         }
         csv.push('\n');
-    }
+        for (i, q) in p.configs.iter().enumerate() {
+            let _ = write!(csv, "{}", i + 1);
+            for v in model.readings_from_si(q) {
+                let _ = write!(csv, ",{v:?}");
+            }
+            csv.push('\n');
+        }
+        csv
+    };
     write(&a.out, &csv)?;
     let lu = model.units.length_name();
     println!(

@@ -10,6 +10,7 @@ use etalon::model::Unit;
 use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
+use crate::sites::SiteArgs;
 use crate::values::{Angle, Length};
 use crate::{Failure, Result, RobotArg, load_robot, write};
 
@@ -29,9 +30,13 @@ pub(crate) struct SimulateArgs {
     #[arg(long, default_value_t = 50)]
     poses: usize,
     /// The configurations to measure (q1..qn, file units: a plan) instead of
-    /// random ones; methods position and pose.
+    /// random ones; methods position and pose, and ball and plane with the
+    /// plan's `ball` / `plane` column and the sites (--ball, --plane): each
+    /// contact is made from its planned configuration.
     #[arg(long, value_name = "plan.csv", conflicts_with = "poses")]
     q_file: Option<PathBuf>,
+    #[command(flatten)]
+    sites: SiteArgs,
     /// Position noise (standard deviation per coordinate, e.g. `0.05mm`; a bare number is in the
     /// robot file's length unit); default 0.05 mm, for ball, plane and self the play of the contact,
     /// 0.01 mm.
@@ -81,11 +86,24 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     if a.poses == 0 {
         return Err(Failure::Input("--poses must be at least 1".into()));
     }
-    if a.q_file.is_some() && !matches!(a.method, Method::Position | Method::Pose) {
+    if a.q_file.is_some() && !matches!(a.method, Method::Position | Method::Pose | Method::Ball | Method::Plane) {
         return Err(Failure::Input(format!(
-            "--q-file measures given configurations with the position and pose methods; {} chooses its own (reachable contacts, visible targets)",
+            "--q-file measures given configurations with the position, pose, ball and plane methods; {} chooses its own (visible targets, common poses)",
             a.method
         )));
+    }
+    let sites = a.sites.sites(a.method, l)?;
+    if a.q_file.is_some() && a.method.constraint().is_some() && sites.is_empty() {
+        return Err(Failure::Input(format!(
+            "--q-file with method {}: give the sites the plan was made for (--{} ...)",
+            a.method,
+            a.method.group_column()
+        )));
+    }
+    if a.q_file.is_none() && a.method == Method::Plane && !sites.is_empty() {
+        return Err(Failure::Input(
+            "--plane: given planes are touched where a plan says (--q-file from `etalon plan --method plane`)".into(),
+        ));
     }
     let levels = ErrorLevels {
         length: a.length_error.map_or(1e-3, |v| v.si(l)),
@@ -149,6 +167,26 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         let per = (a.poses / groups).max(2);
         let xi = truth.xi();
         let data = match constraint {
+            _ if a.q_file.is_some() => {
+                let f = a.q_file.as_ref().expect("given");
+                let plan = etalon::data::Groups::read(f, &nominal, a.method.group_column())?;
+                if plan.is_empty() {
+                    return Err(Failure::Input(format!("{}: no configurations", f.display())));
+                }
+                simulate::contacts_from_plan(&chain, &xi, &plan, &sites, play, &mut rng)
+                    .map_err(|e| format!("{}: {e}", f.display()))
+            }
+            etalon::methods::constrained::Constraint::Ball if !sites.is_empty() => {
+                let centres: Vec<_> = sites
+                    .iter()
+                    .map(|(_, s)| match s {
+                        etalon::plan::Site::Ball(c) => *c,
+                        _ => unreachable!("balls"),
+                    })
+                    .collect();
+                let per = (a.poses / centres.len()).max(2);
+                simulate::ball_groups_at(&chain, &xi, &centres, per, play, &mut rng)
+            }
             etalon::methods::constrained::Constraint::Ball => {
                 simulate::ball_groups(&chain, &xi, groups, per, play, &mut rng).map(|(g, _)| g)
             }
@@ -166,6 +204,9 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
             ),
         }
         .map_err(Failure::Input)?;
+        if !sites.is_empty() {
+            measured = data.len();
+        }
         write(&a.out, &data.to_csv(&nominal, a.method.group_column()))?;
         used = match constraint {
             etalon::methods::constrained::Constraint::Same { orientation: true } => {

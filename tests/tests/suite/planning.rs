@@ -165,3 +165,124 @@ fn a_workspace_box_holds_the_plan_and_an_unreachable_one_is_an_error() {
     let e = plan(&robot, 10, &far).unwrap_err();
     assert!(e.0.contains("inside the box x 5..6"), "{e}");
 }
+
+/// Registered RMS position error (m) of `fitted` against `truth` on `test`:
+/// ball and plane calibration cannot see where the robot stands (the base
+/// is held), so the calibrated robot is compared up to a rigid motion.
+fn registered_error(fitted: &etalon::Model, truth: &etalon::Model, test: &[Vec<f64>]) -> f64 {
+    let (f, t) = (Chain::new(fitted.clone()), Chain::new(truth.clone()));
+    let (pf, pt) = (f.prepare(&fitted.xi()), t.prepare(&truth.xi()));
+    let a: Vec<_> = test.iter().map(|q| f.pose(&pf, q).pos).collect();
+    let b: Vec<_> = test.iter().map(|q| t.pose(&pt, q).pos).collect();
+    let reg = classical::register(&a, &b).expect("spread positions");
+    let ms = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (reg.transform_point(x) - y).norm_squared())
+        .sum::<f64>()
+        / a.len() as f64;
+    ms.sqrt()
+}
+
+/// Contacts planned at three ball sockets (a PUMA 560 with a stylus off the
+/// wrist and a known link length, `demo::grouped_model`; 0.01 mm play)
+/// calibrate better than as many contacts made at random at the same
+/// sockets (`ball_groups_at`, equal shares) and than 1.5 times as many, over
+/// 12 seeds, and achieve the accuracy the plan predicts: the RMS registered
+/// error on new configurations (24 contacts: planned 0.0747 mm, predicted
+/// 0.0780, random 0.1146, 36 random 0.1182).
+#[test]
+fn planned_ball_contacts_calibrate_better_than_random_ones() {
+    use etalon::methods::constrained::{self, Constraint};
+    use etalon::plan::{Site, plan_contacts};
+    let nominal = etalon_sim::demo::grouped_model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let prep = robot.prepare(&nominal.xi());
+    let deg = |v: [f64; 6]| v.map(f64::to_radians).to_vec();
+    let sites: Vec<(String, Site)> = [
+        deg([20.0, -40.0, 30.0, 0.0, 40.0, 0.0]),
+        deg([-35.0, -60.0, 60.0, 0.0, 20.0, 0.0]),
+        deg([60.0, -20.0, 10.0, 0.0, 60.0, 0.0]),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(i, q)| ((i + 1).to_string(), Site::Ball(robot.pose(&prep, q).pos)))
+    .collect();
+    let centres: Vec<_> = sites
+        .iter()
+        .map(|(_, s)| match s {
+            Site::Ball(c) => *c,
+            _ => unreachable!("balls"),
+        })
+        .collect();
+    let (n, play) = (24, 0.01e-3);
+    let settings = Settings::default();
+    let (mut planned, mut random, mut random_more, mut predicted) = (0.0, 0.0, 0.0, 0.0);
+    let seeds = 12;
+    for seed in 1..=seeds {
+        let opts = PlanOptions {
+            candidates: 600,
+            margin: 5f64.to_radians(),
+            orientation: false,
+            noise: Sigmas { pos: play, rot: 1.0 },
+            criterion: Criterion::Accuracy,
+            seed,
+            workspace: None,
+        };
+        let p = plan_contacts(&robot, n, &sites, &opts).expect("plans");
+        assert_eq!((p.configs.len(), p.labels.len()), (n, n));
+        let mut r = rng(100 + seed);
+        let truth = perturb(&nominal, &ErrorLevels::default(), &mut r);
+        let tc = Chain::new(truth.clone());
+        let plan_groups = etalon::data::Groups {
+            group: p.labels.iter().map(|l| l.parse::<usize>().unwrap() - 1).collect(),
+            labels: sites.iter().map(|(l, _)| l.clone()).collect(),
+            q: p.configs.clone(),
+            lines: vec![0; n],
+        };
+        let made =
+            etalon_sim::contacts_from_plan(&tc, &truth.xi(), &plan_groups, &sites, play, &mut r).expect("reached");
+        let drawn = etalon_sim::ball_groups_at(&tc, &truth.xi(), &centres, n / 3, play, &mut r).expect("reached");
+        let more = etalon_sim::ball_groups_at(&tc, &truth.xi(), &centres, n / 2, play, &mut r).expect("reached");
+        let test = random_configurations(&nominal, 300, &mut r);
+        let error = |data: &etalon::data::Groups| {
+            let cal = constrained::calibrate(&robot, data, Constraint::Ball, &[], &settings)
+                .unwrap_or_else(|e| panic!("seed {seed}: {e}; {}", data.to_csv(&nominal, "ball")));
+            registered_error(&cal.model, &truth, &test)
+        };
+        let (e_plan, e_random, e_more) = (error(&made), error(&drawn), error(&more));
+        println!(
+            "seed {seed}: planned {:.4} mm (predicted {:.4}), random {:.4} mm, 1.5x random {:.4} mm",
+            e_plan * 1e3,
+            p.planned[n - 1] * 1e3,
+            e_random * 1e3,
+            e_more * 1e3
+        );
+        planned += e_plan * e_plan;
+        random += e_random * e_random;
+        random_more += e_more * e_more;
+        predicted += p.planned[n - 1].powi(2);
+    }
+    let rms = |v: f64| (v / seeds as f64).sqrt() * 1e3;
+    println!(
+        "RMS over {seeds} seeds: planned {:.4} mm, random {:.4} mm, 1.5x random {:.4} mm, predicted {:.4} mm",
+        rms(planned),
+        rms(random),
+        rms(random_more),
+        rms(predicted)
+    );
+    assert!(
+        planned < random && planned < random_more,
+        "planned {} mm, random {} mm, 1.5x random {} mm",
+        rms(planned),
+        rms(random),
+        rms(random_more)
+    );
+    // The predicted accuracy is what is achieved, in mean square within 20 %.
+    assert!(
+        (planned / predicted - 1.0).abs() < 0.2,
+        "achieved {} mm, predicted {} mm",
+        rms(planned),
+        rms(predicted)
+    );
+}
