@@ -214,7 +214,8 @@ pub struct Start {
 /// A starting point for `xi` from the measurements: the base frame by rigid
 /// registration of the model's positions onto the measured ones, and with
 /// orientations also the tool frame from the mean pose offset (where it is
-/// off by more than 2 degrees or 20 mm); twice, since each moves the other.
+/// off by more than 2 degrees or 20 mm); twice, since each moves the other
+/// (four times where a tool is registered).
 /// Frames with fixed parameters are left alone.
 pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f64>, Start) {
     let mut xi = xi.to_vec();
@@ -232,14 +233,20 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
     let set = |xi: &mut Vec<f64>, which: crate::frames::Which, idx: &[usize; 6], p: &Pose| {
         crate::frames::write_in(model, which, idx, p, xi)
     };
-    // Twice (each registration moves the other); with positions and a tool
-    // point to find, four times: the alternation converges linearly.
+    // Twice (each registration moves the other); with a tool to find, four
+    // times: the alternation converges linearly (a tool 0.15 m / 50 degrees
+    // off left 14.8 mm RMS after two rounds with orientations, 6.6 mm after
+    // two refining ones, 4.82 mm after three, 4.815 mm after four and
+    // after twenty).
     let rounds = if tool_point.is_some() && !obs.has_orientation() {
         4
     } else {
         2
     };
-    for _round in 0..rounds {
+    for round in 0..4 {
+        if round >= rounds && !(tool.is_some() && start.tool_registered) {
+            break;
+        }
         if let Some(bi) = base {
             let prep = robot.prepare(&xi);
             let model: Vec<Vector3<f64>> = obs.q.iter().map(|q| robot.pose(&prep, q).pos).collect();
@@ -293,8 +300,10 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             // A small offset is left to the solver: rewriting a nearly
             // identical tool as a new six-tuple would split its rotation
             // arbitrarily between gamma and theta where alpha is near zero.
+            // Once moved, refined in every round (the base moves with it).
             if crate::pose::rotation_angle(&delta.rot) > TOOL_REGISTRATION_ANGLE
                 || delta.pos.norm() > TOOL_REGISTRATION_DISTANCE
+                || start.tool_registered
             {
                 let t = get(&xi, ParamRef::Tool, &ti).compose(&delta);
                 set(&mut xi, ParamRef::Tool, &ti, &t);

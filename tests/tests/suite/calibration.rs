@@ -210,3 +210,53 @@ fn expected_accuracy_before_measuring_matches_the_calibration() {
         assert!((half.rms / planned.rms - 0.5).abs() < 1e-9);
     }
 }
+
+/// A tool far from the robot file's (a board or marker body mounted 0.15 m
+/// / 50 degrees off an identity tool), measured in pose: the "nominal,
+/// registered" line registers base and tool, so that it shows what the
+/// joints' errors leave, as when the file knew the tool: at most 5 % above
+/// that (4.82 mm / 0.585 degree against 5.66 / 0.628; two rounds that
+/// stopped refining a tool once within 2 degrees left 14.8 mm / 1.49).
+#[test]
+fn a_tool_far_from_its_nominal_is_registered_with_the_base() {
+    use etalon::calibrate::Sigmas;
+    use etalon::methods::classical::Classical;
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let mut mounted = nominal.clone();
+    let tool = etalon::Pose::from_parts(
+        etalon::pose::exp_so3(&etalon::nalgebra::Vector3::new(0.5, -0.3, 0.6)),
+        etalon::nalgebra::Vector3::new(0.05, -0.04, 0.15),
+    );
+    etalon::frames::set_pose(&mut mounted, etalon::model::ParamRef::Tool, &tool);
+    let mut r = etalon_tests::rng(2);
+    let instrument = etalon_sim::instrument_frame(2.0, &mut r);
+    let truth = etalon_sim::in_instrument_frame(
+        &etalon_sim::perturb(&mounted, &etalon_sim::ErrorLevels::default(), &mut r),
+        &instrument,
+    );
+    let configs = etalon_sim::random_configurations(&nominal, 40, &mut r);
+    let noise = Sigmas {
+        pos: 0.05e-3,
+        rot: 0.01f64.to_radians(),
+    };
+    let obs = etalon_sim::measure(&Chain::new(truth.clone()), &truth.xi(), &configs, true, noise, &mut r);
+    let settings = etalon::calibrate::Settings::default();
+    let registered = |m: &etalon::Model| {
+        let cal =
+            classical::calibrate(&Chain::new(m.clone()), &obs, &Classical::pose(), &settings).expect("calibrates");
+        assert!(cal.accepted(), "{:?}", cal.warning);
+        (cal.extra.fit.initial.pos_rms, cal.extra.fit.initial.rot_rms)
+    };
+    let (unknown, known) = (registered(&nominal), registered(&mounted));
+    println!(
+        "registered nominal: tool unknown {:.3} mm / {:.3} deg, known {:.3} mm / {:.3} deg",
+        unknown.0 * 1e3,
+        unknown.1.to_degrees(),
+        known.0 * 1e3,
+        known.1.to_degrees()
+    );
+    assert!(
+        unknown.0 < 1.05 * known.0 && unknown.1 < 1.05 * known.1,
+        "{unknown:?} against {known:?}"
+    );
+}
