@@ -126,37 +126,6 @@ fn near(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| (x - y).abs() < DUPLICATE)
 }
 
-/// The gain of adding the whitened block `b` (`bt` its transpose) to the
-/// information whose inverse is `minv` (`g = M^-1 A M^-1`): the decrease
-/// of `tr(M^-1 A)` (accuracy), or of `-log det M` (D). `c`, `bg`, `s`, `t`
-/// are buffers of the block's shape.
-#[allow(clippy::too_many_arguments)]
-fn gain(
-    criterion: Criterion,
-    b: &nalgebra::DMatrix<f64>,
-    bt: &nalgebra::DMatrix<f64>,
-    minv: &nalgebra::DMatrix<f64>,
-    g: &nalgebra::DMatrix<f64>,
-    c: &mut nalgebra::DMatrix<f64>,
-    bg: &mut nalgebra::DMatrix<f64>,
-    s: &mut nalgebra::DMatrix<f64>,
-    t: &mut nalgebra::DMatrix<f64>,
-) -> f64 {
-    // S = I + B M^-1 B^T.
-    c.gemm(1.0, b, minv, 0.0);
-    s.fill_with_identity();
-    s.gemm(1.0, c, bt, 1.0);
-    match criterion {
-        Criterion::Accuracy => {
-            // T = B G B^T; the gain is tr(S^-1 T).
-            bg.gemm(1.0, b, g, 0.0);
-            t.gemm(1.0, bg, bt, 0.0);
-            s.clone().cholesky().map_or(0.0, |ch| ch.solve(t).trace())
-        }
-        Criterion::D => s.determinant().ln(),
-    }
-}
-
 /// Passes of the exchange after the greedy design.
 const EXCHANGE_PASSES: usize = 1;
 
@@ -256,22 +225,40 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     // The best candidate to add to information `m`: each candidate's gain,
     // on two threads (halves of the candidates); `skip` are the chosen ones
     // (never taken again, nor their near-duplicates).
-    let transposed: Vec<DMatrix<f64>> = blocks.iter().map(|b| b.transpose()).collect();
+    // Every block transposed, side by side (p x rows): candidate i's rows
+    // are columns i k .. (i + 1) k.
+    let mut all_t = DMatrix::zeros(pk, blocks.len() * k);
+    for (i, b) in blocks.iter().enumerate() {
+        all_t.columns_mut(i * k, k).copy_from(&b.transpose());
+    }
     let best_added = |m: &DMatrix<f64>, skip: &[usize]| -> Option<(usize, f64)> {
         let minv = m.clone().cholesky().map(|c| c.inverse())?;
         let g = &minv * &a * &minv;
         let score = |range: std::ops::Range<usize>| -> Option<(usize, f64)> {
+            // The products with M^-1 and G of all the range's blocks at
+            // once (two large products instead of one small one per block).
+            let cols = all_t.columns(range.start * k, range.len() * k);
+            let cm = &minv * cols;
+            let gm = (opts.criterion == Criterion::Accuracy).then(|| &g * cols);
             let mut best: Option<(usize, f64)> = None;
-            // Buffers for the products (every block has k rows).
-            let (mut c, mut bg) = (DMatrix::zeros(k, pk), DMatrix::zeros(k, pk));
-            let (mut s, mut t) = (DMatrix::zeros(k, k), DMatrix::zeros(k, k));
-            for i in range {
+            for (at, i) in range.enumerate() {
                 // Near-duplicates of a chosen configuration add nothing new.
                 if skip.iter().any(|&c| c == i || near(&cands[c], &cands[i])) {
                     continue;
                 }
-                let (b, bt) = (&blocks[i], &transposed[i]);
-                let gain = gain(opts.criterion, b, bt, &minv, &g, &mut c, &mut bg, &mut s, &mut t);
+                let o = at * k;
+                // S = I + B M^-1 B^T.
+                let s = DMatrix::from_fn(k, k, |r, c| {
+                    f64::from(u8::from(r == c)) + cm.column(o + r).dot(&cols.column(o + c))
+                });
+                let gain = match &gm {
+                    // T = B G B^T; the gain is tr(S^-1 T).
+                    Some(gm) => {
+                        let t = DMatrix::from_fn(k, k, |r, c| gm.column(o + r).dot(&cols.column(o + c)));
+                        s.cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
+                    }
+                    None => s.determinant().ln(),
+                };
                 if best.is_none_or(|(_, v)| gain > v) {
                     best = Some((i, gain));
                 }

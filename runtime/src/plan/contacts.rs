@@ -15,7 +15,7 @@
 use nalgebra::{DMatrix, Vector3};
 use rand::Rng;
 
-use super::{Criterion, Plan, PlanError, PlanOptions, draw_within, gain, margin_limits, near};
+use super::{Criterion, Plan, PlanError, PlanOptions, draw_within, margin_limits, near};
 use crate::methods::constrained::{self, Constraint};
 use crate::robot::Robot;
 
@@ -67,6 +67,37 @@ struct Contact {
     q: Vec<f64>,
     a: DMatrix<f64>,
     g: DMatrix<f64>,
+}
+
+/// The gain of adding the whitened block `b` (`bt` its transpose) to the
+/// information whose inverse is `minv` (`g = M^-1 A M^-1`): the decrease
+/// of `tr(M^-1 A)` (accuracy), or of `-log det M` (D). `c`, `bg`, `s`, `t`
+/// are buffers of the block's shape.
+#[allow(clippy::too_many_arguments)]
+fn gain(
+    criterion: Criterion,
+    b: &DMatrix<f64>,
+    bt: &DMatrix<f64>,
+    minv: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    c: &mut DMatrix<f64>,
+    bg: &mut DMatrix<f64>,
+    s: &mut DMatrix<f64>,
+    t: &mut DMatrix<f64>,
+) -> f64 {
+    // S = I + B M^-1 B^T.
+    c.gemm(1.0, b, minv, 0.0);
+    s.fill_with_identity();
+    s.gemm(1.0, c, bt, 1.0);
+    match criterion {
+        Criterion::Accuracy => {
+            // T = B G B^T; the gain is tr(S^-1 T).
+            bg.gemm(1.0, b, g, 0.0);
+            t.gemm(1.0, bg, bt, 0.0);
+            s.clone().cholesky().map_or(0.0, |ch| ch.solve(t).trace())
+        }
+        Criterion::D => s.determinant().ln(),
+    }
 }
 
 /// Inverse-kinematics starts tried per candidate wanted.
