@@ -248,7 +248,12 @@ pub fn contacts_from_plan<R: Robot>(
         labels: plan.labels.clone(),
         ..Groups::default()
     };
-    let opts = etalon::ik::Options::default();
+    // A nanometre is far below any play: IK against a joint limit may
+    // stall a few nanometres off (2.8e-9 m seen) and still be a contact.
+    let opts = etalon::ik::Options {
+        position_tolerance: 1e-8,
+        ..etalon::ik::Options::default()
+    };
     for (i, q) in plan.q.iter().enumerate() {
         let label = &plan.labels[plan.group[i]];
         let site = &sites

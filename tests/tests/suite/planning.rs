@@ -184,41 +184,69 @@ fn registered_error(fitted: &etalon::Model, truth: &etalon::Model, test: &[Vec<f
     ms.sqrt()
 }
 
-/// Contacts planned at three ball sockets (a PUMA 560 with a stylus off the
-/// wrist and a known link length, `demo::grouped_model`; 0.01 mm play)
-/// calibrate better than as many contacts made at random at the same
-/// sockets (`ball_groups_at`, equal shares) and than 1.5 times as many, over
-/// 12 seeds, and achieve the accuracy the plan predicts: the RMS registered
-/// error on new configurations (24 contacts: planned 0.0747 mm, predicted
-/// 0.0780, random 0.1146, 36 random 0.1182).
-#[test]
-fn planned_ball_contacts_calibrate_better_than_random_ones() {
+/// A random plan: `per` contacts at each site, each reached by inverse
+/// kinematics on the nominal from a random start within the limits (a ball's
+/// centre, a random point of a plane's patch) and kept within the limits
+/// less 5 degrees, as the planner's candidates are drawn.
+fn random_contacts(
+    robot: &Chain,
+    sites: &[(String, etalon::plan::Site)],
+    per: usize,
+    rng: &mut impl rand::Rng,
+) -> etalon::data::Groups {
+    use etalon::plan::Site;
+    let model = robot.model();
+    let prep = robot.prepare(&model.xi());
+    let mut plan = etalon::data::Groups::default();
+    for (label, site) in sites {
+        let mut found = Vec::new();
+        while found.len() < per {
+            let goal = match site {
+                Site::Ball(c) => *c,
+                Site::Plane {
+                    point,
+                    normal,
+                    half_size,
+                } => {
+                    let (u, v) = etalon::pose::perpendiculars(normal);
+                    point
+                        + u * rng.random_range(-half_size..=*half_size)
+                        + v * rng.random_range(-half_size..=*half_size)
+                }
+            };
+            let goal = etalon::Pose::from_parts(etalon::nalgebra::Matrix3::identity(), goal);
+            let q0 = random_configurations(model, 1, rng).remove(0);
+            let ik = etalon::ik::Options::default();
+            let margin = 5f64.to_radians();
+            if let Ok(q) = etalon::ik::solve(robot, &prep, &goal, &q0, etalon::ik::Target::Position, &ik)
+                && q.iter()
+                    .zip(model.reading_limits())
+                    .all(|(v, (lo, hi))| lo + margin <= *v && *v <= hi - margin)
+            {
+                found.push(q);
+            }
+        }
+        plan.push_group(label.clone(), found);
+    }
+    plan
+}
+
+/// Mean squares over `seeds` simulated robots (~1 mm / 0.1 degree / 0.1 %
+/// errors, 0.01 mm play) of the registered error on 300 new configurations
+/// after calibrating on `n` planned contacts at `sites`, on `n` and on 1.5
+/// `n` random ones (equal shares), and of the plan's prediction.
+fn contact_planning(sites: &[(String, etalon::plan::Site)], n: usize, seeds: u64, tolerance: f64) -> [f64; 4] {
     use etalon::methods::constrained::{self, Constraint};
     use etalon::plan::{Site, plan_contacts};
     let nominal = etalon_sim::demo::grouped_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
-    let prep = robot.prepare(&nominal.xi());
-    let deg = |v: [f64; 6]| v.map(f64::to_radians).to_vec();
-    let sites: Vec<(String, Site)> = [
-        deg([20.0, -40.0, 30.0, 0.0, 40.0, 0.0]),
-        deg([-35.0, -60.0, 60.0, 0.0, 20.0, 0.0]),
-        deg([60.0, -20.0, 10.0, 0.0, 60.0, 0.0]),
-    ]
-    .iter()
-    .enumerate()
-    .map(|(i, q)| ((i + 1).to_string(), Site::Ball(robot.pose(&prep, q).pos)))
-    .collect();
-    let centres: Vec<_> = sites
-        .iter()
-        .map(|(_, s)| match s {
-            Site::Ball(c) => *c,
-            _ => unreachable!("balls"),
-        })
-        .collect();
-    let (n, play) = (24, 0.01e-3);
+    let constraint = match sites[0].1 {
+        Site::Ball(_) => Constraint::Ball,
+        Site::Plane { .. } => Constraint::Plane,
+    };
+    let play = 0.01e-3;
     let settings = Settings::default();
-    let (mut planned, mut random, mut random_more, mut predicted) = (0.0, 0.0, 0.0, 0.0);
-    let seeds = 12;
+    let mut sums = [0.0; 4];
     for seed in 1..=seeds {
         let opts = PlanOptions {
             candidates: 600,
@@ -229,60 +257,106 @@ fn planned_ball_contacts_calibrate_better_than_random_ones() {
             seed,
             workspace: None,
         };
-        let p = plan_contacts(&robot, n, &sites, &opts).expect("plans");
+        let p = plan_contacts(&robot, n, sites, &opts).expect("plans");
         assert_eq!((p.configs.len(), p.labels.len()), (n, n));
-        let mut r = rng(100 + seed);
-        let truth = perturb(&nominal, &ErrorLevels::default(), &mut r);
-        let tc = Chain::new(truth.clone());
-        let plan_groups = etalon::data::Groups {
-            group: p.labels.iter().map(|l| l.parse::<usize>().unwrap() - 1).collect(),
+        let planned = etalon::data::Groups {
+            group: p
+                .labels
+                .iter()
+                .map(|l| sites.iter().position(|(s, _)| s == l).unwrap())
+                .collect(),
             labels: sites.iter().map(|(l, _)| l.clone()).collect(),
             q: p.configs.clone(),
             lines: vec![0; n],
         };
-        let made =
-            etalon_sim::contacts_from_plan(&tc, &truth.xi(), &plan_groups, &sites, play, &mut r).expect("reached");
-        let drawn = etalon_sim::ball_groups_at(&tc, &truth.xi(), &centres, n / 3, play, &mut r).expect("reached");
-        let more = etalon_sim::ball_groups_at(&tc, &truth.xi(), &centres, n / 2, play, &mut r).expect("reached");
+        let mut r = rng(100 + seed);
+        let truth = perturb(&nominal, &ErrorLevels::default(), &mut r);
+        let tc = Chain::new(truth.clone());
+        let per = n / sites.len();
+        let plans = [
+            planned,
+            random_contacts(&robot, sites, per, &mut r),
+            random_contacts(&robot, sites, per * 3 / 2, &mut r),
+        ];
         let test = random_configurations(&nominal, 300, &mut r);
-        let error = |data: &etalon::data::Groups| {
-            let cal = constrained::calibrate(&robot, data, Constraint::Ball, &[], &settings)
-                .unwrap_or_else(|e| panic!("seed {seed}: {e}; {}", data.to_csv(&nominal, "ball")));
-            registered_error(&cal.model, &truth, &test)
-        };
-        let (e_plan, e_random, e_more) = (error(&made), error(&drawn), error(&more));
+        let mut errors = [0.0; 3];
+        for (e, plan) in errors.iter_mut().zip(&plans) {
+            let made = etalon_sim::contacts_from_plan(&tc, &truth.xi(), plan, sites, play, &mut r).expect("reached");
+            let cal = constrained::calibrate(&robot, &made, constraint, &[], &settings)
+                .unwrap_or_else(|e| panic!("seed {seed}: {e}; {}", made.to_csv(&nominal, "site")));
+            *e = registered_error(&cal.model, &truth, &test);
+        }
         println!(
-            "seed {seed}: planned {:.4} mm (predicted {:.4}), random {:.4} mm, 1.5x random {:.4} mm",
-            e_plan * 1e3,
+            "{constraint:?} seed {seed}: planned {:.4} mm (predicted {:.4}), random {:.4} mm, 1.5x random {:.4} mm",
+            errors[0] * 1e3,
             p.planned[n - 1] * 1e3,
-            e_random * 1e3,
-            e_more * 1e3
+            errors[1] * 1e3,
+            errors[2] * 1e3
         );
-        planned += e_plan * e_plan;
-        random += e_random * e_random;
-        random_more += e_more * e_more;
-        predicted += p.planned[n - 1].powi(2);
+        for (s, v) in sums.iter_mut().zip([errors[0], errors[1], errors[2], p.planned[n - 1]]) {
+            *s += v * v / seeds as f64;
+        }
     }
-    let rms = |v: f64| (v / seeds as f64).sqrt() * 1e3;
+    let mm = sums.map(|v| v.sqrt() * 1e3);
     println!(
-        "RMS over {seeds} seeds: planned {:.4} mm, random {:.4} mm, 1.5x random {:.4} mm, predicted {:.4} mm",
-        rms(planned),
-        rms(random),
-        rms(random_more),
-        rms(predicted)
+        "{constraint:?}, RMS over {seeds} seeds: planned {:.4} mm, random {:.4} mm, 1.5x random {:.4} mm, predicted {:.4} mm",
+        mm[0], mm[1], mm[2], mm[3]
     );
-    assert!(
-        planned < random && planned < random_more,
-        "planned {} mm, random {} mm, 1.5x random {} mm",
-        rms(planned),
-        rms(random),
-        rms(random_more)
-    );
-    // The predicted accuracy is what is achieved, in mean square within 20 %.
-    assert!(
-        (planned / predicted - 1.0).abs() < 0.2,
-        "achieved {} mm, predicted {} mm",
-        rms(planned),
-        rms(predicted)
-    );
+    // Planned contacts beat as many random ones and 1.5 times as many, and
+    // the prediction is what is achieved, in mean square within `tolerance`.
+    assert!(sums[0] < sums[1] && sums[0] < sums[2], "{constraint:?}: {mm:?} mm");
+    assert!((sums[0] / sums[3] - 1.0).abs() < tolerance, "{constraint:?}: {mm:?} mm");
+    sums
+}
+
+/// The tool points of the nominal PUMA with a stylus (`demo::grouped_model`)
+/// at three configurations (degrees).
+fn reachable_points() -> Vec<etalon::nalgebra::Vector3<f64>> {
+    let nominal = etalon_sim::demo::grouped_model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let prep = robot.prepare(&nominal.xi());
+    [
+        [20.0, -40.0, 30.0, 0.0, 40.0, 0.0],
+        [-35.0, -60.0, 60.0, 0.0, 20.0, 0.0],
+        [60.0, -20.0, 10.0, 0.0, 60.0, 0.0],
+    ]
+    .iter()
+    .map(|q| robot.pose(&prep, &q.map(f64::to_radians)).pos)
+    .collect()
+}
+
+/// Contacts planned at three ball sockets within reach of a PUMA 560 with a
+/// stylus off the wrist and a known link length, 24 of them, against random
+/// contacts at the same sockets, over 12 seeds (numbers in
+/// docs/methods.md, "Planning contacts").
+#[test]
+fn planned_ball_contacts_calibrate_better_than_random_ones() {
+    let sites: Vec<(String, etalon::plan::Site)> = reachable_points()
+        .into_iter()
+        .enumerate()
+        .map(|(i, c)| ((i + 1).to_string(), etalon::plan::Site::Ball(c)))
+        .collect();
+    contact_planning(&sites, 24, 12, 0.2);
+}
+
+/// The same on three plane patches (100 mm half side) through the same
+/// points, tilted differently, 60 contacts (one equation each).
+#[test]
+fn planned_plane_contacts_calibrate_better_than_random_ones() {
+    let normals = [[0.0, 0.0, 1.0], [0.3, -0.7, 0.5], [0.0, 1.0, 0.2]];
+    let sites: Vec<(String, etalon::plan::Site)> = reachable_points()
+        .into_iter()
+        .zip(normals)
+        .enumerate()
+        .map(|(i, (point, n))| {
+            let normal = etalon::nalgebra::Vector3::from(n).normalize();
+            let site = etalon::plan::Site::Plane {
+                point,
+                normal,
+                half_size: 0.1,
+            };
+            ((i + 1).to_string(), site)
+        })
+        .collect();
+    contact_planning(&sites, 60, 12, 0.5);
 }
