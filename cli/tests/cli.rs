@@ -2138,3 +2138,73 @@ fn plan_ball_contacts_then_make_them() {
     );
     assert!(!d.join("x.csv").exists());
 }
+
+/// `--instrument`: a plan within a tracker's sight; a malformed position and
+/// an instrument nothing reaches are errors that say so.
+#[test]
+fn plan_within_the_instruments_sight() {
+    let d = tmp("plan_sight");
+    let o = etalon(
+        &[
+            "plan",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--poses",
+            "12",
+            "--candidates",
+            "300",
+            "--instrument",
+            "2000mm,0,0.5",
+            "--instrument-range",
+            "2.5",
+            "--sight-cone",
+            "40deg",
+            "--out",
+            "p.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(d.join("p.csv")).unwrap().lines().count(), 13);
+    fails_with(
+        &[
+            "plan",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--poses",
+            "12",
+            "--instrument",
+            "2,0",
+            "--out",
+            "x.csv",
+        ],
+        &d,
+        2,
+        "--instrument takes three values X,Y,Z, not 2",
+    );
+    fails_with(
+        &[
+            "plan",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--poses",
+            "12",
+            "--instrument",
+            "20,0,0",
+            "--instrument-range",
+            "2",
+            "--out",
+            "x.csv",
+        ],
+        &d,
+        2,
+        "within 2 of the instrument at (20, 0, 0)",
+    );
+    assert!(!d.join("x.csv").exists());
+}

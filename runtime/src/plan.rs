@@ -55,6 +55,36 @@ pub struct PlanOptions {
     /// `[xmin, xmax, ymin, ymax, zmin, zmax]`; the candidates and the
     /// configurations the accuracy is predicted over are drawn inside it.
     pub workspace: Option<[f64; 6]>,
+    /// Where the instrument sees the tool point from (a laser tracker's
+    /// line of sight to its reflector); the candidates and the
+    /// configurations the accuracy is predicted over are drawn within it.
+    pub sight: Option<Sight>,
+}
+
+/// The instrument's line of sight: the tool point within `range` of
+/// `position`, and the tool's z axis (a reflector's axis) within `cone` of
+/// the direction to the instrument.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sight {
+    /// The instrument, in the robot's world frame (m).
+    pub position: nalgebra::Vector3<f64>,
+    /// The farthest it measures (m).
+    pub range: f64,
+    /// The largest angle (rad) between the tool's z axis and the line to
+    /// the instrument; `None`: any orientation.
+    pub cone: Option<f64>,
+}
+
+impl Sight {
+    /// Whether the instrument sees the tool at `pose`.
+    pub fn sees(&self, pose: &crate::Pose) -> bool {
+        let to = self.position - pose.pos;
+        let d = to.norm();
+        d <= self.range
+            && self
+                .cone
+                .is_none_or(|c| d > 0.0 && (pose.rot.column(2).dot(&to) / d).clamp(-1.0, 1.0).acos() <= c)
+    }
 }
 
 /// A planned experiment.
@@ -150,13 +180,15 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     // Inside the workspace box, if one is given: drawn until enough are in
     // it, within a budget of tries.
     let inside = |q: &[f64]| {
+        let pose = || robot.pose(&prep, q);
         opts.workspace.is_none_or(|b| {
-            let t = robot.pose(&prep, q).pos;
+            let t = pose().pos;
             (0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1])
-        })
+        }) && opts.sight.is_none_or(|s| s.sees(&pose()))
     };
+    let restricted = opts.workspace.is_some() || opts.sight.is_some();
     let draw_inside = |count: usize, rng: &mut rand_chacha::ChaCha8Rng| -> Result<Vec<Vec<f64>>, PlanError> {
-        let budget = if opts.workspace.is_some() { 200 * count } else { count };
+        let budget = if restricted { 200 * count } else { count };
         let mut out = Vec::with_capacity(count);
         for _ in 0..budget {
             let q = draw(rng);
@@ -167,13 +199,34 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
                 }
             }
         }
-        match (out.len(), opts.workspace) {
-            (0, Some(b)) => Err(PlanError(format!(
-                "no configuration of {budget} tried puts the tool point inside the box x {}..{}, y {}..{}, z {}..{} (m, the robot's world frame)",
-                b[0], b[1], b[2], b[3], b[4], b[5]
-            ))),
-            _ => Ok(out),
+        if !out.is_empty() || !restricted {
+            return Ok(out);
         }
+        let mut within = Vec::new();
+        if let Some(b) = opts.workspace {
+            within.push(format!(
+                "inside the box x {}..{}, y {}..{}, z {}..{}",
+                b[0], b[1], b[2], b[3], b[4], b[5]
+            ));
+        }
+        if let Some(s) = opts.sight {
+            let p = s.position;
+            within.push(format!(
+                "within {} of the instrument at ({}, {}, {}){}",
+                s.range,
+                p.x,
+                p.y,
+                p.z,
+                s.cone.map_or(String::new(), |c| format!(
+                    ", its z axis within {} degrees of the line of sight",
+                    c.to_degrees()
+                ))
+            ));
+        }
+        Err(PlanError(format!(
+            "no configuration of {budget} tried puts the tool point {} (m, the robot's world frame)",
+            within.join(" and ")
+        )))
     };
     let cands: Vec<Vec<f64>> = draw_inside(opts.candidates.max(1), &mut rng)?;
     let held: Vec<Vec<f64>> = draw_inside(200, &mut rng)?;

@@ -21,6 +21,7 @@ fn bench(c: &mut Bench) {
         criterion: Criterion::Accuracy,
         seed: 1,
         workspace: None,
+        sight: None,
     };
     let mut g = c.benchmark_group("plan");
     g.sample_size(10);

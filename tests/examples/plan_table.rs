@@ -40,6 +40,7 @@ fn main() {
                 criterion: Criterion::Accuracy,
                 seed: 3,
                 workspace: None,
+                sight: None,
             };
             let seeds = 100..110u64;
             let cell = |configs: &[Vec<f64>]| {

@@ -8,7 +8,7 @@ use etalon::Robot;
 use etalon::calibrate::Sigmas;
 use etalon::methods::Method;
 use etalon::model::Unit;
-use etalon::plan::{Criterion, PlanOptions, plan, plan_contacts};
+use etalon::plan::{Criterion, PlanOptions, Sight, plan, plan_contacts};
 use etalon_robots::Kinematics;
 
 use crate::sites::SiteArgs;
@@ -60,6 +60,20 @@ pub(crate) struct PlanArgs {
     /// length unit, or each with its unit); the accuracy is predicted there.
     #[arg(long = "box", value_name = "X0,X1,Y0,Y1,Z0,Z1", value_delimiter = ',')]
     workspace: Vec<Length>,
+    /// Where the instrument stands (a laser tracker), X,Y,Z in the robot's
+    /// world frame (bare: the length unit): only configurations it sees
+    /// are planned (see --instrument-range, --sight-cone).
+    #[arg(long, value_name = "X,Y,Z", value_delimiter = ',')]
+    instrument: Vec<Length>,
+    /// The farthest the instrument measures (e.g. `6m`); default: any
+    /// distance.
+    #[arg(long, value_name = "LENGTH", requires = "instrument")]
+    instrument_range: Option<Length>,
+    /// The largest angle between the tool's z axis (the reflector's axis)
+    /// and the line to the instrument (e.g. `30deg`; bare: degrees);
+    /// default: any.
+    #[arg(long, value_name = "ANGLE", requires = "instrument")]
+    sight_cone: Option<Angle>,
     /// An SVG of the predicted accuracy against the number of poses,
     /// planned and random (mm).
     #[arg(long, value_name = "curve.svg")]
@@ -97,6 +111,29 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             CriterionArg::D => Criterion::D,
         },
         seed: a.seed,
+        sight: match a.instrument.as_slice() {
+            [] => None,
+            [x, y, z] => {
+                let range = a.instrument_range.map_or(f64::INFINITY, |v| v.si(l));
+                let cone = a.sight_cone.map(|c| c.si());
+                if range.is_nan() || range <= 0.0 || cone.is_some_and(|c| !c.is_finite() || c <= 0.0) {
+                    return Err(Failure::Input(
+                        "--instrument-range and --sight-cone must be positive".into(),
+                    ));
+                }
+                Some(Sight {
+                    position: etalon::nalgebra::Vector3::new(x.si(l), y.si(l), z.si(l)),
+                    range,
+                    cone,
+                })
+            }
+            v => {
+                return Err(Failure::Input(format!(
+                    "--instrument takes three values X,Y,Z, not {}",
+                    v.len()
+                )));
+            }
+        },
         workspace: match a.workspace.as_slice() {
             [] => None,
             b if b.len() == 6 => {

@@ -32,6 +32,7 @@ fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
         criterion: Criterion::Accuracy,
         seed: 3,
         workspace: None,
+        sight: None,
     };
     let p = plan(&robot, n, &opts).expect("plans");
     assert_eq!(p.configs.len(), n);
@@ -95,6 +96,7 @@ fn a_plan_too_small_or_impossible_is_refused() {
         criterion: Criterion::Accuracy,
         seed: 1,
         workspace: None,
+        sight: None,
     };
     let e = plan(&robot, 10, &opts).unwrap_err();
     assert!(e.0.contains("less range than twice the margin"), "{e}");
@@ -147,6 +149,7 @@ fn a_workspace_box_holds_the_plan_and_an_unreachable_one_is_an_error() {
         criterion: Criterion::Accuracy,
         seed: 2,
         workspace: Some(b),
+        sight: None,
     };
     let p = plan(&robot, 30, &opts).expect("plans");
     assert_eq!(p.configs.len(), 30);
@@ -164,6 +167,54 @@ fn a_workspace_box_holds_the_plan_and_an_unreachable_one_is_an_error() {
     };
     let e = plan(&robot, 10, &far).unwrap_err();
     assert!(e.0.contains("inside the box x 5..6"), "{e}");
+}
+
+/// A tracker 2 m in front of a PUMA measures within 2.5 m, its reflector
+/// facing it within 40 degrees: every planned configuration is seen, the
+/// accuracy is predicted over seen ones, and one out of range is an error
+/// that names the instrument.
+#[test]
+fn the_instruments_line_of_sight_holds_the_plan() {
+    use etalon::plan::Sight;
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let sight = Sight {
+        position: etalon::nalgebra::Vector3::new(2.0, 0.0, 0.5),
+        range: 2.5,
+        cone: Some(40f64.to_radians()),
+    };
+    let opts = PlanOptions {
+        candidates: 500,
+        margin: 5f64.to_radians(),
+        orientation: false,
+        noise: NOISE,
+        criterion: Criterion::Accuracy,
+        seed: 4,
+        workspace: None,
+        sight: Some(sight),
+    };
+    let p = plan(&robot, 20, &opts).expect("plans");
+    assert_eq!(p.configs.len(), 20);
+    let prep = robot.prepare(&nominal.xi());
+    for q in &p.configs {
+        let pose = robot.pose(&prep, q);
+        let to = sight.position - pose.pos;
+        let angle = (pose.rot.column(2).dot(&to) / to.norm()).acos().to_degrees();
+        assert!(to.norm() <= 2.5 && angle <= 40.0, "{} m, {angle} degrees", to.norm());
+    }
+    // Without the cone the reflector faces anywhere: some configurations the
+    // plan had to avoid are taken.
+    let free = plan(&robot, 20, &PlanOptions { sight: None, ..opts }).expect("plans");
+    assert!(free.configs.iter().any(|q| !sight.sees(&robot.pose(&prep, q))));
+    let far = PlanOptions {
+        sight: Some(Sight {
+            position: etalon::nalgebra::Vector3::new(20.0, 0.0, 0.5),
+            ..sight
+        }),
+        ..opts
+    };
+    let e = plan(&robot, 10, &far).unwrap_err();
+    assert!(e.0.contains("within 2.5 of the instrument at (20, 0, 0.5)"), "{e}");
 }
 
 /// Registered RMS position error (m) of `fitted` against `truth` on `test`:
@@ -256,6 +307,7 @@ fn contact_planning(sites: &[(String, etalon::plan::Site)], n: usize, seeds: u64
             criterion: Criterion::Accuracy,
             seed,
             workspace: None,
+            sight: None,
         };
         let p = plan_contacts(&robot, n, sites, &opts).expect("plans");
         assert_eq!((p.configs.len(), p.labels.len()), (n, n));
