@@ -32,6 +32,23 @@ pub enum Criterion {
     Accuracy,
     /// D-optimality: log det of the information on the identifiable parameters.
     D,
+    /// Borm and Menq's O1, the geometric mean of the singular values of the
+    /// column-scaled regressor: `log det M - sum_c log M_cc`, how
+    /// independent the parameters' effects are, whatever their size.
+    O1,
+}
+
+/// The gain in O1's objective of adding a block whose columns have squared
+/// norms `b2` to information with diagonal `diag`, given `log det(I + B
+/// M^-1 B^T)`.
+fn o1_gain(log_det: f64, b2: impl Iterator<Item = f64>, diag: impl Iterator<Item = f64>) -> f64 {
+    log_det - b2.zip(diag).map(|(b, m)| (b / m).ln_1p()).sum::<f64>()
+}
+
+/// O1's objective (to minimise) at information `m`.
+fn o1_objective(m: &nalgebra::DMatrix<f64>) -> f64 {
+    let log_det = m.clone().cholesky().map_or(f64::NEG_INFINITY, |c| c.ln_determinant());
+    -(log_det - m.diagonal().iter().map(|v| v.ln()).sum::<f64>())
 }
 
 /// Settings of [`plan`].
@@ -304,13 +321,17 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
                 let s = DMatrix::from_fn(k, k, |r, c| {
                     f64::from(u8::from(r == c)) + cm.column(o + r).dot(&cols.column(o + c))
                 });
-                let gain = match &gm {
+                let gain = match (&gm, opts.criterion) {
                     // T = B G B^T; the gain is tr(S^-1 T).
-                    Some(gm) => {
+                    (Some(gm), _) => {
                         let t = DMatrix::from_fn(k, k, |r, c| gm.column(o + r).dot(&cols.column(o + c)));
                         s.cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
                     }
-                    None => s.determinant().ln(),
+                    (None, Criterion::O1) => {
+                        let b2 = (0..pk).map(|c| (0..k).map(|r| cols[(c, o + r)].powi(2)).sum::<f64>());
+                        o1_gain(s.determinant().ln(), b2, m.diagonal().iter().copied())
+                    }
+                    (None, _) => s.determinant().ln(),
                 };
                 if best.is_none_or(|(_, v)| gain > v) {
                     best = Some((i, gain));
@@ -344,6 +365,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     let objective = |m: &DMatrix<f64>| match opts.criterion {
         Criterion::Accuracy => variance(m),
         Criterion::D => -m.clone().cholesky().map_or(f64::NEG_INFINITY, |c| c.ln_determinant()),
+        Criterion::O1 => o1_objective(m),
     };
     for _pass in 0..EXCHANGE_PASSES {
         let mut improved = false;

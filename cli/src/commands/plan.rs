@@ -22,6 +22,9 @@ pub(crate) enum CriterionArg {
     Accuracy,
     /// D-optimality (log det of the information).
     D,
+    /// Borm and Menq's O1 (the parameters' effects as independent as can
+    /// be, whatever their size).
+    O1,
 }
 
 #[derive(Args)]
@@ -49,7 +52,7 @@ pub(crate) struct PlanArgs {
     /// Orientation noise (e.g. `0.01deg`; bare: degrees).
     #[arg(long, value_name = "ANGLE", default_value = "0.01")]
     noise_rot: Angle,
-    /// accuracy (default) or d.
+    /// accuracy (default), d or o1.
     #[arg(long, value_enum, default_value = "accuracy")]
     criterion: CriterionArg,
     /// Random seed.
@@ -109,6 +112,7 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
         criterion: match a.criterion {
             CriterionArg::Accuracy => Criterion::Accuracy,
             CriterionArg::D => Criterion::D,
+            CriterionArg::O1 => Criterion::O1,
         },
         seed: a.seed,
         sight: match a.instrument.as_slice() {

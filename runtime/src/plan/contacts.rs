@@ -70,9 +70,10 @@ struct Contact {
 }
 
 /// The gain of adding the whitened block `b` (`bt` its transpose) to the
-/// information whose inverse is `minv` (`g = M^-1 A M^-1`): the decrease
-/// of `tr(M^-1 A)` (accuracy), or of `-log det M` (D). `c`, `bg`, `s`, `t`
-/// are buffers of the block's shape.
+/// information M whose inverse is `minv` (`g = M^-1 A M^-1`, `diag` M's
+/// diagonal): the decrease of `tr(M^-1 A)` (accuracy), of `-log det M` (D),
+/// or of O1's objective. `c`, `bg`, `s`, `t` are buffers of the block's
+/// shape.
 #[allow(clippy::too_many_arguments)]
 fn gain(
     criterion: Criterion,
@@ -80,6 +81,7 @@ fn gain(
     bt: &DMatrix<f64>,
     minv: &DMatrix<f64>,
     g: &DMatrix<f64>,
+    diag: &[f64],
     c: &mut DMatrix<f64>,
     bg: &mut DMatrix<f64>,
     s: &mut DMatrix<f64>,
@@ -97,6 +99,11 @@ fn gain(
             s.clone().cholesky().map_or(0.0, |ch| ch.solve(t).trace())
         }
         Criterion::D => s.determinant().ln(),
+        Criterion::O1 => super::o1_gain(
+            s.determinant().ln(),
+            b.column_iter().map(|c| c.norm_squared()),
+            diag.iter().copied(),
+        ),
     }
 }
 
@@ -340,6 +347,7 @@ impl Design<'_> {
                 let (_, s) = self.information(chosen);
                 -s.cholesky().map_or(f64::NEG_INFINITY, |c| c.ln_determinant())
             }
+            Criterion::O1 => super::o1_objective(&self.information(chosen).1),
         }
     }
 
@@ -359,6 +367,7 @@ impl Design<'_> {
     /// given.
     fn best_added(&self, chosen: &[usize], at: Option<usize>) -> Option<usize> {
         let (info, s) = self.information(chosen);
+        let diag: Vec<f64> = s.diagonal().iter().copied().collect();
         let minv = s.cholesky()?.inverse();
         let g = &minv * self.a_held * &minv;
         let (k, pk) = (self.k, self.pk);
@@ -379,6 +388,7 @@ impl Design<'_> {
                 &b.transpose(),
                 &minv,
                 &g,
+                &diag,
                 &mut c,
                 &mut bg,
                 &mut sk,

@@ -169,6 +169,42 @@ fn a_workspace_box_holds_the_plan_and_an_unreachable_one_is_an_error() {
     assert!(e.0.contains("inside the box x 5..6"), "{e}");
 }
 
+/// `o1` plans for Borm and Menq's O1 index (the geometric mean of the
+/// singular values of the column-scaled regressor over sqrt(N)): its plan
+/// scores higher on it than the D-optimal and the accuracy plans and than
+/// random configurations (PUMA, position, 20 poses from 1000 candidates).
+#[test]
+fn the_o1_plan_has_the_highest_o1() {
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let o1 = |configs: &[Vec<f64>]| {
+        let obs = etalon::data::Observations::exact(&robot, &nominal.xi(), configs, false);
+        let w = classical::regressor(&robot, &obs, &nominal.xi(), false, NOISE);
+        let id = etalon::identify::analyse(&w, &nominal.free_names(), configs.len(), 1e-8);
+        (id.rank(), id.observability()[0])
+    };
+    let opts = PlanOptions {
+        candidates: 1000,
+        margin: 5f64.to_radians(),
+        orientation: false,
+        noise: NOISE,
+        criterion: Criterion::O1,
+        seed: 5,
+        workspace: None,
+        sight: None,
+    };
+    let by = |criterion: Criterion| {
+        o1(&plan(&robot, 20, &PlanOptions { criterion, ..opts })
+            .expect("plans")
+            .configs)
+    };
+    let (planned, d, accuracy) = (by(Criterion::O1), by(Criterion::D), by(Criterion::Accuracy));
+    let random = o1(&random_configurations(&nominal, 20, &mut rng(5)));
+    println!("O1: o1 plan {planned:?}, D {d:?}, accuracy {accuracy:?}, random {random:?}");
+    assert!(planned.0 == d.0 && planned.0 == accuracy.0 && planned.0 == random.0);
+    assert!(planned.1 > d.1 && planned.1 > accuracy.1 && planned.1 > random.1);
+}
+
 /// A tracker 2 m in front of a PUMA measures within 2.5 m, its reflector
 /// facing it within 40 degrees: every planned configuration is seen, the
 /// accuracy is predicted over seen ones, and one out of range is an error
