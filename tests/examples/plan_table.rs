@@ -3,7 +3,9 @@
 //! planned (accuracy criterion), N D-optimal and N random configurations,
 //! and on 1.5 N random ones, over 10 seeds of the true robot and the noise.
 //!
-//! `cargo run --release -p etalon-tests --example plan_table`
+//! `cargo run --release -p etalon-tests --example plan_table [robot ...]`
+//! (all rows without names; `panda_rail` is a Panda on a vertical
+//! prismatic lift, a 7-axis arm with a prismatic joint).
 
 use etalon::calibrate::Sigmas;
 use etalon::plan::{Criterion, PlanOptions, plan, random_configurations};
@@ -25,11 +27,39 @@ fn achieved(nominal: &Model, configs: &[Vec<f64>], orientation: bool, seeds: std
     (ms / n).sqrt()
 }
 
+/// A Panda on a vertical lift of 0.4 m travel (a prismatic first axis, as a
+/// mobile manipulator's torso).
+fn panda_rail() -> Model {
+    let (_, yaml) = etalon_robots::ROBOTS
+        .iter()
+        .find(|(n, _)| *n == "panda")
+        .expect("bundled");
+    let lifted = yaml.replacen("name: panda\n", "name: panda_rail\n", 1).replacen(
+        "joints:\n",
+        "joints:\n  - { sigma: 1, alpha: 0, d: 0, theta: 0, r: 0.2, limits: [0, 0.4] }\n",
+        1,
+    );
+    Model::from_yaml_str(&lifted, "panda_rail.yaml").expect("a valid robot")
+}
+
 fn main() {
+    let only: Vec<String> = std::env::args().skip(1).collect();
     println!("| robot, method | N | planned (predicted) | D-optimal | random N | random 1.5 N |");
     println!("|---|---|---|---|---|---|");
-    for (robot, orientation) in [("puma560", true), ("panda", false), ("stanford", false)] {
-        let nominal = etalon_robots::model(robot).expect("bundled");
+    let rows = [
+        ("puma560", true),
+        ("panda", false),
+        ("stanford", false),
+        ("panda_rail", false),
+    ];
+    for (robot, orientation) in rows
+        .into_iter()
+        .filter(|(r, _)| only.is_empty() || only.iter().any(|o| o == r))
+    {
+        let nominal = match robot {
+            "panda_rail" => panda_rail(),
+            _ => etalon_robots::model(robot).expect("bundled"),
+        };
         let chain = Chain::new(nominal.clone());
         for n in [10usize, 20, 40] {
             let opts = PlanOptions {
