@@ -50,6 +50,22 @@ impl Site {
         self.constraint().rows()
     }
 
+    /// Where a contact is sought: the ball's centre, or a point of the
+    /// plane's patch drawn uniformly.
+    pub fn goal(&self, rng: &mut impl Rng) -> Vector3<f64> {
+        match self {
+            Site::Ball(c) => *c,
+            Site::Plane {
+                point,
+                normal,
+                half_size,
+            } => {
+                let (u, v) = crate::pose::perpendiculars(normal);
+                point + u * rng.random_range(-half_size..=*half_size) + v * rng.random_range(-half_size..=*half_size)
+            }
+        }
+    }
+
     fn describe(&self, label: &str) -> String {
         match self {
             Site::Ball(c) => format!("ball {label} at ({:.4}, {:.4}, {:.4}) m", c.x, c.y, c.z),
@@ -146,21 +162,7 @@ pub fn plan_contacts<R: Robot>(
             if found.len() == per_site {
                 break;
             }
-            let goal = match site {
-                Site::Ball(c) => *c,
-                Site::Plane {
-                    point,
-                    normal,
-                    half_size,
-                } => {
-                    let (u, v) = crate::pose::perpendiculars(normal);
-                    let (s, t) = (
-                        rng.random_range(-half_size..=*half_size),
-                        rng.random_range(-half_size..=*half_size),
-                    );
-                    point + u * s + v * t
-                }
-            };
+            let goal = site.goal(&mut rng);
             let q0 = draw_within(&limits, &mut rng);
             let goal = crate::Pose::from_parts(nalgebra::Matrix3::identity(), goal);
             if let Ok(q) = crate::ik::solve(robot, &prep, &goal, &q0, crate::ik::Target::Position, &ik)

@@ -245,26 +245,26 @@ impl Arrow {
         self.rest
     }
 
-    /// The squared norm of each column of the Jacobian, in x's order.
-    pub fn column_norms_squared(&self, n: usize) -> Vec<f64> {
+    /// `sum_i f(R_ic, (Q^T b)_i)` over each column c's rows, in x's order.
+    fn column_sums(&self, n: usize, f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
         let st = &self.structure;
         let s = self.s();
         let mut out = vec![0.0; n];
         let mut shared = vec![0.0; s];
-        for (g, l) in self.locals.iter().enumerate() {
-            let m = st.groups[g].len();
-            for (j, &c) in st.groups[g].iter().enumerate() {
-                out[c] = (0..=j).map(|i| l.r[i * m + j].powi(2)).sum();
+        for (k, l) in self.locals.iter().enumerate() {
+            let m = st.groups[k].len();
+            for (j, &c) in st.groups[k].iter().enumerate() {
+                out[c] = (0..=j).map(|i| f(l.r[i * m + j], l.q[i])).sum();
             }
             for i in 0..m {
                 for (c, v) in shared.iter_mut().enumerate() {
-                    *v += l.rs[i * s + c].powi(2);
+                    *v += f(l.rs[i * s + c], l.q[i]);
                 }
             }
         }
         for i in 0..s {
             for (c, v) in shared.iter_mut().enumerate().skip(i) {
-                *v += self.t[i * s + c].powi(2);
+                *v += f(self.t[i * s + c], self.qs[i]);
             }
         }
         for (c, &at) in st.shared.iter().enumerate() {
@@ -273,32 +273,14 @@ impl Arrow {
         out
     }
 
+    /// The squared norm of each column of the Jacobian, in x's order.
+    pub fn column_norms_squared(&self, n: usize) -> Vec<f64> {
+        self.column_sums(n, |r, _| r * r)
+    }
+
     /// `R^T Q^T b` in x's order (the gradient of `|b|^2 / 2`).
     pub fn gradient(&self, n: usize) -> Vec<f64> {
-        let st = &self.structure;
-        let s = self.s();
-        let mut g = vec![0.0; n];
-        let mut shared = vec![0.0; s];
-        for (k, l) in self.locals.iter().enumerate() {
-            let m = st.groups[k].len();
-            for (j, &c) in st.groups[k].iter().enumerate() {
-                g[c] = (0..=j).map(|i| l.r[i * m + j] * l.q[i]).sum();
-            }
-            for i in 0..m {
-                for (c, v) in shared.iter_mut().enumerate() {
-                    *v += l.rs[i * s + c] * l.q[i];
-                }
-            }
-        }
-        for i in 0..s {
-            for (c, v) in shared.iter_mut().enumerate().skip(i) {
-                *v += self.t[i * s + c] * self.qs[i];
-            }
-        }
-        for (c, &at) in st.shared.iter().enumerate() {
-            g[at] = shared[c];
-        }
-        g
+        self.column_sums(n, |r, q| r * q)
     }
 
     /// `|Q^T b + R dx|^2` for a step `dx` in x's order: the linear model's

@@ -281,26 +281,13 @@ fn random_contacts(
     per: usize,
     rng: &mut impl rand::Rng,
 ) -> etalon::data::Groups {
-    use etalon::plan::Site;
     let model = robot.model();
     let prep = robot.prepare(&model.xi());
     let mut plan = etalon::data::Groups::default();
     for (label, site) in sites {
         let mut found = Vec::new();
         while found.len() < per {
-            let goal = match site {
-                Site::Ball(c) => *c,
-                Site::Plane {
-                    point,
-                    normal,
-                    half_size,
-                } => {
-                    let (u, v) = etalon::pose::perpendiculars(normal);
-                    point
-                        + u * rng.random_range(-half_size..=*half_size)
-                        + v * rng.random_range(-half_size..=*half_size)
-                }
-            };
+            let goal = site.goal(rng);
             let goal = etalon::Pose::from_parts(etalon::nalgebra::Matrix3::identity(), goal);
             let q0 = random_configurations(model, 1, rng).remove(0);
             let ik = etalon::ik::Options::default();
