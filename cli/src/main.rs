@@ -2,6 +2,24 @@
 //! did not converge (its report is still written, marked so), 2 for bad
 //! usage or bad input.
 
+/// `println!` that drops what a closed standard output (`etalon ... |
+/// head`) cannot take, instead of panicking: the command goes on, writes
+/// its files and exits with its own status.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `print!`, as [`outln!`].
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod commands;
 mod plot;
 mod sites;

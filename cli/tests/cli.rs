@@ -2208,3 +2208,41 @@ fn plan_within_the_instruments_sight() {
     );
     assert!(!d.join("x.csv").exists());
 }
+
+/// Output into a closed pipe (`etalon calibrate ... | head -3`) is dropped,
+/// not a panic: the command still writes its files and exits with its own
+/// status (it panicked with "failed printing to stdout" before writing the
+/// calibrated robot).
+#[test]
+fn a_closed_standard_output_is_not_a_panic() {
+    let d = tmp("closed_stdout");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "pose", "--poses", "30", "--out", "d.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_etalon"))
+        .args([
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "pose",
+            "--data",
+            "d.csv",
+            "--out",
+            "c.yaml",
+        ])
+        .current_dir(&d)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("ends");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && !err.contains("panicked"), "{:?}: {err}", o.status);
+    assert!(std::fs::read_to_string(d.join("c.yaml")).unwrap().contains("joints:"));
+}

@@ -387,14 +387,14 @@ fn print_result(
     text: impl FnOnce() -> String,
 ) -> Result<()> {
     if a.json {
-        println!("{}", serde_json::to_string_pretty(json)?);
+        outln!("{}", serde_json::to_string_pretty(json)?);
     } else {
-        print!("{}", text());
+        out!("{}", text());
         for path in [&a.out, &a.setup_out, &a.report].into_iter().flatten() {
-            println!("wrote {}", path.display());
+            outln!("wrote {}", path.display());
         }
         if let Some(dir) = &a.plot {
-            println!("wrote plots in {}", dir.display());
+            outln!("wrote plots in {}", dir.display());
         }
     }
     if converged { Ok(()) } else { Err(Failure::NotConverged) }

@@ -196,7 +196,7 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
         .filter(|c| c.status == Status::Ok)
         .map(|c| c.position_error)
         .fold(0.0f64, f64::max);
-    println!(
+    outln!(
         "etalon: compensated {} targets -> {}: {} ok, {} unreachable, {} near singular, {} limit; largest residual of the ok rows {:.1e} {}; generated code: {}",
         out.len(),
         a.out.display(),

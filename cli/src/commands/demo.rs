@@ -13,13 +13,13 @@ pub(crate) struct DemoArgs {
 }
 
 pub(crate) fn run(a: DemoArgs) -> Result<()> {
-    println!(
+    outln!(
         "etalon demo: bundled robots with ~1 mm and ~0.1 deg errors; classical methods measured by a tracker 2 m away"
     );
-    println!(
+    outln!(
         "and rotated (noise 0.05 mm, 0.01 deg, 50 poses); ball, plane and self-calibration from contacts and dockings;"
     );
-    println!("200 held-out poses compared with the truth.\n");
+    outln!("200 held-out poses compared with the truth.\n");
     let mut rows = Vec::new();
     for (i, s) in etalon_sim::demo::scenarios().iter().enumerate() {
         progress(&format!("{} / {}", s.robot, s.method));
@@ -42,13 +42,19 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
             verdict(cal)
         ));
         if i == 1 {
-            println!(
+            outln!(
                 "Recovered parameters of {} ({}), against the truth in identifiable form:",
-                s.robot, s.method
+                s.robot,
+                s.method
             );
-            println!(
+            outln!(
                 "  {:<12} {:>12} {:>12} {:>12} {:>10} {:>7}",
-                "parameter", "nominal", "truth", "estimate", "std", "z"
+                "parameter",
+                "nominal",
+                "truth",
+                "estimate",
+                "std",
+                "z"
             );
             for (name, zv) in etalon_sim::demo::z_scores(&o)
                 .iter()
@@ -71,7 +77,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
                     Unit::Length => "mm",
                     Unit::Ratio => "",
                 };
-                println!(
+                outln!(
                     "  {:<12} {:>12.5} {:>12.5} {:>12.5} {:>10.2e} {:>7.2} {unit}",
                     name,
                     f(cal.nominal[k]),
@@ -81,7 +87,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
                     zv
                 );
             }
-            println!("  ... ({} identified parameters in all)\n", cal.identifiability.rank());
+            outln!("  ... ({} identified parameters in all)\n", cal.identifiability.rank());
         }
     }
     for (i, (robot, method)) in etalon_sim::demo::grouped_scenarios().into_iter().enumerate() {
@@ -139,15 +145,23 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
             verdict(cal)
         ));
     }
-    println!("Held-out position error against the truth (mm):");
-    println!(
+    outln!("Held-out position error against the truth (mm):");
+    outln!(
         "  {:<10} {:<9} {:>5} {:>10} {:>10} {:>10} {:>9} {:<21} {:>11}",
-        "robot", "method", "poses", "identified", "before RMS", "after RMS", "after max", "worst |z|", "time"
+        "robot",
+        "method",
+        "poses",
+        "identified",
+        "before RMS",
+        "after RMS",
+        "after max",
+        "worst |z|",
+        "time"
     );
     for r in rows {
-        println!("{r}");
+        outln!("{r}");
     }
-    println!(
+    outln!(
         "\n'before' is the nominal robot with its base registered on the tracker (for the other methods: aligned on\nwhat they can see); |z| is |estimate - truth| / std over the identified unknowns, the truth in identifiable\nform; K is the worst of fx, fy, cx, cy against the true camera."
     );
     Ok(())

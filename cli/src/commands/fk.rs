@@ -89,21 +89,21 @@ pub(crate) fn run(a: FkArgs) -> Result<()> {
             if a.jacobian {
                 obj["jacobian"] = json!(jrows);
             }
-            println!("{obj}");
+            outln!("{obj}");
         } else {
             let qf: Vec<String> = model.readings_from_si(q).iter().map(|v| format!("{v}")).collect();
-            println!("q = [{}]", qf.join(", "));
+            outln!("q = [{}]", qf.join(", "));
             for r in &rows {
-                println!("  {:>14.9} {:>14.9} {:>14.9} {:>14.9}", r[0], r[1], r[2], r[3]);
+                outln!("  {:>14.9} {:>14.9} {:>14.9} {:>14.9}", r[0], r[1], r[2], r[3]);
             }
             if a.jacobian {
-                println!(
+                outln!(
                     "  joint Jacobian (rows dx dy dz [{}], wx wy wz [rad], per reading unit):",
                     model.units.length_name()
                 );
                 for r in &jrows {
                     let cells: Vec<String> = r.iter().map(|v| format!("{v:>12.6}")).collect();
-                    println!("  {}", cells.join(" "));
+                    outln!("  {}", cells.join(" "));
                 }
             }
         }

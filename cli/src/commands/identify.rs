@@ -83,9 +83,9 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
             v["robot"] = json!(model.name);
             v["method"] = json!("vision");
             v["notes"] = json!(cal.notes);
-            println!("{}", serde_json::to_string_pretty(&v)?);
+            outln!("{}", serde_json::to_string_pretty(&v)?);
         } else {
-            print!(
+            out!(
                 "{}",
                 report::identifiability_text(
                     &cal.identifiability,
@@ -97,7 +97,7 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
                 )
             );
             for n in &cal.notes {
-                println!("note: {n}");
+                outln!("note: {n}");
             }
         }
         return Ok(());
@@ -228,18 +228,18 @@ fn print_identifiability(
                 v[k] = x;
             }
         }
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         let title = format!(
             "etalon identify: robot {}, method {}, from {source}",
             model.name, a.method
         );
-        print!("{}", report::identifiability_text(id, &title));
+        out!("{}", report::identifiability_text(id, &title));
         for n in notes {
-            println!("note: {n}");
+            outln!("note: {n}");
         }
         for line in lines {
-            println!("{line}");
+            outln!("{line}");
         }
     }
     Ok(())

@@ -228,7 +228,7 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
     };
     write(&a.out, &csv)?;
     let lu = model.units.length_name();
-    println!(
+    outln!(
         "etalon plan: robot {}, method {}, {} configurations from {} candidates ({:?} criterion), {} identifiable parameters",
         model.name,
         a.method,
@@ -237,8 +237,8 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
         a.criterion,
         p.identifiable.len()
     );
-    println!("predicted position uncertainty of the calibrated tool point (1 sigma, RMS over new poses, {lu}):");
-    println!("     n      planned       random");
+    outln!("predicted position uncertainty of the calibrated tool point (1 sigma, RMS over new poses, {lu}):");
+    outln!("     n      planned       random");
     let mut ns: Vec<usize> = [1, 2, 5, 10, 15, 20, 30, 40, 60, 80, 100, 150, 200]
         .into_iter()
         .filter(|&k| k >= min && k < p.planned.len())
@@ -246,16 +246,16 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
     ns.push(p.planned.len());
     for k in ns {
         let r = p.random.get(k - 1).map_or("-".to_string(), |v| format!("{:.6}", v / l));
-        println!("  {k:>4}  {:>11.6}  {r:>11}", p.planned[k - 1] / l);
+        outln!("  {k:>4}  {:>11.6}  {r:>11}", p.planned[k - 1] / l);
     }
     if let Some(last) = p.planned.last() {
         match p.random.iter().position(|v| v <= last) {
-            Some(i) => println!(
+            Some(i) => outln!(
                 "random configurations reach the {} planned ones' accuracy at {} poses",
                 p.planned.len(),
                 i + 1
             ),
-            None => println!(
+            None => outln!(
                 "random configurations do not reach the {} planned ones' accuracy within {} poses",
                 p.planned.len(),
                 p.random.len()
@@ -282,9 +282,9 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
         .map_err(Failure::Input)?;
         write(path, &svg)?;
     }
-    println!("wrote {}", a.out.display());
+    outln!("wrote {}", a.out.display());
     if let Some(path) = &a.plot {
-        println!("wrote {}", path.display());
+        outln!("wrote {}", path.display());
     }
     Ok(())
 }

@@ -146,7 +146,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
             let cam = etalon_sim::vision::camera_for(&Chain::new(nominal.clone()), &nominal.xi(), 1.2, &mut rng);
             etalon::frames::set_pose(&mut truth, etalon::model::ParamRef::Base, &cam);
             chain = Chain::new(truth.clone());
-            println!(
+            outln!(
                 "the robot file's base is the identity: the simulated camera is placed 1.2 m from the workspace (see the truth file)"
             );
         }
@@ -251,7 +251,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         ];
         write(t, &truth.to_yaml(&header))?;
     }
-    println!(
+    outln!(
         "simulated {} {} measurements of {} ({used}) -> {}",
         measured,
         a.method,

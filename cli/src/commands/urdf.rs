@@ -64,7 +64,7 @@ pub(crate) fn run_import(a: ImportArgs) -> Result<()> {
     let imp = import(&urdf, a.chain.base.as_deref(), a.chain.tip.as_deref())?;
     write(&a.out, &imp.yaml)?;
     let names: Vec<&str> = imp.model.joints.iter().filter_map(|j| j.name.as_deref()).collect();
-    println!(
+    outln!(
         "etalon: imported {} joints from link `{}` to link `{}` ({}) into {}",
         imp.model.n_readings(),
         imp.base,
@@ -95,7 +95,7 @@ pub(crate) fn run_export(a: ExportArgs) -> Result<()> {
         write(path, text)?;
     }
     write(&a.out, &out.urdf)?;
-    println!(
+    outln!(
         "etalon: wrote {} ({} joint origins changed{})",
         a.out.display(),
         out.changed.len(),
