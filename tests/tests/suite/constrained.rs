@@ -582,3 +582,33 @@ fn eliminating_the_groups_unknowns_matches_the_dense_solve() {
         }
     }
 }
+
+/// One estimated weight (ball, plane) does not move the estimate, so the
+/// weight reported is the a posteriori one at the optimum: near the
+/// simulated play (0.01 mm), with a variance factor of 1. It was the
+/// estimate of a loose first pass: on planes that take a few dozen
+/// iterations, 1.9e-4 m against residuals of 1.1e-5 m.
+#[test]
+fn a_single_estimated_weight_is_the_data_s_at_the_optimum() {
+    let nominal = demo::grouped_model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    for constraint in [Constraint::Ball, Constraint::Plane] {
+        let (mut sum, mut worst, seeds) = (0.0, 0.0f64, 8);
+        for seed in 1..=seeds {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(40 + seed);
+            let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
+            let data = groups(&truth, constraint, 60 + seed);
+            let cal = constrained::calibrate(&robot, &data, constraint, &[], &Settings::default()).expect("calibrates");
+            assert!(
+                cal.weights_estimated && (cal.variance_factor - 1.0).abs() < 1e-12,
+                "{constraint:?}"
+            );
+            let ratio = cal.weights.pos / 0.01e-3;
+            sum += ratio * ratio;
+            worst = worst.max((ratio - 1.0).abs());
+        }
+        let rms = (sum / seeds as f64).sqrt();
+        println!("{constraint:?}: estimated sigma / play, RMS {rms:.3}, worst off by {worst:.3}");
+        assert!((rms - 1.0).abs() < 0.15 && worst < 0.4, "{constraint:?}: {rms} {worst}");
+    }
+}
