@@ -78,6 +78,27 @@ pub struct PlanOptions {
     pub sight: Option<Sight>,
 }
 
+impl Default for PlanOptions {
+    /// What `etalon plan` uses unless told otherwise: 2000 candidates, 5
+    /// degrees from the limits, positions only with 0.05 mm noise (0.01
+    /// degree), the accuracy criterion, seed 1, no box, no line of sight.
+    fn default() -> Self {
+        PlanOptions {
+            candidates: 2000,
+            margin: 5f64.to_radians(),
+            orientation: false,
+            noise: crate::calibrate::Sigmas {
+                pos: 0.05e-3,
+                rot: 0.01f64.to_radians(),
+            },
+            criterion: Criterion::Accuracy,
+            seed: 1,
+            workspace: None,
+            sight: None,
+        }
+    }
+}
+
 /// The instrument's line of sight: the tool point within `range` of
 /// `position`, and the tool's z axis (a reflector's axis) within `cone` of
 /// the direction to the instrument.

@@ -26,13 +26,8 @@ fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
     let n = 20;
     let opts = PlanOptions {
         candidates: 1000,
-        margin: 5f64.to_radians(),
-        orientation: false,
-        noise: NOISE,
-        criterion: Criterion::Accuracy,
         seed: 3,
-        workspace: None,
-        sight: None,
+        ..PlanOptions::default()
     };
     let p = plan(&robot, n, &opts).expect("plans");
     assert_eq!(p.configs.len(), n);
@@ -91,12 +86,7 @@ fn a_plan_too_small_or_impossible_is_refused() {
     let opts = PlanOptions {
         candidates: 200,
         margin: 200f64.to_radians(),
-        orientation: false,
-        noise: NOISE,
-        criterion: Criterion::Accuracy,
-        seed: 1,
-        workspace: None,
-        sight: None,
+        ..PlanOptions::default()
     };
     let e = plan(&robot, 10, &opts).unwrap_err();
     assert!(e.0.contains("less range than twice the margin"), "{e}");
@@ -143,13 +133,9 @@ fn a_workspace_box_holds_the_plan_and_an_unreachable_one_is_an_error() {
     let b = [0.3, 0.6, -0.2, 0.2, 0.2, 0.6];
     let opts = PlanOptions {
         candidates: 500,
-        margin: 5f64.to_radians(),
-        orientation: false,
-        noise: NOISE,
-        criterion: Criterion::Accuracy,
         seed: 2,
         workspace: Some(b),
-        sight: None,
+        ..PlanOptions::default()
     };
     let p = plan(&robot, 30, &opts).expect("plans");
     assert_eq!(p.configs.len(), 30);
@@ -185,13 +171,9 @@ fn the_o1_plan_has_the_highest_o1() {
     };
     let opts = PlanOptions {
         candidates: 1000,
-        margin: 5f64.to_radians(),
-        orientation: false,
-        noise: NOISE,
         criterion: Criterion::O1,
         seed: 5,
-        workspace: None,
-        sight: None,
+        ..PlanOptions::default()
     };
     let by = |criterion: Criterion| {
         o1(&plan(&robot, 20, &PlanOptions { criterion, ..opts })
@@ -221,13 +203,9 @@ fn the_instruments_line_of_sight_holds_the_plan() {
     };
     let opts = PlanOptions {
         candidates: 500,
-        margin: 5f64.to_radians(),
-        orientation: false,
-        noise: NOISE,
-        criterion: Criterion::Accuracy,
         seed: 4,
-        workspace: None,
         sight: Some(sight),
+        ..PlanOptions::default()
     };
     let p = plan(&robot, 20, &opts).expect("plans");
     assert_eq!(p.configs.len(), 20);
@@ -324,13 +302,9 @@ fn contact_planning(sites: &[(String, etalon::plan::Site)], n: usize, seeds: u64
     for seed in 1..=seeds {
         let opts = PlanOptions {
             candidates: 600,
-            margin: 5f64.to_radians(),
-            orientation: false,
             noise: Sigmas { pos: play, rot: 1.0 },
-            criterion: Criterion::Accuracy,
             seed,
-            workspace: None,
-            sight: None,
+            ..PlanOptions::default()
         };
         let p = plan_contacts(&robot, n, sites, &opts).expect("plans");
         assert_eq!((p.configs.len(), p.labels.len()), (n, n));
