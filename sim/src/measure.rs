@@ -227,6 +227,10 @@ pub fn ball_groups_at<R: Robot>(
     Ok(g)
 }
 
+/// Starts near a planned configuration tried where it does not reach its
+/// contact.
+const RETRIES: usize = 10;
+
 /// The configurations `robot` (the truth) takes when a plan's contacts are
 /// made (`plan`: the planned readings with their site's label): from each
 /// planned configuration the tool point is brought into the site's ball
@@ -275,7 +279,19 @@ pub fn contacts_from_plan<R: Robot>(
             }
         };
         let goal = Pose::from_parts(etalon::nalgebra::Matrix3::identity(), goal);
-        let reached = etalon::ik::solve(robot, &prep, &goal, q, etalon::ik::Target::Position, &opts).map_err(|e| {
+        let solve = |start: &[f64]| etalon::ik::solve(robot, &prep, &goal, start, etalon::ik::Target::Position, &opts);
+        // From the planned configuration; where a joint limit stops it
+        // there, from up to ten starts within 0.1 rad (m) of it, as a robot
+        // is jogged into a socket.
+        let mut reached = solve(q);
+        for _ in 0..RETRIES {
+            if reached.is_ok() {
+                break;
+            }
+            let start: Vec<f64> = q.iter().map(|v| v + rng.random_range(-0.1..0.1)).collect();
+            reached = solve(&start).or(reached);
+        }
+        let reached = reached.map_err(|e| {
             format!(
                 "planned row {} (site `{label}`): the robot does not reach it ({e})",
                 i + 1

@@ -409,3 +409,47 @@ fn planned_plane_contacts_calibrate_better_than_random_ones() {
         .collect();
     contact_planning(&sites, 60, 12, 0.5);
 }
+
+/// Contacts planned without a margin, some against a joint limit: inverse
+/// kinematics on the true robot from the planned configuration can stall
+/// at the limit (seed 11: 4.3e-5 m off the socket, an error before), and is
+/// retried from starts near it, as a robot is jogged into a socket.
+#[test]
+fn a_contact_planned_against_a_joint_limit_is_still_made() {
+    let nominal = etalon_sim::demo::grouped_model("puma560").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let sites: Vec<(String, etalon::plan::Site)> = reachable_points()
+        .into_iter()
+        .enumerate()
+        .map(|(i, c)| ((i + 1).to_string(), etalon::plan::Site::Ball(c)))
+        .collect();
+    let prep = robot.prepare(&nominal.xi());
+    let mut made = 0;
+    for seed in 1..=12u64 {
+        let mut r = rng(100 + seed);
+        let truth = perturb(&nominal, &ErrorLevels::default(), &mut r);
+        // Contacts by IK from random starts, kept even at a joint limit.
+        let mut plan = etalon::data::Groups::default();
+        for (label, site) in &sites {
+            let mut found = Vec::new();
+            while found.len() < 8 {
+                let goal = etalon::Pose::from_parts(etalon::nalgebra::Matrix3::identity(), site.goal(&mut r));
+                let q0 = random_configurations(&nominal, 1, &mut r).remove(0);
+                let ik = etalon::ik::Options::default();
+                if let Ok(q) = etalon::ik::solve(&robot, &prep, &goal, &q0, etalon::ik::Target::Position, &ik) {
+                    found.push(q);
+                }
+            }
+            plan.push_group(label.clone(), found);
+        }
+        let tc = Chain::new(truth.clone());
+        match etalon_sim::contacts_from_plan(&tc, &truth.xi(), &plan, &sites, 0.01e-3, &mut r) {
+            Ok(g) => {
+                assert_eq!(g.len(), plan.len());
+                made += 1;
+            }
+            Err(e) => panic!("seed {seed}: {e}"),
+        }
+    }
+    assert_eq!(made, 12);
+}
