@@ -5,23 +5,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion as Bench, criterion_group, criterion_main};
-use etalon::calibrate::Sigmas;
 use etalon::plan::{Criterion, PlanOptions, plan};
 use etalon_robots::Panda;
 
 fn bench(c: &mut Bench) {
+    // The command's defaults (accuracy criterion, 0.05 mm noise, seed 1).
     let opts = PlanOptions {
         candidates: 5000,
-        margin: 5f64.to_radians(),
-        orientation: false,
-        noise: Sigmas {
-            pos: 0.05e-3,
-            rot: 0.01f64.to_radians(),
-        },
-        criterion: Criterion::Accuracy,
-        seed: 1,
-        workspace: None,
-        sight: None,
+        ..PlanOptions::default()
     };
     let mut g = c.benchmark_group("plan");
     g.sample_size(10);

@@ -301,11 +301,13 @@ struct Design<'a> {
 }
 
 /// One site's sums over its chosen contacts: `G_b` (with the prior), `C_b`
-/// and `sum A^T A`.
+/// and `sum A^T A`, and once they are summed, `G_b`'s Cholesky factor and
+/// `H_b = G_b^-1 C_b` (shared by every candidate of the site).
 struct SiteInfo {
     g: DMatrix<f64>,
     c: DMatrix<f64>,
     aa: DMatrix<f64>,
+    solved: Option<(nalgebra::Cholesky<f64, nalgebra::Dyn>, DMatrix<f64>)>,
 }
 
 impl Design<'_> {
@@ -317,6 +319,7 @@ impl Design<'_> {
                 g: DMatrix::identity(m, m) * self.prior_site,
                 c: DMatrix::zeros(m, pk),
                 aa: DMatrix::zeros(pk, pk),
+                solved: None,
             })
             .collect();
         for &i in chosen {
@@ -327,9 +330,13 @@ impl Design<'_> {
             s.aa += ct.a.transpose() * &ct.a;
         }
         let mut total = DMatrix::identity(pk, pk) * self.prior_robot;
-        for s in &info {
-            if let Some(ch) = s.g.clone().cholesky() {
-                total += &s.aa - s.c.transpose() * ch.solve(&s.c);
+        for s in info.iter_mut() {
+            s.solved = s.g.clone().cholesky().map(|ch| {
+                let h = ch.solve(&s.c);
+                (ch, h)
+            });
+            if let Some((_, h)) = &s.solved {
+                total += &s.aa - s.c.transpose() * h;
             }
         }
         (info, total)
@@ -357,9 +364,8 @@ impl Design<'_> {
     /// given its site's sums: `L^-1 V` with `L L^T = I + G G_b^-1 G^T`.
     fn block(&self, i: usize, info: &[SiteInfo]) -> Option<DMatrix<f64>> {
         let ct = &self.contacts[i];
-        let s = &info[ct.site];
-        let ch = s.g.clone().cholesky()?;
-        let v = &ct.a - &ct.g * ch.solve(&s.c);
+        let (ch, h) = info[ct.site].solved.as_ref()?;
+        let v = &ct.a - &ct.g * h;
         let w = DMatrix::identity(self.k, self.k) + &ct.g * ch.solve(&ct.g.transpose());
         w.cholesky()?.l().solve_lower_triangular(&v)
     }

@@ -180,7 +180,7 @@ impl Arrow {
         };
         debug_assert!(rows.iter().enumerate().all(|(i, r)| r.block == i));
         let k = st.groups.len();
-        let (locals, mut shared, rest) = if n < PARALLEL_BLOCKS {
+        let (locals, shared, rest) = if n < PARALLEL_BLOCKS {
             reduce_groups(0..k, true)
         } else {
             let half = k / 2;
@@ -197,7 +197,6 @@ impl Arrow {
             locals.extend(b.0);
             (locals, shared, rest + b.2)
         };
-        shared.finish();
         let arrow = Arrow {
             structure: structure.clone(),
             locals,
