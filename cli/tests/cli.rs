@@ -2246,3 +2246,94 @@ fn a_closed_standard_output_is_not_a_panic() {
     assert!(o.status.success() && !err.contains("panicked"), "{:?}: {err}", o.status);
     assert!(std::fs::read_to_string(d.join("c.yaml")).unwrap().contains("joints:"));
 }
+
+/// `--select prior` is the default for position and pose: few noisy poses
+/// of an arm whose true gears are 1 hold the gears (the report says so and
+/// the written robot keeps them at 1), 0.1 % gear errors seen through
+/// precise poses fit them with the prior; `--select all` fits them freely
+/// and reports no prior; other methods take no `--select`.
+#[test]
+fn the_gear_prior_is_the_default_selection() {
+    let d = tmp("gear_prior_default");
+    let sim = |gear: &str, noise: &str, out: &str| {
+        let o = etalon(
+            &[
+                "simulate",
+                "--robot",
+                "panda",
+                "--method",
+                "position",
+                "--poses",
+                "20",
+                "--noise",
+                noise,
+                "--gear-error",
+                gear,
+                "--seed",
+                "2",
+                "--out",
+                out,
+            ],
+            &d,
+        );
+        assert!(o.status.success(), "{}", text(&o));
+    };
+    sim("0", "0.5mm", "noisy.csv");
+    sim("0.001", "0.02mm", "precise.csv");
+    let run = |data: &str, extra: &[&str]| {
+        let mut args = vec!["calibrate", "--robot", "panda", "--method", "position", "--data", data];
+        args.extend_from_slice(extra);
+        let o = etalon(&args, &d);
+        assert!(o.status.success(), "{}", text(&o));
+        o
+    };
+    let o = run("noisy.csv", &["--out", "held.yaml"]);
+    let t = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(t.contains("the data show no gear error"), "{t}");
+    let held = etalon::Model::from_file(&d.join("held.yaml")).unwrap();
+    for p in held.params.iter().filter(|p| p.name.ends_with(".gear")) {
+        assert_eq!(held.value(p.at), 1.0, "{}", p.name);
+    }
+    let json = |o: &Output| -> serde_json::Value { serde_json::from_slice(&o.stdout).unwrap() };
+    let j = json(&run("noisy.csv", &["--json"]));
+    assert_eq!(
+        j["gear_prior"]["held"].as_array().unwrap().len(),
+        7,
+        "{}",
+        j["gear_prior"]
+    );
+    assert_eq!(j["gear_prior"]["tau"].as_f64(), Some(0.0));
+    let j = json(&run("precise.csv", &["--json"]));
+    let g = &j["gear_prior"];
+    assert!(
+        g["tau"].as_f64().unwrap() > 1e-4 && g["p_value"].as_f64().unwrap() < 0.01,
+        "{g}"
+    );
+    assert!(g["held"].as_array().unwrap().is_empty());
+    let j = json(&run("noisy.csv", &["--json", "--select", "all", "--out", "free.yaml"]));
+    assert!(j.get("gear_prior").is_none());
+    let free = etalon::Model::from_file(&d.join("free.yaml")).unwrap();
+    assert!(
+        free.params
+            .iter()
+            .filter(|p| p.name.ends_with(".gear"))
+            .any(|p| free.value(p.at) != 1.0),
+        "--select all fits the gears freely"
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "panda",
+            "--method",
+            "ball",
+            "--data",
+            "noisy.csv",
+            "--select",
+            "prior",
+        ],
+        &d,
+        2,
+        "--select",
+    );
+}

@@ -1,24 +1,31 @@
-//! Model selection for the classical methods: which of the identifiable
-//! parameters the data support, by K-fold cross-validated error over nested
-//! sets.
+//! Model selection for the classical methods: how much of the model the
+//! data support. Two rules (`docs/methods.md`, "Model selection"):
+//!
+//! - [`gear_prior_of`] (the command's default): the gear ratios get a
+//!   prior `N(g0, (tau g0)^2)` whose width is estimated from the fit of
+//!   every identifiable parameter (empirical Bayes, maximum marginal
+//!   likelihood); where the data show no gear error the gears are held, and
+//!   where the prior would not move the fit it stands.
+//! - [`select`]: K-fold cross-validated error over nested sets.
 //!
 //! The numerical rank says what the data can separate, not what they can
 //! estimate better than the nominal: with few poses, free gears fit the
 //! noise (37 position-only postures: 4.69 mm held-out with every
-//! identifiable parameter, 3.39 mm with the gears fixed). The joint
-//! parameters the full fit identifies are ordered by a QR pivoted on the
-//! column norm of the whitened, column-scaled regressor at its estimate
-//! (strongest first); the base and tool parameters, which register the
-//! instrument and the marker, always stay free. For each number of free joint
-//! parameters along that order, and with the gears held, every pose is
-//! predicted by a model fitted without it (K folds, the full fit's weights
-//! held); a set replaces "all identifiable" where its whitened prediction
-//! error is lower by more than the standard error of the paired difference
-//! (`docs/methods.md`, "Model selection").
+//! identifiable parameter, 3.39 mm with the gears fixed). For [`select`],
+//! the joint parameters the full fit identifies are ordered by a QR pivoted
+//! on the column norm of the whitened, column-scaled regressor at its
+//! estimate (strongest first); the base and tool parameters, which register
+//! the instrument and the marker, always stay free. For each number of free
+//! joint parameters along that order, and with the gears held, every pose
+//! is predicted by a model fitted without it (K folds, the full fit's
+//! weights held); a set replaces "all identifiable" where its whitened
+//! prediction error is lower by more than the standard error of the paired
+//! difference.
 
-use crate::calibrate::{CalibrationError, Settings, Sigmas};
+use crate::calibrate::driver::SIGNIFICANCE;
+use crate::calibrate::{CalibrationError, Settings, Sigmas, chi_square_tail};
 use crate::data::Observations;
-use crate::methods::classical::{self, Classical};
+use crate::methods::classical::{self, Classical, Prior};
 use crate::model::{Model, ParamKind, ParamRef};
 use crate::robot::Robot;
 use crate::{Chain, identify};
@@ -238,4 +245,276 @@ pub fn select<R: Robot>(
         folds: split.len(),
         weights,
     })
+}
+
+/// The gear ratios' prior estimated from the data (empirical Bayes): each
+/// identified gear ratio `g_k = g0_k (1 + e_k)` with `e_k ~ N(0, tau^2)`,
+/// `tau` the maximum of the marginal likelihood of the full fit's gear
+/// estimates (`docs/methods.md`, "Model selection").
+#[derive(Clone, Debug, PartialEq)]
+pub struct GearPrior {
+    /// The free gear ratios.
+    pub gears: Vec<String>,
+    /// Their free-parameter indices (into xi).
+    pub index: Vec<usize>,
+    /// Their nominal values.
+    pub nominal: Vec<f64>,
+    /// The full fit's relative estimates `g_k / g0_k - 1` (`None` where it
+    /// does not identify the gear).
+    pub estimate: Vec<Option<f64>>,
+    /// Relative prior standard deviation of a gear ratio, the maximum of
+    /// the marginal likelihood; 0 where the data do not show it differs
+    /// from 0 (`p_value` not below [`SIGNIFICANCE`]): the gears are then
+    /// held at their nominal values.
+    pub tau: f64,
+    /// The maximum of the marginal likelihood, significant or not.
+    pub tau_ml: f64,
+    /// `2 ln` of the marginal likelihood at `tau_ml` over that at 0: the
+    /// data's evidence for gear errors.
+    pub evidence: f64,
+    /// Its p-value against `tau = 0`: half the chi-square tail with one
+    /// degree (the null sits on the boundary of `tau >= 0`).
+    pub p_value: f64,
+    /// The weights the fit with the prior holds (the prior's weight is
+    /// relative to theirs): the full fit's a posteriori ones where its
+    /// weights were estimated, else the given ones.
+    pub weights: Sigmas,
+    /// The largest change the prior makes to an identified parameter's
+    /// estimate, in its standard deviations, at first order (the full fit's
+    /// covariance): below [`NEGLIGIBLE_PULL`] the full fit is the estimate
+    /// with the prior, and no refit is needed.
+    pub pull: f64,
+}
+
+/// A prior that moves no estimate by more than this many of its standard
+/// deviations leaves the full fit as it is (data that pin the gears down:
+/// 1,000 PUMA poses, 0.05 mm / 0.01 degree noise: 0.006).
+pub const NEGLIGIBLE_PULL: f64 = 0.01;
+
+impl GearPrior {
+    /// Whether the fit with the prior differs from the full fit: the gears
+    /// are held, or the prior moves an estimate by [`NEGLIGIBLE_PULL`] or
+    /// more.
+    pub fn changes_fit(&self) -> bool {
+        self.tau == 0.0 || self.pull >= NEGLIGIBLE_PULL
+    }
+
+    /// The gear ratios held at their nominal values (all where `tau` is 0).
+    pub fn held(&self) -> &[String] {
+        if self.tau > 0.0 { &[] } else { &self.gears }
+    }
+
+    /// The fit the prior calls for, from the robot file's `model` and the
+    /// full fit's `options` and `settings`: where `tau` is 0, `model` with
+    /// the gears held; otherwise one pseudo-observation per gear and the
+    /// data weighted by the full fit's a posteriori weights. Either starts
+    /// where the full fit did, from the registered nominal: started from
+    /// the full fit's estimate, the analysis there finds more identifiable
+    /// (a wrist's parameters seen through the fitted tool offset) and the
+    /// held-out error grew (0.869 -> 0.915 mm, 20 poses, true gears 1).
+    pub fn apply(&self, model: &Model, options: &Classical, settings: &Settings) -> (Model, Classical, Settings) {
+        let mut o = options.clone();
+        if self.tau == 0.0 {
+            return (hold(model, self.held()), o, settings.clone());
+        }
+        o.prior
+            .extend(self.index.iter().zip(&self.nominal).map(|(&param, &g0)| Prior {
+                param,
+                mean: g0,
+                sigma: self.tau * g0.abs(),
+            }));
+        let s = Settings {
+            sigma_pos: settings.sigma_pos.or(Some(self.weights.pos)),
+            sigma_rot: settings.sigma_rot.or(options.orientation.then_some(self.weights.rot)),
+            ..settings.clone()
+        };
+        (model.clone(), o, s)
+    }
+}
+
+/// The gear ratios' prior from `full`, a classical calibration of `model`
+/// with every identifiable parameter free; `None` where it identifies no
+/// gear ratio or gives no covariance. Then [`GearPrior::changes_fit`] says
+/// whether to calibrate again with [`GearPrior::apply`].
+pub fn gear_prior_of(
+    model: &Model,
+    full: &crate::calibrate::Calibration<classical::ClassicalFit>,
+) -> Option<GearPrior> {
+    let cov = full.covariance.as_ref()?;
+    let names = model.free_names();
+    let params: Vec<_> = model.free_params().collect();
+    // Rows of the covariance that are gear ratios.
+    let index: Vec<usize> = (0..params.len())
+        .filter(|&k| matches!(params[k].at, ParamRef::Joint(_, ParamKind::Gear)) && params[k].nominal != 0.0)
+        .collect();
+    let nominal: Vec<f64> = index.iter().map(|&k| params[k].nominal).collect();
+    // The identified ones: their rows in the covariance.
+    let (mut rows, mut g0, mut e) = (Vec::new(), Vec::new(), Vec::new());
+    let mut estimate = vec![None; index.len()];
+    for (i, &k) in index.iter().enumerate() {
+        if let Some(a) = cov.index.iter().position(|&c| c == k) {
+            let v = full.xi()[k] / nominal[i] - 1.0;
+            estimate[i] = Some(v);
+            rows.push(a);
+            g0.push(nominal[i]);
+            e.push(v);
+        }
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    // The noise the prior is weighed against: the a posteriori one where the
+    // weights were estimated (the covariance is scaled with it), the stated
+    // one where they were given.
+    let vf = if full.variance_factor.is_finite() && full.variance_factor > 0.0 {
+        full.variance_factor
+    } else {
+        1.0
+    };
+    let (cm, weights) = if full.weights_estimated {
+        let s = vf.sqrt();
+        let w = Sigmas {
+            pos: full.weights.pos * s,
+            rot: full.weights.rot * s,
+        };
+        (cov.matrix.clone(), w)
+    } else {
+        (&cov.matrix / vf, full.weights)
+    };
+    let n = rows.len();
+    let c = nalgebra::DMatrix::from_fn(n, n, |i, j| cm[(rows[i], rows[j])] / (g0[i] * g0[j]));
+    let (tau_ml, evidence) = marginal_scale(&c, &e);
+    let p_value = if evidence > 0.0 {
+        0.5 * chi_square_tail(evidence, 1.0)
+    } else {
+        1.0
+    };
+    let tau = if p_value < SIGNIFICANCE { tau_ml } else { 0.0 };
+    // The prior's first-order pull on every identified estimate: `-C_kg
+    // (C_gg + tau^2 I)^-1 e` (gear coordinates relative to nominal).
+    let pull = if tau > 0.0 {
+        let mut a = c.clone();
+        for i in 0..n {
+            a[(i, i)] += tau * tau;
+        }
+        let w = a
+            .cholesky()
+            .map(|ch| ch.solve(&nalgebra::DVector::from_column_slice(&e)));
+        match w {
+            Some(w) => (0..cov.index.len())
+                .map(|k| {
+                    let d: f64 = (0..n).map(|g| cm[(k, rows[g])] / g0[g] * w[g]).sum();
+                    d.abs() / cm[(k, k)].sqrt()
+                })
+                .fold(0.0, f64::max),
+            None => f64::INFINITY,
+        }
+    } else {
+        f64::INFINITY
+    };
+    Some(GearPrior {
+        gears: index.iter().map(|&k| names[k].clone()).collect(),
+        index,
+        nominal,
+        estimate,
+        tau,
+        tau_ml,
+        evidence,
+        p_value,
+        weights,
+        pull,
+    })
+}
+
+/// The scale `tau >= 0` maximising the marginal likelihood of estimates `e`
+/// with covariance `c` of true values drawn `N(0, tau^2 I)`: `e ~ N(0, c +
+/// tau^2 I)`. Returns `tau` and `2 ln` of the likelihood ratio against
+/// `tau = 0`. In the eigenbasis of `c` (eigenvalues `l_i`, `z = V^T e`) the
+/// log likelihood is `-1/2 sum ln(l_i + t) + z_i^2 / (l_i + t)` in `t =
+/// tau^2`: searched on a logarithmic grid, then refined by golden section.
+fn marginal_scale(c: &nalgebra::DMatrix<f64>, e: &[f64]) -> (f64, f64) {
+    let eig = c.clone().symmetric_eigen();
+    let z = eig.eigenvectors.transpose() * nalgebra::DVector::from_column_slice(e);
+    let l: Vec<f64> = eig.eigenvalues.iter().map(|v| v.max(0.0)).collect();
+    let ll = |t: f64| -> f64 {
+        l.iter()
+            .zip(z.iter())
+            .map(|(li, zi)| {
+                let v = (li + t).max(f64::MIN_POSITIVE);
+                -0.5 * (v.ln() + zi * zi / v)
+            })
+            .sum()
+    };
+    let lmax = l.iter().cloned().fold(0.0, f64::max);
+    let zmax = z.iter().map(|v| v * v).fold(0.0, f64::max);
+    let (lo, hi) = ((lmax * 1e-8).max(f64::MIN_POSITIVE), 10.0 * (lmax + zmax));
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
+        return (0.0, 0.0);
+    }
+    const GRID: usize = 200;
+    let at = |i: usize| lo * (hi / lo).powf(i as f64 / (GRID - 1) as f64);
+    let (mut best, mut best_ll) = (None, ll(0.0));
+    for i in 0..GRID {
+        let v = ll(at(i));
+        if v > best_ll {
+            (best, best_ll) = (Some(i), v);
+        }
+    }
+    let Some(i) = best else { return (0.0, 0.0) };
+    // Golden section between the grid's neighbours of the best point.
+    let (mut a, mut b) = (if i == 0 { 0.0 } else { at(i - 1) }, at((i + 1).min(GRID - 1)));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (x1, x2) = (b - g * (b - a), a + g * (b - a));
+        if ll(x1) > ll(x2) {
+            b = x2;
+        } else {
+            a = x1;
+        }
+    }
+    let t = 0.5 * (a + b);
+    let gain = 2.0 * (ll(t) - ll(0.0));
+    if gain > 0.0 { (t.sqrt(), gain) } else { (0.0, 0.0) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With `c = l I` the maximum is in closed form: `t = |e|^2 / n - l`
+    /// where positive, else 0.
+    #[test]
+    fn marginal_scale_matches_the_isotropic_closed_form() {
+        let c = nalgebra::DMatrix::identity(4, 4) * 1e-8;
+        let e = [3e-4, -2e-4, 1e-4, 2.5e-4];
+        let (tau, gain) = marginal_scale(&c, &e);
+        let t = e.iter().map(|v| v * v).sum::<f64>() / 4.0 - 1e-8;
+        assert!((tau * tau / t - 1.0).abs() < 1e-6, "{tau} against {}", t.sqrt());
+        // 2 ln LR = sum e^2 / l - n ln(1 + t / l) - sum e^2 / (l + t).
+        let s2: f64 = e.iter().map(|v| v * v).sum();
+        let expected = s2 / 1e-8 - 4.0 * (1.0 + t / 1e-8).ln() - s2 / (1e-8 + t);
+        assert!((gain / expected - 1.0).abs() < 1e-6, "{gain} against {expected}");
+        // Estimates within their own scatter: no spread beyond it.
+        let (tau, gain) = marginal_scale(&c, &[5e-5, -8e-5, 2e-5, 1e-5]);
+        assert_eq!((tau, gain), (0.0, 0.0));
+    }
+
+    /// Correlated estimates: the maximum found is the likelihood's maximum
+    /// over a fine scan.
+    #[test]
+    fn marginal_scale_is_the_maximum_for_correlated_estimates() {
+        let c = nalgebra::DMatrix::from_row_slice(3, 3, &[4e-8, 3e-8, 0.0, 3e-8, 4e-8, 1e-8, 0.0, 1e-8, 2e-8]);
+        let e = [4e-4, -1e-4, 2e-4];
+        let ll = |t: f64| {
+            let a = &c + nalgebra::DMatrix::identity(3, 3) * t;
+            let v = nalgebra::DVector::from_column_slice(&e);
+            -0.5 * (a.determinant().ln() + (v.transpose() * a.try_inverse().unwrap() * &v)[(0, 0)])
+        };
+        let (tau, _) = marginal_scale(&c, &e);
+        let best = (1..20000)
+            .map(|i| i as f64 * 1e-11)
+            .fold(0.0, |b: f64, t| if ll(t) > ll(b) { t } else { b });
+        assert!(ll(tau * tau) >= ll(best) - 1e-9, "{} against {}", tau * tau, best);
+        assert!((tau * tau / best - 1.0).abs() < 1e-3);
+    }
 }

@@ -88,12 +88,16 @@ pub(crate) struct CalibrateArgs {
     /// Rank threshold relative to the largest singular value.
     #[arg(long, default_value_t = 1e-8)]
     rank_tolerance: f64,
-    /// Which identifiable parameters to fit (methods position and pose):
-    /// `all`, or `cv`: the set, nested strongest first or with the gears
-    /// held, whose K-fold cross-validated prediction of left-out poses
-    /// beats all's by more than its standard error (--folds K, default 5).
-    #[arg(long, default_value = "all", value_parser = ["all", "cv"])]
-    select: String,
+    /// How much of the model the data support (methods position and pose):
+    /// `prior` (default): the gear ratios get a prior whose width is
+    /// estimated from the data (empirical Bayes; none where the data show no
+    /// gear error: the gears are then held); `all`: every identifiable
+    /// parameter, plain least squares; `cv`: the set, nested strongest
+    /// first or with the gears held, whose K-fold cross-validated
+    /// prediction of left-out poses beats all's by more than its standard
+    /// error (--folds K, default 5).
+    #[arg(long, value_parser = ["prior", "all", "cv"])]
+    select: Option<String>,
     /// Print the report as JSON instead of the summary.
     #[arg(long)]
     json: bool,
@@ -125,7 +129,7 @@ fn check_method_options(a: &CalibrateArgs) -> Result<()> {
             "position, pose, ball, plane, self and vision",
         ),
         ("--loss", a.loss != LossKind::None, classical, "position and pose"),
-        ("--select", a.select != "all", classical, "position and pose"),
+        ("--select", a.select.is_some(), classical, "position and pose"),
         (
             "--loss-threshold",
             a.loss_threshold.is_some(),
@@ -240,8 +244,10 @@ fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Resul
         loss_threshold: a.loss_threshold,
         holdout: a.holdout,
         seed: a.seed,
+        prior: Vec::new(),
     };
-    let selection = if a.select == "cv" {
+    let select = a.select.as_deref().unwrap_or("prior");
+    let selection = if select == "cv" {
         if a.holdout != 0.0 {
             return Err(Failure::Input(
                 "--select cv chooses by cross-validation over every pose; use --folds K, not --holdout".into(),
@@ -259,13 +265,45 @@ fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Resul
     } else {
         None
     };
-    let held_robot = selection
-        .as_ref()
-        .filter(|s| !s.held().is_empty())
-        .map(|s| Kinematics::load(s.restrict(&model)));
+    // The gear ratios' prior, from a fit of every identifiable parameter;
+    // that fit is the result where the prior would not change it.
+    let (gear_prior, full) = if select == "prior" {
+        progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
+        let full = classical::calibrate(robot, &obs, &options, &settings)?;
+        let g = etalon::select::gear_prior_of(&model, &full);
+        match g {
+            Some(g) if g.changes_fit() => (Some(g), None),
+            g => (g, Some(full)),
+        }
+    } else {
+        (None, None)
+    };
+    let (options, settings, held_robot) = match (&selection, &gear_prior) {
+        (Some(s), _) if !s.held().is_empty() => (options, settings, Some(Kinematics::load(s.restrict(&model)))),
+        (_, Some(g)) if full.is_none() => {
+            let (m, o, s) = g.apply(&model, &options, &settings);
+            let held = (!g.held().is_empty()).then(|| Kinematics::load(m));
+            (o, s, held)
+        }
+        _ => (options, settings, None),
+    };
     let robot = held_robot.as_ref().unwrap_or(robot);
-    progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
-    let mut cal = classical::calibrate(robot, &obs, &options, &settings)?;
+    let mut cal = match full {
+        Some(full) => full,
+        None => {
+            if gear_prior.is_some() {
+                progress("calibrating again with the gear ratios' prior");
+            } else {
+                progress(&format!("calibrating {} on {} poses", model.name, obs.len()));
+            }
+            classical::calibrate(robot, &obs, &options, &settings)?
+        }
+    };
+    if gear_prior.as_ref().is_some_and(|g| g.tau > 0.0 && g.changes_fit()) {
+        // The weights the prior is weighed against were estimated by the
+        // full fit, not given.
+        cal.weights_estimated = a.sigma_pos.is_none();
+    }
     cal.notes.splice(0..0, a.frame_notes.iter().cloned());
     let cv = match a.folds {
         Some(k) if k < 2 || k > obs.len() => {
@@ -283,6 +321,9 @@ fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Resul
     let mut json = report::calibration_json(&cal, &model);
     if let Some(sel) = &selection {
         json["selection"] = report::selection_json(&model, sel);
+    }
+    if let Some(g) = &gear_prior {
+        json["gear_prior"] = report::gear_prior_json(g);
     }
     if let Some((k, s)) = &cv {
         json["cross_validation"] = json!({ "folds": k, "errors": report::stats_json(&model, s) });
@@ -363,6 +404,9 @@ fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Resul
         let mut text = report::calibration_text(&cal, &model);
         if let Some(sel) = &selection {
             text.push_str(&report::selection_text(&model, sel, orientation));
+        }
+        if let Some(g) = &gear_prior {
+            text.push_str(&report::gear_prior_text(g));
         }
         if let Some((k, s)) = &cv {
             text.push_str(&report::cross_validation_text(

@@ -99,6 +99,13 @@ pub trait Experiment: Sync {
         None
     }
 
+    /// Whether the linear model's factor is the problem's at the start, so
+    /// that the first fit can start from it (not where the problem has rows
+    /// besides the observations', such as a prior's).
+    fn linear_model_is_the_problem(&self) -> bool {
+        true
+    }
+
     /// Robust standard deviations of the residual blocks at `full`.
     fn estimate_weights(&self, full: &[f64]) -> Sigmas;
 
@@ -249,7 +256,9 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
             // The first fit starts where the regressor was linearised.
             let first = linear
                 .as_ref()
-                .filter(|parts| passes == 1 && loss == Loss::Squared && full == parts.xi())
+                .filter(|parts| {
+                    passes == 1 && loss == Loss::Squared && full == parts.xi() && exp.linear_model_is_the_problem()
+                })
                 .map(|parts| parts.first_factor(&active, weights));
             let pr = exp.problem(active.clone(), full.clone(), weights);
             let x0 = unknowns_of(&full, &active);

@@ -40,8 +40,24 @@ pub fn pose_error(model: &Pose, pos: &Vector3<f64>, rot: Option<&Matrix3<f64>>) 
     }
 }
 
+/// A Gaussian prior on one free parameter, `N(mean, sigma^2)`: a
+/// pseudo-observation `(x - mean) / sigma` beside the measured rows, so that
+/// the fit is the maximum a posteriori estimate (`docs/methods.md`, "Model
+/// selection").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prior {
+    /// Index of the parameter in xi (free parameters).
+    pub param: usize,
+    /// Prior mean (SI).
+    pub mean: f64,
+    /// Prior standard deviation (SI).
+    pub sigma: f64,
+}
+
 /// The least-squares problem of classical calibration over the parameters
-/// `active` (indices into xi); the others keep their values in `xi`.
+/// `active` (indices into xi); the others keep their values in `xi`. Priors
+/// on active parameters add blocks after the observations' (as many rows
+/// each, zero-padded).
 pub struct PoseProblem<'a, R: Robot> {
     /// The robot.
     pub robot: &'a R,
@@ -55,9 +71,36 @@ pub struct PoseProblem<'a, R: Robot> {
     pub xi: Vec<f64>,
     /// Row weights.
     pub sigmas: Sigmas,
+    /// Priors (those on parameters not in `active` are constant and left out).
+    pub prior: Vec<Prior>,
 }
 
 impl<R: Robot> PoseProblem<'_, R> {
+    /// The priors on active parameters: (position in `active`, prior).
+    fn active_priors(&self) -> impl Iterator<Item = (usize, &Prior)> {
+        self.prior
+            .iter()
+            .filter_map(|p| self.active.iter().position(|&k| k == p.param).map(|c| (c, p)))
+    }
+
+    /// Blocks the priors take after the observations'.
+    fn prior_blocks(&self) -> usize {
+        self.active_priors().count().div_ceil(self.rows())
+    }
+
+    /// Residual rows `r` and Jacobian rows `j` of prior block `b` at `x`.
+    fn prior_block(&self, b: usize, x: &[f64], r: &mut [f64], j: &mut [f64]) {
+        let (rows, n) = (self.rows(), self.active.len());
+        r.fill(0.0);
+        j.fill(0.0);
+        for (row, (c, p)) in self.active_priors().skip(b * rows).take(rows).enumerate() {
+            r[row] = (x[c] - p.mean) / p.sigma;
+            if !j.is_empty() {
+                j[row * n + c] = 1.0 / p.sigma;
+            }
+        }
+    }
+
     /// The full parameter vector for unknowns `x`.
     pub fn full(&self, x: &[f64]) -> Vec<f64> {
         crate::calibrate::with_unknowns(&self.xi, &self.active, x)
@@ -107,7 +150,7 @@ impl<R: Robot> PoseProblem<'_, R> {
 
 impl<R: Robot> Problem for PoseProblem<'_, R> {
     fn n_blocks(&self) -> usize {
-        self.obs.len()
+        self.obs.len() + self.prior_blocks()
     }
     fn n_unknowns(&self) -> usize {
         self.active.len()
@@ -137,6 +180,9 @@ impl<R: Robot> Problem for PoseProblem<'_, R> {
                 part(0..n / 2, a);
             });
         }
+        for (k, rows) in r[n * b..].chunks_mut(b).enumerate() {
+            self.prior_block(k, x, rows, &mut []);
+        }
     }
     fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
         let prep = self.robot.prepare(&self.full(x));
@@ -144,9 +190,14 @@ impl<R: Robot> Problem for PoseProblem<'_, R> {
         let mut cols = vec![[0.0; 6]; self.robot.n_params()];
         let mut r = vec![0.0; b];
         let mut j = vec![0.0; b * self.active.len()];
+        let n = self.obs.len();
         for i in blocks {
-            let pose = self.robot.pose_param_jacobian(&prep, &self.obs.q[i], &mut cols);
-            self.block(i, &pose, Some(&cols), &mut r, &mut j);
+            if i >= n {
+                self.prior_block(i - n, x, &mut r, &mut j);
+            } else {
+                let pose = self.robot.pose_param_jacobian(&prep, &self.obs.q[i], &mut cols);
+                self.block(i, &pose, Some(&cols), &mut r, &mut j);
+            }
             visit(i, &r, &j);
         }
     }
@@ -328,6 +379,7 @@ impl RegressorParts {
             active: (0..xi.len()).collect(),
             xi: xi.to_vec(),
             sigmas: Sigmas { pos: 1.0, rot: 1.0 },
+            prior: Vec::new(),
         };
         RegressorParts::of(&problem, xi, orientation)
     }
@@ -400,6 +452,7 @@ fn refit_from<R: Robot>(
         active: active.to_vec(),
         xi: xi.to_vec(),
         sigmas: spec.sigmas,
+        prior: Vec::new(),
     };
     let sol = solve::levenberg_marquardt_from(&problem, &problem.x0(), spec.loss, &spec.options, first);
     (problem.full(&sol.x), sol)
@@ -452,6 +505,9 @@ pub struct Classical {
     pub holdout: f64,
     /// Seed of the held-out split and of the cross-validation folds.
     pub seed: u64,
+    /// Gaussian priors on free parameters (maximum a posteriori fit); empty
+    /// for plain least squares.
+    pub prior: Vec<Prior>,
 }
 
 impl Classical {
@@ -463,6 +519,7 @@ impl Classical {
             loss_threshold: None,
             holdout: 0.0,
             seed: 1,
+            prior: Vec::new(),
         }
     }
 
@@ -583,6 +640,7 @@ impl<R: Robot> Experiment for Poses<'_, R> {
             active,
             xi: full,
             sigmas: weights,
+            prior: self.options.prior.clone(),
         }
     }
 
@@ -592,6 +650,14 @@ impl<R: Robot> Experiment for Poses<'_, R> {
 
     fn loss(&self) -> Loss {
         self.options.solver_loss()
+    }
+
+    fn linear_model_is_the_problem(&self) -> bool {
+        // The regressor is the observations' alone: what they identify, not
+        // what a prior makes determined (a gear the data do not see would
+        // be fitted to next to nothing); the fit's own first factor has the
+        // prior's rows.
+        self.options.prior.is_empty()
     }
 
     fn linear_model(&self, u: &Unknowns) -> Option<RegressorParts> {
@@ -630,7 +696,7 @@ impl<R: Robot> Experiment for Poses<'_, R> {
             let problem = self.problem(Vec::new(), xi.to_vec(), f.weights);
             let mut res = vec![0.0; problem.n_residuals()];
             problem.residuals(&[], &mut res);
-            for (i, blk) in res.chunks(self.options.rows()).enumerate() {
+            for (i, blk) in res.chunks(self.options.rows()).take(self.train.len()).enumerate() {
                 let norm = blk.iter().map(|v| v * v).sum::<f64>().sqrt();
                 if norm > k {
                     outliers.push(Outlier {

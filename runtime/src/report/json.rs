@@ -732,6 +732,54 @@ impl SelectionReport {
     }
 }
 
+/// The gear ratios' prior estimated from the data.
+#[derive(Clone, Debug, Serialize)]
+pub struct GearPriorReport {
+    /// The free gear ratios.
+    pub gears: Vec<String>,
+    /// The full fit's relative estimates `g / g0 - 1` (null where it does
+    /// not identify the gear).
+    pub estimate: Vec<Option<f64>>,
+    /// Relative prior standard deviation used (0: the gears are held).
+    pub tau: f64,
+    /// The maximum of the marginal likelihood, significant or not.
+    pub tau_ml: f64,
+    /// `2 ln` of the marginal likelihood ratio against no gear error.
+    pub evidence: f64,
+    /// Its p-value.
+    pub p_value: f64,
+    /// Gear ratios held at their nominal values.
+    pub held: Vec<String>,
+    /// The prior's largest first-order change of an estimate, in its
+    /// standard deviations (null where the gears are held).
+    pub pull: Option<f64>,
+    /// Whether the fit was made with the prior (or the gears held); false
+    /// where the prior would not change it.
+    pub refitted: bool,
+}
+
+impl GearPriorReport {
+    /// The report of `g`.
+    pub fn of(g: &crate::select::GearPrior) -> Self {
+        GearPriorReport {
+            gears: g.gears.clone(),
+            estimate: g.estimate.clone(),
+            tau: g.tau,
+            tau_ml: g.tau_ml,
+            evidence: g.evidence,
+            p_value: g.p_value,
+            held: g.held().to_vec(),
+            pull: g.pull.is_finite().then_some(g.pull),
+            refitted: g.changes_fit(),
+        }
+    }
+}
+
+/// JSON of the gear ratios' prior.
+pub fn gear_prior_json(g: &crate::select::GearPrior) -> Value {
+    value(GearPriorReport::of(g))
+}
+
 /// JSON of a model selection.
 pub fn selection_json(model: &Model, sel: &crate::select::Selection) -> Value {
     value(SelectionReport::of(model, sel))

@@ -346,6 +346,44 @@ pub fn selection_text(model: &Model, sel: &crate::select::Selection, orientation
     s
 }
 
+/// The gear ratios' prior: its width, the evidence, what it did.
+pub fn gear_prior_text(g: &crate::select::GearPrior) -> String {
+    let mut s = String::from("\nGear ratios (empirical Bayes prior, `--select prior`):\n");
+    let est: Vec<String> = g
+        .gears
+        .iter()
+        .zip(&g.estimate)
+        .filter_map(|(n, e)| e.map(|e| format!("{n} {:+.3e}", e)))
+        .collect();
+    let _ = writeln!(s, "  fitted freely, relative to nominal: {}", est.join(", "));
+    let _ = writeln!(
+        s,
+        "  their spread beyond their own uncertainty: tau {:.3e} (2 ln likelihood ratio {:.2}, p = {:.3})",
+        g.tau_ml, g.evidence, g.p_value
+    );
+    if g.tau > 0.0 && !g.changes_fit() {
+        let _ = writeln!(
+            s,
+            "  the prior N(nominal, ({:.3e} x nominal)^2) would move no estimate by more than {:.1e} of its deviation: the fit without it stands",
+            g.tau, g.pull
+        );
+    } else if g.tau > 0.0 {
+        let _ = writeln!(
+            s,
+            "  each gear ratio fitted with the prior N(nominal, ({:.3e} x nominal)^2): the estimates and deviations above are a posteriori",
+            g.tau
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  the data show no gear error (p not below {}): held at their nominal values: {}",
+            crate::calibrate::driver::SIGNIFICANCE,
+            g.held().join(", ")
+        );
+    }
+    s
+}
+
 /// The readable summary of a constrained or self-calibration.
 pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows: usize) -> String {
     let mut s = String::new();

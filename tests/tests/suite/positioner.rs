@@ -132,3 +132,39 @@ fn the_gear_ratios_predict_better_than_unit_ratios() {
     let with = classical::cross_validate(&Positioner2Axis, &obs, &options, &settings, 5).unwrap();
     assert!(with.pos_mean < without.pos_mean && with.rot_mean < without.rot_mean);
 }
+
+/// The command's default, the gear ratios' prior estimated from the data:
+/// the data show the gears' errors (significant), the prior moves the
+/// estimates by a fraction of a deviation, and nothing gets worse at the
+/// README's precision (0.355 mm / 0.751 mrad in-sample, 5-fold 0.361 /
+/// 0.758).
+#[test]
+fn the_default_gear_prior_changes_nothing_that_shows() {
+    let obs = data();
+    let settings = Settings::default();
+    let options = Classical::pose();
+    let full = classical::calibrate(&Positioner2Axis, &obs, &options, &settings).unwrap();
+    let model = Positioner2Axis.model();
+    let g = etalon::select::gear_prior_of(model, &full).expect("two gears identified");
+    assert!(g.tau > 0.0 && g.p_value < 1e-6, "{g:?}");
+    assert!(g.changes_fit() && g.pull < 0.5, "{g:?}");
+    let (m, o, s) = g.apply(model, &options, &settings);
+    let chain = etalon::Chain::new(m);
+    let cal = classical::calibrate(&chain, &obs, &o, &s).unwrap();
+    assert!(cal.accepted());
+    let fit = cal.extra.fit.calibrated;
+    let cv = classical::cross_validate(&chain, &obs, &o, &s, 5).unwrap();
+    for (what, e) in [("in-sample", &fit), ("5-fold", &cv)] {
+        println!(
+            "{what}: position {:.4} / {:.4} / {:.4} mm, orientation {:.4} / {:.4} / {:.4} mrad",
+            e.pos_mean * 1e3,
+            e.pos_std * 1e3,
+            e.pos_max * 1e3,
+            e.rot_mean * 1e3,
+            e.rot_std * 1e3,
+            e.rot_max * 1e3
+        );
+    }
+    assert!(fit.pos_mean < 0.3555e-3 && fit.rot_mean < 0.7515e-3, "{fit:?}");
+    assert!(cv.pos_mean < 0.3615e-3 && cv.rot_mean < 0.7585e-3, "{cv:?}");
+}

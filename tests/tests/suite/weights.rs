@@ -48,6 +48,7 @@ fn the_first_factor_from_the_parts_is_the_solvers() {
         active: active.clone(),
         xi: xi.clone(),
         sigmas,
+        prior: Vec::new(),
     };
     let (u, ucost, _, _) = solve::factor(&problem, &problem.x0(), Loss::Squared);
     let (r, ur) = (t.r(), u.r());
