@@ -281,15 +281,18 @@ pub struct GearPrior {
     pub weights: Sigmas,
     /// The largest change the prior makes to an identified parameter's
     /// estimate, in its standard deviations, at first order (the full fit's
-    /// covariance): below [`NEGLIGIBLE_PULL`] the full fit is the estimate
-    /// with the prior, and no refit is needed.
+    /// covariance): below [`NEGLIGIBLE_PULL`] the full fit stands.
     pub pull: f64,
+    /// The full fit's estimate (xi).
+    pub start: Vec<f64>,
 }
 
-/// A prior that moves no estimate by more than this many of its standard
-/// deviations leaves the full fit as it is (data that pin the gears down:
-/// 1,000 PUMA poses, 0.05 mm / 0.01 degree noise: 0.006).
-pub const NEGLIGIBLE_PULL: f64 = 0.01;
+/// A prior that moves no estimate by this many of its standard deviations
+/// leaves the full fit as it is: a tenth of a deviation adds a hundredth of
+/// its variance to an estimate's expected squared error, less than one
+/// refit's worth (PUMA, 0.05 mm / 0.01 degree: 50 poses 0.025, 1,000 poses
+/// 0.006; the positioner's real data 0.14, refitted).
+pub const NEGLIGIBLE_PULL: f64 = 0.1;
 
 impl GearPrior {
     /// Whether the fit with the prior differs from the full fit: the gears
@@ -307,16 +310,28 @@ impl GearPrior {
     /// The fit the prior calls for, from the robot file's `model` and the
     /// full fit's `options` and `settings`: where `tau` is 0, `model` with
     /// the gears held; otherwise one pseudo-observation per gear and the
-    /// data weighted by the full fit's a posteriori weights. Either starts
-    /// where the full fit did, from the registered nominal: started from
-    /// the full fit's estimate, the analysis there finds more identifiable
-    /// (a wrist's parameters seen through the fitted tool offset) and the
-    /// held-out error grew (0.869 -> 0.915 mm, 20 poses, true gears 1).
+    /// data weighted by the full fit's a posteriori weights. The solver
+    /// starts from the full fit's estimate (the gears at their nominal
+    /// values where held), a few iterations from the end; what is
+    /// identifiable is judged where the full fit judged it, at the
+    /// registered nominal (judged at the full fit's estimate, a wrist's
+    /// parameters seen through the fitted tool offset became identifiable
+    /// and the held-out error grew, 0.869 -> 0.915 mm on 20 poses with true
+    /// gears 1).
     pub fn apply(&self, model: &Model, options: &Classical, settings: &Settings) -> (Model, Classical, Settings) {
         let mut o = options.clone();
         if self.tau == 0.0 {
+            o.start = Some(
+                self.start
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| !self.index.contains(k))
+                    .map(|(_, &v)| v)
+                    .collect(),
+            );
             return (hold(model, self.held()), o, settings.clone());
         }
+        o.start = Some(self.start.clone());
         o.prior
             .extend(self.index.iter().zip(&self.nominal).map(|(&param, &g0)| Prior {
                 param,
@@ -423,6 +438,7 @@ pub fn gear_prior_of(
         p_value,
         weights,
         pull,
+        start: full.xi().to_vec(),
     })
 }
 

@@ -245,6 +245,7 @@ fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Resul
         holdout: a.holdout,
         seed: a.seed,
         prior: Vec::new(),
+        start: None,
     };
     let select = a.select.as_deref().unwrap_or("prior");
     let selection = if select == "cv" {

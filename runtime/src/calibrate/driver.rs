@@ -99,6 +99,13 @@ pub trait Experiment: Sync {
         None
     }
 
+    /// Where the solver starts, where not at the unknowns' start (which the
+    /// identifiability analysis and the weights still see): an earlier fit
+    /// of the same data, a few iterations from the end.
+    fn solver_start(&self) -> Option<&[f64]> {
+        None
+    }
+
     /// Whether the linear model's factor is the problem's at the start, so
     /// that the first fit can start from it (not where the problem has rows
     /// besides the observations', such as a prior's).
@@ -239,7 +246,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     // The number of residuals depends on the data alone, not on the values.
     let m = exp.problem(Vec::new(), u.start.clone(), weights).n_residuals();
     exp.check_equations(m, id.rank())?;
-    let mut full = u.start.clone();
+    let mut full = exp.solver_start().map_or_else(|| u.start.clone(), <[f64]>::to_vec);
     hold_dropped(&id, &u.candidates, &mut full, &u.reference);
     let (mut iterations, mut evaluations, mut passes) = (0, 0, 0);
     let mut reanalysed = Reanalysis::Unchanged;

@@ -508,6 +508,11 @@ pub struct Classical {
     /// Gaussian priors on free parameters (maximum a posteriori fit); empty
     /// for plain least squares.
     pub prior: Vec<Prior>,
+    /// The solver's first iterate (xi), where not the registered nominal:
+    /// an earlier fit of the same data. The identifiability analysis, the
+    /// weights and the report still start from the registered nominal. A
+    /// vector of the wrong length is ignored.
+    pub start: Option<Vec<f64>>,
 }
 
 impl Classical {
@@ -520,6 +525,7 @@ impl Classical {
             holdout: 0.0,
             seed: 1,
             prior: Vec::new(),
+            start: None,
         }
     }
 
@@ -650,6 +656,10 @@ impl<R: Robot> Experiment for Poses<'_, R> {
 
     fn loss(&self) -> Loss {
         self.options.solver_loss()
+    }
+
+    fn solver_start(&self) -> Option<&[f64]> {
+        self.options.start.as_deref().filter(|x| x.len() == self.start.len())
     }
 
     fn linear_model_is_the_problem(&self) -> bool {

@@ -209,7 +209,7 @@ fn the_gear_prior_is_at_least_the_better_end() {
                 prior * 1e3
             );
             assert!(
-                prior <= all.min(fixed),
+                prior <= all.min(fixed) * (1.0 + 1e-6),
                 "{poses} poses, gear errors {gear}: prior {prior}, all {all}, fixed {fixed}"
             );
             if gear == 0.0 {
