@@ -403,17 +403,19 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     // the loop keeps the one a loose first pass estimated, which can be far
     // from what the residuals at the optimum say (a plane fit that took 40
     // iterations reported 1.9e-4 m, a posteriori variance factor 0.0035,
-    // against residuals of 1.1e-5 m). With the plain loss the estimate of
-    // that weight at the optimum is the a posteriori one, `sigma s`: it is
-    // reported, and the variance factor is 1. The covariance and the
-    // estimate are the same, and the weight given back reproduces them.
-    let variance_factor =
-        if estimate && !settled && !orientation && loss == Loss::Squared && variance_factor.is_finite() {
-            weights.pos *= variance_factor.sqrt();
-            1.0
-        } else {
-            variance_factor
-        };
+    // against residuals of 1.1e-5 m), or, where the linear model settled
+    // the identifiable set, the starting weight itself (a position fit
+    // reported the default 1e-3 m as "estimated", variance factor 0.171).
+    // With the plain loss the estimate of that weight at the optimum is the
+    // a posteriori one, `sigma s`: it is reported, and the variance factor
+    // is 1. The covariance and the estimate are the same, and the weight
+    // given back reproduces them.
+    let variance_factor = if estimate && !orientation && loss == Loss::Squared && variance_factor.is_finite() {
+        weights.pos *= variance_factor.sqrt();
+        1.0
+    } else {
+        variance_factor
+    };
     let mut correlations = Vec::new();
     if let Some(cov) = &covariance {
         for a in 0..r {

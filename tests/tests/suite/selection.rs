@@ -386,3 +386,24 @@ fn a_prior_s_width_moves_the_fit_between_held_and_free() {
         assert!((tight.model.xi()[k] - 1.0).abs() < 1e-8);
     }
 }
+
+/// A position fit estimates its one weight from the data: the report gives
+/// the a posteriori sigma at the optimum (variance factor 1), not the
+/// starting weight (it said 1e-3 m, "estimated", variance factor 0.171, on
+/// 0.5 mm noise).
+#[test]
+fn a_position_fit_reports_the_data_s_weight() {
+    let (mut sum, mut worst, seeds) = (0.0, 0.0f64, 8);
+    for seed in 1..=seeds {
+        let (nominal, _, obs, _) = case("panda", 40, 0.2e-3, 1e-3, seed);
+        let cal = classical::calibrate(&Chain::new(nominal), &obs, &Classical::position(), &Settings::default())
+            .expect("calibrates");
+        assert!(cal.weights_estimated && (cal.variance_factor - 1.0).abs() < 1e-12);
+        let ratio = cal.weights.pos / 0.2e-3;
+        sum += ratio * ratio;
+        worst = worst.max((ratio - 1.0).abs());
+    }
+    let rms = (sum / seeds as f64).sqrt();
+    println!("estimated sigma / noise: RMS {rms:.3}, worst off by {worst:.3}");
+    assert!((rms - 1.0).abs() < 0.15 && worst < 0.4, "{rms} {worst}");
+}
