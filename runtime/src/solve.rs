@@ -45,6 +45,21 @@ pub trait Problem: Sync {
     fn structure(&self) -> Option<Structure> {
         None
     }
+    /// Whether block `i` takes the robust loss: a measurement does, a
+    /// prior's pseudo-observation does not (it is not data that can be an
+    /// outlier).
+    fn robust_block(&self, _i: usize) -> bool {
+        true
+    }
+}
+
+/// The loss and IRLS weight of block `i` of `problem` with squared norm `s`.
+fn block_loss<P: Problem + ?Sized>(problem: &P, loss: Loss, i: usize, s: f64) -> (f64, f64) {
+    if problem.robust_block(i) {
+        (loss.rho(s), loss.weight(s))
+    } else {
+        (s, 1.0)
+    }
 }
 
 /// The triangular factor R and `Q^T b` of a tall system `[A | b]`, built
@@ -472,9 +487,10 @@ fn linearise<P: Problem>(
     }
 }
 
-fn robust_cost(loss: Loss, r: &[f64], b: usize) -> f64 {
+fn robust_cost<P: Problem>(problem: &P, loss: Loss, r: &[f64], b: usize) -> f64 {
     r.chunks(b)
-        .map(|blk| 0.5 * loss.rho(blk.iter().map(|v| v * v).sum()))
+        .enumerate()
+        .map(|(i, blk)| 0.5 * block_loss(problem, loss, i, blk.iter().map(|v| v * v).sum()).0)
         .sum()
 }
 
@@ -502,8 +518,8 @@ fn factor_range<P: Problem>(
     let mut finite = true;
     problem.linearize(x, range, &mut |i, r, j| {
         let s: f64 = r.iter().map(|v| v * v).sum();
-        cost += 0.5 * loss.rho(s);
-        let w = loss.weight(s);
+        let (rho, w) = block_loss(problem, loss, i, s);
+        cost += 0.5 * rho;
         weights[i - start] = w;
         finite &= s.is_finite() && j.iter().all(|v| v.is_finite());
         t.add(j, r, w.sqrt());
@@ -679,7 +695,7 @@ pub fn levenberg_marquardt_from<P: Problem>(
             let x_new: Vec<f64> = x.iter().zip(&dx).map(|(a, d)| a + d).collect();
             problem.residuals(&x_new, &mut r_new);
             sol.evaluations += 1;
-            let cost_new = robust_cost(loss, &r_new, b);
+            let cost_new = robust_cost(problem, loss, &r_new, b);
             // Predicted decrease of the reweighted linear model.
             let predicted = view.predicted_decrease(&dx);
             let actual = cost - cost_new;

@@ -184,6 +184,9 @@ impl<R: Robot> Problem for PoseProblem<'_, R> {
             self.prior_block(k, x, rows, &mut []);
         }
     }
+    fn robust_block(&self, i: usize) -> bool {
+        i < self.obs.len()
+    }
     fn linearize(&self, x: &[f64], blocks: std::ops::Range<usize>, visit: &mut BlockVisitor<'_>) {
         let prep = self.robot.prepare(&self.full(x));
         let b = self.rows();

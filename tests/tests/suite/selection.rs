@@ -407,3 +407,41 @@ fn a_position_fit_reports_the_data_s_weight() {
     println!("estimated sigma / noise: RMS {rms:.3}, worst off by {worst:.3}");
     assert!((rms - 1.0).abs() < 0.15 && worst < 0.4, "{rms} {worst}");
 }
+
+/// A robust loss down-weights measurements, not a prior: a prior's block
+/// far from its mean keeps weight 1 and its squared cost, where a data
+/// block as far is down-weighted.
+#[test]
+fn a_robust_loss_leaves_the_prior_s_blocks_alone() {
+    let (nominal, _, obs, _) = case("panda", 10, 0.5e-3, 1e-3, 4);
+    let chain = Chain::new(nominal.clone());
+    let xi = nominal.xi();
+    let g1 = nominal.free_index("j1.gear").unwrap();
+    let problem = PoseProblem {
+        robot: &chain,
+        obs: &obs,
+        orientation: false,
+        active: (0..xi.len()).collect(),
+        xi: xi.clone(),
+        // Data far off too: every block's norm is far above the threshold.
+        sigmas: Sigmas { pos: 1e-6, rot: 1e-3 },
+        prior: vec![Prior {
+            param: g1,
+            mean: 1.1,
+            sigma: 1e-3,
+        }],
+    };
+    let x = problem.x0();
+    let huber = etalon::solve::Loss::Huber(3.368);
+    let (_, cost, weights, _) = etalon::solve::factor(&problem, &x, huber);
+    let (_, squared, _, _) = etalon::solve::factor(&problem, &x, etalon::solve::Loss::Squared);
+    assert_eq!(weights.len(), obs.len() + 1);
+    assert_eq!(weights[obs.len()], 1.0);
+    assert!(weights[..obs.len()].iter().all(|&w| w < 0.5), "{weights:?}");
+    // The prior's block: (0.1 / 1e-3)^2 / 2 of squared cost in both.
+    let mut r = vec![0.0; problem.n_residuals()];
+    problem.residuals(&x, &mut r);
+    let prior_cost = 0.5 * r[3 * obs.len()..].iter().map(|v| v * v).sum::<f64>();
+    assert!((prior_cost - 5000.0).abs() < 1e-6, "{prior_cost}");
+    assert!(cost < squared && cost > prior_cost, "{cost} {squared} {prior_cost}");
+}
