@@ -322,7 +322,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     for (i, b) in blocks.iter().enumerate() {
         all_t.columns_mut(i * k, k).copy_from(&b.transpose());
     }
-    let best_added = |m: &DMatrix<f64>, skip: &[usize]| -> Option<(usize, f64)> {
+    let best_added = |m: &DMatrix<f64>, skip: &[usize], crit: Criterion| -> Option<(usize, f64)> {
         let minv = m.clone().cholesky().map(|c| c.inverse())?;
         let g = &minv * &a * &minv;
         let score = |range: std::ops::Range<usize>| -> Option<(usize, f64)> {
@@ -330,7 +330,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
             // once (two large products instead of one small one per block).
             let cols = all_t.columns(range.start * k, range.len() * k);
             let cm = &minv * cols;
-            let gm = (opts.criterion == Criterion::Accuracy).then(|| &g * cols);
+            let gm = (crit == Criterion::Accuracy).then(|| &g * cols);
             let mut best: Option<(usize, f64)> = None;
             for (at, i) in range.enumerate() {
                 // Near-duplicates of a chosen configuration add nothing new.
@@ -342,7 +342,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
                 let s = DMatrix::from_fn(k, k, |r, c| {
                     f64::from(u8::from(r == c)) + cm.column(o + r).dot(&cols.column(o + c))
                 });
-                let gain = match (&gm, opts.criterion) {
+                let gain = match (&gm, crit) {
                     // T = B G B^T; the gain is tr(S^-1 T).
                     (Some(gm), _) => {
                         let t = DMatrix::from_fn(k, k, |r, c| gm.column(o + r).dot(&cols.column(o + c)));
@@ -373,42 +373,63 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     };
     let info = |i: usize| blocks[i].transpose() * &blocks[i];
     // The greedy sequence.
-    let mut m = prior.clone();
-    let mut chosen: Vec<usize> = Vec::with_capacity(n);
-    for _ in 0..n {
-        let Some((i, _)) = best_added(&m, &chosen) else { break };
-        chosen.push(i);
-        m += info(i);
-    }
+    let greedy = |crit: Criterion| -> (Vec<usize>, DMatrix<f64>) {
+        let mut m = prior.clone();
+        let mut chosen: Vec<usize> = Vec::with_capacity(n);
+        for _ in 0..n {
+            let Some((i, _)) = best_added(&m, &chosen, crit) else {
+                break;
+            };
+            chosen.push(i);
+            m += info(i);
+        }
+        (chosen, m)
+    };
     // Exchange (Fedorov): each chosen configuration in turn is replaced by
     // the candidate that best completes the others, where that lowers the
     // criterion; the greedy start cannot undo an early choice.
-    let objective = |m: &DMatrix<f64>| match opts.criterion {
+    let objective = |m: &DMatrix<f64>, crit: Criterion| match crit {
         Criterion::Accuracy => variance(m),
         Criterion::D => -m.clone().cholesky().map_or(f64::NEG_INFINITY, |c| c.ln_determinant()),
         Criterion::O1 => o1_objective(m),
     };
-    for _pass in 0..EXCHANGE_PASSES {
-        let mut improved = false;
-        for slot in 0..chosen.len() {
-            let i = chosen[slot];
-            let without = &m - info(i);
-            let others: Vec<usize> = chosen.iter().copied().filter(|&c| c != i).collect();
-            let Some((j, _)) = best_added(&without, &others) else {
-                continue;
-            };
-            if j == i {
-                continue;
+    let exchange = |chosen: &mut Vec<usize>, m: &mut DMatrix<f64>, crit: Criterion| {
+        for _pass in 0..EXCHANGE_PASSES {
+            let mut improved = false;
+            for slot in 0..chosen.len() {
+                let i = chosen[slot];
+                let without = &*m - info(i);
+                let others: Vec<usize> = chosen.iter().copied().filter(|&c| c != i).collect();
+                let Some((j, _)) = best_added(&without, &others, crit) else {
+                    continue;
+                };
+                if j == i {
+                    continue;
+                }
+                let swapped = &without + info(j);
+                if objective(&swapped, crit) < objective(m, crit) * (1.0 - 1e-9) {
+                    chosen[slot] = j;
+                    *m = swapped;
+                    improved = true;
+                }
             }
-            let swapped = &without + info(j);
-            if objective(&swapped) < objective(&m) * (1.0 - 1e-9) {
-                chosen[slot] = j;
-                m = swapped;
-                improved = true;
+            if !improved {
+                break;
             }
         }
-        if !improved {
-            break;
+    };
+    let (mut chosen, mut m) = greedy(opts.criterion);
+    exchange(&mut chosen, &mut m, opts.criterion);
+    // The accuracy criterion's greedy start is a heuristic: on few poses it
+    // can end above the D-optimal design by its own measure (Stanford, 10
+    // positions: 0.1413 mm predicted against 0.1190). A second start from
+    // the D-optimal design, exchanged on accuracy; the better is kept.
+    if opts.criterion == Criterion::Accuracy {
+        let (mut c2, mut m2) = greedy(Criterion::D);
+        exchange(&mut c2, &mut m2, Criterion::D);
+        exchange(&mut c2, &mut m2, Criterion::Accuracy);
+        if variance(&m2) < variance(&m) {
+            chosen = c2;
         }
     }
     // The predicted accuracy after the first 1, 2, ... of them.

@@ -44,7 +44,7 @@ fn panda_rail() -> Model {
 
 fn main() {
     let only: Vec<String> = std::env::args().skip(1).collect();
-    println!("| robot, method | N | planned (predicted) | D-optimal | random N | random 1.5 N |");
+    println!("| robot, method | N | planned (predicted) | D-optimal (predicted) | random N | random 1.5 N |");
     println!("|---|---|---|---|---|---|");
     let rows = [
         ("puma560", true),
@@ -100,11 +100,12 @@ fn main() {
             let random = random_configurations(&nominal, n, &mut rng(99));
             let more = random_configurations(&nominal, n * 3 / 2, &mut rng(99));
             println!(
-                "| {robot}, {} | {n} | {} ({:.4}) | {} | {} | {} |",
+                "| {robot}, {} | {n} | {} ({:.4}) | {} ({:.4}) | {} | {} |",
                 if orientation { "pose" } else { "position" },
                 cell(&p.configs),
                 p.planned[n - 1] * 1e3,
                 cell(&d.configs),
+                d.planned[n - 1] * 1e3,
                 cell(&random),
                 cell(&more)
             );

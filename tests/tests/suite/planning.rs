@@ -68,7 +68,7 @@ fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
         p.random.iter().position(|v| *v <= predicted).map(|i| i + 1)
     );
     assert!(planned < rand, "planned {planned} m, random {rand} m");
-    assert!(planned <= dopt * 1.1, "planned {planned} m, D-optimal {dopt} m");
+    assert!(planned <= dopt, "planned {planned} m, D-optimal {dopt} m");
     // The prediction is the accuracy achieved: mean squares within 20 %
     // over the 40 seeds (issue 15's target).
     assert!(
@@ -452,4 +452,40 @@ fn a_contact_planned_against_a_joint_limit_is_still_made() {
         }
     }
     assert_eq!(made, 12);
+}
+
+/// The accuracy plan predicts at least the accuracy of the D-optimal plan
+/// from the same candidates: its greedy start alone ended above it on 10
+/// Stanford positions (0.1413 mm predicted against 0.1190), so a second
+/// start from the D-optimal design is exchanged on accuracy and the better
+/// kept.
+#[test]
+fn the_accuracy_plan_predicts_at_least_the_d_optimal_accuracy() {
+    for (robot, n) in [("stanford", 10), ("puma560", 10), ("panda", 20)] {
+        let nominal = etalon_robots::model(robot).unwrap();
+        let chain = Chain::new(nominal.clone());
+        let opts = PlanOptions {
+            candidates: 2000,
+            seed: 3,
+            orientation: robot == "puma560",
+            ..PlanOptions::default()
+        };
+        let a = plan(&chain, n, &opts).expect("plans");
+        let d = plan(
+            &chain,
+            n,
+            &PlanOptions {
+                criterion: Criterion::D,
+                ..opts
+            },
+        )
+        .expect("plans");
+        let (pa, pd) = (a.planned[n - 1], d.planned[n - 1]);
+        println!(
+            "{robot}, {n}: accuracy plan predicts {:.4} mm, D-optimal {:.4}",
+            pa * 1e3,
+            pd * 1e3
+        );
+        assert!(pa <= pd, "{robot}, {n}: {pa} against {pd}");
+    }
 }
