@@ -279,6 +279,10 @@ pub struct GearPrior {
     /// relative to theirs): the full fit's a posteriori ones where its
     /// weights were estimated, else the given ones.
     pub weights: Sigmas,
+    /// Whether the full fit estimated its weights (the fit with the prior
+    /// holds them as given, but they are the data's, and a report of it
+    /// should say so).
+    pub weights_estimated: bool,
     /// The largest change the prior makes to an identified parameter's
     /// estimate, in its standard deviations, at first order (the full fit's
     /// covariance): below [`NEGLIGIBLE_PULL`] the full fit stands.
@@ -358,7 +362,7 @@ pub fn gear_prior_of(
     let cov = full.covariance.as_ref()?;
     let names = model.free_names();
     let params: Vec<_> = model.free_params().collect();
-    // Rows of the covariance that are gear ratios.
+    // The free gear ratios.
     let index: Vec<usize> = (0..params.len())
         .filter(|&k| matches!(params[k].at, ParamRef::Joint(_, ParamKind::Gear)) && params[k].nominal != 0.0)
         .collect();
@@ -437,6 +441,7 @@ pub fn gear_prior_of(
         evidence,
         p_value,
         weights,
+        weights_estimated: full.weights_estimated,
         pull,
         start: full.xi().to_vec(),
     })

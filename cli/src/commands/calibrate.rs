@@ -300,10 +300,10 @@ fn calibrate_classical(a: &mut CalibrateArgs, file: Model, t0: Instant) -> Resul
             classical::calibrate(robot, &obs, &options, &settings)?
         }
     };
-    if gear_prior.as_ref().is_some_and(|g| g.tau > 0.0 && g.changes_fit()) {
-        // The weights the prior is weighed against were estimated by the
-        // full fit, not given.
-        cal.weights_estimated = a.sigma_pos.is_none();
+    if let Some(g) = gear_prior.as_ref().filter(|g| g.tau > 0.0 && g.changes_fit()) {
+        // The weights the prior is weighed against come from the full fit:
+        // estimated there unless given.
+        cal.weights_estimated = g.weights_estimated;
     }
     cal.notes.splice(0..0, a.frame_notes.iter().cloned());
     let cv = match a.folds {
