@@ -9,6 +9,7 @@ use rand::Rng;
 use crate::model::Model;
 
 mod contacts;
+mod exchange;
 pub use contacts::{Site, plan_contacts};
 
 /// `n` readings drawn uniformly within the joint limits (SI).
@@ -141,6 +142,10 @@ pub struct Plan {
     /// The site (ball or plane label) of each planned configuration; empty
     /// for the classical methods.
     pub labels: Vec<String>,
+    /// The fewest of the planned configurations, in order, whose
+    /// information determines every identifiable unknown (`None`: not even
+    /// all of them; contact plans do not say).
+    pub determined: Option<usize>,
 }
 
 /// Why a plan cannot be made.
@@ -187,15 +192,84 @@ fn draw_within(limits: &[(f64, f64)], rng: &mut impl Rng) -> Vec<f64> {
         .collect()
 }
 
+/// `count` readings drawn within `limits`, inside the workspace box and
+/// the instrument's sight where `opts` give them (drawn until enough are,
+/// within a budget of tries: an error where none is).
+fn draw_restricted<R: crate::robot::Robot>(
+    robot: &R,
+    prep: &R::Prepared,
+    limits: &[(f64, f64)],
+    opts: &PlanOptions,
+    count: usize,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<Vec<Vec<f64>>, PlanError> {
+    let inside = |q: &[f64]| {
+        let pose = || robot.pose(prep, q);
+        opts.workspace.is_none_or(|b| {
+            let t = pose().pos;
+            (0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1])
+        }) && opts.sight.is_none_or(|s| s.sees(&pose()))
+    };
+    let restricted = opts.workspace.is_some() || opts.sight.is_some();
+    let budget = if restricted { 200 * count } else { count };
+    let mut out = Vec::with_capacity(count);
+    for _ in 0..budget {
+        let q = draw_within(limits, rng);
+        if inside(&q) {
+            out.push(q);
+            if out.len() == count {
+                break;
+            }
+        }
+    }
+    if !out.is_empty() || !restricted {
+        return Ok(out);
+    }
+    let mut within = Vec::new();
+    if let Some(b) = opts.workspace {
+        within.push(format!(
+            "inside the box x {}..{}, y {}..{}, z {}..{}",
+            b[0], b[1], b[2], b[3], b[4], b[5]
+        ));
+    }
+    if let Some(s) = opts.sight {
+        let p = s.position;
+        within.push(format!(
+            "within {} of the instrument at ({}, {}, {}){}",
+            s.range,
+            p.x,
+            p.y,
+            p.z,
+            s.cone.map_or(String::new(), |c| format!(
+                ", its z axis within {} degrees of the line of sight",
+                c.to_degrees()
+            ))
+        ));
+    }
+    Err(PlanError(format!(
+        "no configuration of {budget} tried puts the tool point {} (m, the robot's world frame)",
+        within.join(" and ")
+    )))
+}
+
+/// A unit vector within `max` radians of the unit vector `d`, turned about
+/// it uniformly (the tilt uniform in angle).
+pub fn tilted(d: nalgebra::Vector3<f64>, max: f64, rng: &mut impl Rng) -> nalgebra::Vector3<f64> {
+    let f = crate::pose::frame_z(
+        nalgebra::Vector3::zeros(),
+        d,
+        rng.random_range(0.0..std::f64::consts::TAU),
+    );
+    let t = rng.random_range(0.0..max);
+    (f.rot * nalgebra::Vector3::new(t.sin(), 0.0, t.cos())).normalize()
+}
+
 /// Configurations closer than this (rad or m, every joint) add nothing new.
 const DUPLICATE: f64 = 0.05;
 
 fn near(a: &[f64], b: &[f64]) -> bool {
     a.iter().zip(b).all(|(x, y)| (x - y).abs() < DUPLICATE)
 }
-
-/// Passes of the exchange after the greedy design.
-const EXCHANGE_PASSES: usize = 1;
 
 /// Greedy sequential design, then one exchange pass: from random
 /// candidates within the limits, each step adds the configuration that most
@@ -207,67 +281,14 @@ const EXCHANGE_PASSES: usize = 1;
 pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> Result<Plan, PlanError> {
     use nalgebra::DMatrix;
     use rand::SeedableRng;
-    use rand::seq::SliceRandom;
     let model = robot.model();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
     let limits = margin_limits(model, opts.margin)?;
-    let draw = |rng: &mut rand_chacha::ChaCha8Rng| draw_within(&limits, rng);
     let xi = model.xi();
     let p = xi.len();
     let prep = robot.prepare(&xi);
-    // Inside the workspace box, if one is given: drawn until enough are in
-    // it, within a budget of tries.
-    let inside = |q: &[f64]| {
-        let pose = || robot.pose(&prep, q);
-        opts.workspace.is_none_or(|b| {
-            let t = pose().pos;
-            (0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1])
-        }) && opts.sight.is_none_or(|s| s.sees(&pose()))
-    };
-    let restricted = opts.workspace.is_some() || opts.sight.is_some();
-    let draw_inside = |count: usize, rng: &mut rand_chacha::ChaCha8Rng| -> Result<Vec<Vec<f64>>, PlanError> {
-        let budget = if restricted { 200 * count } else { count };
-        let mut out = Vec::with_capacity(count);
-        for _ in 0..budget {
-            let q = draw(rng);
-            if inside(&q) {
-                out.push(q);
-                if out.len() == count {
-                    break;
-                }
-            }
-        }
-        if !out.is_empty() || !restricted {
-            return Ok(out);
-        }
-        let mut within = Vec::new();
-        if let Some(b) = opts.workspace {
-            within.push(format!(
-                "inside the box x {}..{}, y {}..{}, z {}..{}",
-                b[0], b[1], b[2], b[3], b[4], b[5]
-            ));
-        }
-        if let Some(s) = opts.sight {
-            let p = s.position;
-            within.push(format!(
-                "within {} of the instrument at ({}, {}, {}){}",
-                s.range,
-                p.x,
-                p.y,
-                p.z,
-                s.cone.map_or(String::new(), |c| format!(
-                    ", its z axis within {} degrees of the line of sight",
-                    c.to_degrees()
-                ))
-            ));
-        }
-        Err(PlanError(format!(
-            "no configuration of {budget} tried puts the tool point {} (m, the robot's world frame)",
-            within.join(" and ")
-        )))
-    };
-    let cands: Vec<Vec<f64>> = draw_inside(opts.candidates.max(1), &mut rng)?;
-    let held: Vec<Vec<f64>> = draw_inside(200, &mut rng)?;
+    let cands = draw_restricted(robot, &prep, &limits, opts, opts.candidates.max(1), &mut rng)?;
+    let held = draw_restricted(robot, &prep, &limits, opts, 200, &mut rng)?;
     let k = if opts.orientation { 6 } else { 3 };
     let mut cols = vec![[0.0; 6]; p];
     // Weighted regressor rows of each candidate (k x p).
@@ -305,159 +326,21 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         a += j.transpose() * &j;
     }
     a /= held.len() as f64;
-    // A weak prior: a millionth of one average pose's information.
-    let mean_info = blocks.iter().map(|b| b.norm_squared()).sum::<f64>() / (blocks.len() * pk) as f64;
-    let prior = DMatrix::identity(pk, pk) * (1e-6 * mean_info);
-    let variance = |m: &DMatrix<f64>| -> f64 {
-        m.clone()
-            .cholesky()
-            .map_or(f64::INFINITY, |c| (c.inverse() * &a).trace())
-    };
-    // The best candidate to add to information `m`: each candidate's gain,
-    // on two threads (halves of the candidates); `skip` are the chosen ones
-    // (never taken again, nor their near-duplicates).
-    // Every block transposed, side by side (p x rows): candidate i's rows
-    // are columns i k .. (i + 1) k.
-    let mut all_t = DMatrix::zeros(pk, blocks.len() * k);
-    for (i, b) in blocks.iter().enumerate() {
-        all_t.columns_mut(i * k, k).copy_from(&b.transpose());
-    }
-    let best_added = |m: &DMatrix<f64>, skip: &[usize], crit: Criterion| -> Option<(usize, f64)> {
-        let minv = m.clone().cholesky().map(|c| c.inverse())?;
-        let g = &minv * &a * &minv;
-        let score = |range: std::ops::Range<usize>| -> Option<(usize, f64)> {
-            // The products with M^-1 and G of all the range's blocks at
-            // once (two large products instead of one small one per block).
-            let cols = all_t.columns(range.start * k, range.len() * k);
-            let cm = &minv * cols;
-            let gm = (crit == Criterion::Accuracy).then(|| &g * cols);
-            let mut best: Option<(usize, f64)> = None;
-            for (at, i) in range.enumerate() {
-                // Near-duplicates of a chosen configuration add nothing new.
-                if skip.iter().any(|&c| c == i || near(&cands[c], &cands[i])) {
-                    continue;
-                }
-                let o = at * k;
-                // S = I + B M^-1 B^T.
-                let s = DMatrix::from_fn(k, k, |r, c| {
-                    f64::from(u8::from(r == c)) + cm.column(o + r).dot(&cols.column(o + c))
-                });
-                let gain = match (&gm, crit) {
-                    // T = B G B^T; the gain is tr(S^-1 T).
-                    (Some(gm), _) => {
-                        let t = DMatrix::from_fn(k, k, |r, c| gm.column(o + r).dot(&cols.column(o + c)));
-                        s.cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
-                    }
-                    (None, Criterion::O1) => {
-                        let b2 = (0..pk).map(|c| (0..k).map(|r| cols[(c, o + r)].powi(2)).sum::<f64>());
-                        o1_gain(s.determinant().ln(), b2, m.diagonal().iter().copied())
-                    }
-                    (None, _) => s.determinant().ln(),
-                };
-                if best.is_none_or(|(_, v)| gain > v) {
-                    best = Some((i, gain));
-                }
-            }
-            best
-        };
-        let half = blocks.len() / 2;
-        let (lo, hi) = std::thread::scope(|sc| {
-            let t = sc.spawn(|| score(half..blocks.len()));
-            (score(0..half), t.join().expect("a planning thread panicked"))
-        });
-        // The lower index wins a tie, as one thread would choose.
-        match (lo, hi) {
-            (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
-            (x, y) => x.or(y),
-        }
-    };
-    let info = |i: usize| blocks[i].transpose() * &blocks[i];
-    // The greedy sequence.
-    let greedy = |crit: Criterion| -> (Vec<usize>, DMatrix<f64>) {
-        let mut m = prior.clone();
-        let mut chosen: Vec<usize> = Vec::with_capacity(n);
-        for _ in 0..n {
-            let Some((i, _)) = best_added(&m, &chosen, crit) else {
-                break;
-            };
-            chosen.push(i);
-            m += info(i);
-        }
-        (chosen, m)
-    };
-    // Exchange (Fedorov): each chosen configuration in turn is replaced by
-    // the candidate that best completes the others, where that lowers the
-    // criterion; the greedy start cannot undo an early choice.
-    let objective = |m: &DMatrix<f64>, crit: Criterion| match crit {
-        Criterion::Accuracy => variance(m),
-        Criterion::D => -m.clone().cholesky().map_or(f64::NEG_INFINITY, |c| c.ln_determinant()),
-        Criterion::O1 => o1_objective(m),
-    };
-    let exchange = |chosen: &mut Vec<usize>, m: &mut DMatrix<f64>, crit: Criterion| {
-        for _pass in 0..EXCHANGE_PASSES {
-            let mut improved = false;
-            for slot in 0..chosen.len() {
-                let i = chosen[slot];
-                let without = &*m - info(i);
-                let others: Vec<usize> = chosen.iter().copied().filter(|&c| c != i).collect();
-                let Some((j, _)) = best_added(&without, &others, crit) else {
-                    continue;
-                };
-                if j == i {
-                    continue;
-                }
-                let swapped = &without + info(j);
-                if objective(&swapped, crit) < objective(m, crit) * (1.0 - 1e-9) {
-                    chosen[slot] = j;
-                    *m = swapped;
-                    improved = true;
-                }
-            }
-            if !improved {
-                break;
-            }
-        }
-    };
-    let (mut chosen, mut m) = greedy(opts.criterion);
-    exchange(&mut chosen, &mut m, opts.criterion);
-    // The accuracy criterion's greedy start is a heuristic: on few poses it
-    // can end above the D-optimal design by its own measure (Stanford, 10
-    // positions: 0.1413 mm predicted against 0.1190). A second start from
-    // the D-optimal design, exchanged on accuracy; the better is kept.
-    if opts.criterion == Criterion::Accuracy {
-        let (mut c2, mut m2) = greedy(Criterion::D);
-        exchange(&mut c2, &mut m2, Criterion::D);
-        exchange(&mut c2, &mut m2, Criterion::Accuracy);
-        if variance(&m2) < variance(&m) {
-            chosen = c2;
-        }
-    }
-    // The predicted accuracy after the first 1, 2, ... of them.
-    let mut mp = prior.clone();
-    let planned: Vec<f64> = chosen
-        .iter()
-        .map(|&i| {
-            mp += info(i);
-            variance(&mp).sqrt()
-        })
-        .collect();
-    // Random configurations for comparison: up to three times as many.
-    let mut order: Vec<usize> = (0..blocks.len()).collect();
-    order.shuffle(&mut rng);
-    let mut mr = prior;
-    let random = order
-        .iter()
-        .take(3 * n)
-        .map(|&i| {
-            mr += blocks[i].transpose() * &blocks[i];
-            variance(&mr).sqrt()
-        })
-        .collect();
+    let near = |i: usize, j: usize| near(&cands[i], &cands[j]);
+    let d = exchange::design(
+        &exchange::Candidates { blocks, a, near: &near },
+        n,
+        opts.criterion,
+        &mut rng,
+    );
+    let chosen = d.chosen;
+    let (planned, random) = (d.planned.clone(), d.random.clone());
     Ok(Plan {
         configs: chosen.iter().map(|&i| cands[i].clone()).collect(),
         identifiable: kept.iter().map(|&c| model.free_names()[c].clone()).collect(),
         planned,
         random,
         labels: Vec::new(),
+        determined: d.determined,
     })
 }

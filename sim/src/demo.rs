@@ -750,15 +750,37 @@ impl Default for BoardCase {
     }
 }
 
-/// [`run_board`] with the variations of `case`.
-pub fn run_board_case(
-    robot: &'static str,
+/// A rigid-board vision scene as [`run_board`] builds it: the robot file
+/// the calibration starts from, the simulated truth, and the setups.
+#[derive(Clone, Debug)]
+pub struct BoardScene {
+    /// The robot file (its tool the flange, or the mount's guess).
+    pub nominal: Model,
+    /// The simulated robot (its tool the true mount, its base the true
+    /// camera placement for a fixed camera).
+    pub truth: Model,
+    /// The true camera and board.
+    pub setup_true: etalon::methods::vision::Setup,
+    /// What the calibration is told: the guesses, or neither intrinsics
+    /// nor pose.
+    pub setup_guess: etalon::methods::vision::Setup,
+    /// The true camera and board, held (the robot-only fit).
+    pub setup_known: etalon::methods::vision::Setup,
+    /// The true mount (camera on the flange, or board on the flange).
+    pub mount: etalon::Pose,
+    /// The board's true pose in the world (a camera on the robot).
+    pub board_world: Option<etalon::Pose>,
+}
+
+/// The scene of [`run_board_case`] for `seed`, and the random generator
+/// that goes on to simulate its images.
+pub fn board_scene(
+    robot: &str,
     mounting: etalon::methods::vision::Mounting,
     seed: u64,
-    noise_px: f64,
     guess: bool,
     case: &BoardCase,
-) -> Result<BoardOutcome, DemoError> {
+) -> Result<(BoardScene, rand_chacha::ChaCha8Rng), DemoError> {
     use etalon::methods::vision::{self, Board, Mounting, Setup};
     use etalon::nalgebra::Vector3;
     let yaml = etalon_robots::yaml(robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{robot}`")))?;
@@ -805,7 +827,6 @@ pub fn run_board_case(
         nudged(&mount, 3.0, 0.5, &mut rng),
         board_world.map(|b| nudged(&b, 3.0, 0.5, &mut rng)),
     );
-    let truth = Chain::new(truth_model.clone());
     let setup_true = Setup {
         image: (1280.0, 1024.0),
         intrinsics: Some(VISION_TRUE_K),
@@ -816,8 +837,6 @@ pub fn run_board_case(
         }),
         fixed: Vec::new(),
     };
-    let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, case.images, noise_px, &mut rng)
-        .map_err(DemoError::Setup)?;
     let mut nominal = blind.clone();
     let pose_guess = match (guess, mounting) {
         (false, _) => None,
@@ -842,6 +861,43 @@ pub fn run_board_case(
         },
         ..setup_true.clone()
     };
+    Ok((
+        BoardScene {
+            nominal,
+            truth: truth_model,
+            setup_true,
+            setup_guess: guess_setup,
+            setup_known: known,
+            mount,
+            board_world,
+        },
+        rng,
+    ))
+}
+
+/// [`run_board`] with the variations of `case`.
+pub fn run_board_case(
+    robot: &'static str,
+    mounting: etalon::methods::vision::Mounting,
+    seed: u64,
+    noise_px: f64,
+    guess: bool,
+    case: &BoardCase,
+) -> Result<BoardOutcome, DemoError> {
+    use etalon::methods::vision::{self, Mounting};
+    let (scene, mut rng) = board_scene(robot, mounting, seed, guess, case)?;
+    let BoardScene {
+        nominal,
+        truth: truth_model,
+        setup_true,
+        setup_guess: guess_setup,
+        setup_known: known,
+        mount,
+        board_world,
+    } = scene;
+    let truth = Chain::new(truth_model.clone());
+    let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, case.images, noise_px, &mut rng)
+        .map_err(DemoError::Setup)?;
     let o = evaluate_vision(
         &nominal,
         &truth_model,

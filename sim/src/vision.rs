@@ -6,14 +6,8 @@ use etalon::camera::project;
 use etalon::methods::vision::{Mounting, Setup, VisionData};
 use etalon::nalgebra::Vector3;
 use etalon::plan::random_configurations as configurations;
+use etalon::plan::tilted;
 use etalon::pose::{Pose, frame_z};
-
-/// A unit vector within `max` radians of `d`.
-fn tilted(d: Vector3<f64>, max: f64, rng: &mut impl rand::Rng) -> Vector3<f64> {
-    let f = frame_z(Vector3::zeros(), d, rng.random_range(0.0..std::f64::consts::TAU));
-    let t = rng.random_range(0.0..max);
-    (f.rot * Vector3::new(t.sin(), 0.0, t.cos())).normalize()
-}
 
 /// Where a fixed camera looks at the robot from: `camera_T_0`, the camera
 /// `distance` from the centre of the workspace (mean tool position over
@@ -90,28 +84,7 @@ pub fn simulate<R: Robot>(
             continue;
         };
         let pose = robot.pose(&prep, &q);
-        let mut seen = Vec::new();
-        for (j, x) in points.iter().enumerate() {
-            let (pc, facing) = match setup_true.mounting {
-                Mounting::Fixed => {
-                    let pc = pose.transform_point(x);
-                    (pc, (pose.rot * Vector3::z()).dot(&pc) < 0.0)
-                }
-                Mounting::OnRobot => {
-                    let pc = pose.inverse().transform_point(x);
-                    (pc, pose.pos.z > x.z)
-                }
-            };
-            let Some(pr) = project(&k, &pc) else { continue };
-            let g = |rng: &mut dyn rand::RngCore| {
-                use rand_distr::Distribution;
-                rand_distr::Normal::new(0.0, noise_px.max(1e-300)).map_or(0.0, |n| n.sample(rng))
-            };
-            let uv = [pr.uv[0] + g(rng), pr.uv[1] + g(rng)];
-            if facing && uv[0] >= 0.0 && uv[1] >= 0.0 && uv[0] < setup_true.image.0 && uv[1] < setup_true.image.1 {
-                seen.push((j, uv));
-            }
-        }
+        let seen = observe(setup_true, &k, &points, &pose, noise_px, rng);
         if seen.len() < 6 {
             continue;
         }
@@ -123,4 +96,68 @@ pub fn simulate<R: Robot>(
         }
     }
     Ok(d)
+}
+
+/// The noisy pixels of the target `points` seen at measurement pose `pose`
+/// (`Setup::view`): in front of the camera, on the target's face, inside
+/// the image.
+fn observe(
+    setup: &Setup,
+    k: &[f64; 8],
+    points: &[Vector3<f64>],
+    pose: &Pose,
+    noise_px: f64,
+    rng: &mut impl rand::Rng,
+) -> Vec<(usize, [f64; 2])> {
+    let normal = setup.target_normal();
+    let mut seen = Vec::new();
+    for (j, x) in points.iter().enumerate() {
+        let (pc, facing) = setup.view(pose, x, &normal);
+        let Some(pr) = project(k, &pc) else { continue };
+        let g = |rng: &mut dyn rand::RngCore| {
+            use rand_distr::Distribution;
+            rand_distr::Normal::new(0.0, noise_px.max(1e-300)).map_or(0.0, |n| n.sample(rng))
+        };
+        let uv = [pr.uv[0] + g(rng), pr.uv[1] + g(rng)];
+        if facing > 0.0 && setup.in_image(&uv) {
+            seen.push((j, uv));
+        }
+    }
+    seen
+}
+
+/// Simulated pixels of `setup_true`'s points at the given readings of the
+/// true robot (a plan's, `etalon plan --method vision`), noise `noise_px`;
+/// a configuration that sees fewer than 6 points is left out, and its
+/// index (0-based) returned. Labels are the configurations' 1-based
+/// indices.
+pub fn simulate_at<R: Robot>(
+    robot: &R,
+    xi: &[f64],
+    setup_true: &Setup,
+    configs: &[Vec<f64>],
+    noise_px: f64,
+    rng: &mut impl rand::Rng,
+) -> Result<(VisionData, Vec<usize>), String> {
+    let prep = robot.prepare(xi);
+    let k = setup_true
+        .intrinsics
+        .ok_or("the simulation needs the camera's intrinsics (intrinsics: in the setup)")?;
+    let points = setup_true.target_points();
+    let mut d = VisionData::default();
+    let mut left_out = Vec::new();
+    for (i, q) in configs.iter().enumerate() {
+        let seen = observe(setup_true, &k, &points, &robot.pose(&prep, q), noise_px, rng);
+        if seen.len() < 6 {
+            left_out.push(i);
+            continue;
+        }
+        let p = d.q.len();
+        d.labels.push((i + 1).to_string());
+        d.q.push(q.clone());
+        for (j, uv) in seen {
+            d.obs.push((p, j, uv, 0));
+        }
+    }
+    Ok((d, left_out))
 }

@@ -272,6 +272,38 @@ impl Setup {
         }
     }
 
+    /// The target's normal where [`Setup::target_points`] puts its points
+    /// (the tool frame for a fixed camera, the world for a camera on the
+    /// robot): the z axis of its frame, a board's through its pose guess.
+    pub fn target_normal(&self) -> Vector3<f64> {
+        match (&self.board, self.mounting) {
+            (Some(Board { pose: Some(v) }), Mounting::OnRobot) => pose_of_vector(v).rot.column(2).into(),
+            _ => Vector3::z(),
+        }
+    }
+
+    /// Target point `x` (placed as [`Setup::target_points`] places it) in
+    /// the camera frame at measurement pose `pose` (`camera_T_tool` for a
+    /// fixed camera, `world_T_camera` for one on the robot), and the cosine
+    /// of the angle between the target's `normal` and the line from the
+    /// point to the camera (not positive: the point is seen from behind).
+    pub fn view(&self, pose: &Pose, x: &Vector3<f64>, normal: &Vector3<f64>) -> (Vector3<f64>, f64) {
+        let (pc, normal, to_camera) = match self.mounting {
+            Mounting::Fixed => {
+                let pc = pose.transform_point(x);
+                (pc, pose.rot * normal, -pc)
+            }
+            Mounting::OnRobot => (pose.inverse().transform_point(x), *normal, pose.pos - x),
+        };
+        let d = to_camera.norm();
+        (pc, if d > 0.0 { normal.dot(&to_camera) / d } else { 0.0 })
+    }
+
+    /// Whether pixel `uv` is inside the image.
+    pub fn in_image(&self, uv: &[f64; 2]) -> bool {
+        uv[0] >= 0.0 && uv[1] >= 0.0 && uv[0] < self.image.0 && uv[1] < self.image.1
+    }
+
     /// Reads a setup file.
     pub fn read(path: &Path, model: &Model) -> Result<Setup, ModelError> {
         let label = path.display().to_string();
@@ -1194,25 +1226,23 @@ fn start<R: Robot>(
     Ok((k0, board))
 }
 
-pub fn calibrate<R: Robot>(
-    robot: &R,
-    data: &VisionData,
+/// The unknowns of a vision calibration from the closed-form start
+/// (intrinsics `k0`, the camera's frames in the model's parameters, the
+/// board's world pose where it has one): `[xi | intrinsics | points |
+/// board]`, the held ones and the gauge left out of the candidates (a
+/// world frame no camera measures; the robot's scale where only free
+/// points are seen), with a note for each.
+pub(crate) fn unknowns(
+    model: &Model,
+    xi: &[f64],
     setup: &Setup,
-    settings: &Settings,
-) -> Result<Calibration<VisionFit>, CalibrationError> {
+    k0: [f64; 8],
+    board: Option<[f64; 6]>,
+    observations: usize,
+    mut notes: Vec<String>,
+) -> Unknowns {
     use crate::methods::constrained::{Constraint, gauge_parameters, has_length_reference};
-
-    let model = robot.model();
     let p = model.n_free();
-    let mut xi = model.xi();
-    let mut notes = Vec::new();
-    // Every pose needs a visible point.
-    for (i, label) in data.labels.iter().enumerate() {
-        if !data.obs.iter().any(|o| o.0 == i) {
-            return Err(CalibrationError::NoVisiblePoint { pose: label.clone() });
-        }
-    }
-    let (k0, board) = start(robot, data, setup, &mut xi, &mut notes)?;
     let mut names = model.free_names();
     names.extend(INTRINSICS.iter().map(|s| s.to_string()));
     for k in 1..=setup.points.len() {
@@ -1251,18 +1281,6 @@ pub fn calibrate<R: Robot>(
                 names[k]
             ));
     }
-    // Every observation in front of the camera at the start.
-    {
-        let r = pixel_residuals(robot, data, setup, start.clone());
-        if let Some(i) = (0..data.obs.len()).find(|&i| r[2 * i] == BEHIND) {
-            let o = data.obs[i];
-            return Err(CalibrationError::BehindCamera {
-                pose: data.labels[o.0].clone(),
-                point: o.1 + 1,
-                line: o.3,
-            });
-        }
-    }
     let units = model
         .free_params()
         .map(|p| p.unit())
@@ -1284,16 +1302,49 @@ pub fn calibrate<R: Robot>(
                 .flatten(),
         )
         .collect();
-    let unknowns = Unknowns {
+    Unknowns {
         units,
         p,
         reference: start.clone(),
         start,
         names,
         candidates,
-        observations: data.q.len(),
+        observations,
         notes,
-    };
+    }
+}
+
+/// Calibrates the robot, the camera and the target from the pixels of
+/// `data`, started by the closed forms (`docs/methods.md`, vision).
+pub fn calibrate<R: Robot>(
+    robot: &R,
+    data: &VisionData,
+    setup: &Setup,
+    settings: &Settings,
+) -> Result<Calibration<VisionFit>, CalibrationError> {
+    let model = robot.model();
+    let mut xi = model.xi();
+    let mut notes = Vec::new();
+    // Every pose needs a visible point.
+    for (i, label) in data.labels.iter().enumerate() {
+        if !data.obs.iter().any(|o| o.0 == i) {
+            return Err(CalibrationError::NoVisiblePoint { pose: label.clone() });
+        }
+    }
+    let (k0, board) = start(robot, data, setup, &mut xi, &mut notes)?;
+    let unknowns = unknowns(model, &xi, setup, k0, board, data.q.len(), notes);
+    // Every observation in front of the camera at the start.
+    {
+        let r = pixel_residuals(robot, data, setup, unknowns.start.clone());
+        if let Some(i) = (0..data.obs.len()).find(|&i| r[2 * i] == BEHIND) {
+            let o = data.obs[i];
+            return Err(CalibrationError::BehindCamera {
+                pose: data.labels[o.0].clone(),
+                point: o.1 + 1,
+                line: o.3,
+            });
+        }
+    }
     let images = Images {
         robot,
         data,

@@ -283,6 +283,7 @@ pub fn plan_contacts<R: Robot>(
         planned,
         random,
         labels: chosen.iter().map(|&i| sites[contacts[i].site].0.clone()).collect(),
+        determined: None,
     })
 }
 
@@ -431,7 +432,7 @@ impl Design<'_> {
             let Some(i) = self.best_added(&chosen, None) else { break };
             chosen.push(i);
         }
-        for _pass in 0..super::EXCHANGE_PASSES {
+        for _pass in 0..super::exchange::EXCHANGE_PASSES {
             let mut improved = false;
             for slot in 0..chosen.len() {
                 let others: Vec<usize> = chosen

@@ -1,0 +1,224 @@
+//! The design algorithm every classical and vision plan shares: a greedy
+//! sequence over candidates' information blocks, then an exchange pass,
+//! on the accuracy, D or O1 criterion (`docs/methods.md`, "Planning").
+//! What a candidate is (a configuration measured by a tracker, an image
+//! of a board) only changes its block.
+
+use nalgebra::DMatrix;
+use rand::seq::SliceRandom;
+
+use super::{Criterion, o1_gain, o1_objective};
+
+/// Candidates to choose from.
+pub(crate) struct Candidates<'a> {
+    /// Each candidate's weighted regressor rows on the identifiable
+    /// unknowns (k x p, the same k for all; zero rows are allowed).
+    pub blocks: Vec<DMatrix<f64>>,
+    /// `A`, such that `tr(M^-1 A)` is the mean predicted position variance
+    /// of the calibrated tool point over held-out configurations (p x p).
+    pub a: DMatrix<f64>,
+    /// Whether two candidates are near-duplicates (one adds nothing new
+    /// where the other is chosen).
+    pub near: &'a (dyn Fn(usize, usize) -> bool + Sync),
+}
+
+/// A design: the chosen candidates in order, and the predicted RMS
+/// position uncertainty after the first 1, 2, ... of them and after as
+/// many random candidates (up to three times as many).
+pub(crate) struct Design {
+    pub chosen: Vec<usize>,
+    pub planned: Vec<f64>,
+    pub random: Vec<f64>,
+    /// The fewest of the chosen, in order, whose information (without the
+    /// prior) determines every unknown.
+    pub determined: Option<usize>,
+}
+
+/// Passes of the exchange after the greedy design.
+pub(super) const EXCHANGE_PASSES: usize = 1;
+
+/// Greedy sequential design, then one exchange pass: each step adds the
+/// candidate that most improves the criterion (rank-k updates of the
+/// information matrix, a weak prior keeping it invertible before the
+/// parameters are determined), skipping near-duplicates; then each chosen
+/// one is replaced by the candidate that best completes the others where
+/// that lowers the criterion. The accuracy criterion also starts from the
+/// D-optimal design and keeps the better. `rng` orders the random
+/// comparison.
+pub(crate) fn design(c: &Candidates, n: usize, criterion: Criterion, rng: &mut impl rand::Rng) -> Design {
+    let blocks = &c.blocks;
+    let a = &c.a;
+    let pk = a.nrows();
+    let k = blocks.first().map_or(0, |b| b.nrows());
+    // A weak prior: a millionth of one average candidate's information.
+    let mean_info = blocks.iter().map(|b| b.norm_squared()).sum::<f64>() / (blocks.len() * pk) as f64;
+    let prior = DMatrix::identity(pk, pk) * (1e-6 * mean_info);
+    let variance = |m: &DMatrix<f64>| -> f64 {
+        m.clone()
+            .cholesky()
+            .map_or(f64::INFINITY, |ch| (ch.inverse() * a).trace())
+    };
+    // Every block transposed, side by side (p x rows): candidate i's rows
+    // are columns i k .. (i + 1) k.
+    let mut all_t = DMatrix::zeros(pk, blocks.len() * k);
+    for (i, b) in blocks.iter().enumerate() {
+        all_t.columns_mut(i * k, k).copy_from(&b.transpose());
+    }
+    // The best candidate to add to information `m`: each candidate's gain,
+    // on two threads (halves of the candidates); `skip` are the chosen ones
+    // (never taken again, nor their near-duplicates).
+    let best_added = |m: &DMatrix<f64>, skip: &[usize], crit: Criterion| -> Option<(usize, f64)> {
+        let minv = m.clone().cholesky().map(|ch| ch.inverse())?;
+        let g = &minv * a * &minv;
+        let score = |range: std::ops::Range<usize>| -> Option<(usize, f64)> {
+            // The products with M^-1 and G of all the range's blocks at
+            // once (two large products instead of one small one per block).
+            let cols = all_t.columns(range.start * k, range.len() * k);
+            let cm = &minv * cols;
+            let gm = (crit == Criterion::Accuracy).then(|| &g * cols);
+            let mut best: Option<(usize, f64)> = None;
+            for (at, i) in range.enumerate() {
+                if skip.iter().any(|&s| s == i || (c.near)(s, i)) {
+                    continue;
+                }
+                let o = at * k;
+                // S = I + B M^-1 B^T.
+                let s = DMatrix::from_fn(k, k, |r, q| {
+                    f64::from(u8::from(r == q)) + cm.column(o + r).dot(&cols.column(o + q))
+                });
+                let gain = match (&gm, crit) {
+                    // T = B G B^T; the gain is tr(S^-1 T).
+                    (Some(gm), _) => {
+                        let t = DMatrix::from_fn(k, k, |r, q| gm.column(o + r).dot(&cols.column(o + q)));
+                        s.cholesky().map_or(0.0, |ch| ch.solve(&t).trace())
+                    }
+                    (None, Criterion::O1) => {
+                        let b2 = (0..pk).map(|col| (0..k).map(|r| cols[(col, o + r)].powi(2)).sum::<f64>());
+                        o1_gain(s.determinant().ln(), b2, m.diagonal().iter().copied())
+                    }
+                    (None, _) => s.determinant().ln(),
+                };
+                if best.is_none_or(|(_, v)| gain > v) {
+                    best = Some((i, gain));
+                }
+            }
+            best
+        };
+        let half = blocks.len() / 2;
+        let (lo, hi) = std::thread::scope(|sc| {
+            let t = sc.spawn(|| score(half..blocks.len()));
+            (score(0..half), t.join().expect("a planning thread panicked"))
+        });
+        // The lower index wins a tie, as one thread would choose.
+        match (lo, hi) {
+            (Some(x), Some(y)) => Some(if y.1 > x.1 { y } else { x }),
+            (x, y) => x.or(y),
+        }
+    };
+    let info = |i: usize| blocks[i].transpose() * &blocks[i];
+    // The greedy sequence.
+    let greedy = |crit: Criterion| -> (Vec<usize>, DMatrix<f64>) {
+        let mut m = prior.clone();
+        let mut chosen: Vec<usize> = Vec::with_capacity(n);
+        for _ in 0..n {
+            let Some((i, _)) = best_added(&m, &chosen, crit) else {
+                break;
+            };
+            chosen.push(i);
+            m += info(i);
+        }
+        (chosen, m)
+    };
+    // Exchange (Fedorov): each chosen candidate in turn is replaced by the
+    // one that best completes the others, where that lowers the criterion;
+    // the greedy start cannot undo an early choice.
+    let objective = |m: &DMatrix<f64>, crit: Criterion| match crit {
+        Criterion::Accuracy => variance(m),
+        Criterion::D => -m.clone().cholesky().map_or(f64::NEG_INFINITY, |ch| ch.ln_determinant()),
+        Criterion::O1 => o1_objective(m),
+    };
+    let exchange = |chosen: &mut Vec<usize>, m: &mut DMatrix<f64>, crit: Criterion| {
+        for _pass in 0..EXCHANGE_PASSES {
+            let mut improved = false;
+            for slot in 0..chosen.len() {
+                let i = chosen[slot];
+                let without = &*m - info(i);
+                let others: Vec<usize> = chosen.iter().copied().filter(|&o| o != i).collect();
+                let Some((j, _)) = best_added(&without, &others, crit) else {
+                    continue;
+                };
+                if j == i {
+                    continue;
+                }
+                let swapped = &without + info(j);
+                if objective(&swapped, crit) < objective(m, crit) * (1.0 - 1e-9) {
+                    chosen[slot] = j;
+                    *m = swapped;
+                    improved = true;
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+    };
+    let (mut chosen, mut m) = greedy(criterion);
+    exchange(&mut chosen, &mut m, criterion);
+    // The accuracy criterion's greedy start is a heuristic: on few poses it
+    // can end above the D-optimal design by its own measure (Stanford, 10
+    // positions: 0.1413 mm predicted against 0.1190). A second start from
+    // the D-optimal design, exchanged on accuracy; the better is kept.
+    if criterion == Criterion::Accuracy {
+        let (mut c2, mut m2) = greedy(Criterion::D);
+        exchange(&mut c2, &mut m2, Criterion::D);
+        exchange(&mut c2, &mut m2, Criterion::Accuracy);
+        if variance(&m2) < variance(&m) {
+            chosen = c2;
+        }
+    }
+    // The predicted accuracy after the first 1, 2, ... of them, and where
+    // their information alone first determines the unknowns.
+    let mut mp = prior.clone();
+    let mut determined = None;
+    let planned: Vec<f64> = chosen
+        .iter()
+        .enumerate()
+        .map(|(at, &i)| {
+            mp += info(i);
+            if determined.is_none() && (at + 1) * k >= pk && full_rank(&(&mp - &prior)) {
+                determined = Some(at + 1);
+            }
+            variance(&mp).sqrt()
+        })
+        .collect();
+    // Random candidates for comparison: up to three times as many.
+    let mut order: Vec<usize> = (0..blocks.len()).collect();
+    order.shuffle(rng);
+    let mut mr = prior;
+    let random = order
+        .iter()
+        .take(3 * n)
+        .map(|&i| {
+            mr += info(i);
+            variance(&mr).sqrt()
+        })
+        .collect();
+    Design {
+        chosen,
+        planned,
+        random,
+        determined,
+    }
+}
+
+/// Whether information `m` determines every unknown: its smallest
+/// eigenvalue, scaled to a unit diagonal (any unit counts alike), above
+/// round-off.
+fn full_rank(m: &DMatrix<f64>) -> bool {
+    let d: Vec<f64> = m.diagonal().iter().map(|v| v.max(0.0).sqrt()).collect();
+    if d.contains(&0.0) {
+        return false;
+    }
+    let s = DMatrix::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)] / (d[i] * d[j]));
+    s.symmetric_eigenvalues().min() > 1e-10
+}
