@@ -10,7 +10,9 @@ use crate::model::Model;
 
 mod contacts;
 mod exchange;
+mod vision;
 pub use contacts::{Site, plan_contacts};
+pub use vision::{MAX_VIEW_ANGLE, plan_vision};
 
 /// `n` readings drawn uniformly within the joint limits (SI).
 pub fn random_configurations(model: &Model, n: usize, rng: &mut impl Rng) -> Vec<Vec<f64>> {
@@ -146,6 +148,10 @@ pub struct Plan {
     /// information determines every identifiable unknown (`None`: not even
     /// all of them; contact plans do not say).
     pub determined: Option<usize>,
+    /// How many candidates it chose from (fewer than asked where a box, a
+    /// line of sight or the target's visibility left fewer within the
+    /// tries).
+    pub candidates: usize,
 }
 
 /// Why a plan cannot be made.
@@ -328,7 +334,12 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     a /= held.len() as f64;
     let near = |i: usize, j: usize| near(&cands[i], &cands[j]);
     let d = exchange::design(
-        &exchange::Candidates { blocks, a, near: &near },
+        &exchange::Candidates {
+            blocks,
+            a,
+            near: &near,
+            prior: exchange::Prior::Mean,
+        },
         n,
         opts.criterion,
         &mut rng,
@@ -342,5 +353,6 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         random,
         labels: Vec::new(),
         determined: d.determined,
+        candidates: cands.len(),
     })
 }

@@ -170,3 +170,65 @@ pub fn held_out_error(
         / test.len() as f64;
     Ok(ms.sqrt())
 }
+
+/// The rigid-board scene the vision planning measurements use (`seed` 7 of
+/// `etalon_sim::demo::board_scene`, the guesses given): for a fixed camera
+/// the robot file's base is where the camera is (a plan needs it), the
+/// board's guessed pose on the flange in the setup.
+pub fn vision_plan_scene(robot: &str, mounting: etalon::methods::vision::Mounting) -> etalon_sim::demo::BoardScene {
+    use etalon::methods::vision::Mounting;
+    let (mut scene, _) = etalon_sim::demo::board_scene(robot, mounting, 7, true, &Default::default()).expect("a scene");
+    if mounting == Mounting::Fixed {
+        let camera = Pose::of_frame6(&scene.truth.base);
+        etalon::frames::set_pose(&mut scene.nominal, etalon::model::ParamRef::Base, &camera);
+    }
+    scene
+}
+
+/// Held-out RMS position error (m) of a vision calibration against the
+/// truth: a robot perturbed from `scene.nominal` (~1 mm / ~0.1 degree, the
+/// scene's true mount), images at `configs` (or `random` images as the
+/// simulator draws them) with 0.2 px noise, calibrated from the scene's
+/// guesses, then compared on 300 new configurations; everything drawn from
+/// `seed`. The tool point is the camera on the robot (its gauge, a world
+/// no camera measures, given the truth's values so that the calibrated and
+/// the true robot share their world) or the board's frame seen by the fixed
+/// camera.
+pub fn vision_held_out_error(
+    scene: &etalon_sim::demo::BoardScene,
+    configs: Option<&[Vec<f64>]>,
+    random: usize,
+    seed: u64,
+) -> Result<f64, String> {
+    use etalon::Chain;
+    use etalon::methods::constrained::{Constraint, gauge_parameters};
+    use etalon::methods::vision::{self, Mounting};
+    let mut r = rng(seed);
+    let mut truth = etalon_sim::perturb(&scene.nominal, &etalon_sim::ErrorLevels::default(), &mut r);
+    etalon::frames::set_pose(&mut truth, etalon::model::ParamRef::Tool, &scene.mount);
+    let mut xi = scene.nominal.xi();
+    if scene.setup_true.mounting == Mounting::OnRobot {
+        let t = truth.xi();
+        for k in gauge_parameters(&scene.nominal, Constraint::Ball) {
+            xi[k] = t[k];
+        }
+    }
+    let nominal = scene.nominal.with_xi(&xi);
+    let tc = Chain::new(truth.clone());
+    let data = match configs {
+        Some(q) => etalon_sim::vision::simulate_at(&tc, &truth.xi(), &scene.setup_true, q, 0.2, &mut r)?.0,
+        None => etalon_sim::vision::simulate(&tc, &truth.xi(), &scene.setup_true, random, 0.2, &mut r)?,
+    };
+    let nc = Chain::new(nominal.clone());
+    let cal = vision::calibrate(&nc, &data, &scene.setup_guess, &Default::default()).map_err(|e| e.to_string())?;
+    let fitted = nominal.with_xi(&cal.estimate[..cal.p]);
+    let fc = Chain::new(fitted.clone());
+    let (fp, tp) = (fc.prepare(&fitted.xi()), tc.prepare(&truth.xi()));
+    let test = etalon::plan::random_configurations(&nominal, 300, &mut r);
+    let ms = test
+        .iter()
+        .map(|q| (fc.pose(&fp, q).pos - tc.pose(&tp, q).pos).norm_squared())
+        .sum::<f64>()
+        / test.len() as f64;
+    Ok(ms.sqrt())
+}

@@ -20,6 +20,23 @@ pub(crate) struct Candidates<'a> {
     /// Whether two candidates are near-duplicates (one adds nothing new
     /// where the other is chosen).
     pub near: &'a (dyn Fn(usize, usize) -> bool + Sync),
+    /// The weak prior that keeps the information invertible before the
+    /// unknowns are determined.
+    pub prior: Prior,
+}
+
+/// A millionth of one average candidate's information: on every unknown
+/// alike, or on each its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Prior {
+    /// The mean over all unknowns: where they share a scale (a tracker's
+    /// metres and radians at about a metre's lever).
+    Mean,
+    /// Each unknown's own: where their information differs by orders of
+    /// magnitude (a focal length's pixels against a link's metres, 1e7
+    /// apart; the mean made the intrinsics look known and the plan
+    /// predicted a fixed camera 4 times too well).
+    PerUnknown,
 }
 
 /// A design: the chosen candidates in order, and the predicted RMS
@@ -50,9 +67,20 @@ pub(crate) fn design(c: &Candidates, n: usize, criterion: Criterion, rng: &mut i
     let a = &c.a;
     let pk = a.nrows();
     let k = blocks.first().map_or(0, |b| b.nrows());
-    // A weak prior: a millionth of one average candidate's information.
-    let mean_info = blocks.iter().map(|b| b.norm_squared()).sum::<f64>() / (blocks.len() * pk) as f64;
-    let prior = DMatrix::identity(pk, pk) * (1e-6 * mean_info);
+    let prior = match c.prior {
+        Prior::Mean => {
+            let mean_info = blocks.iter().map(|b| b.norm_squared()).sum::<f64>() / (blocks.len() * pk) as f64;
+            DMatrix::identity(pk, pk) * (1e-6 * mean_info)
+        }
+        Prior::PerUnknown => {
+            let mut prior = DMatrix::zeros(pk, pk);
+            for col in 0..pk {
+                let mean = blocks.iter().map(|b| b.column(col).norm_squared()).sum::<f64>() / blocks.len() as f64;
+                prior[(col, col)] = 1e-6 * mean;
+            }
+            prior
+        }
+    };
     let variance = |m: &DMatrix<f64>| -> f64 {
         m.clone()
             .cholesky()

@@ -489,3 +489,128 @@ fn the_accuracy_plan_predicts_at_least_the_d_optimal_accuracy() {
         assert!(pa <= pd, "{robot}, {n}: {pa} against {pd}");
     }
 }
+
+/// A camera on the robot and a board (PUMA, the board scene's guesses):
+/// every planned image sees the whole board at the nominal robot, and 20
+/// planned images calibrate better than 20 and 30 random ones as the
+/// simulator draws them, and at least as well as a D-optimal choice from
+/// the same candidates, as predicted.
+#[test]
+fn planned_images_calibrate_better_than_random_ones_as_predicted() {
+    use etalon::methods::vision::Mounting;
+    let scene = etalon_tests::vision_plan_scene("puma560", Mounting::OnRobot);
+    let robot = Chain::new(scene.nominal.clone());
+    let setup = &scene.setup_guess;
+    let n = 20;
+    let opts = PlanOptions {
+        candidates: 1000,
+        seed: 3,
+        ..PlanOptions::default()
+    };
+    let p = etalon::plan::plan_vision(&robot, n, setup, 0.2, &opts).expect("plans");
+    assert_eq!(p.configs.len(), n);
+    assert_eq!(p.identifiable.len(), 44, "{:?}", p.identifiable);
+    assert!(p.identifiable.iter().any(|u| u == "fx") && p.identifiable.iter().any(|u| u == "board.rz"));
+    // In the limits less the margin, the whole board in the image, facing
+    // the camera within 60 degrees.
+    let prep = robot.prepare(&scene.nominal.xi());
+    let k = setup.intrinsics.unwrap();
+    let normal = setup.target_normal();
+    for q in &p.configs {
+        for (v, (lo, hi)) in q.iter().zip(scene.nominal.reading_limits()) {
+            assert!(*v >= lo + 5f64.to_radians() - 1e-12 && *v <= hi - 5f64.to_radians() + 1e-12);
+        }
+        let pose = robot.pose(&prep, q);
+        for x in setup.target_points() {
+            let (pc, cos) = setup.view(&pose, &x, &normal);
+            let uv = etalon::camera::project(&k, &pc).expect("in front").uv;
+            assert!(setup.in_image(&uv) && cos >= 60f64.to_radians().cos() - 1e-12, "{q:?}");
+        }
+    }
+    let d = etalon::plan::plan_vision(
+        &robot,
+        n,
+        setup,
+        0.2,
+        &PlanOptions {
+            criterion: Criterion::D,
+            ..opts
+        },
+    )
+    .expect("plans");
+    // 40 seeds: a vision fit's squared error varies more from seed to seed
+    // than a tracker's (a few weak directions dominate it).
+    let seeds = 100..140u64;
+    let ms = |configs: Option<&[Vec<f64>]>, random: usize| {
+        let total: f64 = seeds
+            .clone()
+            .map(|s| {
+                etalon_tests::vision_held_out_error(&scene, configs, random, s)
+                    .expect("calibrates")
+                    .powi(2)
+            })
+            .sum();
+        (total / seeds.clone().count() as f64).sqrt()
+    };
+    let planned = ms(Some(&p.configs), 0);
+    let dopt = ms(Some(&d.configs), 0);
+    let (random, more) = (ms(None, n), ms(None, 3 * n / 2));
+    let predicted = p.planned[n - 1];
+    println!(
+        "PUMA camera on the robot, {n} images, held-out RMS vs truth over 40 seeds: planned {:.4} mm (predicted {:.4}), D-optimal {:.4} (predicted {:.4}), random {:.4}, 30 random {:.4}",
+        planned * 1e3,
+        predicted * 1e3,
+        dopt * 1e3,
+        d.planned[n - 1] * 1e3,
+        random * 1e3,
+        more * 1e3
+    );
+    assert!(planned < more, "planned {planned} m, 30 random {more} m");
+    assert!(planned <= dopt, "planned {planned} m, D-optimal {dopt} m");
+    // The prediction is optimistic by ~10 % in mean square (linearised at
+    // the guesses, optimised on its own held-out sample), and 40 seeds
+    // measure a mean square to ~15 %: within 40 % (a prior weighing the
+    // intrinsics by the metres' scale predicted 4x too well).
+    assert!(
+        ((planned / predicted).powi(2) - 1.0).abs() < 0.4,
+        "achieved {planned} m, predicted {predicted} m"
+    );
+    assert!(p.determined.is_some_and(|m| m <= 8), "{:?}", p.determined);
+}
+
+/// What a vision plan needs is asked for, not assumed.
+#[test]
+fn a_vision_plan_without_its_guesses_is_refused() {
+    use etalon::methods::vision::Mounting;
+    let scene = etalon_tests::vision_plan_scene("puma560", Mounting::OnRobot);
+    let robot = Chain::new(scene.nominal.clone());
+    let opts = PlanOptions {
+        candidates: 100,
+        ..PlanOptions::default()
+    };
+    let plan = |setup: &etalon::methods::vision::Setup, noise: f64| {
+        etalon::plan::plan_vision(&robot, 10, setup, noise, &opts)
+            .unwrap_err()
+            .0
+    };
+    let mut blind = scene.setup_guess.clone();
+    blind.intrinsics = None;
+    assert!(plan(&blind, 0.2).contains("needs the camera's intrinsics"));
+    let mut unplaced = scene.setup_guess.clone();
+    unplaced.board = Some(etalon::methods::vision::Board { pose: None });
+    assert!(plan(&unplaced, 0.2).contains("give its pose guess"));
+    assert!(plan(&scene.setup_guess, 0.0).contains("pixel noise must be positive"));
+    // A fixed camera where the robot file's base says: not the identity.
+    let fixed = etalon_tests::vision_plan_scene("puma560", Mounting::Fixed);
+    let mut at_base = fixed.nominal.clone();
+    etalon::frames::set_pose(&mut at_base, etalon::model::ParamRef::Base, &etalon::Pose::identity());
+    let e = etalon::plan::plan_vision(&Chain::new(at_base), 10, &fixed.setup_guess, 0.2, &opts).unwrap_err();
+    assert!(e.0.contains("robot file's base"), "{e}");
+    // A board too far to be seen whole: said, with how many tries.
+    let mut far = scene.setup_guess.clone();
+    if let Some(b) = far.board.as_mut() {
+        b.pose = Some([5.0, 0.0, -0.4, 0.0, 0.0, 0.3]);
+    }
+    let e = plan(&far, 0.2);
+    assert!(e.contains("see the whole target"), "{e}");
+}

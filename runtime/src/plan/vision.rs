@@ -1,0 +1,329 @@
+//! Planning a vision experiment: the configurations to take images from.
+//! A candidate is a configuration in which the camera sees the whole
+//! target: every point in front of it and inside the image, the target at
+//! most [`MAX_VIEW_ANGLE`] from facing it. Candidates are reached from
+//! random configurations by turning the target to face the fixed camera
+//! (or the camera on the robot to look at the target) and solving the
+//! inverse kinematics there. A candidate's block is its image's
+//! information on the robot, camera and target unknowns, from the vision
+//! problem's own Jacobian (`methods::vision::VisionProblem`), compressed to
+//! its rank (at most 14 for a board: its pose relative to the camera and
+//! the intrinsics), so that an image of 48 corners costs the exchange what
+//! 14 rows do (`docs/methods.md`, "Planning").
+
+use nalgebra::{DMatrix, Vector3};
+use rand::SeedableRng;
+
+use super::{Plan, PlanError, PlanOptions, draw_restricted, exchange, margin_limits, near, tilted};
+use crate::camera::project;
+use crate::methods::vision::{Mounting, Setup, VisionData, VisionProblem};
+use crate::pose::{Pose, frame_z};
+use crate::robot::Robot;
+use crate::solve::Problem;
+
+/// The largest angle between the target's normal and the line of sight
+/// from it to the camera at which a plan counts the target as seen (60
+/// degrees: a board seen flatter loses its corners' precision).
+pub const MAX_VIEW_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
+
+/// Held-out configurations the accuracy is predicted over: more than a
+/// tracker plan's 200, as an image's block has more directions for the
+/// exchange to fit to one sample's particulars (PUMA, 20 images: 0.0817 mm
+/// predicted over 200, 0.0831 over 3,000 fresh ones).
+const HELD: usize = 1000;
+
+/// Inverse kinematics of a candidate: it starts next to its goal.
+const IK: crate::ik::Options = crate::ik::Options {
+    max_iterations: 25,
+    position_tolerance: 1e-3,
+    orientation_tolerance: 0.01,
+    damping: 1e-3,
+    max_step: 0.3,
+};
+
+/// A plan of `n` images of `setup`'s target with pixel noise `noise_px`
+/// (standard deviation): candidates as the module says, `opts.candidates`
+/// of them (fewer where the robot cannot reach more within
+/// `100 opts.candidates` tries), chosen by `opts.criterion` as
+/// [`super::plan`] chooses configurations. The accuracy is the calibrated
+/// tool point's (a camera on the robot: the camera; a fixed camera: the
+/// tool frame the target hangs from) over random configurations within the
+/// limits (and `opts.workspace`). The setup needs the intrinsics (a
+/// guess), a board seen by a camera on the robot its pose guess, and a
+/// fixed camera is where the robot file's base puts it (`camera_T_0`).
+pub fn plan_vision<R: Robot>(
+    robot: &R,
+    n: usize,
+    setup: &Setup,
+    noise_px: f64,
+    opts: &PlanOptions,
+) -> Result<Plan, PlanError> {
+    let model = robot.model();
+    let k = setup.intrinsics.ok_or_else(|| {
+        PlanError("a vision plan needs the camera's intrinsics: give a guess (intrinsics: in the setup)".into())
+    })?;
+    if !(noise_px.is_finite() && noise_px > 0.0) {
+        return Err(PlanError(format!("the pixel noise must be positive, not {noise_px}")));
+    }
+    let board = match (setup.board_unknowns(), &setup.board) {
+        (true, Some(b)) => Some(b.pose.ok_or_else(|| {
+            PlanError(
+                "a camera on the robot plans its views of the board where the board is: give its pose guess (board: pose: in the setup)"
+                    .into(),
+            )
+        })?),
+        _ => None,
+    };
+    if setup.mounting == Mounting::Fixed && model.base.values == [0.0; 6] {
+        return Err(PlanError(
+            "a fixed camera's plan needs where the camera is: the robot file's base is the robot's base seen from the camera (camera_T_0), and it is the identity"
+                .into(),
+        ));
+    }
+    let limits = margin_limits(model, opts.margin)?;
+    // A board on the flange hangs from the tool frame: the setup's guess of
+    // its pose there, where it gives one, as the calibration starts from it.
+    let xi = match (&setup.board, setup.mounting) {
+        (Some(crate::methods::vision::Board { pose: Some(v) }), Mounting::Fixed) => {
+            let mut m = model.clone();
+            crate::frames::set_pose(&mut m, crate::model::ParamRef::Tool, &crate::pose::pose_of_vector(v));
+            m.xi()
+        }
+        _ => model.xi(),
+    };
+    let p = xi.len();
+    let prep = robot.prepare(&xi);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+    let points = setup.target_points();
+    let normal = setup.target_normal();
+    let centre = points.iter().sum::<Vector3<f64>>() / points.len().max(1) as f64;
+    let cos_max = MAX_VIEW_ANGLE.cos();
+    let in_view = |pc: &Vector3<f64>| project(&k, pc).is_some_and(|pr| setup.in_image(&pr.uv));
+    let sees_all = |pose: &Pose| {
+        points.iter().all(|x| {
+            let (pc, c) = setup.view(pose, x, &normal);
+            c >= cos_max && in_view(&pc)
+        })
+    };
+    let within = |q: &[f64]| q.iter().zip(&limits).all(|(v, (lo, hi))| lo <= v && v <= hi);
+    let inside = |pose: &Pose| {
+        opts.workspace
+            .is_none_or(|b| (0..3).all(|i| b[2 * i] <= pose.pos[i] && pose.pos[i] <= b[2 * i + 1]))
+    };
+    // A candidate from a random configuration, or none where the turn
+    // cannot be made or the target is not seen whole.
+    let candidate = |prep: &R::Prepared, rng: &mut rand_chacha::ChaCha8Rng| -> Option<Vec<f64>> {
+        let q0 = super::draw_within(&limits, rng);
+        let at = robot.pose(prep, &q0);
+        let roll = rand::Rng::random_range(rng, 0.0..std::f64::consts::TAU);
+        let goal = match setup.mounting {
+            // The target's centre where it is, turned to face the camera.
+            Mounting::Fixed => {
+                let c = at.transform_point(&centre);
+                if !in_view(&c) {
+                    return None;
+                }
+                let rot = frame_z(Vector3::zeros(), tilted(-c.normalize(), MAX_VIEW_ANGLE, rng), roll).rot;
+                Pose::from_parts(rot, c - rot * centre)
+            }
+            // The camera where it is, looking at the target.
+            Mounting::OnRobot => {
+                let to = centre - at.pos;
+                if normal.dot(&-to) < cos_max * to.norm() {
+                    return None;
+                }
+                frame_z(at.pos, tilted(to.normalize(), 0.1, rng), roll)
+            }
+        };
+        let q = crate::ik::solve(robot, prep, &goal, &q0, crate::ik::Target::Pose, &IK).ok()?;
+        let pose = robot.pose(prep, &q);
+        (within(&q) && inside(&pose) && sees_all(&pose)).then_some(q)
+    };
+    // On two threads, each from its own stream of the seed (the same
+    // candidates on any machine), half of the candidates and of the tries each.
+    let wanted = opts.candidates.max(1);
+    let tries = 100 * wanted;
+    let search = |stream: u64, count: usize| {
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+        r.set_stream(stream + 1);
+        let prep = robot.prepare(&xi);
+        let mut found = Vec::with_capacity(count);
+        for _ in 0..tries / 2 {
+            if found.len() == count {
+                break;
+            }
+            found.extend(candidate(&prep, &mut r));
+        }
+        found
+    };
+    let (mut cands, other) = std::thread::scope(|sc| {
+        let t = sc.spawn(|| search(1, wanted - wanted / 2));
+        (search(0, wanted / 2), t.join().expect("a planning thread panicked"))
+    });
+    cands.extend(other);
+    if cands.len() < n {
+        return Err(PlanError(format!(
+            "only {} configurations of {} tried see the whole target ({} points in the image, at most {} degrees from facing the camera); {n} images were asked for",
+            cands.len(),
+            tries,
+            points.len(),
+            MAX_VIEW_ANGLE.to_degrees()
+        )));
+    }
+    // Each candidate's image: every point observed.
+    let u = crate::methods::vision::unknowns(model, &xi, setup, k, board, cands.len(), Vec::new());
+    let data = VisionData {
+        q: cands.clone(),
+        labels: (1..=cands.len()).map(|i| i.to_string()).collect(),
+        obs: (0..cands.len())
+            .flat_map(|i| (0..points.len()).map(move |j| (i, j, [0.0; 2], 0)))
+            .collect(),
+    };
+    let problem = VisionProblem {
+        robot,
+        data: &data,
+        mounting: setup.mounting,
+        active: u.candidates.clone(),
+        full: u.start.clone(),
+        sigma: noise_px,
+        board_pose: setup.board_unknowns(),
+    };
+    let na = problem.n_unknowns();
+    let per = points.len();
+    let mut rows = DMatrix::zeros(2 * per, na);
+    let mut factors: Vec<DMatrix<f64>> = Vec::with_capacity(cands.len());
+    problem.linearize(&problem.x0(), 0..data.obs.len(), &mut |b, _, j| {
+        let r = 2 * (b % per);
+        for c in 0..na {
+            rows[(r, c)] = j[c];
+            rows[(r + 1, c)] = j[na + c];
+        }
+        if b % per == per - 1 {
+            factors.push(low_rank_factor(&rows.tr_mul(&rows)));
+        }
+    });
+    let k_rows = factors.iter().map(|f| f.nrows()).max().unwrap_or(0).max(1);
+    let blocks: Vec<DMatrix<f64>> = factors
+        .into_iter()
+        .map(|f| {
+            let mut b = DMatrix::zeros(k_rows, na);
+            b.rows_mut(0, f.nrows()).copy_from(&f);
+            b
+        })
+        .collect();
+    let mut stacked = DMatrix::zeros(blocks.len() * k_rows, na);
+    for (i, b) in blocks.iter().enumerate() {
+        stacked.view_mut((i * k_rows, 0), (k_rows, na)).copy_from(b);
+    }
+    let kept = crate::identify::identifiable_columns(&stacked, 1e-8);
+    if kept.is_empty() {
+        return Err(PlanError("the candidates identify no parameter".into()));
+    }
+    let pk = kept.len();
+    let blocks: Vec<DMatrix<f64>> = blocks
+        .iter()
+        .map(|b| DMatrix::from_fn(k_rows, pk, |r, c| b[(r, kept[c])]))
+        .collect();
+    // A: the mean of J_pos^T J_pos of the tool point over held-out
+    // configurations, on the robot's unknowns (the camera's and target's
+    // do not move it).
+    let held = draw_restricted(robot, &prep, &limits, opts, HELD, &mut rng)?;
+    let mut a = DMatrix::zeros(pk, pk);
+    let mut cols = vec![[0.0; 6]; p];
+    for q in &held {
+        robot.pose_param_jacobian(&prep, q, &mut cols);
+        let j = DMatrix::from_fn(3, pk, |r, c| {
+            let x = u.candidates[kept[c]];
+            if x < p { cols[x][r] } else { 0.0 }
+        });
+        a += j.transpose() * &j;
+    }
+    a /= held.len() as f64;
+    let near = |i: usize, j: usize| near(&cands[i], &cands[j]);
+    let d = exchange::design(
+        &exchange::Candidates {
+            blocks,
+            a,
+            near: &near,
+            prior: exchange::Prior::PerUnknown,
+        },
+        n,
+        opts.criterion,
+        &mut rng,
+    );
+    Ok(Plan {
+        configs: d.chosen.iter().map(|&i| cands[i].clone()).collect(),
+        identifiable: kept.iter().map(|&c| u.names[u.candidates[c]].clone()).collect(),
+        planned: d.planned,
+        random: d.random,
+        labels: Vec::new(),
+        determined: d.determined,
+        candidates: cands.len(),
+    })
+}
+
+/// `L` (r x n, r the numerical rank) with `L^T L = m` for a positive
+/// semi-definite `m`: Cholesky with diagonal pivoting on `m` scaled to a
+/// unit diagonal (so that unknowns of any unit count alike), stopped where
+/// what is left is round-off.
+fn low_rank_factor(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = m.nrows();
+    let scale: Vec<f64> = (0..n).map(|i| m[(i, i)].max(0.0).sqrt()).collect();
+    let mut s = DMatrix::from_fn(n, n, |i, j| {
+        if scale[i] > 0.0 && scale[j] > 0.0 {
+            m[(i, j)] / (scale[i] * scale[j])
+        } else {
+            0.0
+        }
+    });
+    let mut rows: Vec<Vec<f64>> = Vec::new();
+    let mut used = vec![false; n];
+    while let Some((piv, d)) = (0..n)
+        .filter(|&i| !used[i])
+        .map(|i| (i, s[(i, i)]))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|&(_, d)| d > 1e-12)
+    {
+        used[piv] = true;
+        let root = d.sqrt();
+        let row: Vec<f64> = (0..n)
+            .map(|j| if used[j] && j != piv { 0.0 } else { s[(piv, j)] / root })
+            .collect();
+        for i in 0..n {
+            for j in 0..n {
+                s[(i, j)] -= row[i] * row[j];
+            }
+        }
+        rows.push(row);
+    }
+    DMatrix::from_fn(rows.len(), n, |r, c| rows[r][c] * scale[c])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_low_rank_factor_reproduces_the_matrix_at_its_rank() {
+        // Rank 3 in 6 unknowns of very different scales.
+        let b = DMatrix::from_fn(3, 6, |r, c| ((r * 7 + c * 3) as f64).sin() * 10f64.powi(c as i32 - 2));
+        let m = b.tr_mul(&b);
+        let l = low_rank_factor(&m);
+        assert_eq!(l.nrows(), 3);
+        let back = l.tr_mul(&l);
+        for i in 0..6 {
+            for j in 0..6 {
+                let tol = 1e-9 * (m[(i, i)] * m[(j, j)]).sqrt();
+                assert!(
+                    (back[(i, j)] - m[(i, j)]).abs() <= tol,
+                    "{i} {j}: {} {}",
+                    back[(i, j)],
+                    m[(i, j)]
+                );
+            }
+        }
+        // Full rank stays full rank.
+        let full = DMatrix::<f64>::identity(4, 4) * 3.0;
+        assert_eq!(low_rank_factor(&full).nrows(), 4);
+    }
+}
