@@ -1697,6 +1697,127 @@ fn plan_then_measure_the_plan() {
     );
 }
 
+/// A camera on the robot and a board: plan the images, take them in
+/// simulation (`--q-file`), calibrate; what a vision plan needs is asked for.
+#[test]
+fn plan_images_then_take_them() {
+    let d = tmp("plan-vision");
+    let board = "image: { width: 1280, height: 1024 }\nintrinsics: { fx: 1000, fy: 1000, cx: 640, cy: 512 }\nmounting: on-robot\nboard:\n  grid: { cols: 8, rows: 6, spacing: 0.03 }\n";
+    std::fs::write(
+        d.join("board.yaml"),
+        format!("{board}  pose: [0.35, -0.1, -0.4, 0, 0, 0.3]\n"),
+    )
+    .unwrap();
+    let plan = |setup: &str, poses: &str| {
+        etalon(
+            &[
+                "plan",
+                "--robot",
+                "puma560",
+                "--method",
+                "vision",
+                "--setup",
+                setup,
+                "--poses",
+                poses,
+                "--candidates",
+                "300",
+                "--out",
+                "plan.csv",
+            ],
+            &d,
+        )
+    };
+    let o = plan("board.yaml", "12");
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("12 configurations from 300 candidates")
+            && t.contains("identifiable unknowns (robot, camera, target)")
+            && t.contains("random configurations"),
+        "{t}"
+    );
+    let csv = std::fs::read_to_string(d.join("plan.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 13);
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "puma560",
+            "--method",
+            "vision",
+            "--setup",
+            "board.yaml",
+            "--q-file",
+            "plan.csv",
+            "--out",
+            "px.csv",
+        ],
+        &d,
+    );
+    assert!(
+        o.status.success() && text(&o).contains("simulated 12 vision measurements"),
+        "{}",
+        text(&o)
+    );
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "vision",
+            "--setup",
+            "board.yaml",
+            "--data",
+            "px.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::remove_file(d.join("plan.csv")).unwrap();
+    // Too few images for the unknowns, no pose of the board, no intrinsics,
+    // no setup: each said, and no plan written.
+    let o = plan("board.yaml", "3");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("3 images do not determine the 44 identifiable unknowns"),
+        "{}",
+        text(&o)
+    );
+    std::fs::write(d.join("unplaced.yaml"), board).unwrap();
+    let o = plan("unplaced.yaml", "12");
+    assert!(
+        text(&o).contains("give its pose guess (board: pose: in the setup)"),
+        "{}",
+        text(&o)
+    );
+    std::fs::write(
+        d.join("blind.yaml"),
+        board.replace("intrinsics: { fx: 1000, fy: 1000, cx: 640, cy: 512 }\n", "")
+            + "  pose: [0.35, -0.1, -0.4, 0, 0, 0.3]\n",
+    )
+    .unwrap();
+    let o = plan("blind.yaml", "12");
+    assert!(text(&o).contains("needs the camera's intrinsics"), "{}", text(&o));
+    fails_with(
+        &[
+            "plan", "--robot", "puma560", "--method", "vision", "--poses", "12", "--out", "plan.csv",
+        ],
+        &d,
+        2,
+        "method vision needs --setup",
+    );
+    std::fs::write(d.join("fixed.yaml"), board.replace("on-robot", "fixed")).unwrap();
+    let o = plan("fixed.yaml", "12");
+    assert!(
+        text(&o).contains("the robot file's base is the robot's base seen from the camera"),
+        "{}",
+        text(&o)
+    );
+    assert!(!d.join("plan.csv").exists());
+}
+
 /// `--select cv`: the cross-validated choice is reported (text and JSON),
 /// the held parameters stay at their nominal values, the written file keeps
 /// the robot file's `fixed:` list; where nothing is held the result is the

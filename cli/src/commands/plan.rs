@@ -31,18 +31,28 @@ pub(crate) enum CriterionArg {
 pub(crate) struct PlanArgs {
     #[command(flatten)]
     robot: RobotArg,
-    /// position, pose, ball (at the --ball centres) or plane (on the --plane
-    /// patches).
+    /// position, pose, vision (images of the --setup target), ball (at the
+    /// --ball centres) or plane (on the --plane patches).
     #[arg(long, default_value = "pose")]
     method: Method,
+    /// Camera and target (method vision): image size, intrinsics (a guess),
+    /// mounting, the board or points; a board seen by a camera on the robot
+    /// needs its pose guess, a fixed camera is where the robot file's base
+    /// says (camera_T_0).
+    #[arg(long, value_name = "setup.yaml")]
+    setup: Option<PathBuf>,
+    /// Pixel noise (method vision), standard deviation.
+    #[arg(long, default_value_t = 0.2)]
+    noise_px: f64,
     #[command(flatten)]
     sites: SiteArgs,
     /// Number of configurations to plan.
     #[arg(long)]
     poses: usize,
-    /// Random candidates to choose from.
-    #[arg(long, default_value_t = 2000)]
-    candidates: usize,
+    /// Candidates to choose from (default 2000; vision 1000, each an image
+    /// of the whole target).
+    #[arg(long)]
+    candidates: Option<usize>,
     /// Distance kept from the joint limits (e.g. `5deg`; bare: degrees).
     #[arg(long, value_name = "ANGLE", default_value = "5")]
     margin: Angle,
@@ -87,12 +97,22 @@ pub(crate) struct PlanArgs {
 }
 
 pub(crate) fn run(a: PlanArgs) -> Result<()> {
-    if !matches!(a.method, Method::Position | Method::Pose | Method::Ball | Method::Plane) {
+    if !matches!(
+        a.method,
+        Method::Position | Method::Pose | Method::Vision | Method::Ball | Method::Plane
+    ) {
         return Err(Failure::Input(format!(
-            "plan covers the position, pose, ball and plane methods; for {} it is not done yet",
+            "plan covers the position, pose, vision, ball and plane methods; for {} it is not done yet",
             a.method
         )));
     }
+    let vision = a.method == Method::Vision;
+    if vision && !a.instrument.is_empty() {
+        return Err(Failure::Input(
+            "--instrument places a tracker; a vision plan's instrument is the camera of --setup".into(),
+        ));
+    }
+    let candidates = a.candidates.unwrap_or(if vision { 1000 } else { 2000 });
     let (model, notes) = crate::conditioned(&load_robot(&a.robot)?);
     for n in notes {
         eprintln!("etalon: note: {n}");
@@ -102,7 +122,7 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
     let l = model.units.to_si(Unit::Length);
     let orientation = a.method == Method::Pose;
     let opts = PlanOptions {
-        candidates: a.candidates,
+        candidates,
         margin: a.margin.si(),
         orientation,
         noise: Sigmas {
@@ -158,10 +178,10 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             }
         },
     };
-    if a.candidates < a.poses {
+    if candidates < a.poses {
         return Err(Failure::Input(format!(
-            "--candidates {} is fewer than --poses {}",
-            a.candidates, a.poses
+            "--candidates {candidates} is fewer than --poses {}",
+            a.poses
         )));
     }
     let sites = a.sites.sites(a.method, l)?;
@@ -174,14 +194,41 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             a.method.group_column()
         )));
     }
-    let (p, rows, site_unknowns) = if grouped {
+    let setup = match (&a.setup, vision) {
+        (Some(path), true) => Some(etalon::methods::vision::Setup::read(path, &model)?),
+        (None, true) => {
+            return Err(Failure::Input(
+                "method vision needs --setup setup.yaml (image, intrinsics, mounting, a board or target points)".into(),
+            ));
+        }
+        _ => None,
+    };
+    let (p, rows, site_unknowns) = if let Some(setup) = &setup {
+        let p = etalon::plan::plan_vision(&robot, a.poses, setup, a.noise_px, &opts)
+            .map_err(|e| Failure::Input(e.to_string()))?;
+        (p, 0, 0)
+    } else if grouped {
         let p = plan_contacts(&robot, a.poses, &sites, &opts).map_err(|e| Failure::Input(e.to_string()))?;
         (p, if a.method == Method::Ball { 3 } else { 1 }, 3 * sites.len())
     } else {
         let p = plan(&robot, a.poses, &opts).map_err(|e| Failure::Input(e.to_string()))?;
         (p, if orientation { 6 } else { 3 }, 0)
     };
-    let min = (p.identifiable.len() + site_unknowns).div_ceil(rows);
+    let min = if vision {
+        match p.determined {
+            Some(m) => m,
+            None => {
+                return Err(Failure::Input(format!(
+                    "--poses {}: {} images do not determine the {} identifiable unknowns (robot, camera, target); plan more",
+                    a.poses,
+                    a.poses,
+                    p.identifiable.len()
+                )));
+            }
+        }
+    } else {
+        (p.identifiable.len() + site_unknowns).div_ceil(rows)
+    };
     if a.poses < min {
         let sites_too = if grouped {
             let n = sites.len();
@@ -229,13 +276,18 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
     write(&a.out, &csv)?;
     let lu = model.units.length_name();
     outln!(
-        "etalon plan: robot {}, method {}, {} configurations from {} candidates ({:?} criterion), {} identifiable parameters",
+        "etalon plan: robot {}, method {}, {} configurations from {} candidates ({:?} criterion), {} identifiable {}",
         model.name,
         a.method,
         p.configs.len(),
-        a.candidates,
+        p.candidates,
         a.criterion,
-        p.identifiable.len()
+        p.identifiable.len(),
+        if vision {
+            "unknowns (robot, camera, target)"
+        } else {
+            "parameters"
+        }
     );
     outln!("predicted position uncertainty of the calibrated tool point (1 sigma, RMS over new poses, {lu}):");
     outln!("     n      planned       random");

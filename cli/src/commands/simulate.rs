@@ -86,9 +86,14 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     if a.poses == 0 {
         return Err(Failure::Input("--poses must be at least 1".into()));
     }
-    if a.q_file.is_some() && !matches!(a.method, Method::Position | Method::Pose | Method::Ball | Method::Plane) {
+    if a.q_file.is_some()
+        && !matches!(
+            a.method,
+            Method::Position | Method::Pose | Method::Vision | Method::Ball | Method::Plane
+        )
+    {
         return Err(Failure::Input(format!(
-            "--q-file measures given configurations with the position, pose, ball and plane methods; {} chooses its own (visible targets, common poses)",
+            "--q-file measures given configurations with the position, pose, vision, ball and plane methods; {} chooses its own (common poses)",
             a.method
         )));
     }
@@ -141,7 +146,13 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
             )
         })?;
         let setup = etalon::methods::vision::Setup::read(path, &nominal)?;
-        if setup.mounting == etalon::methods::vision::Mounting::Fixed && nominal.base.values == [0.0; 6] {
+        let identity_base = nominal.base.values == [0.0; 6];
+        if a.q_file.is_some() && setup.mounting == etalon::methods::vision::Mounting::Fixed && identity_base {
+            return Err(Failure::Input(
+                "--q-file with a fixed camera: the robot file's base must place the camera (camera_T_0), as the plan did; it is the identity".into(),
+            ));
+        }
+        if setup.mounting == etalon::methods::vision::Mounting::Fixed && identity_base {
             // A fixed camera must look at the robot: place it 1.2 m away.
             let cam = etalon_sim::vision::camera_for(&Chain::new(nominal.clone()), &nominal.xi(), 1.2, &mut rng);
             etalon::frames::set_pose(&mut truth, etalon::model::ParamRef::Base, &cam);
@@ -150,8 +161,37 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
                 "the robot file's base is the identity: the simulated camera is placed 1.2 m from the workspace (see the truth file)"
             );
         }
-        let data = etalon_sim::vision::simulate(&chain, &truth.xi(), &setup, a.poses, a.noise_px, &mut rng)
-            .map_err(Failure::Input)?;
+        let data = match &a.q_file {
+            Some(f) => {
+                let q = etalon::data::Table::read(f)?.readings(&nominal)?;
+                if q.is_empty() {
+                    return Err(Failure::Input(format!("{}: no configurations", f.display())));
+                }
+                let (data, left_out) =
+                    etalon_sim::vision::simulate_at(&chain, &truth.xi(), &setup, &q, a.noise_px, &mut rng)
+                        .map_err(Failure::Input)?;
+                if !left_out.is_empty() {
+                    let rows: Vec<String> = left_out.iter().map(|i| (i + 1).to_string()).collect();
+                    eprintln!(
+                        "etalon: note: {} of {} configurations of {} see fewer than 6 target points on the simulated robot and are left out (rows {})",
+                        left_out.len(),
+                        q.len(),
+                        f.display(),
+                        rows.join(", ")
+                    );
+                }
+                if data.q.is_empty() {
+                    return Err(Failure::Input(format!(
+                        "{}: no configuration sees 6 target points",
+                        f.display()
+                    )));
+                }
+                measured = data.q.len();
+                data
+            }
+            None => etalon_sim::vision::simulate(&chain, &truth.xi(), &setup, a.poses, a.noise_px, &mut rng)
+                .map_err(Failure::Input)?,
+        };
         write(&a.out, &data.to_csv(&nominal))?;
         used = format!("pixel noise {} px", a.noise_px);
     } else if let Some(constraint) = a.method.constraint() {
