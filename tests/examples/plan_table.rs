@@ -5,7 +5,11 @@
 //!
 //! `cargo run --release -p etalon-tests --example plan_table [robot ...]`
 //! (all rows without names; `panda_rail` is a Panda on a vertical
-//! prismatic lift, a 7-axis arm with a prismatic joint).
+//! prismatic lift, a 7-axis arm with a prismatic joint; `camera` and
+//! `fixed_camera` are PUMA vision rows, an 8 x 6 board seen by a camera on
+//! the flange or by a fixed camera, 0.2 px, over 40 seeds: a vision fit's
+//! squared error varies more between seeds; random images as the
+//! simulator draws them).
 
 use etalon::calibrate::Sigmas;
 use etalon::plan::{Criterion, PlanOptions, plan, random_configurations};
@@ -40,6 +44,51 @@ fn panda_rail() -> Model {
         1,
     );
     Model::from_yaml_str(&lifted, "panda_rail.yaml").expect("a valid robot")
+}
+
+/// The vision rows: planned, D-optimal (1,000 candidates), random N and
+/// 1.5 N images, held-out RMS over 40 seeds.
+fn vision_rows(name: &str, mounting: etalon::methods::vision::Mounting) {
+    let scene = etalon_tests::vision_plan_scene("puma560", mounting);
+    let chain = Chain::new(scene.nominal.clone());
+    for n in [10usize, 20, 40] {
+        let opts = PlanOptions {
+            candidates: 1000,
+            seed: 3,
+            ..PlanOptions::default()
+        };
+        let cell = |configs: Option<&[Vec<f64>]>, random: usize| {
+            let ms: Option<f64> = (100..140u64)
+                .map(|s| {
+                    etalon_tests::vision_held_out_error(&scene, configs, random, s)
+                        .ok()
+                        .map(|e| e * e)
+                })
+                .sum();
+            ms.map_or("fails".to_string(), |v| format!("{:.4}", (v / 40.0).sqrt() * 1e3))
+        };
+        let p = etalon::plan::plan_vision(&chain, n, &scene.setup_guess, 0.2, &opts).expect("plans");
+        let d = etalon::plan::plan_vision(
+            &chain,
+            n,
+            &scene.setup_guess,
+            0.2,
+            &PlanOptions {
+                criterion: Criterion::D,
+                ..opts
+            },
+        )
+        .expect("plans");
+        println!(
+            "| puma560, {name} | {n} | {} ({:.4}) | {} ({:.4}) | {} | {} |",
+            cell(Some(&p.configs), 0),
+            p.planned[n - 1] * 1e3,
+            cell(Some(&d.configs), 0),
+            d.planned[n - 1] * 1e3,
+            cell(None, n),
+            cell(None, n * 3 / 2)
+        );
+    }
 }
 
 fn main() {
@@ -108,6 +157,19 @@ fn main() {
                 d.planned[n - 1] * 1e3,
                 cell(&random),
                 cell(&more)
+            );
+        }
+    }
+    use etalon::methods::vision::Mounting;
+    for (name, mounting) in [("camera", Mounting::OnRobot), ("fixed_camera", Mounting::Fixed)] {
+        if only.is_empty() || only.iter().any(|o| o == name) {
+            vision_rows(
+                if mounting == Mounting::OnRobot {
+                    "vision, camera on the robot"
+                } else {
+                    "vision, fixed camera"
+                },
+                mounting,
             );
         }
     }
