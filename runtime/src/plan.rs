@@ -79,6 +79,10 @@ pub struct PlanOptions {
     /// line of sight to its reflector); the candidates and the
     /// configurations the accuracy is predicted over are drawn within it.
     pub sight: Option<Sight>,
+    /// Whether the chosen configurations are then moved off the
+    /// candidates, a joint at a time, where that improves the criterion
+    /// (position and pose plans).
+    pub refine: bool,
 }
 
 impl Default for PlanOptions {
@@ -98,6 +102,7 @@ impl Default for PlanOptions {
             seed: 1,
             workspace: None,
             sight: None,
+            refine: true,
         }
     }
 }
@@ -198,6 +203,16 @@ fn draw_within(limits: &[(f64, f64)], rng: &mut impl Rng) -> Vec<f64> {
         .collect()
 }
 
+/// Whether the tool point at `q` is inside the workspace box and the
+/// instrument's sight, where `opts` give them.
+fn admissible<R: crate::robot::Robot>(robot: &R, prep: &R::Prepared, opts: &PlanOptions, q: &[f64]) -> bool {
+    let pose = || robot.pose(prep, q);
+    opts.workspace.is_none_or(|b| {
+        let t = pose().pos;
+        (0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1])
+    }) && opts.sight.is_none_or(|s| s.sees(&pose()))
+}
+
 /// `count` readings drawn within `limits`, inside the workspace box and
 /// the instrument's sight where `opts` give them (drawn until enough are,
 /// within a budget of tries: an error where none is).
@@ -209,13 +224,7 @@ fn draw_restricted<R: crate::robot::Robot>(
     count: usize,
     rng: &mut rand_chacha::ChaCha8Rng,
 ) -> Result<Vec<Vec<f64>>, PlanError> {
-    let inside = |q: &[f64]| {
-        let pose = || robot.pose(prep, q);
-        opts.workspace.is_none_or(|b| {
-            let t = pose().pos;
-            (0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1])
-        }) && opts.sight.is_none_or(|s| s.sees(&pose()))
-    };
+    let inside = |q: &[f64]| admissible(robot, prep, opts, q);
     let restricted = opts.workspace.is_some() || opts.sight.is_some();
     let budget = if restricted { 200 * count } else { count };
     let mut out = Vec::with_capacity(count);
@@ -270,6 +279,12 @@ pub fn tilted(d: nalgebra::Vector3<f64>, max: f64, rng: &mut impl Rng) -> nalgeb
     (f.rot * nalgebra::Vector3::new(t.sin(), 0.0, t.cos())).normalize()
 }
 
+/// Held-out configurations the accuracy is predicted over. The exchange
+/// and the refinement fit the design to this sample: with 200 the refined
+/// plans predicted up to 10 % better than they achieved (lifted Panda, 40
+/// positions).
+const HELD: usize = 1000;
+
 /// Configurations closer than this (rad or m, every joint) add nothing new.
 const DUPLICATE: f64 = 0.05;
 
@@ -283,7 +298,9 @@ fn near(a: &[f64], b: &[f64]) -> bool {
 /// matrix, a weak prior keeping it invertible before the parameters are
 /// determined), skipping near-duplicates; then each chosen one is replaced
 /// by the candidate that best completes the others where that lowers the
-/// criterion (docs/methods.md, "Planning").
+/// criterion; with `opts.refine`, each is then moved off its candidate a
+/// joint at a time where that lowers it further (docs/methods.md,
+/// "Planning").
 pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> Result<Plan, PlanError> {
     use nalgebra::DMatrix;
     use rand::SeedableRng;
@@ -294,7 +311,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     let p = xi.len();
     let prep = robot.prepare(&xi);
     let cands = draw_restricted(robot, &prep, &limits, opts, opts.candidates.max(1), &mut rng)?;
-    let held = draw_restricted(robot, &prep, &limits, opts, 200, &mut rng)?;
+    let held = draw_restricted(robot, &prep, &limits, opts, HELD, &mut rng)?;
     let k = if opts.orientation { 6 } else { 3 };
     let mut cols = vec![[0.0; 6]; p];
     // Weighted regressor rows of each candidate (k x p).
@@ -332,13 +349,27 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         a += j.transpose() * &j;
     }
     a /= held.len() as f64;
-    let near = |i: usize, j: usize| near(&cands[i], &cands[j]);
+    let near_candidates = |i: usize, j: usize| near(&cands[i], &cands[j]);
+    // A moved configuration is measured where a candidate could be.
+    let block = |q: &[f64]| -> Option<DMatrix<f64>> {
+        let allowed =
+            q.iter().zip(&limits).all(|(v, (lo, hi))| lo <= v && v <= hi) && admissible(robot, &prep, opts, q);
+        allowed.then(|| {
+            let mut cols = vec![[0.0; 6]; p];
+            restrict(&rows_of(q, &mut cols, true))
+        })
+    };
     let d = exchange::design(
         &exchange::Candidates {
             blocks,
             a,
-            near: &near,
+            near: &near_candidates,
             prior: exchange::Prior::Mean,
+            refine: opts.refine.then_some(exchange::Refine {
+                configs: &cands,
+                block: &block,
+                near: &near,
+            }),
         },
         n,
         opts.criterion,
@@ -347,7 +378,11 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     let chosen = d.chosen;
     let (planned, random) = (d.planned.clone(), d.random.clone());
     Ok(Plan {
-        configs: chosen.iter().map(|&i| cands[i].clone()).collect(),
+        configs: chosen
+            .iter()
+            .zip(&d.moved)
+            .map(|(&i, m)| m.clone().unwrap_or_else(|| cands[i].clone()))
+            .collect(),
         identifiable: kept.iter().map(|&c| model.free_names()[c].clone()).collect(),
         planned,
         random,

@@ -1,7 +1,9 @@
 //! The planning comparison of the README: for each robot and N, the
 //! held-out RMS position error against the truth after calibrating on N
 //! planned (accuracy criterion), N D-optimal and N random configurations,
-//! and on 1.5 N random ones, over 10 seeds of the true robot and the noise.
+//! and on 1.5 N random ones, over 40 seeds of the true robot and the noise.
+//! The D-optimal designs are selections from the candidates (not moved
+//! off them), the peer method the issue compares with.
 //!
 //! `cargo run --release -p etalon-tests --example plan_table [robot ...]`
 //! (all rows without names; `panda_rail` is a Panda on a vertical
@@ -120,8 +122,9 @@ fn main() {
                 seed: 3,
                 workspace: None,
                 sight: None,
+                refine: true,
             };
-            let seeds = 100..110u64;
+            let seeds = 100..140u64;
             let cell = |configs: &[Vec<f64>]| {
                 let e = achieved(&nominal, configs, orientation, seeds.clone());
                 if e.is_finite() {
@@ -142,6 +145,7 @@ fn main() {
                 n,
                 &PlanOptions {
                     criterion: Criterion::D,
+                    refine: false,
                     ..opts
                 },
             )

@@ -68,6 +68,11 @@ pub(crate) struct PlanArgs {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Keep the chosen configurations on the candidates (by default they
+    /// are then moved, a joint at a time, where that improves the
+    /// criterion; position and pose).
+    #[arg(long)]
+    no_refine: bool,
     /// Where the tool point must be: xmin,xmax,ymin,ymax,zmin,zmax in the
     /// robot's world frame (e.g. `0.3,0.6,-0.2,0.2,0.1,0.5`; bare: the
     /// length unit, or each with its unit); the accuracy is predicted there.
@@ -135,6 +140,7 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             CriterionArg::O1 => Criterion::O1,
         },
         seed: a.seed,
+        refine: !a.no_refine,
         sight: match a.instrument.as_slice() {
             [] => None,
             [x, y, z] => {

@@ -23,6 +23,19 @@ pub(crate) struct Candidates<'a> {
     /// The weak prior that keeps the information invertible before the
     /// unknowns are determined.
     pub prior: Prior,
+    /// Where the chosen configurations may move off the candidates.
+    pub refine: Option<Refine<'a>>,
+}
+
+/// How chosen configurations move off the candidates.
+pub(crate) struct Refine<'a> {
+    /// Each candidate's configuration.
+    pub configs: &'a [Vec<f64>],
+    /// The block of a configuration, `None` where it may not be measured
+    /// (outside the limits less the margin, the box, the line of sight).
+    pub block: &'a dyn Fn(&[f64]) -> Option<DMatrix<f64>>,
+    /// Whether two configurations are near-duplicates.
+    pub near: &'a dyn Fn(&[f64], &[f64]) -> bool,
 }
 
 /// A millionth of one average candidate's information: on every unknown
@@ -44,6 +57,9 @@ pub(crate) enum Prior {
 /// many random candidates (up to three times as many).
 pub(crate) struct Design {
     pub chosen: Vec<usize>,
+    /// Where a chosen configuration was moved off its candidate (in
+    /// `chosen`'s order), if it was.
+    pub moved: Vec<Option<Vec<f64>>>,
     pub planned: Vec<f64>,
     pub random: Vec<f64>,
     /// The fewest of the chosen, in order, whose information (without the
@@ -204,15 +220,23 @@ pub(crate) fn design(c: &Candidates, n: usize, criterion: Criterion, rng: &mut i
             chosen = c2;
         }
     }
+    // The chosen blocks, moved off the candidates where a refinement is given.
+    let mut chosen_blocks: Vec<DMatrix<f64>> = chosen.iter().map(|&i| blocks[i].clone()).collect();
+    let mut moved: Vec<Option<Vec<f64>>> = vec![None; chosen.len()];
+    if let Some(rf) = &c.refine {
+        refine(rf, &chosen, &mut chosen_blocks, &mut moved, &prior, &|m| {
+            objective(m, criterion)
+        });
+    }
     // The predicted accuracy after the first 1, 2, ... of them, and where
     // their information alone first determines the unknowns.
     let mut mp = prior.clone();
     let mut determined = None;
-    let planned: Vec<f64> = chosen
+    let planned: Vec<f64> = chosen_blocks
         .iter()
         .enumerate()
-        .map(|(at, &i)| {
-            mp += info(i);
+        .map(|(at, b)| {
+            mp += b.transpose() * b;
             if determined.is_none() && (at + 1) * k >= pk && full_rank(&(&mp - &prior)) {
                 determined = Some(at + 1);
             }
@@ -233,9 +257,54 @@ pub(crate) fn design(c: &Candidates, n: usize, criterion: Criterion, rng: &mut i
         .collect();
     Design {
         chosen,
+        moved,
         planned,
         random,
         determined,
+    }
+}
+
+/// Moves each chosen configuration, one joint at a time by steps of 0.2,
+/// 0.1, 0.05 and 0.025 (rad or m) either way, where the criterion
+/// improves: the candidates are a sample, the best configuration is
+/// between them.
+fn refine(
+    rf: &Refine,
+    chosen: &[usize],
+    blocks: &mut [DMatrix<f64>],
+    moved: &mut [Option<Vec<f64>>],
+    prior: &DMatrix<f64>,
+    objective: &dyn Fn(&DMatrix<f64>) -> f64,
+) {
+    let total = |blocks: &[DMatrix<f64>]| blocks.iter().fold(prior.clone(), |m, b| m + b.transpose() * b);
+    let mut qs: Vec<Vec<f64>> = chosen.iter().map(|&i| rf.configs[i].clone()).collect();
+    let mut m = total(blocks);
+    let mut best = objective(&m);
+    for step in [0.2, 0.1, 0.05, 0.025] {
+        for slot in 0..qs.len() {
+            for joint in 0..qs[slot].len() {
+                for sign in [1.0, -1.0] {
+                    let mut q = qs[slot].clone();
+                    q[joint] += sign * step;
+                    if qs.iter().enumerate().any(|(o, x)| o != slot && (rf.near)(x, &q)) {
+                        continue;
+                    }
+                    let Some(b) = (rf.block)(&q) else {
+                        continue;
+                    };
+                    let m2 = &m - blocks[slot].transpose() * &blocks[slot] + b.transpose() * &b;
+                    let v = objective(&m2);
+                    if v < best * (1.0 - 1e-9) {
+                        (qs[slot], blocks[slot], m, best) = (q, b, m2, v);
+                        moved[slot] = Some(qs[slot].clone());
+                        break;
+                    }
+                }
+            }
+        }
+        // Sums and differences drift: start each step size afresh.
+        m = total(blocks);
+        best = objective(&m);
     }
 }
 

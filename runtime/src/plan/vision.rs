@@ -14,7 +14,7 @@
 use nalgebra::{DMatrix, Vector3};
 use rand::SeedableRng;
 
-use super::{Plan, PlanError, PlanOptions, draw_restricted, exchange, margin_limits, near, tilted};
+use super::{HELD, Plan, PlanError, PlanOptions, draw_restricted, exchange, margin_limits, near, tilted};
 use crate::camera::project;
 use crate::methods::vision::{Mounting, Setup, VisionData, VisionProblem};
 use crate::pose::{Pose, frame_z};
@@ -25,12 +25,6 @@ use crate::solve::Problem;
 /// from it to the camera at which a plan counts the target as seen (60
 /// degrees: a board seen flatter loses its corners' precision).
 pub const MAX_VIEW_ANGLE: f64 = std::f64::consts::FRAC_PI_3;
-
-/// Held-out configurations the accuracy is predicted over: more than a
-/// tracker plan's 200, as an image's block has more directions for the
-/// exchange to fit to one sample's particulars (PUMA, 20 images: 0.0817 mm
-/// predicted over 200, 0.0831 over 3,000 fresh ones).
-const HELD: usize = 1000;
 
 /// Inverse kinematics of a candidate: it starts next to its goal.
 const IK: crate::ik::Options = crate::ik::Options {
@@ -246,6 +240,7 @@ pub fn plan_vision<R: Robot>(
             a,
             near: &near,
             prior: exchange::Prior::PerUnknown,
+            refine: None,
         },
         n,
         opts.criterion,

@@ -42,6 +42,7 @@ fn planned_poses_calibrate_better_than_random_ones_as_predicted() {
         n,
         &PlanOptions {
             criterion: Criterion::D,
+            refine: false,
             ..opts
         },
     )
@@ -454,8 +455,8 @@ fn a_contact_planned_against_a_joint_limit_is_still_made() {
     assert_eq!(made, 12);
 }
 
-/// The accuracy plan predicts at least the accuracy of the D-optimal plan
-/// from the same candidates: its greedy start alone ended above it on 10
+/// The accuracy plan predicts at least the accuracy of the D-optimal
+/// selection from the same candidates: its greedy start alone ended above it on 10
 /// Stanford positions (0.1413 mm predicted against 0.1190), so a second
 /// start from the D-optimal design is exchanged on accuracy and the better
 /// kept.
@@ -476,6 +477,7 @@ fn the_accuracy_plan_predicts_at_least_the_d_optimal_accuracy() {
             n,
             &PlanOptions {
                 criterion: Criterion::D,
+                refine: false,
                 ..opts
             },
         )
@@ -613,4 +615,44 @@ fn a_vision_plan_without_its_guesses_is_refused() {
     }
     let e = plan(&far, 0.2);
     assert!(e.contains("see the whole target"), "{e}");
+}
+
+/// Moving the chosen configurations off the candidates lowers what each
+/// criterion measures, and keeps them within the limits less the margin
+/// and inside the workspace box.
+#[test]
+fn refined_configurations_improve_the_criterion_within_the_limits() {
+    let nominal = etalon_robots::model("panda").unwrap();
+    let robot = Chain::new(nominal.clone());
+    let b = [0.2, 0.7, -0.4, 0.4, 0.1, 0.8];
+    for criterion in [Criterion::Accuracy, Criterion::D] {
+        let opts = PlanOptions {
+            candidates: 800,
+            seed: 5,
+            criterion,
+            workspace: Some(b),
+            ..PlanOptions::default()
+        };
+        let refined = plan(&robot, 30, &opts).expect("plans");
+        let kept = plan(&robot, 30, &PlanOptions { refine: false, ..opts }).expect("plans");
+        let last = |p: &etalon::plan::Plan| p.planned[29];
+        if criterion == Criterion::Accuracy {
+            assert!(
+                last(&refined) < 0.99 * last(&kept),
+                "{} {}",
+                last(&refined),
+                last(&kept)
+            );
+        }
+        let moved = refined.configs.iter().filter(|q| !kept.configs.contains(q)).count();
+        assert!(moved > 0, "{criterion:?}: nothing moved");
+        let prep = robot.prepare(&nominal.xi());
+        for q in &refined.configs {
+            for (v, (lo, hi)) in q.iter().zip(nominal.reading_limits()) {
+                assert!(*v >= lo + 5f64.to_radians() - 1e-12 && *v <= hi - 5f64.to_radians() + 1e-12);
+            }
+            let t = robot.pose(&prep, q).pos;
+            assert!((0..3).all(|i| b[2 * i] <= t[i] && t[i] <= b[2 * i + 1]), "{t:?}");
+        }
+    }
 }
