@@ -1638,6 +1638,30 @@ fn plan_then_measure_the_plan() {
             && t.contains("wrote curve.svg"),
         "{t}"
     );
+    // --bound: how close the plan comes to the best of the candidates.
+    let o = etalon(
+        &[
+            "plan",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--poses",
+            "20",
+            "--candidates",
+            "300",
+            "--no-refine",
+            "--bound",
+            "--out",
+            "bound.csv",
+        ],
+        &d,
+    );
+    let t = text(&o);
+    assert!(
+        o.status.success() && t.contains("no 20 of the candidates predict below") && t.contains("% above"),
+        "{t}"
+    );
     let svg = std::fs::read_to_string(d.join("curve.svg")).unwrap();
     assert!(svg.contains("planned") && svg.contains("random") && svg.contains("(mm)"));
     let plan = std::fs::read_to_string(d.join("plan.csv")).unwrap();

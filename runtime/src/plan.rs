@@ -83,6 +83,9 @@ pub struct PlanOptions {
     /// candidates, a joint at a time, where that improves the criterion
     /// (position and pose plans).
     pub refine: bool,
+    /// Whether to compute [`Plan::bound`] (an approximate design problem
+    /// over all candidates: seconds).
+    pub bound: bool,
 }
 
 impl Default for PlanOptions {
@@ -103,6 +106,7 @@ impl Default for PlanOptions {
             workspace: None,
             sight: None,
             refine: true,
+            bound: false,
         }
     }
 }
@@ -153,6 +157,11 @@ pub struct Plan {
     /// information determines every identifiable unknown (`None`: not even
     /// all of them; contact plans do not say).
     pub determined: Option<usize>,
+    /// With `PlanOptions::bound`: no n of the candidates predict less than
+    /// this RMS uncertainty (m), the optimum of the approximate design
+    /// problem, a measure of how close the plan came (the refined plan may
+    /// pass it, off the candidates).
+    pub bound: Option<f64>,
     /// How many candidates it chose from (fewer than asked where a box, a
     /// line of sight or the target's visibility left fewer within the
     /// tries).
@@ -370,6 +379,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
                 block: &block,
                 near: &near,
             }),
+            bound: opts.bound,
         },
         n,
         opts.criterion,
@@ -388,6 +398,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         random,
         labels: Vec::new(),
         determined: d.determined,
+        bound: d.bound,
         candidates: cands.len(),
     })
 }

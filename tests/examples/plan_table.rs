@@ -123,6 +123,7 @@ fn main() {
                 workspace: None,
                 sight: None,
                 refine: true,
+                bound: std::env::var("BOUND").is_ok(),
             };
             let seeds = 100..140u64;
             let cell = |configs: &[Vec<f64>]| {
@@ -150,6 +151,16 @@ fn main() {
                 },
             )
             .expect("plans");
+            if let Some(b) = p.bound {
+                let m = n * 3 / 2;
+                eprintln!(
+                    "{robot} {n}: no {n} candidates predict below {:.4} mm; planned {:.4}; {m} random predict {:.4}",
+                    b * 1e3,
+                    p.planned[n - 1] * 1e3,
+                    p.random.get(m - 1).map_or(f64::NAN, |v| v * 1e3)
+                );
+                continue;
+            }
             let random = random_configurations(&nominal, n, &mut rng(99));
             let more = random_configurations(&nominal, n * 3 / 2, &mut rng(99));
             println!(

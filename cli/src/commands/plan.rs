@@ -73,6 +73,11 @@ pub(crate) struct PlanArgs {
     /// criterion; position and pose).
     #[arg(long)]
     no_refine: bool,
+    /// Also say how close the plan comes to the best any --poses of the
+    /// candidates could predict (an approximate design problem: seconds;
+    /// position, pose and vision).
+    #[arg(long)]
+    bound: bool,
     /// Where the tool point must be: xmin,xmax,ymin,ymax,zmin,zmax in the
     /// robot's world frame (e.g. `0.3,0.6,-0.2,0.2,0.1,0.5`; bare: the
     /// length unit, or each with its unit); the accuracy is predicted there.
@@ -141,6 +146,7 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
         },
         seed: a.seed,
         refine: !a.no_refine,
+        bound: a.bound,
         sight: match a.instrument.as_slice() {
             [] => None,
             [x, y, z] => {
@@ -319,6 +325,20 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
                 p.random.len()
             ),
         }
+    }
+    if let (Some(b), Some(&last)) = (p.bound, p.planned.last()) {
+        let by = (last / b - 1.0) * 100.0;
+        outln!(
+            "no {} of the candidates predict below {:.6} {lu}: the plan's {:.6} is {}",
+            p.planned.len(),
+            b / l,
+            last / l,
+            if by >= 0.0 {
+                format!("{by:.1} % above")
+            } else {
+                format!("{:.1} % below, moved off the candidates", -by)
+            }
+        );
     }
     if let Some(path) = &a.plot {
         let mm = |v: &[f64]| -> Vec<(f64, f64)> {

@@ -284,6 +284,7 @@ pub fn plan_contacts<R: Robot>(
         random,
         labels: chosen.iter().map(|&i| sites[contacts[i].site].0.clone()).collect(),
         determined: None,
+        bound: None,
         candidates: contacts.len(),
     })
 }

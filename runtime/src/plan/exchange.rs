@@ -25,6 +25,8 @@ pub(crate) struct Candidates<'a> {
     pub prior: Prior,
     /// Where the chosen configurations may move off the candidates.
     pub refine: Option<Refine<'a>>,
+    /// Whether to compute [`Design::bound`].
+    pub bound: bool,
 }
 
 /// How chosen configurations move off the candidates.
@@ -65,6 +67,49 @@ pub(crate) struct Design {
     /// The fewest of the chosen, in order, whose information (without the
     /// prior) determines every unknown.
     pub determined: Option<usize>,
+    /// A lower bound of the predicted RMS position uncertainty of any n
+    /// candidates (repeats allowed), where asked for.
+    pub bound: Option<f64>,
+}
+
+/// A lower bound of `min tr(M^-1 A)` over designs of total weight 1 on the
+/// candidates (`all_t`: their blocks transposed side by side, `k` columns
+/// each), so that no n of them predict less than the bound over n: the
+/// convex approximate design problem (L-optimality), solved by the
+/// multiplicative algorithm `w_i <- w_i sqrt(d_i / phi)` with `d_i = tr(B_i
+/// M^-1 A M^-1 B_i^T)`, `phi = sum w_i d_i = tr(M^-1 A)`, and bounded by
+/// convexity: `phi* >= 2 phi(w) - max_i d_i(w)` at every iterate.
+fn accuracy_bound(all_t: &DMatrix<f64>, k: usize, a: &DMatrix<f64>) -> f64 {
+    let n = all_t.ncols() / k.max(1);
+    let mut w = vec![1.0 / n as f64; n];
+    let mut best = 0.0f64;
+    for _ in 0..500 {
+        let mut scaled = all_t.clone();
+        for (i, wi) in w.iter().enumerate() {
+            scaled.columns_mut(i * k, k).scale_mut(wi.sqrt());
+        }
+        let m = &scaled * scaled.transpose();
+        let Some(minv) = m.cholesky().map(|c| c.inverse()) else {
+            return 0.0;
+        };
+        let g = &minv * a * &minv;
+        let phi = (&minv * a).trace();
+        let ga = &g * all_t;
+        let d: Vec<f64> = (0..n)
+            .map(|i| (0..k).map(|r| ga.column(i * k + r).dot(&all_t.column(i * k + r))).sum())
+            .collect();
+        let dmax = d.iter().copied().fold(0.0, f64::max);
+        best = best.max(2.0 * phi - dmax);
+        if dmax <= phi * (1.0 + 1e-4) {
+            break;
+        }
+        for (wi, di) in w.iter_mut().zip(&d) {
+            *wi *= (di / phi).max(0.0).sqrt();
+        }
+        let total: f64 = w.iter().sum();
+        w.iter_mut().for_each(|v| *v /= total);
+    }
+    best
 }
 
 /// Passes of the exchange after the greedy design.
@@ -255,9 +300,11 @@ pub(crate) fn design(c: &Candidates, n: usize, criterion: Criterion, rng: &mut i
             variance(&mr).sqrt()
         })
         .collect();
+    let bound = c.bound.then(|| accuracy_bound(&all_t, k, a) / n as f64).map(f64::sqrt);
     Design {
         chosen,
         moved,
+        bound,
         planned,
         random,
         determined,

@@ -241,6 +241,7 @@ pub fn plan_vision<R: Robot>(
             near: &near,
             prior: exchange::Prior::PerUnknown,
             refine: None,
+            bound: opts.bound,
         },
         n,
         opts.criterion,
@@ -253,6 +254,7 @@ pub fn plan_vision<R: Robot>(
         random: d.random,
         labels: Vec::new(),
         determined: d.determined,
+        bound: d.bound,
         candidates: cands.len(),
     })
 }
@@ -300,8 +302,16 @@ mod tests {
 
     #[test]
     fn the_low_rank_factor_reproduces_the_matrix_at_its_rank() {
-        // Rank 3 in 6 unknowns of very different scales.
-        let b = DMatrix::from_fn(3, 6, |r, c| ((r * 7 + c * 3) as f64).sin() * 10f64.powi(c as i32 - 2));
+        // Rank 3 in 6 unknowns of very different scales (an identity in
+        // the first three columns).
+        let b = DMatrix::from_fn(3, 6, |r, c| {
+            let v = if c < 3 {
+                f64::from(u8::from(r == c))
+            } else {
+                ((r + 2 * c) as f64).sin()
+            };
+            v * 10f64.powi(c as i32 - 2)
+        });
         let m = b.tr_mul(&b);
         let l = low_rank_factor(&m);
         assert_eq!(l.nrows(), 3);

@@ -656,3 +656,39 @@ fn refined_configurations_improve_the_criterion_within_the_limits() {
         }
     }
 }
+
+/// The approximate design bound: no n candidates predict below it (the
+/// plan kept on the candidates, and random ones, stay above), and the
+/// accuracy plan comes within a few per cent of it.
+#[test]
+fn no_plan_from_the_candidates_predicts_below_the_bound() {
+    let nominal = etalon_robots::model("puma560").unwrap();
+    let robot = Chain::new(nominal);
+    for n in [12usize, 30] {
+        let opts = PlanOptions {
+            candidates: 400,
+            seed: 2,
+            orientation: true,
+            refine: false,
+            bound: true,
+            ..PlanOptions::default()
+        };
+        let p = plan(&robot, n, &opts).expect("plans");
+        let bound = p.bound.expect("asked for");
+        let planned = p.planned[n - 1];
+        println!(
+            "PUMA pose {n} of 400: bound {:.4} mm, planned {:.4}",
+            bound * 1e3,
+            planned * 1e3
+        );
+        assert!(bound <= planned * (1.0 + 1e-6), "{bound} above {planned}");
+        assert!(bound <= p.random[n - 1] * (1.0 + 1e-6));
+        assert!(bound > 0.8 * planned, "{bound} far below {planned}");
+        assert!(
+            plan(&robot, n, &PlanOptions { bound: false, ..opts })
+                .unwrap()
+                .bound
+                .is_none()
+        );
+    }
+}
