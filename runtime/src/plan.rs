@@ -212,6 +212,28 @@ fn draw_within(limits: &[(f64, f64)], rng: &mut impl Rng) -> Vec<f64> {
         .collect()
 }
 
+/// `A`, the mean of `J_pos^T J_pos` of the tool point over the held-out
+/// configurations `held`, so that `tr(M^-1 A)` is their mean predicted
+/// position variance; unknown `c` (of `width`) is the robot's parameter
+/// `param(c)`, or moves no tool point (`None`: a camera's, a target's).
+fn held_out_information<R: crate::robot::Robot>(
+    robot: &R,
+    prep: &R::Prepared,
+    held: &[Vec<f64>],
+    param: &dyn Fn(usize) -> Option<usize>,
+    width: usize,
+) -> nalgebra::DMatrix<f64> {
+    let mut cols = vec![[0.0; 6]; robot.n_params()];
+    let mut a = nalgebra::DMatrix::zeros(width, width);
+    for q in held {
+        robot.pose_param_jacobian(prep, q, &mut cols);
+        let j = nalgebra::DMatrix::from_fn(3, width, |r, c| param(c).map_or(0.0, |x| cols[x][r]));
+        a += j.transpose() * &j;
+    }
+    a /= held.len() as f64;
+    a
+}
+
 /// Whether the tool point at `q` is inside the workspace box and the
 /// instrument's sight, where `opts` give them.
 fn admissible<R: crate::robot::Robot>(robot: &R, prep: &R::Prepared, opts: &PlanOptions, q: &[f64]) -> bool {
@@ -350,14 +372,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     let pk = kept.len();
     let restrict = |b: &DMatrix<f64>| DMatrix::from_fn(b.nrows(), pk, |r, c| b[(r, kept[c])]);
     let blocks: Vec<DMatrix<f64>> = blocks.iter().map(restrict).collect();
-    // A: the mean of J_pos^T J_pos over the held-out configurations, so that
-    // tr(M^-1 A) is their mean predicted position variance.
-    let mut a = DMatrix::zeros(pk, pk);
-    for q in &held {
-        let j = restrict(&rows_of(q, &mut cols, false));
-        a += j.transpose() * &j;
-    }
-    a /= held.len() as f64;
+    let a = held_out_information(robot, &prep, &held, &|c| Some(kept[c]), pk);
     let near_candidates = |i: usize, j: usize| near(&cands[i], &cands[j]);
     // A moved configuration is measured where a candidate could be.
     let block = |q: &[f64]| -> Option<DMatrix<f64>> {

@@ -14,7 +14,9 @@
 use nalgebra::{DMatrix, Vector3};
 use rand::SeedableRng;
 
-use super::{HELD, Plan, PlanError, PlanOptions, draw_restricted, exchange, margin_limits, near, tilted};
+use super::{
+    HELD, Plan, PlanError, PlanOptions, draw_restricted, exchange, held_out_information, margin_limits, near, tilted,
+};
 use crate::camera::project;
 use crate::methods::vision::{Mounting, Setup, VisionData, VisionProblem};
 use crate::pose::{Pose, frame_z};
@@ -222,17 +224,8 @@ pub fn plan_vision<R: Robot>(
     // configurations, on the robot's unknowns (the camera's and target's
     // do not move it).
     let held = draw_restricted(robot, &prep, &limits, opts, HELD, &mut rng)?;
-    let mut a = DMatrix::zeros(pk, pk);
-    let mut cols = vec![[0.0; 6]; p];
-    for q in &held {
-        robot.pose_param_jacobian(&prep, q, &mut cols);
-        let j = DMatrix::from_fn(3, pk, |r, c| {
-            let x = u.candidates[kept[c]];
-            if x < p { cols[x][r] } else { 0.0 }
-        });
-        a += j.transpose() * &j;
-    }
-    a /= held.len() as f64;
+    let param = |c: usize| Some(u.candidates[kept[c]]).filter(|&x| x < p);
+    let a = held_out_information(robot, &prep, &held, &param, pk);
     let near = |i: usize, j: usize| near(&cands[i], &cands[j]);
     let d = exchange::design(
         &exchange::Candidates {
