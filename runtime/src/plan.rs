@@ -234,6 +234,11 @@ fn held_out_information<R: crate::robot::Robot>(
     a
 }
 
+/// Whether readings `q` are within `limits`.
+fn within(limits: &[(f64, f64)], q: &[f64]) -> bool {
+    q.iter().zip(limits).all(|(v, (lo, hi))| lo <= v && v <= hi)
+}
+
 /// Whether the tool point at `q` is inside the workspace box and the
 /// instrument's sight, where `opts` give them.
 fn admissible<R: crate::robot::Robot>(robot: &R, prep: &R::Prepared, opts: &PlanOptions, q: &[f64]) -> bool {
@@ -376,8 +381,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
     let near_candidates = |i: usize, j: usize| near(&cands[i], &cands[j]);
     // A moved configuration is measured where a candidate could be.
     let block = |q: &[f64]| -> Option<DMatrix<f64>> {
-        let allowed =
-            q.iter().zip(&limits).all(|(v, (lo, hi))| lo <= v && v <= hi) && admissible(robot, &prep, opts, q);
+        let allowed = within(&limits, q) && admissible(robot, &prep, opts, q);
         allowed.then(|| {
             let mut cols = vec![[0.0; 6]; p];
             restrict(&rows_of(q, &mut cols, true))

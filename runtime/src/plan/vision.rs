@@ -15,7 +15,8 @@ use nalgebra::{DMatrix, Vector3};
 use rand::SeedableRng;
 
 use super::{
-    HELD, Plan, PlanError, PlanOptions, draw_restricted, exchange, held_out_information, margin_limits, near, tilted,
+    HELD, Plan, PlanError, PlanOptions, admissible, draw_restricted, exchange, held_out_information, margin_limits,
+    near, tilted, within,
 };
 use crate::camera::project;
 use crate::methods::vision::{Mounting, Setup, VisionData, VisionProblem};
@@ -101,11 +102,6 @@ pub fn plan_vision<R: Robot>(
             c >= cos_max && in_view(&pc)
         })
     };
-    let within = |q: &[f64]| q.iter().zip(&limits).all(|(v, (lo, hi))| lo <= v && v <= hi);
-    let inside = |pose: &Pose| {
-        opts.workspace
-            .is_none_or(|b| (0..3).all(|i| b[2 * i] <= pose.pos[i] && pose.pos[i] <= b[2 * i + 1]))
-    };
     // A candidate from a random configuration, or none where the turn
     // cannot be made or the target is not seen whole.
     let candidate = |prep: &R::Prepared, rng: &mut rand_chacha::ChaCha8Rng| -> Option<Vec<f64>> {
@@ -132,8 +128,7 @@ pub fn plan_vision<R: Robot>(
             }
         };
         let q = crate::ik::solve(robot, prep, &goal, &q0, crate::ik::Target::Pose, &IK).ok()?;
-        let pose = robot.pose(prep, &q);
-        (within(&q) && inside(&pose) && sees_all(&pose)).then_some(q)
+        (within(&limits, &q) && admissible(robot, prep, opts, &q) && sees_all(&robot.pose(prep, &q))).then_some(q)
     };
     // On two threads, each from its own stream of the seed (the same
     // candidates on any machine), half of the candidates and of the tries each.
