@@ -234,6 +234,27 @@ fn held_out_information<R: crate::robot::Robot>(
     a
 }
 
+/// The unknowns the candidates' blocks (all of one row count) identify
+/// together, and the blocks restricted to them.
+fn identifiable_blocks(
+    blocks: &[nalgebra::DMatrix<f64>],
+) -> Result<(Vec<usize>, Vec<nalgebra::DMatrix<f64>>), PlanError> {
+    let (k, width) = blocks.first().map_or((0, 0), |b| b.shape());
+    let mut stacked = nalgebra::DMatrix::zeros(blocks.len() * k, width);
+    for (i, b) in blocks.iter().enumerate() {
+        stacked.view_mut((i * k, 0), (k, width)).copy_from(b);
+    }
+    let kept = crate::identify::identifiable_columns(&stacked, 1e-8);
+    if kept.is_empty() {
+        return Err(PlanError("the candidates identify no parameter".into()));
+    }
+    let restricted = blocks
+        .iter()
+        .map(|b| nalgebra::DMatrix::from_fn(b.nrows(), kept.len(), |r, c| b[(r, kept[c])]))
+        .collect();
+    Ok((kept, restricted))
+}
+
 /// Whether readings `q` are within `limits`.
 fn within(limits: &[(f64, f64)], q: &[f64]) -> bool {
     q.iter().zip(limits).all(|(v, (lo, hi))| lo <= v && v <= hi)
@@ -366,17 +387,9 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         })
     };
     let blocks: Vec<DMatrix<f64>> = cands.iter().map(|q| rows_of(q, &mut cols, true)).collect();
-    let mut stacked = DMatrix::zeros(blocks.len() * k, p);
-    for (i, b) in blocks.iter().enumerate() {
-        stacked.view_mut((i * k, 0), (k, p)).copy_from(b);
-    }
-    let kept = crate::identify::identifiable_columns(&stacked, 1e-8);
-    if kept.is_empty() {
-        return Err(PlanError("the candidates identify no parameter".into()));
-    }
+    let (kept, blocks) = identifiable_blocks(&blocks)?;
     let pk = kept.len();
     let restrict = |b: &DMatrix<f64>| DMatrix::from_fn(b.nrows(), pk, |r, c| b[(r, kept[c])]);
-    let blocks: Vec<DMatrix<f64>> = blocks.iter().map(restrict).collect();
     let a = held_out_information(robot, &prep, &held, &|c| Some(kept[c]), pk);
     let near_candidates = |i: usize, j: usize| near(&cands[i], &cands[j]);
     // A moved configuration is measured where a candidate could be.

@@ -15,8 +15,8 @@ use nalgebra::{DMatrix, Vector3};
 use rand::SeedableRng;
 
 use super::{
-    HELD, Plan, PlanError, PlanOptions, admissible, draw_restricted, exchange, held_out_information, margin_limits,
-    near, tilted, within,
+    HELD, Plan, PlanError, PlanOptions, admissible, draw_restricted, exchange, held_out_information,
+    identifiable_blocks, margin_limits, near, tilted, within,
 };
 use crate::camera::project;
 use crate::methods::vision::{Mounting, Setup, VisionData, VisionProblem};
@@ -202,19 +202,8 @@ pub fn plan_vision<R: Robot>(
             b
         })
         .collect();
-    let mut stacked = DMatrix::zeros(blocks.len() * k_rows, na);
-    for (i, b) in blocks.iter().enumerate() {
-        stacked.view_mut((i * k_rows, 0), (k_rows, na)).copy_from(b);
-    }
-    let kept = crate::identify::identifiable_columns(&stacked, 1e-8);
-    if kept.is_empty() {
-        return Err(PlanError("the candidates identify no parameter".into()));
-    }
+    let (kept, blocks) = identifiable_blocks(&blocks)?;
     let pk = kept.len();
-    let blocks: Vec<DMatrix<f64>> = blocks
-        .iter()
-        .map(|b| DMatrix::from_fn(k_rows, pk, |r, c| b[(r, kept[c])]))
-        .collect();
     // A: the mean of J_pos^T J_pos of the tool point over held-out
     // configurations, on the robot's unknowns (the camera's and target's
     // do not move it).
