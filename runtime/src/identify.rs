@@ -4,12 +4,56 @@
 //! columns are scaled to unit norm; the numerical rank comes from the SVD of
 //! R (W = QR), the kept columns from a QR with pivoting on the column norm
 //! (Businger-Golub; not nalgebra's `ColPivQR`, which pivots on the largest
-//! entry), and each dropped column is written as a combination of the kept
-//! ones, W_2 = W_1 B (`docs/methods.md`, identifiability).
+//! entry) of the columns scaled to the effect of a typical error of each
+//! parameter ([`typical_errors`]), and each dropped column is written as a
+//! combination of the kept ones, W_2 = W_1 B (`docs/methods.md`,
+//! identifiability).
 
 use nalgebra::DMatrix;
 
+use crate::model::Unit;
 use crate::solve::Arrow;
+
+/// A typical error of a length (m): what the choice among dependent
+/// parameters weighs a length's effect by.
+pub const TYPICAL_LENGTH: f64 = 1e-3;
+/// A typical error of an angle (rad), 0.1 degree.
+pub const TYPICAL_ANGLE: f64 = 0.1 * std::f64::consts::PI / 180.0;
+/// A typical relative error of a gear ratio.
+pub const TYPICAL_GEAR: f64 = 1e-3;
+
+/// The typical error of each unknown of `units`, the first `robot` of
+/// them the robot's parameters (a ratio there is a gear): NaN for the
+/// other dimensionless unknowns (a camera's pixels and distortion), which
+/// have no common size and are weighed as the median of the others.
+///
+/// Of a dependent group the analysis keeps the parameters whose typical
+/// errors have the largest effects and holds the others: the kept ones
+/// absorb the smallest error. Absorbing is exact to first order only: a
+/// Panda's flange on its last axis hides that axis's distance (`j7.r`,
+/// `tool.z`) behind the sixth joint's offset and the seventh's `d`, and
+/// holding the distance made its 1 mm error a 1.4 degree turn of the
+/// sixth frame, which tilts the last axis under a marker 1 mm off it: 9 %
+/// more held-out mean square error (120 seeds, 40 positions) than holding
+/// the offset, whose 0.1 degree error two lengths absorb.
+pub fn typical_errors(units: &[Unit], robot: usize) -> Vec<f64> {
+    units
+        .iter()
+        .enumerate()
+        .map(|(c, u)| match u {
+            Unit::Length => TYPICAL_LENGTH,
+            Unit::Angle => TYPICAL_ANGLE,
+            Unit::Ratio if c < robot => TYPICAL_GEAR,
+            Unit::Ratio => f64::NAN,
+        })
+        .collect()
+}
+
+/// [`typical_errors`] of a robot's free parameters.
+pub fn robot_typical_errors(model: &crate::model::Model) -> Vec<f64> {
+    let units: Vec<Unit> = model.free_params().map(|p| p.unit()).collect();
+    typical_errors(&units, units.len())
+}
 
 /// Why a parameter is left out.
 #[derive(Clone, Debug, PartialEq)]
@@ -115,17 +159,43 @@ struct Scaled {
 }
 
 /// `prefer`: columns of `w` to keep first where the rank allows (an earlier
-/// identifiable set, judged again elsewhere).
-fn scaled(w: &DMatrix<f64>, tolerance: f64, prefer: &[usize]) -> Scaled {
+/// identifiable set, judged again elsewhere); `typical`: the typical error
+/// of each column's parameter (empty: the columns weigh alike).
+fn scaled(w: &DMatrix<f64>, typical: &[f64], tolerance: f64, prefer: &[usize]) -> Scaled {
     let norms: Vec<f64> = (0..w.ncols()).map(|c| w.column(c).norm()).collect();
     let nmax = norms.iter().cloned().fold(0.0, f64::max);
-    scaled_with(w, norms, nmax, tolerance, prefer)
+    scaled_with(w, norms, typical, nmax, tolerance, prefer)
+}
+
+/// The factor `r` of the unit columns `seen` (norms `norms`) scaled to the
+/// effects of their typical errors, what the pivoting chooses on (`r`
+/// itself without them); a NaN typical error weighs as the median effect.
+fn effects(r: &DMatrix<f64>, seen: &[usize], norms: &[f64], typical: &[f64]) -> DMatrix<f64> {
+    if typical.is_empty() {
+        return r.clone();
+    }
+    let effect: Vec<f64> = seen.iter().map(|&c| typical[c] * norms[c]).collect();
+    let mut known: Vec<f64> = effect.iter().copied().filter(|v| v.is_finite()).collect();
+    known.sort_by(f64::total_cmp);
+    let median = known.get(known.len() / 2).copied().unwrap_or(1.0);
+    let mut out = r.clone();
+    for (i, e) in effect.iter().enumerate() {
+        out.column_mut(i).scale_mut(if e.is_finite() { *e } else { median });
+    }
+    out
 }
 
 /// [`scaled`] with the columns' norms given (those of the whole regressor
 /// where `w` is a reduced one) and the largest norm `nmax` columns are
 /// judged against.
-fn scaled_with(w: &DMatrix<f64>, norms: Vec<f64>, nmax: f64, tolerance: f64, prefer: &[usize]) -> Scaled {
+fn scaled_with(
+    w: &DMatrix<f64>,
+    norms: Vec<f64>,
+    typical: &[f64],
+    nmax: f64,
+    tolerance: f64,
+    prefer: &[usize],
+) -> Scaled {
     let p = w.ncols();
     let seen: Vec<usize> = (0..p)
         .filter(|&c| norms[c] > 1e-12 * nmax.max(f64::MIN_POSITIVE))
@@ -141,15 +211,25 @@ fn scaled_with(w: &DMatrix<f64>, norms: Vec<f64>, nmax: f64, tolerance: f64, pre
     let smax = sv.first().cloned().unwrap_or(0.0);
     let rank = sv.iter().filter(|&&s| s > tolerance * smax).count();
     let first: Vec<usize> = prefer.iter().filter_map(|c| seen.iter().position(|s| s == c)).collect();
-    let mut kept: Vec<usize> = pivoted_columns(&r, rank, &first)[..rank].to_vec();
+    let weighed = effects(&r, &seen, &norms, typical);
+    let kind: Vec<f64> = if typical.is_empty() {
+        Vec::new()
+    } else {
+        seen.iter().map(|&c| typical[c]).collect()
+    };
+    let mut kept: Vec<usize> = pivot_order(&weighed, rank, &first, &kind)[..rank].to_vec();
     // The preferred columns may have become dependent: then the plain
-    // pivoting decides.
+    // pivoting decides; and where the typical errors chose a set that is
+    // not conditioned within the tolerance, the unit columns do.
     let well_conditioned = |kept: &[usize]| {
         sorted_singular_values(&select(&r, kept))
             .last()
             .is_some_and(|&s| s > tolerance * smax)
     };
-    if !first.is_empty() && !well_conditioned(&kept) {
+    if !well_conditioned(&kept) && !first.is_empty() {
+        kept = pivot_order(&weighed, rank, &[], &kind)[..rank].to_vec();
+    }
+    if !well_conditioned(&kept) && !typical.is_empty() {
         kept = norm_pivoted_columns(&r, rank)[..rank].to_vec();
     }
     kept.sort_unstable();
@@ -164,8 +244,8 @@ fn scaled_with(w: &DMatrix<f64>, norms: Vec<f64>, nmax: f64, tolerance: f64, pre
 
 /// The identifiable columns of regressor `w` (what [`analyse`] keeps),
 /// without the absorption of the others and the kept set's singular values.
-pub fn identifiable_columns(w: &DMatrix<f64>, tolerance: f64) -> Vec<usize> {
-    let s = scaled(w, tolerance, &[]);
+pub fn identifiable_columns(w: &DMatrix<f64>, typical: &[f64], tolerance: f64) -> Vec<usize> {
+    let s = scaled(w, typical, tolerance, &[]);
     s.kept.iter().map(|&k| s.seen[k]).collect()
 }
 
@@ -177,12 +257,13 @@ pub fn identifiable_columns(w: &DMatrix<f64>, tolerance: f64) -> Vec<usize> {
 pub fn analyse_keeping(
     w: &DMatrix<f64>,
     names: &[String],
+    typical: &[f64],
     observations: usize,
     tolerance: f64,
     keep: &[usize],
 ) -> Identifiability {
     let p = w.ncols();
-    let scaled = scaled(w, tolerance, keep);
+    let scaled = scaled(w, typical, tolerance, keep);
     absorption(p, scaled, names, observations, tolerance)
 }
 
@@ -250,6 +331,7 @@ fn absorption(p: usize, scaled: Scaled, names: &[String], observations: usize, t
 pub fn analyse_arrow(
     arrow: &Arrow,
     names: &[String],
+    typical: &[f64],
     observations: usize,
     tolerance: f64,
     keep: &[usize],
@@ -280,7 +362,19 @@ pub fn analyse_arrow(
         .iter()
         .filter_map(|k| st.shared.iter().position(|c| c == k))
         .collect();
-    let reduced = scaled_with(&arrow.reduced(), shared_norms, nmax, tolerance, &prefer);
+    let shared_typical: Vec<f64> = if typical.is_empty() {
+        Vec::new()
+    } else {
+        st.shared.iter().map(|&c| typical[c]).collect()
+    };
+    let reduced = scaled_with(
+        &arrow.reduced(),
+        shared_norms,
+        &shared_typical,
+        nmax,
+        tolerance,
+        &prefer,
+    );
     let id = absorption(st.shared.len(), reduced, &shared_names, observations, tolerance);
     let at = |k: usize| st.shared[k];
     let mut kept: Vec<usize> = id
@@ -313,11 +407,18 @@ pub fn analyse_arrow(
     })
 }
 
-/// Analyses regressor `w` whose columns are the parameters `names`, from
-/// `observations` poses. `tolerance` is the rank threshold relative to the
-/// largest singular value.
-pub fn analyse(w: &DMatrix<f64>, names: &[String], observations: usize, tolerance: f64) -> Identifiability {
-    analyse_keeping(w, names, observations, tolerance, &[])
+/// Analyses regressor `w` whose columns are the parameters `names` (of
+/// typical errors `typical`, [`typical_errors`]; empty: weighed alike),
+/// from `observations` poses. `tolerance` is the rank threshold relative to
+/// the largest singular value.
+pub fn analyse(
+    w: &DMatrix<f64>,
+    names: &[String],
+    typical: &[f64],
+    observations: usize,
+    tolerance: f64,
+) -> Identifiability {
+    analyse_keeping(w, names, typical, observations, tolerance, &[])
 }
 
 /// How much smaller than the best remaining norm a preferred column may be.
@@ -348,7 +449,16 @@ pub fn norm_pivoted_columns(m: &DMatrix<f64>, count: usize) -> Vec<usize> {
 /// [`norm_pivoted_columns`] with the columns `first` taken first, in their
 /// order, before the pivoting chooses among the others.
 pub fn pivoted_columns(m: &DMatrix<f64>, count: usize, first: &[usize]) -> Vec<usize> {
+    pivot_order(m, count, first, &[])
+}
+
+/// [`pivoted_columns`] where a near-tie goes to the earliest column of the
+/// best one's kind (`kind`, one value per column; empty: all of one kind):
+/// the convention orders a length against a length, the effects decide
+/// between a length and an angle.
+fn pivot_order(m: &DMatrix<f64>, count: usize, first: &[usize], kind: &[f64]) -> Vec<usize> {
     let (rows, n) = (m.nrows(), m.ncols());
+    let same_kind = |a: usize, b: usize| kind.is_empty() || kind[a].to_bits() == kind[b].to_bits();
     // Modified Gram-Schmidt on a column-major copy, twice per projection.
     let mut a: Vec<f64> = m.as_slice().to_vec();
     let mut left: Vec<usize> = (0..n).collect();
@@ -356,12 +466,14 @@ pub fn pivoted_columns(m: &DMatrix<f64>, count: usize, first: &[usize]) -> Vec<u
     let norm = |a: &[f64], c: usize| a[c * rows..(c + 1) * rows].iter().map(|v| v * v).sum::<f64>().sqrt();
     while !left.is_empty() && order.len() < count.min(n) {
         let norms: Vec<f64> = left.iter().map(|&c| norm(&a, c)).collect();
-        let best = norms.iter().cloned().fold(0.0, f64::max);
+        let (top, best) = norms
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |(i, b), (j, &v)| if v > b { (j, v) } else { (i, b) });
         let preferred = first.get(order.len()).and_then(|f| left.iter().position(|c| c == f));
         let pos = preferred.unwrap_or_else(|| {
-            norms
-                .iter()
-                .position(|&v| v >= best * PIVOT_SLACK)
+            (0..left.len())
+                .find(|&i| norms[i] >= best * PIVOT_SLACK && same_kind(left[i], left[top]))
                 .expect("some column reaches the maximum")
         });
         let pick = left.remove(pos);
@@ -398,6 +510,46 @@ mod tests {
     use super::*;
     use nalgebra::DVector;
 
+    /// Of an angle and two lengths that act together (the angle's effect
+    /// that of the lengths' sum over a 0.14 m lever), the unit columns
+    /// hold the second length (the earlier columns win near-ties), the
+    /// typical errors the angle, whose 0.1 degree moves the point 0.24 mm
+    /// where a length's error moves it 1 mm.
+    #[test]
+    fn the_typical_errors_hold_the_parameter_of_smallest_effect() {
+        let rows = 12;
+        let u = DVector::from_fn(rows, |i, _| (i as f64 * 0.7).sin());
+        let v = DVector::from_fn(rows, |i, _| (i as f64 * 1.3).cos());
+        let x = DVector::from_fn(rows, |i, _| (i as f64 * 0.31).cos() * i as f64);
+        let w = DMatrix::from_columns(&[0.14 * (&u + &v), u, v, x]);
+        let names: Vec<String> = ["j6.theta", "j7.d", "j7.r", "j1.d"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let units = [Unit::Angle, Unit::Length, Unit::Length, Unit::Length];
+        let typical = typical_errors(&units, 4);
+        assert_eq!(analyse(&w, &names, &[], 4, 1e-9).kept, vec![0, 1, 3]);
+        let id = analyse(&w, &names, &typical, 4, 1e-9);
+        assert_eq!(id.kept, vec![1, 2, 3]);
+        assert_eq!(id.rank(), 3);
+        // The angle, written through the lengths: d(j7.d) = d(j7.r) = 0.14 d(theta).
+        match &id.dropped[0].absorbed {
+            Absorbed::By(l) => assert!(l.iter().all(|(_, c)| (c - 0.14).abs() < 1e-9), "{l:?}"),
+            other => panic!("{other:?}"),
+        }
+        // A dimensionless unknown (a camera's) weighs as the median effect,
+        // whatever the scale of its column: a pixel is no metre.
+        let camera = typical_errors(&[Unit::Ratio, Unit::Length, Unit::Length, Unit::Length], 0);
+        assert!(camera[0].is_nan() && camera[1] == TYPICAL_LENGTH);
+        let kept_at = |scale: f64| {
+            let mut ws = w.clone();
+            ws.column_mut(0).scale_mut(scale);
+            analyse(&ws, &names, &camera, 4, 1e-9).kept
+        };
+        assert_eq!(kept_at(1e3), kept_at(1e-3));
+        assert_eq!(typical_errors(&[Unit::Ratio], 1), vec![TYPICAL_GEAR]);
+    }
+
     #[test]
     fn finds_sums_scales_and_dead_columns() {
         // Columns: a, b, a+b... : c0 = u, c1 = v, c2 = 2 u (acts as 2x c0),
@@ -408,7 +560,7 @@ mod tests {
         let x = DVector::from_fn(rows, |i, _| (i as f64 * 0.31).cos() * i as f64);
         let w = DMatrix::from_columns(&[u.clone(), v.clone(), 2.0 * &u, DVector::zeros(rows), &u + &v, x]);
         let names: Vec<String> = ["a", "b", "c", "d", "e", "f"].iter().map(|s| s.to_string()).collect();
-        let id = analyse(&w, &names, 4, 1e-9);
+        let id = analyse(&w, &names, &[], 4, 1e-9);
         assert_eq!(id.kept, vec![0, 1, 5]);
         assert_eq!(id.rank(), 3);
         let by_index = |i: usize| id.dropped.iter().find(|d| d.index == i).unwrap().clone();
@@ -437,8 +589,8 @@ mod tests {
         let v = DVector::from_fn(rows, |i, _| (i as f64 * 1.3).cos());
         let w = DMatrix::from_columns(&[u.clone(), 3.0 * &u, v.clone()]);
         let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
-        assert_eq!(analyse(&w, &names, 4, 1e-9).kept, vec![0, 2]);
-        let again = analyse_keeping(&w, &names, 4, 1e-9, &[1]);
+        assert_eq!(analyse(&w, &names, &[], 4, 1e-9).kept, vec![0, 2]);
+        let again = analyse_keeping(&w, &names, &[], 4, 1e-9, &[1]);
         assert_eq!(again.kept, vec![1, 2]);
         match &again.dropped[0].absorbed {
             Absorbed::By(l) => assert!(
@@ -448,7 +600,7 @@ mod tests {
             other => panic!("{other:?}"),
         }
         // A preferred pair that is dependent: the plain pivoting decides.
-        assert_eq!(analyse_keeping(&w, &names, 4, 1e-9, &[1, 0]).kept, vec![0, 2]);
+        assert_eq!(analyse_keeping(&w, &names, &[], 4, 1e-9, &[1, 0]).kept, vec![0, 2]);
     }
 
     #[test]

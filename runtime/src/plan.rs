@@ -235,16 +235,18 @@ fn held_out_information<R: crate::robot::Robot>(
 }
 
 /// The unknowns the candidates' blocks (all of one row count) identify
-/// together, and the blocks restricted to them.
+/// together (of a dependent group those a calibration keeps, of typical
+/// errors `typical`), and the blocks restricted to them.
 fn identifiable_blocks(
     blocks: &[nalgebra::DMatrix<f64>],
+    typical: &[f64],
 ) -> Result<(Vec<usize>, Vec<nalgebra::DMatrix<f64>>), PlanError> {
     let (k, width) = blocks.first().map_or((0, 0), |b| b.shape());
     let mut stacked = nalgebra::DMatrix::zeros(blocks.len() * k, width);
     for (i, b) in blocks.iter().enumerate() {
         stacked.view_mut((i * k, 0), (k, width)).copy_from(b);
     }
-    let kept = crate::identify::identifiable_columns(&stacked, 1e-8);
+    let kept = crate::identify::identifiable_columns(&stacked, typical, 1e-8);
     if kept.is_empty() {
         return Err(PlanError("the candidates identify no parameter".into()));
     }
@@ -387,7 +389,7 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         })
     };
     let blocks: Vec<DMatrix<f64>> = cands.iter().map(|q| rows_of(q, &mut cols, true)).collect();
-    let (kept, blocks) = identifiable_blocks(&blocks)?;
+    let (kept, blocks) = identifiable_blocks(&blocks, &crate::identify::robot_typical_errors(model))?;
     let pk = kept.len();
     let restrict = |b: &DMatrix<f64>| DMatrix::from_fn(b.nrows(), pk, |r, c| b[(r, kept[c])]);
     let a = held_out_information(robot, &prep, &held, &|c| Some(kept[c]), pk);

@@ -177,7 +177,8 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
     // One linearisation serves the analysis and the expected accuracy.
     let parts = calibrate::RegressorParts::new(&robot, &obs, &xi, orientation);
     let w = parts.weighted(Sigmas { pos: 1e-3, rot: 1e-3 });
-    let id = etalon::identify::analyse(&w, &model.free_names(), obs.len(), a.rank_tolerance);
+    let typical = etalon::identify::robot_typical_errors(model);
+    let id = etalon::identify::analyse(&w, &model.free_names(), &typical, obs.len(), a.rank_tolerance);
     let expected = parts.expected_accuracy(&robot, &obs.q, &id.kept, noise);
     let notes = report::method_notes(&id);
     let mut lines =

@@ -57,6 +57,16 @@ pub struct Unknowns {
     pub notes: Vec<String>,
 }
 
+impl Unknowns {
+    /// The typical errors of the candidates (`identify::typical_errors`):
+    /// of a dependent group the analysis keeps those whose errors have the
+    /// largest effects.
+    pub fn candidates_typical_errors(&self) -> Vec<f64> {
+        let all = crate::identify::typical_errors(&self.units, self.p);
+        self.candidates.iter().map(|&c| all[c]).collect()
+    }
+}
+
 /// What a calibration method brings to the driver.
 pub trait Experiment: Sync {
     /// The robot's kinematics.
@@ -200,6 +210,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
     let loss = exp.loss();
     let linear = exp.linear_model(&u);
     let cand_names: Vec<String> = u.candidates.iter().map(|&c| u.names[c].clone()).collect();
+    let typical = u.candidates_typical_errors();
     // The analysis of the problem linearised at `at` (whitened by `w`),
     // keeping the set `keep` where it is still independent there.
     let analyse_at = |at: &[f64], w: Sigmas, keep: &[usize]| {
@@ -210,17 +221,30 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         if let Some(st) = pr.structure() {
             let (arrow, ..) = Arrow::factor(&pr, &Arc::new(st), &x, Loss::Squared);
             let tol = settings.rank_tolerance;
-            if let Some(id) = identify::analyse_arrow(&arrow, &cand_names, u.observations, tol, keep) {
+            if let Some(id) = identify::analyse_arrow(&arrow, &cand_names, &typical, u.observations, tol, keep) {
                 return id;
             }
         }
         let mut t = Triangular::new(u.candidates.len());
         pr.linearize(&x, 0..pr.n_blocks(), &mut |_, r, j| t.add(j, r, 1.0));
         t.finish();
-        identify::analyse_keeping(&t.r(), &cand_names, u.observations, settings.rank_tolerance, keep)
+        identify::analyse_keeping(
+            &t.r(),
+            &cand_names,
+            &typical,
+            u.observations,
+            settings.rank_tolerance,
+            keep,
+        )
     };
     let analyse = |w: Sigmas| match &linear {
-        Some(parts) => identify::analyse(&parts.weighted(w), &cand_names, u.observations, settings.rank_tolerance),
+        Some(parts) => identify::analyse(
+            &parts.weighted(w),
+            &cand_names,
+            &typical,
+            u.observations,
+            settings.rank_tolerance,
+        ),
         None => analyse_at(&u.start, w, &[]),
     };
     // With the plain loss and a linear model the weights settle on it (no
@@ -233,7 +257,7 @@ pub fn calibrate<E: Experiment>(exp: &E, settings: &Settings) -> Result<Calibrat
         Some(parts) if settled && orientation => {
             // The identifiable set under the starting weights only serves to
             // settle them.
-            let first = identify::identifiable_columns(&parts.weighted(weights), settings.rank_tolerance);
+            let first = identify::identifiable_columns(&parts.weighted(weights), &typical, settings.rank_tolerance);
             weights = settle_weights(parts, &first, weights, settings, orientation, estimate_at);
             let id = analyse(weights);
             if id.kept != first {

@@ -410,7 +410,8 @@ pub fn design_identifiability<R: Robot>(robot: &R, orientation: bool, n: usize, 
     let xi = model.xi();
     let obs = Observations::exact(robot, &xi, &configs, orientation);
     let w = regressor(robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
-    identify::analyse(&w, &model.free_names(), n, 1e-8)
+    let typical = identify::robot_typical_errors(model);
+    identify::analyse(&w, &model.free_names(), &typical, n, 1e-8)
 }
 
 /// How to weigh and solve a fit.

@@ -202,7 +202,7 @@ pub fn plan_vision<R: Robot>(
             b
         })
         .collect();
-    let (kept, blocks) = identifiable_blocks(&blocks)?;
+    let (kept, blocks) = identifiable_blocks(&blocks, &u.candidates_typical_errors())?;
     let pk = kept.len();
     // A: the mean of J_pos^T J_pos of the tool point over held-out
     // configurations, on the robot's unknowns (the camera's and target's

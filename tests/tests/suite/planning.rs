@@ -167,7 +167,7 @@ fn the_o1_plan_has_the_highest_o1() {
     let o1 = |configs: &[Vec<f64>]| {
         let obs = etalon::data::Observations::exact(&robot, &nominal.xi(), configs, false);
         let w = classical::regressor(&robot, &obs, &nominal.xi(), false, NOISE);
-        let id = etalon::identify::analyse(&w, &nominal.free_names(), configs.len(), 1e-8);
+        let id = etalon::identify::analyse(&w, &nominal.free_names(), &[], configs.len(), 1e-8);
         (id.rank(), id.observability()[0])
     };
     let opts = PlanOptions {

@@ -69,7 +69,14 @@ fn only_the_ratio_of_the_weights_moves_the_estimate() {
     let xi = truth.xi();
     let parts = RegressorParts::new(&robot, &obs, &xi, true);
     let names = model.free_names();
-    let active = identify::analyse(&parts.weighted(noise), &names, obs.len(), 1e-8).kept;
+    let active = identify::analyse(
+        &parts.weighted(noise),
+        &names,
+        &identify::robot_typical_errors(&model),
+        obs.len(),
+        1e-8,
+    )
+    .kept;
     let fit = |sigmas: Sigmas| {
         let spec = FitSpec {
             orientation: true,
@@ -118,7 +125,14 @@ fn weights_settle_on_the_first_linearisation() {
     let (xi0, _) = classical::initial_xi(&robot, &obs, &model.xi());
     let parts = RegressorParts::new(&robot, &obs, &xi0, true);
     let start = Sigmas { pos: 1e-3, rot: 1e-3 };
-    let kept = identify::analyse(&parts.weighted(start), &model.free_names(), obs.len(), 1e-8).kept;
+    let kept = identify::analyse(
+        &parts.weighted(start),
+        &model.free_names(),
+        &identify::robot_typical_errors(&model),
+        obs.len(),
+        1e-8,
+    )
+    .kept;
     let settings = Settings::default();
     let options = Classical::pose();
     let estimate = |xi: &[f64]| classical::estimate_sigmas(&robot, &obs, xi, true);
