@@ -1,17 +1,18 @@
 //! The planning comparison of the README: for each robot and N, the
 //! held-out RMS position error against the truth after calibrating on N
 //! planned (accuracy criterion), N D-optimal and N random configurations,
-//! and on 1.5 N random ones, over 40 seeds of the true robot and the noise.
-//! The D-optimal designs are selections from the candidates (not moved
-//! off them), the peer method the issue compares with.
+//! and on 1.5 N random ones, over the seeds of the true robot and the noise
+//! (40, or `SEEDS`; the README's table 200). Random configurations and
+//! images are drawn anew for each seed (the mean over random designs). The
+//! D-optimal designs are selections from the candidates (not moved off
+//! them), the peer method the issue compares with.
 //!
-//! `cargo run --release -p etalon-tests --example plan_table [robot ...]`
-//! (all rows without names; `panda_rail` is a Panda on a vertical
-//! prismatic lift, a 7-axis arm with a prismatic joint; `camera` and
-//! `fixed_camera` are PUMA vision rows, an 8 x 6 board seen by a camera on
-//! the flange or by a fixed camera, 0.2 px, over 40 seeds: a vision fit's
-//! squared error varies more between seeds; random images as the
-//! simulator draws them).
+//! `SEEDS=200 cargo run --release -p etalon-tests --example plan_table
+//! [robot ...]` (all rows without names; `panda_rail` is a Panda on a
+//! vertical prismatic lift, a 7-axis arm with a prismatic joint; `camera`
+//! and `fixed_camera` are PUMA vision rows, an 8 x 6 board seen by a camera
+//! on the flange or by a fixed camera, 0.2 px; `BOUND=1` prints, for the
+//! classical rows, the bound no N of the candidates predict below).
 
 use etalon::calibrate::Sigmas;
 use etalon::plan::{Criterion, PlanOptions, plan, random_configurations};
@@ -23,12 +24,25 @@ const NOISE: Sigmas = Sigmas {
     rot: 0.01f64 * std::f64::consts::PI / 180.0,
 };
 
-/// Held-out RMS position error (m) after calibrating on `configs`, over the
-/// seeds (mean square, then the root); NaN where a calibration fails.
-fn achieved(nominal: &Model, configs: &[Vec<f64>], orientation: bool, seeds: std::ops::Range<u64>) -> f64 {
+/// The seeds of the true robot and the noise: 40, or `SEEDS` (a mean
+/// square over 40 seeds is known to ~10 %; 200 to ~4 %).
+fn seeds() -> std::ops::Range<u64> {
+    let n: u64 = std::env::var("SEEDS").ok().and_then(|v| v.parse().ok()).unwrap_or(40);
+    100..100 + n
+}
+
+/// Held-out RMS position error (m) after calibrating on `configs(seed)`,
+/// over the seeds (mean square, then the root); NaN where a calibration
+/// fails.
+fn achieved(
+    nominal: &Model,
+    configs: &dyn Fn(u64) -> Vec<Vec<f64>>,
+    orientation: bool,
+    seeds: std::ops::Range<u64>,
+) -> f64 {
     let n = (seeds.end - seeds.start) as f64;
     let ms: f64 = seeds
-        .map(|seed| held_out_error(nominal, configs, orientation, NOISE, seed).map_or(f64::NAN, |e| e * e))
+        .map(|seed| held_out_error(nominal, &configs(seed), orientation, NOISE, seed).map_or(f64::NAN, |e| e * e))
         .sum();
     (ms / n).sqrt()
 }
@@ -60,14 +74,16 @@ fn vision_rows(name: &str, mounting: etalon::methods::vision::Mounting) {
             ..PlanOptions::default()
         };
         let cell = |configs: Option<&[Vec<f64>]>, random: usize| {
-            let ms: Option<f64> = (100..140u64)
+            let ms: Option<f64> = seeds()
                 .map(|s| {
                     etalon_tests::vision_held_out_error(&scene, configs, random, s)
                         .ok()
                         .map(|e| e * e)
                 })
                 .sum();
-            ms.map_or("fails".to_string(), |v| format!("{:.4}", (v / 40.0).sqrt() * 1e3))
+            ms.map_or("fails".to_string(), |v| {
+                format!("{:.4}", (v / seeds().count() as f64).sqrt() * 1e3)
+            })
         };
         let p = etalon::plan::plan_vision(&chain, n, &scene.setup_guess, 0.2, &opts).expect("plans");
         let d = etalon::plan::plan_vision(
@@ -125,8 +141,8 @@ fn main() {
                 refine: true,
                 bound: std::env::var("BOUND").is_ok(),
             };
-            let seeds = 100..140u64;
-            let cell = |configs: &[Vec<f64>]| {
+            let seeds = seeds();
+            let cell = |configs: &dyn Fn(u64) -> Vec<Vec<f64>>| {
                 let e = achieved(&nominal, configs, orientation, seeds.clone());
                 if e.is_finite() {
                     format!("{:.4}", e * 1e3)
@@ -161,17 +177,20 @@ fn main() {
                 );
                 continue;
             }
-            let random = random_configurations(&nominal, n, &mut rng(99));
-            let more = random_configurations(&nominal, n * 3 / 2, &mut rng(99));
+            // Random configurations drawn anew for each seed, as the
+            // simulator draws the vision rows' images: the mean over random
+            // designs, not one draw's luck.
+            let model = &nominal;
+            let random = |count: usize| move |seed: u64| random_configurations(model, count, &mut rng(seed + 1000));
             println!(
                 "| {robot}, {} | {n} | {} ({:.4}) | {} ({:.4}) | {} | {} |",
                 if orientation { "pose" } else { "position" },
-                cell(&p.configs),
+                cell(&|_| p.configs.clone()),
                 p.planned[n - 1] * 1e3,
-                cell(&d.configs),
+                cell(&|_| d.configs.clone()),
                 d.planned[n - 1] * 1e3,
-                cell(&random),
-                cell(&more)
+                cell(&random(n)),
+                cell(&random(n * 3 / 2))
             );
         }
     }
