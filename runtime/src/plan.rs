@@ -27,6 +27,31 @@ pub fn random_configurations(model: &Model, n: usize, rng: &mut impl Rng) -> Vec
         .collect()
 }
 
+/// `n` readings drawn uniformly within the joint limits less `margin` (rad;
+/// none for a prismatic joint), the configurations a plan with that margin
+/// is drawn from: what it is fairly compared with.
+///
+/// ```
+/// use rand::SeedableRng;
+/// let yaml = "name: arm\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-1, 1] }\n  - { sigma: 1, alpha: 0, d: 0, theta: 0, r: 0, limits: [0, 0.2] }\n";
+/// let model = etalon::Model::from_yaml_str(yaml, "arm.yaml").unwrap();
+/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+/// let q = etalon::plan::random_within_margin(&model, 0.1, 100, &mut rng).unwrap();
+/// // The revolute joint keeps 0.1 rad from its limits, the prismatic one its travel.
+/// assert!(q.iter().all(|c| (-0.9..=0.9).contains(&c[0]) && (0.0..=0.2).contains(&c[1])));
+/// assert!(q.iter().any(|c| c[1] < 0.02) && q.iter().any(|c| c[1] > 0.18));
+/// assert!(etalon::plan::random_within_margin(&model, 1.5, 1, &mut rng).is_err());
+/// ```
+pub fn random_within_margin(
+    model: &Model,
+    margin: f64,
+    n: usize,
+    rng: &mut impl Rng,
+) -> Result<Vec<Vec<f64>>, PlanError> {
+    let limits = margin_limits(model, margin)?;
+    Ok((0..n).map(|_| draw_within(&limits, rng)).collect())
+}
+
 /// What a plan optimises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Criterion {

@@ -2,8 +2,9 @@
 //! held-out RMS position error against the truth after calibrating on N
 //! planned (accuracy criterion), N D-optimal and N random configurations,
 //! and on 1.5 N random ones, over the seeds of the true robot and the noise
-//! (40, or `SEEDS`; the README's table 200). Random configurations and
-//! images are drawn anew for each seed (the mean over random designs). The
+//! (40, or `SEEDS`; the README's table 200). Random configurations (within
+//! the limits less the plan's margin) and images are drawn anew for each
+//! seed (the mean over random designs). The
 //! D-optimal designs are selections from the candidates (not moved off
 //! them), the peer method the issue compares with.
 //!
@@ -15,7 +16,7 @@
 //! classical rows, the bound no N of the candidates predict below).
 
 use etalon::calibrate::Sigmas;
-use etalon::plan::{Criterion, PlanOptions, plan, random_configurations};
+use etalon::plan::{Criterion, PlanOptions, plan, random_within_margin};
 use etalon::{Chain, Model};
 use etalon_tests::{held_out_error, rng};
 
@@ -178,10 +179,15 @@ fn main() {
                 continue;
             }
             // Random configurations drawn anew for each seed, as the
-            // simulator draws the vision rows' images: the mean over random
-            // designs, not one draw's luck.
+            // simulator draws the vision rows' images (the mean over random
+            // designs, not one draw's luck), within the limits less the
+            // plan's margin (what the plan could choose from).
             let model = &nominal;
-            let random = |count: usize| move |seed: u64| random_configurations(model, count, &mut rng(seed + 1000));
+            let random = |count: usize| {
+                move |seed: u64| {
+                    random_within_margin(model, opts.margin, count, &mut rng(seed + 1000)).expect("the margin fits")
+                }
+            };
             println!(
                 "| {robot}, {} | {n} | {} ({:.4}) | {} ({:.4}) | {} | {} |",
                 if orientation { "pose" } else { "position" },
