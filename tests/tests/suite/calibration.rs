@@ -211,6 +211,53 @@ fn expected_accuracy_before_measuring_matches_the_calibration() {
     }
 }
 
+/// Of a dependent group the calibration holds the parameter whose typical
+/// error does least (`identify::typical_errors`): a Panda measured in
+/// position at its flange, on the last axis, holds the sixth joint's
+/// offset (0.1 degree over a 0.14 m lever) and keeps the last axis's
+/// distance and d (1 mm each), which pivoting on unit columns held the
+/// other way round, turning a 1 mm distance error into a turn of the sixth
+/// frame of up to 1.4 degrees (9 % more held-out mean square error, 120
+/// seeds; docs/methods.md, "Identifiability").
+#[test]
+fn the_flange_distance_is_kept_and_the_sixth_offset_held() {
+    use etalon_sim::{ErrorLevels, in_instrument_frame, instrument_frame, measure, perturb};
+    let nominal = etalon_robots::model("panda").expect("bundled");
+    let noise = etalon::calibrate::Sigmas {
+        pos: 0.05e-3,
+        rot: 1e-4,
+    };
+    let mut r = etalon_tests::rng(5);
+    let instrument = instrument_frame(2.0, &mut r);
+    let truth = in_instrument_frame(&perturb(&nominal, &ErrorLevels::default(), &mut r), &instrument);
+    let configs = etalon::plan::random_configurations(&nominal, 40, &mut r);
+    let tc = Chain::new(truth.clone());
+    let obs = measure(&tc, &truth.xi(), &configs, false, noise, &mut r);
+    let settings = etalon::calibrate::Settings {
+        sigma_pos: Some(noise.pos),
+        ..Default::default()
+    };
+    let cal = classical::calibrate(&Chain::new(nominal), &obs, &classical::Classical::position(), &settings)
+        .expect("calibrates");
+    let id = &cal.identifiability;
+    let name = |k: usize| id.names[k].as_str();
+    let kept: Vec<&str> = id.kept.iter().map(|&k| name(k)).collect();
+    let text = etalon::report::identifiability_text(id, "id");
+    assert!(kept.contains(&"j7.r") && kept.contains(&"j7.d"), "{kept:?}");
+    assert!(text.contains("j7.r and tool.z act only as their sum"), "{text}");
+    // Held at the start; judged again at the estimate (the marker fitted
+    // off the axis), it may be fitted with the last axis's alpha and gear.
+    let judged_again = cal
+        .notes
+        .iter()
+        .any(|n| n.contains("judged again at the estimate") && n.contains("j6.theta"));
+    assert!(
+        text.contains("j6.theta is absorbed by j7.d") || judged_again,
+        "{text}\n{:?}",
+        cal.notes
+    );
+}
+
 /// A tool far from the robot file's (a board or marker body mounted 0.15 m
 /// / 50 degrees off an identity tool), measured in pose: the "nominal,
 /// registered" line registers base and tool, so that it shows what the
