@@ -106,7 +106,7 @@ pub struct PlanOptions {
     pub sight: Option<Sight>,
     /// Whether the chosen configurations are then moved off the
     /// candidates, a joint at a time, where that improves the criterion
-    /// (position and pose plans).
+    /// (position, pose and vision plans).
     pub refine: bool,
     /// Whether to compute [`Plan::bound`] (an approximate design problem
     /// over all candidates: seconds).

@@ -94,6 +94,7 @@ fn vision_rows(name: &str, mounting: etalon::methods::vision::Mounting) {
             0.2,
             &PlanOptions {
                 criterion: Criterion::D,
+                refine: false,
                 ..opts
             },
         )

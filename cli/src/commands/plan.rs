@@ -70,7 +70,7 @@ pub(crate) struct PlanArgs {
     seed: u64,
     /// Keep the chosen configurations on the candidates (by default they
     /// are then moved, a joint at a time, where that improves the
-    /// criterion; position and pose).
+    /// criterion; position, pose and vision).
     #[arg(long)]
     no_refine: bool,
     /// Also say how close the plan comes to the best any --poses of the

@@ -170,38 +170,42 @@ pub fn plan_vision<R: Robot>(
             .flat_map(|i| (0..points.len()).map(move |j| (i, j, [0.0; 2], 0)))
             .collect(),
     };
-    let problem = VisionProblem {
-        robot,
-        data: &data,
-        mounting: setup.mounting,
-        active: u.candidates.clone(),
-        full: u.start.clone(),
-        sigma: noise_px,
-        board_pose: setup.board_unknowns(),
-    };
-    let na = problem.n_unknowns();
     let per = points.len();
-    let mut rows = DMatrix::zeros(2 * per, na);
-    let mut factors: Vec<DMatrix<f64>> = Vec::with_capacity(cands.len());
-    problem.linearize(&problem.x0(), 0..data.obs.len(), &mut |b, _, j| {
-        let r = 2 * (b % per);
-        for c in 0..na {
-            rows[(r, c)] = j[c];
-            rows[(r + 1, c)] = j[na + c];
-        }
-        if b % per == per - 1 {
-            factors.push(low_rank_factor(&rows.tr_mul(&rows)));
-        }
-    });
+    // Each image's information, compressed to its rank.
+    let factors_of = |data: &VisionData| -> Vec<DMatrix<f64>> {
+        let problem = VisionProblem {
+            robot,
+            data,
+            mounting: setup.mounting,
+            active: u.candidates.clone(),
+            full: u.start.clone(),
+            sigma: noise_px,
+            board_pose: setup.board_unknowns(),
+        };
+        let na = problem.n_unknowns();
+        let mut rows = DMatrix::zeros(2 * per, na);
+        let mut factors = Vec::with_capacity(data.q.len());
+        problem.linearize(&problem.x0(), 0..data.obs.len(), &mut |b, _, j| {
+            let r = 2 * (b % per);
+            for c in 0..na {
+                rows[(r, c)] = j[c];
+                rows[(r + 1, c)] = j[na + c];
+            }
+            if b % per == per - 1 {
+                factors.push(low_rank_factor(&rows.tr_mul(&rows)));
+            }
+        });
+        factors
+    };
+    let factors = factors_of(&data);
+    let na = factors.first().map_or(0, |f| f.ncols());
     let k_rows = factors.iter().map(|f| f.nrows()).max().unwrap_or(0).max(1);
-    let blocks: Vec<DMatrix<f64>> = factors
-        .into_iter()
-        .map(|f| {
-            let mut b = DMatrix::zeros(k_rows, na);
-            b.rows_mut(0, f.nrows()).copy_from(&f);
-            b
-        })
-        .collect();
+    let padded = |f: &DMatrix<f64>| {
+        let mut b = DMatrix::zeros(k_rows, na);
+        b.rows_mut(0, f.nrows()).copy_from(f);
+        b
+    };
+    let blocks: Vec<DMatrix<f64>> = factors.iter().map(padded).collect();
     let (kept, blocks) = identifiable_blocks(&blocks, &u.candidates_typical_errors())?;
     let pk = kept.len();
     // A: the mean of J_pos^T J_pos of the tool point over held-out
@@ -210,14 +214,37 @@ pub fn plan_vision<R: Robot>(
     let held = draw_restricted(robot, &prep, &limits, opts, HELD, &mut rng)?;
     let param = |c: usize| Some(u.candidates[kept[c]]).filter(|&x| x < p);
     let a = held_out_information(robot, &prep, &held, &param, pk);
-    let near = |i: usize, j: usize| near(&cands[i], &cands[j]);
+    let near_candidates = |i: usize, j: usize| near(&cands[i], &cands[j]);
+    // A moved image is taken where a candidate could be: within the limits
+    // less the margin, the box and the sight, the whole target seen; its
+    // block of no more rows than the candidates'.
+    let block = |q: &[f64]| -> Option<DMatrix<f64>> {
+        let allowed = within(&limits, q) && admissible(robot, &prep, opts, q) && sees_all(&robot.pose(&prep, q));
+        if !allowed {
+            return None;
+        }
+        let one = VisionData {
+            q: vec![q.to_vec()],
+            labels: vec!["1".to_string()],
+            obs: (0..per).map(|j| (0, j, [0.0; 2], 0)).collect(),
+        };
+        let f = factors_of(&one).pop()?;
+        (f.nrows() <= k_rows).then(|| {
+            let b = padded(&f);
+            DMatrix::from_fn(k_rows, kept.len(), |r, c| b[(r, kept[c])])
+        })
+    };
     let d = exchange::design(
         &exchange::Candidates {
             blocks,
             a,
-            near: &near,
+            near: &near_candidates,
             prior: exchange::Prior::PerUnknown,
-            refine: None,
+            refine: opts.refine.then_some(exchange::Refine {
+                configs: &cands,
+                block: &block,
+                near: &near,
+            }),
             bound: opts.bound,
         },
         n,
@@ -225,7 +252,12 @@ pub fn plan_vision<R: Robot>(
         &mut rng,
     );
     Ok(Plan {
-        configs: d.chosen.iter().map(|&i| cands[i].clone()).collect(),
+        configs: d
+            .chosen
+            .iter()
+            .zip(&d.moved)
+            .map(|(&i, m)| m.clone().unwrap_or_else(|| cands[i].clone()))
+            .collect(),
         identifiable: kept.iter().map(|&c| u.names[u.candidates[c]].clone()).collect(),
         planned: d.planned,
         random: d.random,

@@ -536,6 +536,7 @@ fn planned_images_calibrate_better_than_random_ones_as_predicted() {
         0.2,
         &PlanOptions {
             criterion: Criterion::D,
+            refine: false,
             ..opts
         },
     )
@@ -569,10 +570,12 @@ fn planned_images_calibrate_better_than_random_ones_as_predicted() {
     );
     assert!(planned < more, "planned {planned} m, 30 random {more} m");
     assert!(planned <= dopt, "planned {planned} m, D-optimal {dopt} m");
-    // The prediction is optimistic by ~10 % in mean square (linearised at
-    // the guesses, optimised on its own held-out sample), and 40 seeds
-    // measure a mean square to ~15 %: within 40 % (a prior weighing the
-    // intrinsics by the metres' scale predicted 4x too well).
+    // The prediction is optimistic (linearised at the guesses, 4 % / 3 mm /
+    // 0.5 degree off, and the images moved to where the guesses see most:
+    // 1.28 in mean square over 200 seeds, 1.36 over these 40; from the true
+    // setup 0.99), and 40 seeds measure a mean square to ~15 %: within 40 %
+    // (a prior weighing the intrinsics by the metres' scale predicted 4x
+    // too well).
     assert!(
         ((planned / predicted).powi(2) - 1.0).abs() < 0.4,
         "achieved {planned} m, predicted {predicted} m"
