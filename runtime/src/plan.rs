@@ -444,20 +444,6 @@ pub fn plan<R: crate::robot::Robot>(robot: &R, n: usize, opts: &PlanOptions) -> 
         opts.criterion,
         &mut rng,
     );
-    let chosen = d.chosen;
-    let (planned, random) = (d.planned.clone(), d.random.clone());
-    Ok(Plan {
-        configs: chosen
-            .iter()
-            .zip(&d.moved)
-            .map(|(&i, m)| m.clone().unwrap_or_else(|| cands[i].clone()))
-            .collect(),
-        identifiable: kept.iter().map(|&c| model.free_names()[c].clone()).collect(),
-        planned,
-        random,
-        labels: Vec::new(),
-        determined: d.determined,
-        bound: d.bound,
-        candidates: cands.len(),
-    })
+    let names = model.free_names();
+    Ok(d.into_plan(&cands, kept.iter().map(|&c| names[c].clone()).collect()))
 }

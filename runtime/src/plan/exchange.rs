@@ -72,6 +72,29 @@ pub(crate) struct Design {
     pub bound: Option<f64>,
 }
 
+impl Design {
+    /// The plan of this design over the candidates `configs` (the moved
+    /// configurations where they were moved), `identifiable` the names of
+    /// the unknowns it identifies.
+    pub fn into_plan(self, configs: &[Vec<f64>], identifiable: Vec<String>) -> super::Plan {
+        super::Plan {
+            configs: self
+                .chosen
+                .iter()
+                .zip(self.moved)
+                .map(|(&i, m)| m.unwrap_or_else(|| configs[i].clone()))
+                .collect(),
+            identifiable,
+            planned: self.planned,
+            random: self.random,
+            labels: Vec::new(),
+            determined: self.determined,
+            bound: self.bound,
+            candidates: configs.len(),
+        }
+    }
+}
+
 /// A lower bound of `min tr(M^-1 A)` over designs of total weight 1 on the
 /// candidates (`all_t`: their blocks transposed side by side, `k` columns
 /// each), so that no n of them predict less than the bound over n: the

@@ -251,21 +251,7 @@ pub fn plan_vision<R: Robot>(
         opts.criterion,
         &mut rng,
     );
-    Ok(Plan {
-        configs: d
-            .chosen
-            .iter()
-            .zip(&d.moved)
-            .map(|(&i, m)| m.clone().unwrap_or_else(|| cands[i].clone()))
-            .collect(),
-        identifiable: kept.iter().map(|&c| u.names[u.candidates[c]].clone()).collect(),
-        planned: d.planned,
-        random: d.random,
-        labels: Vec::new(),
-        determined: d.determined,
-        bound: d.bound,
-        candidates: cands.len(),
-    })
+    Ok(d.into_plan(&cands, kept.iter().map(|&c| u.names[u.candidates[c]].clone()).collect()))
 }
 
 /// `L` (r x n, r the numerical rank) with `L^T L = m` for a positive
