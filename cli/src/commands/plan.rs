@@ -288,12 +288,15 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
     write(&a.out, &csv)?;
     let lu = model.units.length_name();
     outln!(
-        "etalon plan: robot {}, method {}, {} configurations from {} candidates ({:?} criterion), {} identifiable {}",
+        "etalon plan: robot {}, method {}, {} configurations from {} candidates (criterion {}), {} identifiable {}",
         model.name,
         a.method,
         p.configs.len(),
         p.candidates,
-        a.criterion,
+        // As the option is written: `--criterion accuracy`.
+        a.criterion
+            .to_possible_value()
+            .map_or(String::new(), |v| v.get_name().to_string()),
         p.identifiable.len(),
         if vision {
             "unknowns (robot, camera, target)"
