@@ -17,14 +17,7 @@ pub use vision::{MAX_VIEW_ANGLE, plan_vision};
 /// `n` readings drawn uniformly within the joint limits (SI).
 pub fn random_configurations(model: &Model, n: usize, rng: &mut impl Rng) -> Vec<Vec<f64>> {
     let limits = model.reading_limits();
-    (0..n)
-        .map(|_| {
-            limits
-                .iter()
-                .map(|&(lo, hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
-                .collect()
-        })
-        .collect()
+    (0..n).map(|_| draw_within(&limits, rng)).collect()
 }
 
 /// `n` readings drawn uniformly within the joint limits less `margin` (rad;

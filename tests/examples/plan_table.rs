@@ -68,6 +68,7 @@ fn panda_rail() -> Model {
 fn vision_rows(name: &str, mounting: etalon::methods::vision::Mounting) {
     let scene = etalon_tests::vision_plan_scene("puma560", mounting);
     let chain = Chain::new(scene.nominal.clone());
+    let seeds = seeds();
     for n in [10usize, 20, 40] {
         let opts = PlanOptions {
             candidates: 1000,
@@ -75,7 +76,8 @@ fn vision_rows(name: &str, mounting: etalon::methods::vision::Mounting) {
             ..PlanOptions::default()
         };
         let cell = |configs: Option<&[Vec<f64>]>, random: usize| {
-            let ms: Option<f64> = seeds()
+            let ms: Option<f64> = seeds
+                .clone()
                 .map(|s| {
                     etalon_tests::vision_held_out_error(&scene, configs, random, s)
                         .ok()
@@ -83,7 +85,7 @@ fn vision_rows(name: &str, mounting: etalon::methods::vision::Mounting) {
                 })
                 .sum();
             ms.map_or("fails".to_string(), |v| {
-                format!("{:.4}", (v / seeds().count() as f64).sqrt() * 1e3)
+                format!("{:.4}", (v / seeds.clone().count() as f64).sqrt() * 1e3)
             })
         };
         let p = etalon::plan::plan_vision(&chain, n, &scene.setup_guess, 0.2, &opts).expect("plans");
