@@ -66,16 +66,9 @@ fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
         .map_err(failed)
 }
 
-/// What the before series is in the classical plots.
-const NOMINAL: &str = "before (nominal, registered)";
-
-/// A bar chart of two series over the same poses (1-based on the x axis).
-pub fn bars(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<String, String> {
-    bars_over(title, "pose", NOMINAL, unit, before, after)
-}
-
-/// [`bars`] over items named `x` (pose, image, group), the first series
-/// labelled `before_label`.
+/// A bar chart of two series over the same items (1-based on the x axis),
+/// the items named `x` (pose, image, group), the first series labelled
+/// `before_label`.
 pub fn bars_over(
     title: &str,
     x: &str,
@@ -120,12 +113,8 @@ pub fn bars_over(
     Ok(s)
 }
 
-/// Histograms of two series on 30 shared bins, counts on the y axis.
-pub fn histogram(title: &str, unit: &str, before: &[f64], after: &[f64]) -> Result<String, String> {
-    histogram_of(title, NOMINAL, unit, before, after)
-}
-
-/// [`histogram`] with the first series labelled `before_label`.
+/// Histograms of two series on 30 shared bins, counts on the y axis, the
+/// first series labelled `before_label`.
 pub fn histogram_of(
     title: &str,
     before_label: &str,
@@ -286,10 +275,21 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("etalon-plots-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         for (name, svg) in [
-            ("bars", bars("Position error per pose", "mm", &before, &after).unwrap()),
+            (
+                "bars",
+                bars_over(
+                    "Position error per pose",
+                    "pose",
+                    "before (nominal)",
+                    "mm",
+                    &before,
+                    &after,
+                )
+                .unwrap(),
+            ),
             (
                 "histogram",
-                histogram("Position error histogram", "mm", &before, &after).unwrap(),
+                histogram_of("Position error histogram", "before (nominal)", "mm", &before, &after).unwrap(),
             ),
         ] {
             let (w, h, inked) = render(&svg, &dir.join(format!("{name}.png")));

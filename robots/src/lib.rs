@@ -173,6 +173,24 @@ shipped! {
     Positioner2Axis "positioner_2axis" "positioner_2axis.yaml";
 }
 
+/// Loads every model as [`Kinematics::load`] does: the generated code of a
+/// shipped robot, the interpreted chain of any other model. What `etalon
+/// calibrate` passes to [`etalon::workflow::calibrate`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Shipped;
+
+impl etalon::workflow::Load for Shipped {
+    type Robot = Kinematics;
+
+    fn load(&self, model: Model) -> Kinematics {
+        Kinematics::load(model)
+    }
+
+    fn is_generated(&self, robot: &Kinematics) -> bool {
+        robot.is_generated()
+    }
+}
+
 /// The YAML of a shipped robot.
 pub fn yaml(name: &str) -> Option<&'static str> {
     ROBOTS.iter().find(|(n, _)| *n == name).map(|(_, y)| *y)

@@ -65,6 +65,8 @@ pub mod select;
 pub mod solve;
 #[cfg(feature = "std")]
 pub mod urdf;
+#[cfg(feature = "std")]
+pub mod workflow;
 
 #[cfg(feature = "std")]
 pub use chain::{Chain, ChainPrepared};

@@ -11,9 +11,11 @@ use std::path::PathBuf;
 
 use etalon::calibrate::Settings;
 use etalon::data::Observations;
+use etalon::methods::Method;
 use etalon::methods::classical::{self, Classical};
+use etalon::workflow::{self, Fit, Request};
 use etalon::{Model, Robot};
-use etalon_robots::Positioner2Axis;
+use etalon_robots::{Positioner2Axis, Shipped};
 
 fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -140,21 +142,27 @@ fn the_gear_ratios_predict_better_than_unit_ratios() {
 /// 0.758).
 #[test]
 fn the_default_gear_prior_changes_nothing_that_shows() {
-    let obs = data();
-    let settings = Settings::default();
-    let options = Classical::pose();
-    let full = classical::calibrate(&Positioner2Axis, &obs, &options, &settings).unwrap();
-    let model = Positioner2Axis.model();
-    let g = etalon::select::gear_prior_of(model, &full).expect("two gears identified");
+    // What `etalon calibrate --folds 5` does, through the library's workflow.
+    let model = Model::from_file(&fixture("nominal.yaml")).unwrap();
+    let request = Request {
+        folds: Some(5),
+        ..Request::new(Method::Pose, fixture("measurements.csv"))
+    };
+    let outcome = workflow::calibrate(&Shipped, model, &request).unwrap();
+    assert!(outcome.accepted() && outcome.generated);
+    let Fit::Classical {
+        cal,
+        gear_prior: Some(g),
+        cross_validation: Some((5, cv)),
+        ..
+    } = &outcome.fit
+    else {
+        panic!("a pose fit with the gear prior and 5 folds: {:?}", outcome.fit);
+    };
     assert!(g.tau > 0.0 && g.p_value < 1e-6, "{g:?}");
     assert!(g.changes_fit() && g.pull < 0.5, "{g:?}");
-    let (m, o, s) = g.apply(model, &options, &settings);
-    let chain = etalon::Chain::new(m);
-    let cal = classical::calibrate(&chain, &obs, &o, &s).unwrap();
-    assert!(cal.accepted());
     let fit = cal.extra.fit.calibrated;
-    let cv = classical::cross_validate(&chain, &obs, &o, &s, 5).unwrap();
-    for (what, e) in [("in-sample", &fit), ("5-fold", &cv)] {
+    for (what, e) in [("in-sample", &fit), ("5-fold", cv)] {
         println!(
             "{what}: position {:.4} / {:.4} / {:.4} mm, orientation {:.4} / {:.4} / {:.4} mrad",
             e.pos_mean * 1e3,

@@ -1,0 +1,486 @@
+//! What a calibration workflow gives: the calibrated robot, its report as
+//! text and JSON from the same values, the files as the command writes
+//! them, and the series of its before/after plots.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::{Value, json};
+
+use crate::calibrate::{Calibration, ErrorStats};
+use crate::methods::Method;
+use crate::methods::classical::ClassicalFit;
+use crate::methods::constrained::{Consistency, Constraint, GroupFit};
+use crate::methods::vision::{self, Setup, VisionFit};
+use crate::model::{Model, Unit};
+use crate::report;
+use crate::select::{GearPrior, Selection};
+
+/// What the before series of the classical plots is.
+pub(super) const NOMINAL: &str = "before (nominal, registered)";
+
+/// Groups held out of a grouped fit, measured in the form the constraint
+/// shows without its unknowns.
+#[derive(Clone, Debug)]
+pub struct GroupHoldout {
+    /// Their labels.
+    pub labels: Vec<String>,
+    /// Of how many groups.
+    pub of: usize,
+    /// The nominal robot's consistency with them.
+    pub nominal: Consistency,
+    /// The calibrated robot's.
+    pub calibrated: Consistency,
+}
+
+/// Images held out of a vision fit, reprojected from the readings alone.
+#[derive(Clone, Debug)]
+pub struct ImageHoldout {
+    /// Their labels.
+    pub labels: Vec<String>,
+    /// Of how many images.
+    pub of: usize,
+    /// Reprojection RMS (px) at the start.
+    pub start: f64,
+    /// Reprojection RMS (px) calibrated.
+    pub calibrated: f64,
+}
+
+/// The method's part of an [`Outcome`].
+// One per calibration run: boxing the larger variants would save nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug)]
+pub enum Fit {
+    /// Position or pose measured.
+    Classical {
+        /// The calibration.
+        cal: Calibration<ClassicalFit>,
+        /// The cross-validated selection (`Select::Cv`).
+        selection: Option<Selection>,
+        /// The gear ratios' prior (`Select::Prior`, where a gear is identified).
+        gear_prior: Option<GearPrior>,
+        /// K and the K-fold cross-validated errors.
+        cross_validation: Option<(usize, ErrorStats)>,
+    },
+    /// Ball, plane or self-calibration.
+    Groups {
+        /// The calibration.
+        cal: Calibration<GroupFit>,
+        /// The constraint.
+        constraint: Constraint,
+        /// Configurations fitted.
+        configurations: usize,
+        /// Groups held out.
+        holdout: Option<GroupHoldout>,
+        /// K and the pooled consistency of the folds' held-out groups.
+        cross_validation: Option<(usize, Consistency)>,
+    },
+    /// Pixels of target points.
+    Vision {
+        /// The calibration.
+        cal: Calibration<VisionFit>,
+        /// The setup read (the guesses).
+        setup: Setup,
+        /// Images fitted.
+        images: usize,
+        /// Points observed in them.
+        points: usize,
+        /// Images held out.
+        holdout: Option<ImageHoldout>,
+        /// K and the pooled reprojection RMS (px) of the folds' held-out images.
+        cross_validation: Option<(usize, f64)>,
+    },
+}
+
+/// How a [`Plot`] draws its two series.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlotKind {
+    /// A bar per item (1-based), the items named `x` (pose, image, group).
+    Bars {
+        /// What an item is.
+        x: &'static str,
+    },
+    /// Histograms on shared bins.
+    Histogram,
+}
+
+/// A before/after plot's data: what the command draws as SVG.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plot {
+    /// File name in the plot folder.
+    pub file: &'static str,
+    /// Bars or histogram.
+    pub kind: PlotKind,
+    /// Title.
+    pub title: String,
+    /// What the first series is (the nominal, the start).
+    pub before_label: &'static str,
+    /// Unit of the values.
+    pub unit: &'static str,
+    /// Before the calibration.
+    pub before: Vec<f64>,
+    /// Calibrated.
+    pub after: Vec<f64>,
+}
+
+impl Plot {
+    pub(super) fn new(
+        file: &'static str,
+        kind: PlotKind,
+        title: &str,
+        before_label: &'static str,
+        unit: &'static str,
+        before: Vec<f64>,
+        after: Vec<f64>,
+    ) -> Plot {
+        Plot {
+            file,
+            kind,
+            title: title.into(),
+            before_label,
+            unit,
+            before,
+            after,
+        }
+    }
+}
+
+/// A finished calibration workflow.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The method.
+    pub method: Method,
+    /// The measurement file, as named in the request.
+    pub data: PathBuf,
+    /// Whether the final fit ran on generated code.
+    pub generated: bool,
+    /// The model as estimated (the robot file with its frames in the form
+    /// the calibration chose): the report's nominal.
+    pub model: Model,
+    /// The calibrated robot as it is written: the robot file's `fixed:`
+    /// flags, whatever `only` held for the run.
+    pub written: Model,
+    /// The method's results.
+    pub fit: Fit,
+    /// The before/after plots' series, where the request asked for them.
+    pub plots: Vec<Plot>,
+}
+
+impl Outcome {
+    /// Whether the result is to be used: the solver converged and no
+    /// warning stands against it. The command's exit status follows it.
+    pub fn accepted(&self) -> bool {
+        match &self.fit {
+            Fit::Classical { cal, .. } => cal.accepted(),
+            Fit::Groups { cal, .. } => cal.accepted(),
+            Fit::Vision { cal, .. } => cal.accepted(),
+        }
+    }
+
+    /// The calibrated robot.
+    pub fn calibrated(&self) -> &Model {
+        &self.written
+    }
+
+    /// The calibrated parameters (SI, in the order of the estimated model's
+    /// free parameters).
+    pub fn xi(&self) -> &[f64] {
+        match &self.fit {
+            Fit::Classical { cal, .. } => cal.xi(),
+            Fit::Groups { cal, .. } => cal.xi(),
+            Fit::Vision { cal, .. } => cal.xi(),
+        }
+    }
+
+    fn notes_and_state(&self) -> (&[String], bool, &str, Option<&String>) {
+        match &self.fit {
+            Fit::Classical { cal, .. } => (
+                &cal.notes,
+                cal.stop.converged(),
+                cal.stop.describe(),
+                cal.warning.as_ref(),
+            ),
+            Fit::Groups { cal, .. } => (
+                &cal.notes,
+                cal.stop.converged(),
+                cal.stop.describe(),
+                cal.warning.as_ref(),
+            ),
+            Fit::Vision { cal, .. } => (
+                &cal.notes,
+                cal.stop.converged(),
+                cal.stop.describe(),
+                cal.warning.as_ref(),
+            ),
+        }
+    }
+
+    /// The first line of a written file's header: where the calibration
+    /// came from.
+    fn provenance(&self) -> String {
+        let data = self.data.display();
+        match &self.fit {
+            Fit::Classical { cal, .. } => format!(
+                "Calibrated by etalon from {data} ({} method, {} poses).",
+                self.method, cal.extra.fit.calibrated.n
+            ),
+            Fit::Groups { configurations, .. } => format!(
+                "Calibrated by etalon from {data} ({} method, {configurations} configurations).",
+                self.method
+            ),
+            Fit::Vision { images, .. } => format!("Calibrated by etalon from {data} (vision, {images} poses)."),
+        }
+    }
+
+    /// The warnings a written file carries where the result is not to be
+    /// used.
+    fn warnings(&self) -> Vec<String> {
+        let (_, converged, stop, warning) = self.notes_and_state();
+        let mut w = Vec::new();
+        if !converged {
+            w.push(format!("WARNING: the solver did not converge: {stop}"));
+        }
+        if let Some(m) = warning {
+            w.push(format!("WARNING: {m}"));
+        }
+        w
+    }
+
+    /// The header of the written robot file: where it came from, the fit's
+    /// position error (classical), the method's notes, the warnings.
+    pub fn header(&self) -> Vec<String> {
+        let mut header = vec![self.provenance()];
+        if let Fit::Classical { cal, .. } = &self.fit {
+            let l = self.model.units.to_si(Unit::Length);
+            header.push(format!(
+                "Position error {:.4} {} RMS (nominal {:.4}); unidentifiable parameters kept at their nominal values.",
+                cal.extra.fit.calibrated.pos_rms / l,
+                self.model.units.length_name(),
+                cal.extra.fit.nominal.pos_rms / l
+            ));
+        }
+        header.extend(self.notes_and_state().0.iter().cloned());
+        header.extend(self.warnings());
+        header
+    }
+
+    /// The calibrated robot file, with its header: what `etalon calibrate
+    /// --out` writes.
+    pub fn robot_yaml(&self) -> String {
+        self.written.to_yaml(&self.header())
+    }
+
+    /// The calibrated camera and target in the setup's schema (method
+    /// vision): what `--setup-out` writes.
+    pub fn setup_yaml(&self) -> Option<String> {
+        let Fit::Vision { cal, setup, .. } = &self.fit else {
+            return None;
+        };
+        let mut header = vec![self.provenance()];
+        header.extend(self.warnings());
+        Some(setup.to_yaml(
+            &self.model,
+            &vision::intrinsics(cal),
+            &vision::points(cal),
+            vision::board_pose(cal),
+            &header,
+        ))
+    }
+
+    /// The report a person reads.
+    pub fn text(&self) -> String {
+        let model = &self.model;
+        match &self.fit {
+            Fit::Classical {
+                cal,
+                selection,
+                gear_prior,
+                cross_validation,
+            } => {
+                let orientation = self.method == Method::Pose;
+                let mut text = report::calibration_text(cal, model);
+                if let Some(sel) = selection {
+                    text.push_str(&report::selection_text(model, sel, orientation));
+                }
+                if let Some(g) = gear_prior {
+                    text.push_str(&report::gear_prior_text(g));
+                }
+                if let Some((k, s)) = cross_validation {
+                    text.push_str(&report::cross_validation_text(
+                        model,
+                        *k,
+                        s,
+                        &cal.extra.fit.calibrated,
+                        orientation,
+                    ));
+                    text.push('\n');
+                }
+                text
+            }
+            Fit::Groups {
+                cal,
+                constraint,
+                configurations,
+                holdout,
+                cross_validation,
+            } => {
+                let l = model.units.to_si(Unit::Length);
+                let lu = model.units.length_name();
+                let line = |label: &str, c: &Consistency| {
+                    format!(
+                        "  {label:<22} {:>10.6} {lu}{}\n",
+                        c.pos_rms / l,
+                        c.rot_rms
+                            .map_or(String::new(), |r| format!("   {:>9.5} deg", r.to_degrees()))
+                    )
+                };
+                let mut text = report::group_calibration_text(cal, model, *configurations);
+                if let Some(h) = holdout {
+                    text.push_str(&format!(
+                        "Held-out groups ({} of {}: {}), RMS {}:\n",
+                        h.labels.len(),
+                        h.of,
+                        h.labels.join(", "),
+                        constraint.consistency_name()
+                    ));
+                    text.push_str(&line("nominal", &h.nominal));
+                    text.push_str(&line("calibrated", &h.calibrated));
+                }
+                if let Some((k, pooled)) = cross_validation {
+                    text.push_str(&format!(
+                        "{k}-fold cross-validation over groups, RMS {}:\n",
+                        constraint.consistency_name()
+                    ));
+                    text.push_str(&line("calibrated", pooled));
+                }
+                text
+            }
+            Fit::Vision {
+                cal,
+                images,
+                points,
+                holdout,
+                cross_validation,
+                ..
+            } => {
+                let mut text = report::vision_calibration_text(cal, model, *images, *points);
+                if let Some(h) = holdout {
+                    text.push_str(&format!(
+                        "Held-out images ({} of {}: {}), reprojection RMS:\n  start      {:>10.3} px\n  calibrated {:>10.3} px\n",
+                        h.labels.len(),
+                        h.of,
+                        h.labels.join(", "),
+                        h.start,
+                        h.calibrated
+                    ));
+                }
+                if let Some((k, pooled)) = cross_validation {
+                    text.push_str(&format!(
+                        "{k}-fold cross-validation over images, reprojection RMS:\n  calibrated {pooled:>10.3} px\n"
+                    ));
+                }
+                text
+            }
+        }
+    }
+
+    /// The report for tools: every method's report has `method`, `data`
+    /// and `kinematics` beside its own keys.
+    pub fn json(&self) -> Value {
+        let model = &self.model;
+        let mut json = match &self.fit {
+            Fit::Classical {
+                cal,
+                selection,
+                gear_prior,
+                cross_validation,
+            } => {
+                let mut json = report::calibration_json(cal, model);
+                if let Some(sel) = selection {
+                    json["selection"] = report::selection_json(model, sel);
+                }
+                if let Some(g) = gear_prior {
+                    json["gear_prior"] = report::gear_prior_json(g);
+                }
+                if let Some((k, s)) = cross_validation {
+                    json["cross_validation"] = json!({ "folds": k, "errors": report::stats_json(model, s) });
+                }
+                json
+            }
+            Fit::Groups {
+                cal,
+                constraint,
+                holdout,
+                cross_validation,
+                ..
+            } => {
+                let l = model.units.to_si(Unit::Length);
+                let figure = |c: &Consistency| {
+                    let mut v = json!({ "groups": c.groups, "configurations": c.configurations, "position_rms": c.pos_rms / l });
+                    if let Some(r) = c.rot_rms {
+                        v["orientation_rms_deg"] = json!(r.to_degrees());
+                    }
+                    v
+                };
+                let mut json = report::group_calibration_json(cal, model);
+                if let Some(h) = holdout {
+                    json["holdout"] = json!({
+                        "measure": constraint.consistency_name(),
+                        "groups": h.labels,
+                        "nominal": figure(&h.nominal),
+                        "calibrated": figure(&h.calibrated),
+                    });
+                }
+                if let Some((k, pooled)) = cross_validation {
+                    json["cross_validation"] =
+                        json!({ "folds": k, "measure": constraint.consistency_name(), "calibrated": figure(pooled) });
+                }
+                json
+            }
+            Fit::Vision {
+                cal,
+                holdout,
+                cross_validation,
+                ..
+            } => {
+                let mut json = report::vision_calibration_json(cal, model);
+                if let Some(h) = holdout {
+                    json["holdout"] = json!({
+                        "measure": "reprojection RMS (px)",
+                        "images": h.labels,
+                        "start": h.start,
+                        "calibrated": h.calibrated,
+                    });
+                }
+                if let Some((k, pooled)) = cross_validation {
+                    json["cross_validation"] =
+                        json!({ "folds": k, "measure": "reprojection RMS (px)", "calibrated": pooled });
+                }
+                json
+            }
+        };
+        json["method"] = json!(self.method.name());
+        json["data"] = json!(self.data.display().to_string());
+        json["kinematics"] = json!(if self.generated { "generated" } else { "interpreted" });
+        json
+    }
+
+    /// The JSON report as the command writes it.
+    pub fn json_text(&self) -> String {
+        serde_json::to_string_pretty(&self.json()).expect("a report serialises")
+    }
+
+    /// Writes the calibrated robot file, the calibrated setup (vision) and
+    /// the JSON report where a path is given, each whole or not at all.
+    pub fn write(&self, robot: Option<&Path>, setup: Option<&Path>, report: Option<&Path>) -> std::io::Result<()> {
+        if let Some(p) = robot {
+            crate::io::write_atomic(p, self.robot_yaml().as_bytes())?;
+        }
+        if let (Some(p), Some(s)) = (setup, self.setup_yaml()) {
+            crate::io::write_atomic(p, s.as_bytes())?;
+        }
+        if let Some(p) = report {
+            crate::io::write_atomic(p, self.json_text().as_bytes())?;
+        }
+        Ok(())
+    }
+}
