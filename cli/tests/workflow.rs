@@ -219,3 +219,35 @@ fn a_user_crate_calibrates_as_the_command_does() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The README's library calibration ("Calibrate in your crate") is the
+/// example's code, which the test above builds and runs: every code line of
+/// the block is a line of `examples/calibrate-crate/src/main.rs`, in order.
+#[test]
+fn the_readme_calibration_is_the_example_s_code() {
+    let root = root();
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let section = readme
+        .split_once("### Calibrate in your crate")
+        .expect("the README's section")
+        .1;
+    let block = section
+        .split_once("```rust\n")
+        .and_then(|(_, b)| b.split_once("```"))
+        .expect("a rust block")
+        .0;
+    let source = std::fs::read_to_string(root.join("examples/calibrate-crate/src/main.rs")).unwrap();
+    let mut lines = source.lines().map(str::trim);
+    let code: Vec<&str> = block
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("//"))
+        .collect();
+    assert!(code.len() >= 10, "{block}");
+    for line in code {
+        assert!(
+            lines.any(|l| l == line),
+            "README line `{line}` is not in the example's source (in order)"
+        );
+    }
+}
