@@ -1,7 +1,7 @@
 //! etalon: geometric calibration of serial robots.
 //!
 //! A robot is described by its Khalil-Kleinfinger table in YAML. The
-//! [`robot`] attribute compiles it into a type with unrolled forward
+//! [`robot`](macro@robot) attribute compiles it into a type with unrolled forward
 //! kinematics and analytic derivatives; [`Chain`] interprets the same table
 //! at run time. Both implement [`Robot`], which the solver and the
 //! calibration methods use.

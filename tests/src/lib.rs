@@ -39,7 +39,7 @@ pub fn perturbed_xi(model: &Model, rng: &mut impl Rng) -> Vec<f64> {
 }
 
 /// The twist `[dp; dw]` between two poses a step `2h` apart, by central
-/// differences: dp = (p+ - p-)/2h, [dw]x = (R+ - R-)/2h R^T.
+/// differences: dp = (p+ - p-)/2h, \[dw\]x = (R+ - R-)/2h R^T.
 pub fn central_twist(plus: &Pose, minus: &Pose, at: &Pose, h: f64) -> [f64; 6] {
     let dp: Vector3<f64> = (plus.pos - minus.pos) / (2.0 * h);
     let dr = (plus.rot - minus.rot) / (2.0 * h) * at.rot.transpose();

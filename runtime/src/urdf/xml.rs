@@ -156,6 +156,23 @@ pub fn rpy_of(p: &Pose) -> [f64; 3] {
     }
 }
 
+/// The byte offset of the first `<xacro:` outside an XML comment.
+fn xacro_tag(text: &str) -> Option<usize> {
+    let mut from = 0;
+    loop {
+        let rest = &text[from..];
+        let tag = rest.find("<xacro:")?;
+        match rest.find("<!--") {
+            Some(c) if c < tag => match rest[c..].find("-->") {
+                Some(end) => from += c + end + 3,
+                // An unclosed comment: the XML parser says so.
+                None => return None,
+            },
+            _ => return Some(from + tag),
+        }
+    }
+}
+
 impl Urdf {
     /// Parses a URDF's text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Urdf, UrdfError> {
@@ -164,7 +181,9 @@ impl Urdf {
             line: Some(line),
             message,
         };
-        if let Some(at) = text.find("<xacro:") {
+        // A `<xacro:` tag, not one inside a comment (a URDF expanded by
+        // xacro may keep the source's comments).
+        if let Some(at) = xacro_tag(text) {
             let line = text[..at].matches('\n').count() as u32 + 1;
             return Err(err(
                 line,

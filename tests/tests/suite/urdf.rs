@@ -274,6 +274,21 @@ fn bad_urdfs_are_clear_errors_with_file_and_line() {
         None,
     );
     assert!(e.starts_with("bad.urdf:2:") && e.contains("xacro"), "{e}");
+    // In a comment it is not xacro (TALOS's URDF keeps one from its
+    // source), and a tag after the comment still is.
+    let commented = robot(&j("j1", "revolute", "a", "b")).replacen(
+        "<robot name=\"r\">",
+        "<robot name=\"r\">\n  <!-- was <xacro:include filename=\"arm.xacro\"/> -->",
+        1,
+    );
+    assert!(commented.contains("<!-- was <xacro:"), "{commented}");
+    etalon::urdf::Urdf::parse(&commented, "commented.urdf").expect("a comment is not xacro");
+    let e = error_of(
+        "<robot name=\"r\">\n<!-- <xacro:a/> -->\n  <xacro:macro name=\"m\"/>\n</robot>\n",
+        None,
+        None,
+    );
+    assert!(e.starts_with("bad.urdf:3:") && e.contains("xacro"), "{e}");
     let e = error_of(&robot(&j("j1", "revolute", "a", "b")), Some("a"), Some("zz"));
     assert!(e.contains("--tip `zz`: no such link"), "{e}");
     // A mimic joint on the chain.
