@@ -11,6 +11,9 @@
 //! [`Outcome`]: the calibrated robot, its report as text and as JSON from
 //! the same values, and the files as the command writes them (the robot
 //! file with its header and warnings, the calibrated camera setup).
+//! [`compensate`] is what `etalon compensate` runs: targets read, brought
+//! into the calibrated robot's world ([`registration`]), compensated, and
+//! the CSV it writes.
 //!
 //! ```
 //! use etalon::methods::Method;
@@ -42,6 +45,7 @@
 //! ```
 
 mod classical;
+mod compensate;
 mod groups;
 mod load;
 mod outcome;
@@ -49,6 +53,7 @@ mod request;
 mod split;
 mod vision;
 
+pub use compensate::{Compensation, TargetFrame, Targets, compensate, registration};
 pub use load::{Compiled, CompiledPrepared, Interpreted, Load};
 pub use outcome::{Fit, GroupHoldout, ImageHoldout, Outcome, Plot, PlotKind};
 pub use request::{Request, Select};
