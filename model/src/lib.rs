@@ -30,5 +30,5 @@ mod validate;
 pub mod write;
 
 pub use error::ModelError;
-pub use model::{AngleUnit, Frame6, FrameForm, Joint, LengthUnit, Model, Motion, Sigma, Units};
+pub use model::{AngleUnit, Frame6, FrameForm, Joint, LengthUnit, Model, Motion, Sigma, Units, UrdfChain};
 pub use params::{Param, ParamKind, ParamRef, Unit};

@@ -208,6 +208,20 @@ pub struct Model {
     pub coupling: Option<Vec<Vec<f64>>>,
     /// Every parameter in layout order, fixed or free.
     pub params: Vec<Param>,
+    /// The URDF chain the table was imported from, where it was (`urdf:`).
+    pub urdf: Option<UrdfChain>,
+}
+
+/// Where an imported table came from: the URDF's file name and the chain's
+/// first and last links, so that an export finds the same chain.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UrdfChain {
+    /// The URDF's file name (as imported; informative).
+    pub file: String,
+    /// First link of the chain.
+    pub base: String,
+    /// Last link of the chain.
+    pub tip: String,
 }
 
 impl Model {

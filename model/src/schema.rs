@@ -27,6 +27,17 @@ pub(crate) struct RawRobot {
     pub coupling: Option<Vec<Vec<Finite>>>,
     #[serde(default)]
     pub fixed: Vec<String>,
+    #[serde(default)]
+    pub urdf: Option<RawUrdf>,
+}
+
+/// `urdf: { file, base, tip }`: the chain an imported table came from.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawUrdf {
+    pub file: String,
+    pub base: String,
+    pub tip: String,
 }
 
 #[derive(Deserialize, Default)]

@@ -263,6 +263,11 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
         joints,
         coupling,
         params,
+        urdf: raw.urdf.map(|u| crate::model::UrdfChain {
+            file: u.file,
+            base: u.base,
+            tip: u.tip,
+        }),
     })
 }
 

@@ -34,6 +34,15 @@ impl Model {
         if let Some(d) = &self.description {
             let _ = writeln!(s, "description: {}", yaml_str(d));
         }
+        if let Some(u) = &self.urdf {
+            let _ = writeln!(
+                s,
+                "urdf: {{ file: {}, base: {}, tip: {} }}",
+                yaml_str(&u.file),
+                yaml_str(&u.base),
+                yaml_str(&u.tip)
+            );
+        }
         let _ = writeln!(
             s,
             "units: {{ length: {}, angle: {} }}",

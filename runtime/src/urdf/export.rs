@@ -71,6 +71,10 @@ pub fn export(
     tip: Option<&str>,
     options: &ExportOptions,
 ) -> Result<Exported, UrdfError> {
+    // The chain the robot file records where none is named.
+    let recorded = calibrated.urdf.as_ref();
+    let base = base.or(recorded.map(|u| u.base.as_str()));
+    let tip = tip.or(recorded.map(|u| u.tip.as_str()));
     let nominal: Imported = import(urdf, base, tip)?;
     let names = |m: &Model| -> Vec<String> {
         m.moving_joints()

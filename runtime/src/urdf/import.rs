@@ -472,6 +472,17 @@ pub fn import(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<Impo
         "# Readings are the URDF joint positions; frames as in etalon's docs/urdf.md."
     );
     let _ = writeln!(y, "name: {}", yaml_name(&urdf.name));
+    // The chain, so that `etalon export` finds it again without --base/--tip.
+    let file = std::path::Path::new(&urdf.file)
+        .file_name()
+        .map_or(urdf.file.clone(), |f| f.to_string_lossy().into_owned());
+    let _ = writeln!(
+        y,
+        "urdf: {{ file: {}, base: {}, tip: {} }}",
+        yaml_name(&file),
+        yaml_name(&base),
+        yaml_name(&tip)
+    );
     let _ = writeln!(y, "units: {{ length: m, angle: deg }}");
     if let Some(t) = frame_text("base", &f0) {
         y.push_str(&t);

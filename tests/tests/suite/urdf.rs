@@ -333,6 +333,21 @@ fn exported_urdfs_move_the_links_by_the_calibration_only() {
         };
         let out = export(&urdf, &cal, *base, *tip, &opts).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!(out.side_file.is_none());
+        // The robot file records its chain (and keeps it when written
+        // again): the export needs no base and tip.
+        let chain = imp.model.urdf.as_ref().expect("the chain recorded");
+        assert_eq!(
+            (chain.base.as_str(), chain.tip.as_str()),
+            (imp.base.as_str(), imp.tip.as_str())
+        );
+        assert!(path.ends_with(&chain.file), "{path}: {chain:?}");
+        let written = Model::from_yaml_str(&cal.to_yaml(&[]), "cal.yaml").unwrap();
+        assert_eq!(written.urdf, imp.model.urdf);
+        let recorded = export(&urdf, &cal, None, None, &opts).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(
+            recorded.urdf == out.urdf,
+            "{file}: the recorded chain exports otherwise"
+        );
         let back = Urdf::parse(&out.urdf, "out.urdf").unwrap();
         // Only origins of the chain changed, elsewhere the text is the same.
         assert_eq!(
