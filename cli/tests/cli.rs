@@ -1211,8 +1211,37 @@ fn from_urdf_to_a_calibrated_urdf() {
         2,
         "not a .urdf file",
     );
+    // The robot file records its chain: export needs no --tip again, and
+    // writes what it wrote with it.
+    let o = etalon(
+        &[
+            "export",
+            "--robot",
+            "cal.yaml",
+            "--urdf",
+            urdf,
+            "--out",
+            "y.urdf",
+            "--world-link",
+            "tracker",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        std::fs::read(d.join("y.urdf")).unwrap(),
+        std::fs::read(d.join("cal.urdf")).unwrap()
+    );
+    // A file without the record still needs it.
+    let bare: String = std::fs::read_to_string(d.join("cal.yaml"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("urdf:"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(d.join("bare.yaml"), bare).unwrap();
     fails_with(
-        &["export", "--robot", "cal.yaml", "--urdf", urdf, "--out", "y.urdf"],
+        &["export", "--robot", "bare.yaml", "--urdf", urdf, "--out", "z.urdf"],
         &d,
         2,
         "choose the chain's end with --tip",
