@@ -1,7 +1,11 @@
 //! Reports: a readable summary for the terminal ([`text`]) and typed,
-//! serialisable reports for tools ([`json`]), both in the robot file's units
-//! (positions in its length unit, angles in degrees).
+//! serialisable reports for tools ([`json`]). The JSON and the parameter
+//! tables keep the robot file's units at full precision; the figures a
+//! person reads (errors, weights, uncertainties) are in mm (um below 0.01
+//! mm) and degrees (mrad below 0.1 degree), to four significant digits
+//! ([`human`]).
 
+pub mod human;
 pub mod json;
 pub mod text;
 

@@ -2,7 +2,8 @@
 
 use std::fmt::Write;
 
-use super::{in_file_units, length_scale, method_name, unit_name};
+use super::human::{angle, length, significant};
+use super::{in_file_units, method_name, unit_name};
 use crate::calibrate::{Calibration, ErrorStats};
 use crate::identify::Identifiability;
 use crate::methods::classical::ClassicalFit;
@@ -96,24 +97,22 @@ fn identifiability_and_notes<X>(s: &mut String, cal: &Calibration<X>) {
 
 /// The lack-of-fit test and the error to expect on new poses (classical
 /// methods): what the parameters' uncertainty does not cover.
-fn lack_of_fit_lines(s: &mut String, cal: &Calibration<ClassicalFit>, nominal: &Model) {
+fn lack_of_fit_lines(s: &mut String, cal: &Calibration<ClassicalFit>) {
     let Some(lof) = cal.lack_of_fit() else {
         return;
     };
-    let l = length_scale(nominal);
-    let lu = nominal.units.length_name();
     let _ = match (lof.p_value, lof.unexplained_pos) {
         (None, _) => writeln!(
             s,
-            "  lack of fit: not separable from noise: the weights were estimated from these residuals ({:.6} {lu} per coordinate); give the instrument's --sigma-pos to test the model against it",
-            lof.residual_pos * l
+            "  lack of fit: not separable from noise: the weights were estimated from these residuals ({} per coordinate); give the instrument's --sigma-pos to test the model against it",
+            length(lof.residual_pos)
         ),
         (Some(p), Some(u)) => writeln!(
             s,
-            "  lack of fit: chi2/dof {:.3} on {} dof (p = {p:.1e}) against the stated noise: the model leaves {:.6} {lu} per coordinate unexplained",
+            "  lack of fit: chi2/dof {:.3} on {} dof (p = {p:.1e}) against the stated noise: the model leaves {} per coordinate unexplained",
             lof.chi2_per_dof,
             lof.dof,
-            u * l
+            length(u)
         ),
         (Some(p), None) => writeln!(
             s,
@@ -123,48 +122,49 @@ fn lack_of_fit_lines(s: &mut String, cal: &Calibration<ClassicalFit>, nominal: &
     };
     let _ = write!(
         s,
-        "  expected position error of a new pose measured the same way (3D RMS): {:.6} {lu} (residual scatter {:.6} per coordinate, parameter uncertainty {:.6})",
-        lof.expected_new_pos_rms * l,
-        lof.residual_pos * l,
-        cal.predicted.map_or(0.0, |p| p.rms) * l
+        "  expected position error of a new pose measured the same way (3D RMS): {} (residual scatter {} per coordinate, parameter uncertainty {})",
+        length(lof.expected_new_pos_rms),
+        length(lof.residual_pos),
+        length(cal.predicted.map_or(0.0, |p| p.rms))
     );
     match &cal.extra.holdout {
         Some(h) => {
-            let _ = writeln!(s, "; held-out, measured: {:.6} {lu}", h.calibrated.pos_rms * l);
+            let _ = writeln!(s, "; held-out, measured: {}", length(h.calibrated.pos_rms));
         }
         None => s.push('\n'),
     }
 }
 
 /// The predicted position uncertainty as a report line; `what` says where.
-fn prediction_line(s: &mut String, p: Option<crate::calibrate::Prediction>, nominal: &Model, what: &str) {
+fn prediction_line(s: &mut String, p: Option<crate::calibrate::Prediction>, what: &str) {
     if let Some(p) = p {
-        let l = length_scale(nominal);
         let _ = writeln!(
             s,
-            "  predicted position uncertainty of the calibrated model's tool point (1 sigma, from the covariance{what}): RMS {:.6}, max {:.6} {}",
-            p.rms * l,
-            p.max * l,
-            nominal.units.length_name()
+            "  predicted position uncertainty of the calibrated model's tool point (1 sigma, from the covariance{what}): RMS {}, max {}",
+            length(p.rms),
+            length(p.max)
         );
     }
 }
 
-fn stats_row(s: &mut String, label: &str, e: &ErrorStats, l: f64, unit: &str, orientation: bool) {
+fn stats_row(s: &mut String, label: &str, e: &ErrorStats, orientation: bool) {
+    // One unit per column: mm, four significant digits.
+    let mm = |v: f64| significant(v * 1e3, 4);
     let _ = write!(
         s,
-        "  {label:<22} {:>10.6} {:>10.6} {:>10.6} {unit}",
-        e.pos_mean * l,
-        e.pos_rms * l,
-        e.pos_max * l
+        "  {label:<22} {:>10} {:>10} {:>10} mm",
+        mm(e.pos_mean),
+        mm(e.pos_rms),
+        mm(e.pos_max)
     );
     if orientation {
+        let deg = |v: f64| significant(v.to_degrees(), 4);
         let _ = write!(
             s,
-            "   {:>9.5} {:>9.5} {:>9.5} deg",
-            e.rot_mean.to_degrees(),
-            e.rot_rms.to_degrees(),
-            e.rot_max.to_degrees()
+            "   {:>9} {:>9} {:>9} deg",
+            deg(e.rot_mean),
+            deg(e.rot_rms),
+            deg(e.rot_max)
         );
     }
     s.push('\n');
@@ -173,8 +173,6 @@ fn stats_row(s: &mut String, label: &str, e: &ErrorStats, l: f64, unit: &str, or
 /// The readable summary of a calibration.
 pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> String {
     let mut s = String::new();
-    let l = length_scale(nominal);
-    let lu = nominal.units.length_name();
     let orientation = cal.extra.options.orientation;
     let _ = writeln!(
         s,
@@ -190,10 +188,10 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
     solver_line(&mut s, cal, &format!(" ({} evaluations)", cal.evaluations));
     let _ = writeln!(
         s,
-        "  weights: sigma_position {:.4e} {lu}{}, {}; a posteriori variance factor {:.3}",
-        cal.weights.pos * l,
+        "  weights: sigma_position {}{}, {}; a posteriori variance factor {:.3}",
+        length(cal.weights.pos),
         if orientation {
-            format!(", sigma_orientation {:.4e} deg", cal.weights.rot.to_degrees())
+            format!(", sigma_orientation {}", angle(cal.weights.rot))
         } else {
             String::new()
         },
@@ -212,24 +210,17 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
         "Errors                      position: mean       rms        max{head}"
     );
     let _ = writeln!(s, "  fitted poses");
-    stats_row(&mut s, "nominal", &cal.extra.fit.nominal, l, lu, orientation);
-    stats_row(
-        &mut s,
-        "nominal, registered",
-        &cal.extra.fit.initial,
-        l,
-        lu,
-        orientation,
-    );
-    stats_row(&mut s, "calibrated", &cal.extra.fit.calibrated, l, lu, orientation);
+    stats_row(&mut s, "nominal", &cal.extra.fit.nominal, orientation);
+    stats_row(&mut s, "nominal, registered", &cal.extra.fit.initial, orientation);
+    stats_row(&mut s, "calibrated", &cal.extra.fit.calibrated, orientation);
     if let Some(h) = &cal.extra.holdout {
         let _ = writeln!(s, "  held-out poses");
-        stats_row(&mut s, "nominal", &h.nominal, l, lu, orientation);
-        stats_row(&mut s, "nominal, registered", &h.initial, l, lu, orientation);
-        stats_row(&mut s, "calibrated", &h.calibrated, l, lu, orientation);
+        stats_row(&mut s, "nominal", &h.nominal, orientation);
+        stats_row(&mut s, "nominal, registered", &h.initial, orientation);
+        stats_row(&mut s, "calibrated", &h.calibrated, orientation);
     }
-    prediction_line(&mut s, cal.predicted, nominal, "");
-    lack_of_fit_lines(&mut s, cal, nominal);
+    prediction_line(&mut s, cal.predicted, "");
+    lack_of_fit_lines(&mut s, cal);
     s.push('\n');
     let _ = writeln!(
         s,
@@ -285,25 +276,23 @@ pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Str
 
 /// The cross-validation lines: in-sample against K-fold errors, with the
 /// mean, standard deviation and maximum, in the units of the error table.
-pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &ErrorStats, orientation: bool) -> String {
-    let l = length_scale(model);
-    let lu = model.units.length_name();
+pub fn cross_validation_text(k: usize, cv: &ErrorStats, fit: &ErrorStats, orientation: bool) -> String {
     let mut s = format!("\nCross-validation ({k} folds) against in-sample, mean / std / max:\n");
     for (label, e) in [("in-sample", fit), ("cross-validated", cv)] {
         let _ = write!(
             s,
-            "  {label:<16} position {:.6} / {:.6} / {:.6} {lu}",
-            e.pos_mean * l,
-            e.pos_std * l,
-            e.pos_max * l
+            "  {label:<16} position {} / {} / {}",
+            length(e.pos_mean),
+            length(e.pos_std),
+            length(e.pos_max)
         );
         if orientation {
             let _ = write!(
                 s,
-                "   orientation {:.5} / {:.5} / {:.5} deg",
-                e.rot_mean.to_degrees(),
-                e.rot_std.to_degrees(),
-                e.rot_max.to_degrees()
+                "   orientation {} / {} / {}",
+                angle(e.rot_mean),
+                angle(e.rot_std),
+                angle(e.rot_max)
             );
         }
         s.push('\n');
@@ -313,18 +302,16 @@ pub fn cross_validation_text(model: &Model, k: usize, cv: &ErrorStats, fit: &Err
 
 /// The model selection block: the cross-validated error of each nested set
 /// and what was chosen, in the units of the error table.
-pub fn selection_text(model: &Model, sel: &crate::select::Selection, orientation: bool) -> String {
-    let l = length_scale(model);
-    let lu = model.units.length_name();
+pub fn selection_text(sel: &crate::select::Selection, orientation: bool) -> String {
     let mut s = format!(
         "\nModel selection ({} folds): joint parameters fitted, strongest first, against the cross-validated error\n",
         sel.folds
     );
     for (i, st) in sel.steps.iter().enumerate() {
         let mark = if sel.chosen == Some(i) { "  <- chosen" } else { "" };
-        let _ = write!(s, "  {:<12} position {:.6} {lu} RMS", st.label, st.position_rms * l);
+        let _ = write!(s, "  {:<12} position {} RMS", st.label, length(st.position_rms));
         if orientation {
-            let _ = write!(s, ", orientation {:.5} deg", st.orientation_rms.to_degrees());
+            let _ = write!(s, ", orientation {}", angle(st.orientation_rms));
         }
         let _ = writeln!(s, ", score {:.4} +- {:.4}{mark}", st.score, st.standard_error);
     }
@@ -397,13 +384,13 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
     solver_line(&mut s, cal, "");
     let _ = writeln!(
         s,
-        "  weights: sigma {:.4e} m{}, {}; residual RMS {:.4e} -> {:.4e} (SI)",
-        cal.weights.pos,
+        "  weights: sigma {}{}, {}; residual RMS {:.4e} -> {:.4e} (SI)",
+        length(cal.weights.pos),
         if matches!(
             cal.extra.constraint,
             crate::methods::constrained::Constraint::Same { orientation: true }
         ) {
-            format!(", {:.4e} rad", cal.weights.rot)
+            format!(", {}", angle(cal.weights.rot))
         } else {
             String::new()
         },
@@ -411,12 +398,7 @@ pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows
         cal.extra.residual_rms.0,
         cal.extra.residual_rms.1
     );
-    prediction_line(
-        &mut s,
-        cal.predicted,
-        nominal,
-        ", up to the placement the method cannot see",
-    );
+    prediction_line(&mut s, cal.predicted, ", up to the placement the method cannot see");
     identifiability_and_notes(&mut s, cal);
     let _ = writeln!(
         s,
@@ -452,12 +434,7 @@ pub fn vision_calibration_text(cal: &Calibration<VisionFit>, nominal: &Model, po
         cal.extra.reprojection_rms.0,
         cal.extra.reprojection_rms.1
     );
-    prediction_line(
-        &mut s,
-        cal.predicted,
-        nominal,
-        ", in the frame of the fixed camera or target",
-    );
+    prediction_line(&mut s, cal.predicted, ", in the frame of the fixed camera or target");
     identifiability_and_notes(&mut s, cal);
     let _ = writeln!(s, "\nCamera");
     for (i, n) in crate::camera::INTRINSICS.iter().enumerate() {

@@ -299,14 +299,13 @@ impl Outcome {
                 let orientation = self.method == Method::Pose;
                 let mut text = report::calibration_text(cal, model);
                 if let Some(sel) = selection {
-                    text.push_str(&report::selection_text(model, sel, orientation));
+                    text.push_str(&report::selection_text(sel, orientation));
                 }
                 if let Some(g) = gear_prior {
                     text.push_str(&report::gear_prior_text(g));
                 }
                 if let Some((k, s)) = cross_validation {
                     text.push_str(&report::cross_validation_text(
-                        model,
                         *k,
                         s,
                         &cal.extra.fit.calibrated,
@@ -323,14 +322,12 @@ impl Outcome {
                 holdout,
                 cross_validation,
             } => {
-                let l = model.units.to_si(Unit::Length);
-                let lu = model.units.length_name();
                 let line = |label: &str, c: &Consistency| {
                     format!(
-                        "  {label:<22} {:>10.6} {lu}{}\n",
-                        c.pos_rms / l,
+                        "  {label:<22} {:>12}{}\n",
+                        report::human::length(c.pos_rms),
                         c.rot_rms
-                            .map_or(String::new(), |r| format!("   {:>9.5} deg", r.to_degrees()))
+                            .map_or(String::new(), |r| format!("   {:>12}", report::human::angle(r)))
                     )
                 };
                 let mut text = report::group_calibration_text(cal, model, *configurations);
