@@ -257,23 +257,48 @@ impl Outcome {
     }
 }
 
-/// A parameter of a classical calibration, in file units.
+/// An estimated quantity of any calibration (a robot parameter, a ball
+/// centre, a camera intrinsic, a board's pose), in file units: one row type
+/// for every method.
 #[derive(Clone, Debug, Serialize)]
 pub struct ParameterRow {
-    /// Its name (`j2.alpha`).
+    /// Its name (`j2.alpha`, `ball[1].x`, `fx`, `board.rz`).
     pub name: String,
-    /// Its unit in the file (empty for a gear ratio).
+    /// Its unit: the file's length or angle unit, `px` for a camera's
+    /// focal lengths and principal point, empty for a ratio.
     pub unit: &'static str,
-    /// The file's value.
-    pub nominal: f64,
-    /// The start of the fit (after registration).
-    pub initial: f64,
+    /// The robot file's value (null for what the method adds).
+    pub nominal: Option<f64>,
+    /// The start of the fit (after registration or closed-form start).
+    pub start: f64,
     /// The estimate.
     pub estimate: f64,
-    /// Its standard deviation (null when not identifiable).
+    /// Its standard deviation (null where held).
     pub std: Option<f64>,
-    /// `identified` or `not identifiable`.
+    /// `identified`, or `held` (at its start: not identifiable, or held
+    /// by the data's evidence).
     pub status: &'static str,
+}
+
+impl ParameterRow {
+    /// Row `k` of `cal`'s unknowns.
+    pub fn of<X>(cal: &Calibration<X>, nominal: &Model, k: usize) -> ParameterRow {
+        let unit = cal.units[k];
+        let f = |v: f64| in_file_units(nominal, unit, v);
+        ParameterRow {
+            name: cal.names[k].clone(),
+            unit: unit_name(nominal, unit),
+            nominal: cal.nominal.get(k).map(|&v| f(v)),
+            start: f(cal.start[k]),
+            estimate: f(cal.estimate[k]),
+            std: cal.std[k].map(f),
+            status: if cal.identified.contains(&k) {
+                "identified"
+            } else {
+                "held"
+            },
+        }
+    }
 }
 
 /// Two estimates whose correlation passes the threshold.
@@ -392,26 +417,8 @@ pub struct LackOfFitReport {
 impl CalibrationReport {
     /// The report of a classical calibration of `nominal`.
     pub fn of(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Self {
-        let parameters = cal
-            .names
-            .iter()
-            .enumerate()
-            .map(|(k, name)| {
-                let unit = cal.units[k];
-                ParameterRow {
-                    name: name.clone(),
-                    unit: unit_name(nominal, unit),
-                    nominal: in_file_units(nominal, unit, cal.nominal[k]),
-                    initial: in_file_units(nominal, unit, cal.start[k]),
-                    estimate: in_file_units(nominal, unit, cal.estimate[k]),
-                    std: cal.std[k].map(|s| in_file_units(nominal, unit, s)),
-                    status: if cal.identifiability.kept.contains(&k) {
-                        "identified"
-                    } else {
-                        "not identifiable"
-                    },
-                }
-            })
+        let parameters = (0..cal.names.len())
+            .map(|k| ParameterRow::of(cal, nominal, k))
             .collect();
         let r = &cal.extra.registration;
         CalibrationReport {
@@ -469,23 +476,6 @@ fn correlations<X>(cal: &Calibration<X>) -> Vec<Correlation> {
         .collect()
 }
 
-/// A parameter of a constrained, self- or vision calibration, in file units.
-#[derive(Clone, Debug, Serialize)]
-pub struct GroupParameterRow {
-    /// Its name.
-    pub name: String,
-    /// Its unit in the file (empty for a ratio).
-    pub unit: &'static str,
-    /// The start of the fit.
-    pub start: f64,
-    /// The estimate.
-    pub estimate: f64,
-    /// Its standard deviation (null when held).
-    pub std: Option<f64>,
-    /// `identified` or `held`.
-    pub status: &'static str,
-}
-
 /// The weights of a constrained or self-calibration.
 #[derive(Clone, Debug, Serialize)]
 pub struct GroupWeights {
@@ -523,7 +513,7 @@ pub struct GroupCalibrationReport {
     /// What the user should know.
     pub notes: Vec<String>,
     /// Every estimated quantity.
-    pub parameters: Vec<GroupParameterRow>,
+    pub parameters: Vec<ParameterRow>,
 }
 
 impl GroupCalibrationReport {
@@ -544,45 +534,10 @@ impl GroupCalibrationReport {
             },
             notes: cal.notes.clone(),
             parameters: (0..cal.names.len())
-                .map(|k| {
-                    let unit = cal.units[k];
-                    let conv = |v: f64| in_file_units(nominal, unit, v);
-                    GroupParameterRow {
-                        name: cal.names[k].clone(),
-                        unit: unit_name(nominal, unit),
-                        start: conv(cal.start[k]),
-                        estimate: conv(cal.estimate[k]),
-                        std: cal.std[k].map(conv),
-                        status: if cal.std[k].is_some() { "identified" } else { "held" },
-                    }
-                })
+                .map(|k| ParameterRow::of(cal, nominal, k))
                 .collect(),
         }
     }
-}
-
-/// A camera intrinsic.
-#[derive(Clone, Debug, Serialize)]
-pub struct IntrinsicRow {
-    /// `fx`, `fy`, `cx`, `cy`, `k1`, `k2`, `p1` or `p2`.
-    pub name: &'static str,
-    /// The estimate (pixels, or dimensionless for distortion).
-    pub estimate: f64,
-    /// Its standard deviation (null when held).
-    pub std: Option<f64>,
-}
-
-/// A robot parameter of a vision calibration, in file units.
-#[derive(Clone, Debug, Serialize)]
-pub struct VisionParameterRow {
-    /// Its name.
-    pub name: String,
-    /// The start of the fit.
-    pub start: f64,
-    /// The estimate.
-    pub estimate: f64,
-    /// Its standard deviation (null when held).
-    pub std: Option<f64>,
 }
 
 /// Reprojection RMS in pixels at the start and at the end.
@@ -609,18 +564,18 @@ pub struct VisionCalibrationReport {
     /// Reprojection RMS.
     pub reprojection_rms_px: Reprojection,
     /// Camera intrinsics.
-    pub intrinsics: Vec<IntrinsicRow>,
+    pub intrinsics: Vec<ParameterRow>,
     /// Target points in the file's length unit (a board's in its own frame).
     pub points: Vec<[f64; 3]>,
     /// A board's pose in the world (`board.x` .. `board.rz`: translation
     /// in the file's length unit, rotation vector in its angle unit), for
     /// a board seen by a camera on the robot.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub board: Vec<VisionParameterRow>,
+    pub board: Vec<ParameterRow>,
     /// What the user should know.
     pub notes: Vec<String>,
     /// The robot's free parameters.
-    pub parameters: Vec<VisionParameterRow>,
+    pub parameters: Vec<ParameterRow>,
 }
 
 impl VisionCalibrationReport {
@@ -628,15 +583,7 @@ impl VisionCalibrationReport {
     pub fn of(cal: &Calibration<VisionFit>, nominal: &Model) -> Self {
         let l = length_scale(nominal);
         let k = vision::intrinsics(cal);
-        let row = |i: usize| {
-            let f = |v: f64| in_file_units(nominal, cal.units[i], v);
-            VisionParameterRow {
-                name: cal.names[i].clone(),
-                start: f(cal.start[i]),
-                estimate: f(cal.estimate[i]),
-                std: cal.std[i].map(f),
-            }
-        };
+        let row = |i: usize| ParameterRow::of(cal, nominal, i);
         VisionCalibrationReport {
             outcome: Outcome::of(cal, nominal),
             method: "vision",
@@ -649,10 +596,14 @@ impl VisionCalibrationReport {
             intrinsics: crate::camera::INTRINSICS
                 .iter()
                 .enumerate()
-                .map(|(i, &name)| IntrinsicRow {
-                    name,
-                    estimate: k[i],
-                    std: cal.std[cal.p + i],
+                .map(|(i, &name)| {
+                    // fx, fy, cx, cy in pixels, then the distortion.
+                    let mut row = ParameterRow::of(cal, nominal, cal.p + i);
+                    row.name = name.into();
+                    row.unit = if i < 4 { "px" } else { "" };
+                    row.nominal = None;
+                    row.estimate = k[i];
+                    row
                 })
                 .collect(),
             points: vision::points(cal)
