@@ -1,9 +1,7 @@
 //! The validated model: a Khalil-Kleinfinger chain with base and tool frames,
 //! offsets, gear ratios, coupling and the parameter layout.
 
-use crate::error::ModelError;
 use crate::params::{Param, ParamKind, ParamRef, Unit};
-use crate::schema::RawRobot;
 pub use crate::units::{AngleUnit, LengthUnit, Units};
 
 /// Joint type (Khalil-Kleinfinger / SYMORO convention).
@@ -225,24 +223,6 @@ pub struct UrdfChain {
 }
 
 impl Model {
-    /// Parses and validates a robot file's text; `file` names it in errors.
-    pub fn from_yaml_str(src: &str, file: &str) -> Result<Model, ModelError> {
-        let de = serde_yaml::Deserializer::from_str(src);
-        let raw: RawRobot = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            crate::validate::yaml_error(file, src, &path, e.inner())
-        })?;
-        crate::validate::build(raw, src, file)
-    }
-
-    /// Reads and parses a robot file.
-    pub fn from_file(path: &std::path::Path) -> Result<Model, ModelError> {
-        let label = path.display().to_string();
-        let src = std::fs::read_to_string(path)
-            .map_err(|e| ModelError::new(&label, "", format!("cannot read the robot file: {e}")))?;
-        Model::from_yaml_str(&src, &label)
-    }
-
     /// Number of joint readings (joints that are not fixed frames).
     pub fn n_readings(&self) -> usize {
         self.joints.iter().filter(|j| j.reading.is_some()).count()
@@ -255,11 +235,7 @@ impl Model {
     /// that matches no free parameter.
     pub fn hold_all_but(&mut self, selectors: &[&str]) -> Result<(), String> {
         for s in selectors {
-            if !self
-                .params
-                .iter()
-                .any(|p| !p.fixed && crate::validate::fixed_selects(s, p))
-            {
+            if !self.params.iter().any(|p| !p.fixed && crate::params::selects(s, p)) {
                 return Err(format!(
                     "`{s}` names no free parameter of robot {}; use a name such as `j2.alpha` or a kind: base, tool, gear, beta, alpha, d, theta, r, jK",
                     self.name
@@ -267,7 +243,7 @@ impl Model {
             }
         }
         for p in &mut self.params {
-            if !selectors.iter().any(|s| crate::validate::fixed_selects(s, p)) {
+            if !selectors.iter().any(|s| crate::params::selects(s, p)) {
                 p.fixed = true;
             }
         }
@@ -449,6 +425,7 @@ impl Model {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::ModelError;
 
     const PLANAR: &str = "name: p\nunits: { length: mm, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\n  - { sigma: 0, alpha: 0, d: 500, theta: 10, r: 0, gear: 2 }\n  - { sigma: 1, alpha: 90, d: 0, theta: 0, r: 5, limits: [0, 100] }\ntool: { r: 100 }\n";
 

@@ -183,3 +183,30 @@ impl Param {
         self.at.kind().unit()
     }
 }
+
+/// Whether a `fixed:` (or `--only`) entry names `p`: its name, its kind
+/// (`gear`, `beta`, `alpha`, `d`, `theta`, `r`), its frame (`base`, `tool`,
+/// `jK`).
+pub(crate) fn selects(entry: &str, p: &Param) -> bool {
+    let e = entry.trim();
+    if e == p.name {
+        return true;
+    }
+    match (e, p.at) {
+        ("base", ParamRef::Base(_)) | ("tool", ParamRef::Tool(_)) => true,
+        (_, ParamRef::Joint(j, k)) => {
+            e == k.key()
+                && matches!(
+                    k,
+                    ParamKind::Gear
+                        | ParamKind::Beta
+                        | ParamKind::Alpha
+                        | ParamKind::D
+                        | ParamKind::Theta
+                        | ParamKind::R
+                )
+                || e == format!("j{}", j + 1)
+        }
+        _ => false,
+    }
+}

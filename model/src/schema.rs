@@ -82,7 +82,7 @@ pub(crate) struct RawFrame6 {
 
 impl RawFrame6 {
     /// Each key with its value, where written.
-    fn entries(&self) -> [(&'static str, Option<Finite>); 12] {
+    pub(crate) fn entries(&self) -> [(&'static str, Option<Finite>); 12] {
         [
             ("gamma", self.gamma),
             ("b", self.b),
@@ -97,34 +97,6 @@ impl RawFrame6 {
             ("pitch", self.pitch),
             ("yaw", self.yaw),
         ]
-    }
-
-    /// The six values in the order of `form`'s kinds, in file units (0
-    /// where left out).
-    pub fn values(&self, form: crate::model::FrameForm) -> [f64; 6] {
-        let entries = self.entries();
-        form.kinds().map(|k| {
-            entries
-                .iter()
-                .find(|(key, _)| *key == k.key())
-                .and_then(|(_, v)| *v)
-                .map_or(0.0, |f| f.0)
-        })
-    }
-
-    /// The keys written of each form: Khalil's, then `x .. yaw`.
-    pub fn keys(&self) -> (Vec<&'static str>, Vec<&'static str>) {
-        let written: Vec<&'static str> = self
-            .entries()
-            .iter()
-            .filter(|(_, v)| v.is_some())
-            .map(|(k, _)| *k)
-            .collect();
-        let of = |form: crate::model::FrameForm| {
-            let keys = form.kinds().map(|k| k.key());
-            written.iter().copied().filter(|k| keys.contains(k)).collect()
-        };
-        (of(crate::model::FrameForm::Khalil), of(crate::model::FrameForm::XyzRpy))
     }
 }
 

@@ -45,10 +45,38 @@ fn strip_location(text: &str) -> String {
     format!("{}{}", &text[..i], &after_col[digits(after_col)..])
 }
 
+/// A frame's six values in the order of `form`'s kinds, in file units (0
+/// where left out).
+fn frame_values(raw: &RawFrame6, form: FrameForm) -> [f64; 6] {
+    let entries = raw.entries();
+    form.kinds().map(|k| {
+        entries
+            .iter()
+            .find(|(key, _)| *key == k.key())
+            .and_then(|(_, v)| *v)
+            .map_or(0.0, |f| f.0)
+    })
+}
+
+/// The keys a frame writes of each form: Khalil's, then `x .. yaw`.
+fn frame_keys(raw: &RawFrame6) -> (Vec<&'static str>, Vec<&'static str>) {
+    let written: Vec<&'static str> = raw
+        .entries()
+        .iter()
+        .filter(|(_, v)| v.is_some())
+        .map(|(k, _)| *k)
+        .collect();
+    let of = |form: FrameForm| {
+        let keys = form.kinds().map(|k| k.key());
+        written.iter().copied().filter(|k| keys.contains(k)).collect()
+    };
+    (of(FrameForm::Khalil), of(FrameForm::XyzRpy))
+}
+
 /// The frame under `key` (`base` or `tool`) in SI and in file units; a
 /// frame that mixes the two forms' keys is a mistake.
 fn frame6(raw: &RawFrame6, units: &Units, src: &str, file: &str, key: &str) -> Result<(Frame6, [f64; 6]), ModelError> {
-    let (khalil, rpy) = raw.keys();
+    let (khalil, rpy) = frame_keys(raw);
     if !khalil.is_empty() && !rpy.is_empty() {
         return Err(ModelError::new(
             file,
@@ -68,7 +96,7 @@ fn frame6(raw: &RawFrame6, units: &Units, src: &str, file: &str, key: &str) -> R
     } else {
         FrameForm::Khalil
     };
-    let in_file = raw.values(form);
+    let in_file = frame_values(raw, form);
     let mut values = [0.0; 6];
     for ((v, k), f) in values.iter_mut().zip(form.kinds()).zip(in_file) {
         *v = units.value_to_si(k.unit(), f);
@@ -227,7 +255,7 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
     }
 
     for (i, entry) in raw.fixed.iter().enumerate() {
-        let matches = |p: &Param| fixed_selects(entry, p);
+        let matches = |p: &Param| crate::params::selects(entry, p);
         // A kind that this robot has none of (`beta` on a robot without
         // nearly parallel axes) holds nothing and is fine; a name that
         // names nothing is a mistake.
@@ -246,7 +274,7 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
                 .at(at),
             );
         }
-        for p in params.iter_mut().filter(|p| fixed_selects(entry, p)) {
+        for p in params.iter_mut().filter(|p| crate::params::selects(entry, p)) {
             p.fixed = true;
         }
     }
@@ -277,30 +305,6 @@ fn is_kind(entry: &str) -> bool {
         entry.trim(),
         "gear" | "beta" | "alpha" | "d" | "theta" | "r" | "base" | "tool"
     )
-}
-
-pub(crate) fn fixed_selects(entry: &str, p: &Param) -> bool {
-    let e = entry.trim();
-    if e == p.name {
-        return true;
-    }
-    match (e, p.at) {
-        ("base", ParamRef::Base(_)) | ("tool", ParamRef::Tool(_)) => true,
-        (_, ParamRef::Joint(j, k)) => {
-            e == k.key()
-                && matches!(
-                    k,
-                    ParamKind::Gear
-                        | ParamKind::Beta
-                        | ParamKind::Alpha
-                        | ParamKind::D
-                        | ParamKind::Theta
-                        | ParamKind::R
-                )
-                || e == format!("j{}", j + 1)
-        }
-        _ => false,
-    }
 }
 
 fn fixed_is_flow(src: &str) -> bool {
@@ -345,4 +349,25 @@ fn is_singular(m: &[Vec<f64>]) -> bool {
         }
     }
     false
+}
+
+/// Reading a robot file: the schema, then every rule across its fields.
+impl Model {
+    /// Parses and validates a robot file's text; `file` names it in errors.
+    pub fn from_yaml_str(src: &str, file: &str) -> Result<Model, ModelError> {
+        let de = serde_yaml::Deserializer::from_str(src);
+        let raw: RawRobot = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            yaml_error(file, src, &path, e.inner())
+        })?;
+        build(raw, src, file)
+    }
+
+    /// Reads and parses a robot file.
+    pub fn from_file(path: &std::path::Path) -> Result<Model, ModelError> {
+        let label = path.display().to_string();
+        let src = std::fs::read_to_string(path)
+            .map_err(|e| ModelError::new(&label, "", format!("cannot read the robot file: {e}")))?;
+        Model::from_yaml_str(&src, &label)
+    }
 }
