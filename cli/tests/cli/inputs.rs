@@ -1,0 +1,205 @@
+//! Bad input and interrupted output: clear errors with exit status 2, files written whole or not at all.
+
+use crate::common::{edited, etalon, fails_with, fails_with_all, text, tmp};
+use std::process::Command;
+
+#[test]
+fn bad_input_is_a_clear_error_with_status_2() {
+    let d = tmp("bad");
+    let o = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "30", "--out", "good.csv"],
+        &d,
+    );
+    assert!(o.status.success());
+    let good = std::fs::read_to_string(d.join("good.csv")).unwrap();
+    // NaN on line 4, text on line 5.
+    std::fs::write(d.join("nan.csv"), edited(&good, 3, 2, "NaN")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "nan.csv"],
+        &d,
+        2,
+        "nan.csv:4: column `q2`: `NaN` is not a finite number",
+    );
+    std::fs::write(d.join("text.csv"), edited(&good, 4, 8, "abc")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "text.csv"],
+        &d,
+        2,
+        "text.csv:5: column `y`: `abc` is not a number",
+    );
+    // A robot file with several mistakes: every one, each on its own error line.
+    std::fs::write(
+        d.join("several.yaml"),
+        "name: several\njoints:\n  - { sigma: 2, alpha: 0, d: 0, theta: 0, r: 0, gear: 2 }\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }\nfixed: [j7.d]\n",
+    )
+    .unwrap();
+    fails_with_all(
+        &["fk", "--robot", "several.yaml", "--q", "0"],
+        &d,
+        2,
+        &[
+            "etalon: error: several.yaml:3:49: `joints[0].gear`: a fixed frame",
+            "\netalon: error: several.yaml:5:9: `fixed[0]`: `j7.d` names no parameter",
+        ],
+    );
+    // Wrong number of joint columns: a 7-axis robot on 6-axis data.
+    fails_with(
+        &["calibrate", "--robot", "panda", "--data", "good.csv"],
+        &d,
+        2,
+        "column `q7`: missing column",
+    );
+    // Non-unit quaternion.
+    std::fs::write(d.join("quat.csv"), edited(&good, 2, 10, "0.5")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "quat.csv"],
+        &d,
+        2,
+        "quat.csv:3: column `qw,qx,qy,qz`: the quaternion has norm",
+    );
+    // Too few poses, and identical poses.
+    let few: Vec<&str> = good.lines().take(4).collect();
+    std::fs::write(d.join("few.csv"), few.join("\n")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "few.csv"],
+        &d,
+        2,
+        "too few poses: 3 poses",
+    );
+    let same: Vec<&str> = std::iter::once(good.lines().next().unwrap())
+        .chain(std::iter::repeat_n(good.lines().nth(1).unwrap(), 40))
+        .collect();
+    std::fs::write(d.join("same.csv"), same.join("\n")).unwrap();
+    fails_with(
+        &["calibrate", "--robot", "puma560", "--data", "same.csv"],
+        &d,
+        2,
+        "40 poses with only 1 distinct configurations",
+    );
+    // A robot file that does not exist, or has a mistake.
+    fails_with(
+        &["calibrate", "--robot", "nope.yaml", "--data", "good.csv"],
+        &d,
+        2,
+        "nope.yaml: cannot read the robot file",
+    );
+    std::fs::write(
+        d.join("bad.yaml"),
+        "name: x\njoints:\n  - { sigma: 5, alpha: 0, d: 0, theta: 0, r: 0 }\n",
+    )
+    .unwrap();
+    fails_with(
+        &["fk", "--robot", "bad.yaml", "--q", "0"],
+        &d,
+        2,
+        "bad.yaml:3:7: `joints[0].sigma`: sigma must be 0",
+    );
+    fails_with(
+        &["fk", "--robot", "puma560", "--q", "0,0"],
+        &d,
+        2,
+        "--q has 2 values; robot `puma560` has 6 readings",
+    );
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "sonar",
+            "--data",
+            "good.csv",
+        ],
+        &d,
+        2,
+        "unknown method `sonar`",
+    );
+    fails_with(&["calibrate", "--robot", "puma560"], &d, 2, "--data");
+}
+
+#[test]
+fn outputs_are_written_whole_or_not_at_all() {
+    let d = tmp("atomic");
+    let o = etalon(
+        &["simulate", "--robot", "puma560", "--poses", "30", "--out", "good.csv"],
+        &d,
+    );
+    assert!(o.status.success());
+    // An output in a folder that does not exist: error, nothing written.
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "good.csv",
+            "--out",
+            "missing/cal.yaml",
+        ],
+        &d,
+        2,
+        "cannot write `missing/cal.yaml`",
+    );
+    assert!(!d.join("missing").exists());
+    // A failed run leaves an existing output untouched.
+    std::fs::write(d.join("keep.yaml"), "previous").unwrap();
+    fails_with(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "nope.csv",
+            "--out",
+            "keep.yaml",
+        ],
+        &d,
+        2,
+        "nope.csv",
+    );
+    assert_eq!(std::fs::read_to_string(d.join("keep.yaml")).unwrap(), "previous");
+    let leftovers: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+/// Output into a closed pipe (`etalon calibrate ... | head -3`) is dropped,
+/// not a panic: the command still writes its files and exits with its own
+/// status (it panicked with "failed printing to stdout" before writing the
+/// calibrated robot).
+#[test]
+fn a_closed_standard_output_is_not_a_panic() {
+    let d = tmp("closed_stdout");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "pose", "--poses", "30", "--out", "d.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_etalon"))
+        .args([
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "pose",
+            "--data",
+            "d.csv",
+            "--out",
+            "c.yaml",
+        ])
+        .current_dir(&d)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("ends");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && !err.contains("panicked"), "{:?}: {err}", o.status);
+    assert!(std::fs::read_to_string(d.join("c.yaml")).unwrap().contains("joints:"));
+}
