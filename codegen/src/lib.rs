@@ -71,8 +71,8 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
         file_label,
     } = spec;
     let prepared = format_ident!("{}Prepared", name);
-    let n = model.n_readings();
-    let p = model.n_free();
+    let n = walk::index(model.n_readings());
+    let p = walk::index(model.n_free());
     let names = model.free_params().map(|p| p.name.as_str());
     let nominal = model.free_params().map(|p| sym::lit(p.nominal));
     let table_doc = doc::table(model, file_label);

@@ -20,7 +20,7 @@
 
 use std::collections::HashMap;
 
-use proc_macro2::{Ident, Span, TokenStream};
+use proc_macro2::{Ident, Literal, Span, TokenStream, TokenTree};
 use quote::quote;
 
 use crate::sym::{Code, Sym};
@@ -157,6 +157,8 @@ fn translate(code: &mut Code, f: &mut Frame, label: &str, kind: ParamKind, t: &S
 struct Ctx<'m> {
     model: &'m Model,
     free: HashMap<ParamRef, usize>,
+    /// Each free parameter's local in the per-reading functions (`j2_gear`).
+    names: Vec<Ident>,
     moving: Vec<usize>,
     coupling: Vec<Vec<f64>>,
 }
@@ -169,7 +171,10 @@ impl Ctx<'_> {
     /// The parameter's value in `prepare` (reads `xi`).
     fn in_prepare(&self, at: ParamRef) -> Sym {
         match self.free.get(&at) {
-            Some(&i) => Sym::var(quote!(xi[#i])),
+            Some(&i) => {
+                let i = index(i);
+                Sym::var(quote!(xi[#i]))
+            }
             None => Sym::C(self.model.value(at)),
         }
     }
@@ -177,7 +182,10 @@ impl Ctx<'_> {
     /// The parameter's value in the per-reading functions (reads `c.xi`).
     fn in_walk(&self, at: ParamRef) -> Sym {
         match self.free.get(&at) {
-            Some(&i) => Sym::var(quote!(c.xi[#i])),
+            Some(&i) => {
+                let name = &self.names[i];
+                Sym::var(quote!(#name))
+            }
             None => Sym::C(self.model.value(at)),
         }
     }
@@ -193,17 +201,21 @@ struct Prepared {
     base_axes: Vec<(ParamRef, Axis)>,
     /// (sin, cos) of every angle that does not move with a reading.
     angles: HashMap<ParamRef, (Sym, Sym)>,
+    /// The free parameters' locals in the per-reading functions.
+    names: Vec<Ident>,
 }
 
 impl Prepared {
-    /// The value `s` as the per-reading functions see it: a constant, an
-    /// entry of `c.xi`, or a field of the prepared struct (one per value).
+    /// The value `s` as the per-reading functions see it: a constant, a
+    /// free parameter (its local, bound from `c.xi`), or a field of the
+    /// prepared struct (one per value).
     fn export(&mut self, s: &Sym) -> Sym {
         let Sym::V { e, neg } = s else { return s.clone() };
         let key = e.to_string();
         let seen = if let Some(index) = key.strip_prefix("xi [").and_then(|r| r.strip_suffix(']')) {
             let i: usize = index.trim().trim_end_matches("usize").parse().expect("an xi index");
-            quote!(c.xi[#i])
+            let name = &self.names[i];
+            quote!(#name)
         } else {
             let field = self.by_expr.entry(key).or_insert_with(|| {
                 let id = Ident::new(&e.to_string(), Span::call_site());
@@ -228,6 +240,7 @@ fn prepare(ctx: &Ctx) -> Prepared {
         base: Frame::identity(),
         base_axes: Vec::new(),
         angles: HashMap::new(),
+        names: ctx.names.clone(),
     };
     let motions = ctx.model.motions();
     // The base frame depends on xi only: walk it here, once.
@@ -334,7 +347,7 @@ fn walk(ctx: &Ctx, pr: &Prepared) -> Walk {
     let geared: Vec<Sym> = (0..n)
         .map(|k| {
             let gear = ctx.in_walk(ParamRef::Joint(ctx.moving[k], ParamKind::Gear));
-            code.mul(&format!("g{}", k + 1), &gear, &Sym::var(quote!(q[#k])))
+            code.mul(&format!("g{}", k + 1), &gear, &Sym::var(reading(k)))
         })
         .collect();
     let u: Vec<Sym> = (0..n)
@@ -415,9 +428,54 @@ fn pose_expr(f: &Frame) -> TokenStream {
     }
 }
 
-fn column_stmt(index: usize, col: &[Sym; 6]) -> TokenStream {
+fn column_stmt(k: usize, col: &[Sym; 6]) -> TokenStream {
     let e = col.iter().map(Sym::expr);
-    quote!(jac[#index] = [#(#e),*];)
+    let k = index(k);
+    quote!(jac[#k] = [#(#e),*];)
+}
+
+/// An index as written by hand: `8`, not `8usize`.
+pub(crate) fn index(i: usize) -> Literal {
+    Literal::usize_unsuffixed(i)
+}
+
+/// Reading `k`: `q[k]`.
+fn reading(k: usize) -> TokenStream {
+    let k = index(k);
+    quote!(q[#k])
+}
+
+/// The local a free parameter is bound to: its name with `_` for `.`
+/// (`j2.gear` is `j2_gear`).
+fn param_ident(name: &str) -> Ident {
+    let id: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    Ident::new(&id, Span::call_site())
+}
+
+/// Whether `ts` names `id` anywhere.
+fn mentions(ts: &TokenStream, id: &Ident) -> bool {
+    ts.clone().into_iter().any(|t| match t {
+        TokenTree::Ident(i) => &i == id,
+        TokenTree::Group(g) => mentions(&g.stream(), id),
+        _ => false,
+    })
+}
+
+/// `body` after the bindings of the free parameters it uses, in vector
+/// order: `let j2_gear: f64 = c.xi[8];`.
+fn bound(names: &[Ident], body: TokenStream) -> TokenStream {
+    let lets = names
+        .iter()
+        .enumerate()
+        .filter(|(_, id)| mentions(&body, id))
+        .map(|(i, id)| {
+            let i = index(i);
+            quote!(let #id: f64 = c.xi[#i];)
+        });
+    quote!(#(#lets)* #body)
 }
 
 /// The generated bodies and their statistics.
@@ -437,6 +495,7 @@ impl Generated {
         let ctx = Ctx {
             model,
             free: model.free_params().enumerate().map(|(i, p)| (p.at, i)).collect(),
+            names: model.free_params().map(|p| param_ident(&p.name)).collect(),
             moving: model.moving_joints(),
             coupling: model.coupling_matrix(),
         };
@@ -463,7 +522,7 @@ impl Generated {
                             w.code.mul(
                                 &format!("cq{}_{}", i + 1, k + 1),
                                 &Sym::C(ctx.coupling[i][k]),
-                                &Sym::var(quote!(q[#k])),
+                                &Sym::var(reading(k)),
                             )
                         })
                         .collect();
@@ -506,9 +565,9 @@ impl Generated {
                 cached: pr.fields.len(),
             },
             fields: pr.fields,
-            pose: fk,
-            param_jacobian,
-            joint_jacobian,
+            pose: bound(&ctx.names, fk),
+            param_jacobian: bound(&ctx.names, param_jacobian),
+            joint_jacobian: bound(&ctx.names, joint_jacobian),
         }
     }
 }

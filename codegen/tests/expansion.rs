@@ -5,9 +5,14 @@
 use etalon_codegen::{Spec, generate, stats};
 use etalon_model::Model;
 
+/// The expansion of `yaml` as `#[etalon::robot("robots/<name>.yaml")]`
+/// on a type named after the robot.
 fn expand(yaml: &str) -> String {
-    let model = Model::from_yaml_str(yaml, "two.yaml").expect("valid");
-    let tokens = generate(&model, &Spec::new("Two", "/robots/two.yaml", "two.yaml"));
+    let name = Model::from_yaml_str(yaml, "robot.yaml").expect("valid").name;
+    let file = format!("{name}.yaml");
+    let model = Model::from_yaml_str(yaml, &file).expect("valid");
+    let ty: String = name[..1].to_uppercase() + &name[1..];
+    let tokens = generate(&model, &Spec::new(&ty, &format!("/robots/{file}"), &file));
     let file: syn::File = syn::parse2(tokens).expect("the generated code parses");
     prettyplease::unparse(&file)
 }
@@ -27,6 +32,34 @@ fixed: [base, j1.gear, tool]
 #[test]
 fn a_two_joint_robot_expands_to_readable_code() {
     insta::assert_snapshot!(expand(TWO));
+}
+
+/// The forms a two-joint snapshot does not show: a base in the `x .. yaw`
+/// form, a prismatic joint, Hayati's beta between parallel axes, and a
+/// coupling of the readings; fixed where a free parameter would only make
+/// the snapshot longer.
+const FORMS: &str = "\
+name: forms
+units: { length: mm, angle: deg }
+base: { x: 100, z: 400, yaw: 30 }
+joints:
+  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0 }
+  - { sigma: 1, alpha: 90, d: 50, theta: 0, r: 200, limits: [0, 300] }
+  - { sigma: 0, alpha: 0, d: 300, theta: 0, r: 0 }
+coupling: [[1, 0, 0], [0, 1, 0], [0, 0.5, 1]]
+fixed: [j1, j2.alpha, j2.theta, j3.alpha, j3.gear, tool]
+";
+
+#[test]
+fn a_prismatic_joint_a_beta_a_coupling_and_an_x_yaw_base_expand_to_readable_code() {
+    let code = expand(FORMS);
+    // Beta between the parallel axes 2 and 3 and the base's yaw are free
+    // (prepared once: their sines are fields); the coupling's 0.5 is a
+    // literal; the prismatic joint's offset r is bound by name.
+    for needle in ["\"j3.beta\"", "\"base.yaw\"", "0.5f64", "let j2_r: f64 = c.xi[7];"] {
+        assert!(code.contains(needle), "no `{needle}` in\n{code}");
+    }
+    insta::assert_snapshot!(code);
 }
 
 #[test]
@@ -61,7 +94,7 @@ fn every_cached_value_is_cached_once() {
     let model = Model::from_yaml_str(&puma, "puma560.yaml").unwrap();
     let code = expand(&puma);
     let fields = code
-        .split("pub xi: [f64; 43usize],")
+        .split("pub xi: [f64; 43],")
         .nth(1)
         .unwrap()
         .split('}')
