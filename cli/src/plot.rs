@@ -10,6 +10,8 @@ use plotters::prelude::*;
 const BEFORE: RGBColor = RGBColor(217, 95, 2);
 const AFTER: RGBColor = RGBColor(27, 158, 119);
 const SIZE: (u32, u32) = (960, 420);
+/// A before/after plot: two panels.
+const PAIR_SIZE: (u32, u32) = (960, 760);
 const FONT: &str = "sans-serif";
 
 /// A drawing error as text (the SVG backend writes into a string, so only a
@@ -66,9 +68,37 @@ fn chart<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
         .map_err(failed)
 }
 
+/// A series of a bar chart or histogram: values, colour, where its bars
+/// sit in a slot (fraction of the slot), label.
+type Series<'v> = (&'v [f64], RGBColor, f64, &'v str);
+
+/// The label of the calibrated series.
+const AFTER_LABEL: &str = "after (calibrated)";
+
+/// A before/after plot: the two series on one scale above, the calibrated
+/// one alone on its own scale below (beside millimetres of nominal error,
+/// hundredths of a millimetre would not show).
+fn two_panels(
+    title: &str,
+    panel: impl Fn(&DrawingArea<SVGBackend<'_>, Shift>, &str, &[Series]) -> Result<(), String>,
+    before: Series,
+    after: Series,
+) -> Result<String, String> {
+    let mut s = String::new();
+    {
+        let area = SVGBackend::with_string(&mut s, PAIR_SIZE).into_drawing_area();
+        let (top, bottom) = area.split_vertically(PAIR_SIZE.1 * 11 / 20);
+        panel(&top, title, &[before, after])?;
+        let alone = (after.0, after.1, -0.2, after.3);
+        panel(&bottom, "Calibrated alone, on its own scale", &[alone])?;
+        area.present().map_err(failed)?;
+    }
+    Ok(s)
+}
+
 /// A bar chart of two series over the same items (1-based on the x axis),
 /// the items named `x` (pose, image, group), the first series labelled
-/// `before_label`.
+/// `before_label`; below, the calibrated series on its own scale.
 pub fn bars_over(
     title: &str,
     x: &str,
@@ -78,11 +108,9 @@ pub fn bars_over(
     after: &[f64],
 ) -> Result<String, String> {
     let n = before.len().max(after.len()).max(1);
-    let top = top_of(&[before, after]);
-    let mut s = String::new();
-    {
-        let area = root(&mut s);
-        let mut chart = chart(&area, title, 0.5f64..n as f64 + 0.5, 0f64..top)?;
+    let panel = |area: &DrawingArea<SVGBackend<'_>, Shift>, title: &str, series: &[Series]| {
+        let top = top_of(&series.iter().map(|s| s.0).collect::<Vec<_>>());
+        let mut chart = chart(area, title, 0.5f64..n as f64 + 0.5, 0f64..top)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -94,12 +122,9 @@ pub fn bars_over(
             .axis_desc_style((FONT, 15))
             .draw()
             .map_err(failed)?;
-        for (series, colour, offset, label) in [
-            (before, BEFORE, -0.4, before_label),
-            (after, AFTER, 0.0, "after (calibrated)"),
-        ] {
+        for &(values, colour, offset, label) in series {
             chart
-                .draw_series(series.iter().enumerate().map(|(i, &v)| {
+                .draw_series(values.iter().enumerate().map(|(i, &v)| {
                     let x = i as f64 + 1.0 + offset;
                     Rectangle::new([(x, 0.0), (x + 0.4, v)], colour.filled())
                 }))
@@ -107,14 +132,19 @@ pub fn bars_over(
                 .label(label)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 12, y + 6)], colour.filled()));
         }
-        legend(&mut chart).map_err(failed)?;
-        area.present().map_err(failed)?;
-    }
-    Ok(s)
+        legend(&mut chart).map_err(failed)
+    };
+    two_panels(
+        title,
+        panel,
+        (before, BEFORE, -0.4, before_label),
+        (after, AFTER, 0.0, AFTER_LABEL),
+    )
 }
 
 /// Histograms of two series on 30 shared bins, counts on the y axis, the
-/// first series labelled `before_label`.
+/// first series labelled `before_label`; below, the calibrated series on
+/// bins of its own.
 pub fn histogram_of(
     title: &str,
     before_label: &str,
@@ -123,27 +153,25 @@ pub fn histogram_of(
     after: &[f64],
 ) -> Result<String, String> {
     const BINS: usize = 30;
-    let max = before.iter().chain(after).cloned().fold(0.0, f64::max);
-    let width = if max > 0.0 {
-        max / BINS as f64
-    } else {
-        1.0 / BINS as f64
-    };
-    let count = |v: &[f64]| {
-        let mut c = [0u32; BINS];
-        for x in v {
-            c[((x / width) as usize).min(BINS - 1)] += 1;
-        }
-        c
-    };
-    let (cb, ca) = (count(before), count(after));
-    let cmax = cb.iter().chain(&ca).cloned().max().unwrap_or(0).max(1);
-    // Integer counts on an integer axis, with room above the tallest bin.
-    let ytop = cmax + cmax.div_ceil(5).max(1);
-    let mut s = String::new();
-    {
-        let area = root(&mut s);
-        let mut chart = chart(&area, title, 0f64..width * BINS as f64, 0u32..ytop)?;
+    let panel = |area: &DrawingArea<SVGBackend<'_>, Shift>, title: &str, series: &[Series]| {
+        let max = series.iter().flat_map(|s| s.0.iter()).cloned().fold(0.0, f64::max);
+        let width = if max > 0.0 {
+            max / BINS as f64
+        } else {
+            1.0 / BINS as f64
+        };
+        let count = |v: &[f64]| {
+            let mut c = [0u32; BINS];
+            for x in v {
+                c[((x / width) as usize).min(BINS - 1)] += 1;
+            }
+            c
+        };
+        let counts: Vec<[u32; BINS]> = series.iter().map(|s| count(s.0)).collect();
+        let cmax = counts.iter().flatten().cloned().max().unwrap_or(0).max(1);
+        // Integer counts on an integer axis, with room above the tallest bin.
+        let ytop = cmax + cmax.div_ceil(5).max(1);
+        let mut chart = chart(area, title, 0f64..width * BINS as f64, 0u32..ytop)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -155,23 +183,26 @@ pub fn histogram_of(
             .axis_desc_style((FONT, 15))
             .draw()
             .map_err(failed)?;
-        for (counts, colour, offset, label) in [
-            (&cb, BEFORE, 0.0, before_label),
-            (&ca, AFTER, 0.5, "after (calibrated)"),
-        ] {
+        // Two series share each bin, side by side; one fills it.
+        let share = 1.0 / series.len() as f64;
+        for (k, (c, &(_, colour, _, label))) in counts.iter().zip(series).enumerate() {
             chart
-                .draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(k, &c)| {
-                    let x = (k as f64 + offset) * width;
-                    Rectangle::new([(x, 0), (x + 0.5 * width, c)], colour.filled())
+                .draw_series(c.iter().enumerate().filter(|(_, c)| **c > 0).map(|(b, &c)| {
+                    let x = (b as f64 + k as f64 * share) * width;
+                    Rectangle::new([(x, 0), (x + share * width, c)], colour.filled())
                 }))
                 .map_err(failed)?
                 .label(label)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 12, y + 6)], colour.filled()));
         }
-        legend(&mut chart).map_err(failed)?;
-        area.present().map_err(failed)?;
-    }
-    Ok(s)
+        legend(&mut chart).map_err(failed)
+    };
+    two_panels(
+        title,
+        panel,
+        (before, BEFORE, 0.0, before_label),
+        (after, AFTER, 0.5, AFTER_LABEL),
+    )
 }
 
 /// Two curves over the number of poses, `(n, value)`, on a logarithmic
@@ -293,7 +324,7 @@ mod tests {
             ),
         ] {
             let (w, h, inked) = render(&svg, &dir.join(format!("{name}.png")));
-            assert_eq!((w, h), SIZE, "{name}");
+            assert_eq!((w, h), PAIR_SIZE, "{name}");
             // Bars, axes and text cover part of the canvas, not nothing and
             // not all of it.
             assert!((0.02..0.6).contains(&inked), "{name}: {inked} of the pixels inked");
@@ -312,6 +343,37 @@ mod tests {
             }
         }
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Beside errors of millimetres, the calibrated ones of hundredths get a
+    /// panel of their own: its axis reaches their largest value, not the
+    /// nominal's.
+    #[test]
+    fn the_calibrated_errors_are_drawn_on_their_own_scale_too() {
+        let before: Vec<f64> = (0..40).map(|i| 5.0 + (i % 9) as f64).collect();
+        let after: Vec<f64> = (0..40).map(|i| 0.02 + (i % 4) as f64 * 0.01).collect();
+        for svg in [
+            bars_over("Position error per pose", "pose", "before", "mm", &before, &after).unwrap(),
+            histogram_of("Position error histogram", "before", "mm", &before, &after).unwrap(),
+        ] {
+            let t = texts(&svg);
+            let own = t
+                .iter()
+                .position(|s| s == "Calibrated alone, on its own scale")
+                .expect("the second panel");
+            // The second panel's tick labels: hundredths, below 0.06 (bars);
+            // the first reaches past 10.
+            let ticks = |labels: &[String]| -> Vec<f64> { labels.iter().filter_map(|s| s.parse().ok()).collect() };
+            let (above, below) = (ticks(&t[..own]), ticks(&t[own..]));
+            assert!(above.iter().cloned().fold(0.0, f64::max) >= 10.0, "{above:?}");
+            if svg.contains("per pose") {
+                let top = below.iter().cloned().filter(|v| v.fract() != 0.0).fold(0.0, f64::max);
+                assert!(top > 0.04 && top < 0.07, "{below:?}");
+            } else {
+                let top = below.iter().cloned().filter(|v| v.fract() != 0.0).fold(0.0, f64::max);
+                assert!(top > 0.03 && top < 0.06, "{below:?}");
+            }
+        }
     }
 
     /// The plan's curve: poses on the x axis, a logarithmic value axis
@@ -354,7 +416,7 @@ mod tests {
         )
         .unwrap();
         let (w, h, inked) = render(&svg, &dir.join("per_image.png"));
-        assert_eq!((w, h), SIZE);
+        assert_eq!((w, h), PAIR_SIZE);
         assert!((0.02..0.6).contains(&inked), "{inked} of the pixels inked");
         let t = texts(&svg);
         for needle in ["image", "error (px)", "before (start)"] {
