@@ -41,6 +41,8 @@ pub mod compensate;
 #[cfg(feature = "std")]
 pub mod data;
 #[cfg(feature = "std")]
+pub mod defaults;
+#[cfg(feature = "std")]
 pub mod frames;
 #[cfg(feature = "std")]
 pub mod handeye;

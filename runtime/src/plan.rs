@@ -115,10 +115,7 @@ impl Default for PlanOptions {
             candidates: 2000,
             margin: 5f64.to_radians(),
             orientation: false,
-            noise: crate::calibrate::Sigmas {
-                pos: 0.05e-3,
-                rot: 0.01f64.to_radians(),
-            },
+            noise: crate::defaults::tracker_noise(),
             criterion: Criterion::Accuracy,
             seed: 1,
             workspace: None,

@@ -74,10 +74,7 @@ impl Scenario {
             robot,
             method,
             poses: 50,
-            noise: Sigmas {
-                pos: 0.05e-3,
-                rot: 0.01f64.to_radians(),
-            },
+            noise: etalon::defaults::tracker_noise(),
             distance: 2.0,
             errors: ErrorLevels::default(),
             target: (0.05, 0.1),
@@ -445,7 +442,7 @@ fn run_grouped_with(
     let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let truth = Chain::new(truth_model.clone());
     let xi_true = truth_model.xi();
-    let play = 0.01e-3;
+    let play = etalon::defaults::CONTACT_PLAY;
     let (groups, per_group) = match constraint {
         Constraint::Ball => (4, 15),
         Constraint::Plane => (4, 25),

@@ -109,7 +109,7 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
                 path.display().to_string(),
             ),
             None => {
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(etalon::defaults::DESIGN_SEED);
                 let xi = model.xi();
                 let groups = (a.poses / 10).max(2);
                 let data = match constraint {
@@ -141,7 +141,7 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
     }
     let l = model.units.to_si(Unit::Length);
     let noise = Sigmas {
-        pos: a.noise.map_or(0.05e-3, |v| v.si(l)),
+        pos: a.noise.map_or(etalon::defaults::TRACKER_NOISE_POS, |v| v.si(l)),
         rot: a.noise_rot.si(),
     };
     if !(noise.pos.is_finite() && noise.pos > 0.0 && noise.rot.is_finite() && noise.rot > 0.0) {
@@ -156,7 +156,7 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
             (obs, xi, path.display().to_string())
         }
         None => {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(etalon::defaults::DESIGN_SEED);
             let configs = simulate::random_configurations(model, a.poses.max(1), &mut rng);
             let xi = model.xi();
             let obs = simulate::measure(
@@ -176,7 +176,7 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
     };
     // One linearisation serves the analysis and the expected accuracy.
     let parts = calibrate::RegressorParts::new(&robot, &obs, &xi, orientation);
-    let w = parts.weighted(Sigmas { pos: 1e-3, rot: 1e-3 });
+    let w = parts.weighted(etalon::defaults::ANALYSIS_WEIGHTS);
     let typical = etalon::identify::robot_typical_errors(model);
     let id = etalon::identify::analyse(&w, &model.free_names(), &typical, obs.len(), a.rank_tolerance);
     let expected = parts.expected_accuracy(&robot, &obs.q, &id.kept, noise);

@@ -136,7 +136,7 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
         margin: a.margin.si(),
         orientation,
         noise: Sigmas {
-            pos: a.noise.map_or(0.05e-3, |v| v.si(l)),
+            pos: a.noise.map_or(etalon::defaults::TRACKER_NOISE_POS, |v| v.si(l)),
             rot: a.noise_rot.si(),
         },
         criterion: match a.criterion {

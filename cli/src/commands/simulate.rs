@@ -15,9 +15,9 @@ use crate::values::{Angle, Length};
 use crate::{Failure, Result, RobotArg, load_robot, write};
 
 /// Orientation noise of the classical methods' instruments when none is given.
-const DEFAULT_NOISE_ROT: Angle = Angle::deg(0.01);
+const DEFAULT_NOISE_ROT: Angle = Angle::deg(etalon::defaults::TRACKER_NOISE_ROT_DEG);
 /// Orientation repeatability of a docking (self-calibration) when none is given.
-const SELF_NOISE_ROT: Angle = Angle::deg(0.002);
+const SELF_NOISE_ROT: Angle = Angle::deg(etalon::defaults::SELF_NOISE_ROT_DEG);
 
 #[derive(Args)]
 pub(crate) struct SimulateArgs {
@@ -116,7 +116,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         gear: a.gear_error,
     };
     let noise = Sigmas {
-        pos: a.noise.map_or(0.05e-3, |v| v.si(l)),
+        pos: a.noise.map_or(etalon::defaults::TRACKER_NOISE_POS, |v| v.si(l)),
         rot: a.noise_rot.unwrap_or(DEFAULT_NOISE_ROT).si(),
     };
     if [levels.length, levels.angle, levels.gear, noise.pos, noise.rot]
@@ -197,7 +197,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     } else if let Some(constraint) = a.method.constraint() {
         // Contacts and dockings: the noise is the seat's play or the
         // docking's repeatability (default 0.01 mm, and 0.002 degree).
-        let play = a.noise.map_or(0.01e-3, |v| v.si(l));
+        let play = a.noise.map_or(etalon::defaults::CONTACT_PLAY, |v| v.si(l));
         let rot_given = a.noise_rot.unwrap_or(SELF_NOISE_ROT);
         let rot = rot_given.si();
         let groups = a.groups.unwrap_or(match constraint {

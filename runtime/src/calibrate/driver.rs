@@ -94,7 +94,7 @@ pub trait Experiment: Sync {
 
     /// The weights a fit would start with where the settings give none.
     fn default_weights(&self) -> Sigmas {
-        Sigmas { pos: 1e-3, rot: 1e-3 }
+        crate::defaults::ANALYSIS_WEIGHTS
     }
 
     /// The robust loss of the fit.

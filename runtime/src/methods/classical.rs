@@ -409,7 +409,7 @@ pub fn design_identifiability<R: Robot>(robot: &R, orientation: bool, n: usize, 
     let configs = crate::plan::random_configurations(model, n, &mut rng);
     let xi = model.xi();
     let obs = Observations::exact(robot, &xi, &configs, orientation);
-    let w = regressor(robot, &obs, &xi, orientation, Sigmas { pos: 1e-3, rot: 1e-3 });
+    let w = regressor(robot, &obs, &xi, orientation, crate::defaults::ANALYSIS_WEIGHTS);
     let typical = identify::robot_typical_errors(model);
     identify::analyse(&w, &model.free_names(), &typical, n, 1e-8)
 }

@@ -58,7 +58,7 @@ pub struct Compensation {
 pub fn registration<C: Robot, N: Robot>(cal: &C, cal_xi: &[f64], nom: &N) -> Option<Pose> {
     let (cp, np) = (cal.prepare(cal_xi), nom.prepare(&nom.model().xi()));
     let limits = nom.model().reading_limits();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::defaults::DESIGN_SEED);
     let (mut a, mut b) = (Vec::new(), Vec::new());
     for _ in 0..500 {
         let q: Vec<f64> = limits.iter().map(|(lo, hi)| rng.random_range(*lo..=*hi)).collect();
