@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use etalon_model::{Model, ParamKind, ParamRef};
+use etalon_model::{FrameRef, Model, ParamKind, ParamRef};
 
 pub(crate) fn table(model: &Model, file: &str) -> String {
     let u = &model.units;
@@ -33,18 +33,15 @@ pub(crate) fn table(model: &Model, file: &str) -> String {
             gear
         );
     }
-    for (label, mk) in [
-        ("base", ParamRef::Base as fn(ParamKind) -> ParamRef),
-        ("tool", ParamRef::Tool),
-    ] {
+    for frame in [FrameRef::Base, FrameRef::Tool] {
         let parts: Vec<String> = model
-            .frame(mk)
+            .frame(frame)
             .form
             .kinds()
             .iter()
-            .map(|&k| format!("{} {}", k.key(), model.value_in_file_units(mk(k))))
+            .map(|&k| format!("{} {}", k.key(), model.value_in_file_units(frame.param(k))))
             .collect();
-        let _ = writeln!(s, "\n {label}: {}", parts.join(", "));
+        let _ = writeln!(s, "\n {}: {}", frame.key(), parts.join(", "));
     }
     let fixed: Vec<&str> = model
         .params

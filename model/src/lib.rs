@@ -31,4 +31,4 @@ pub mod write;
 
 pub use error::ModelError;
 pub use model::{AngleUnit, Frame6, FrameForm, Joint, LengthUnit, Model, Motion, Sigma, Units, UrdfChain};
-pub use params::{Param, ParamKind, ParamRef, Unit};
+pub use params::{FrameRef, Param, ParamKind, ParamRef, Unit};

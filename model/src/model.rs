@@ -1,7 +1,7 @@
 //! The validated model: a Khalil-Kleinfinger chain with base and tool frames,
 //! offsets, gear ratios, coupling and the parameter layout.
 
-use crate::params::{Param, ParamKind, ParamRef, Unit};
+use crate::params::{FrameRef, Param, ParamKind, ParamRef, Unit};
 pub use crate::units::{AngleUnit, LengthUnit, Units};
 
 /// Joint type (Khalil-Kleinfinger / SYMORO convention).
@@ -288,21 +288,20 @@ impl Model {
         }
     }
 
-    /// The base frame (`frame` is `ParamRef::Base`) or the tool frame.
-    pub fn frame(&self, frame: fn(ParamKind) -> ParamRef) -> &Frame6 {
-        match frame(ParamKind::X) {
-            ParamRef::Base(_) => &self.base,
-            _ => &self.tool,
+    /// The base frame or the tool frame.
+    pub fn frame(&self, frame: FrameRef) -> &Frame6 {
+        match frame {
+            FrameRef::Base => &self.base,
+            FrameRef::Tool => &self.tool,
         }
     }
 
-    /// Sets the six parameters of the base or the tool frame (`frame` is
-    /// `ParamRef::Base` or `ParamRef::Tool`), SI, in the order of the
-    /// frame's form ([`FrameForm::kinds`]).
-    pub fn set_frame(&mut self, frame: fn(ParamKind) -> ParamRef, values: [f64; 6]) {
+    /// Sets the six parameters of the base or the tool frame, SI, in the
+    /// order of the frame's form ([`FrameForm::kinds`]).
+    pub fn set_frame(&mut self, frame: FrameRef, values: [f64; 6]) {
         let kinds = self.frame(frame).form.kinds();
         for (k, v) in kinds.iter().zip(values) {
-            self.set_value(frame(*k), v);
+            self.set_value(frame.param(*k), v);
         }
     }
 
@@ -310,20 +309,20 @@ impl Model {
     /// `form` with `values` (SI, that form's order): the parameters of the
     /// frame are renamed, keep their place in the layout and their fixed
     /// flags, and take `values` as their nominal values too.
-    pub fn with_frame_form(&self, frame: fn(ParamKind) -> ParamRef, form: FrameForm, values: [f64; 6]) -> Model {
+    pub fn with_frame_form(&self, frame: FrameRef, form: FrameForm, values: [f64; 6]) -> Model {
         let mut m = self.clone();
         let f = Frame6 { form, values };
         let old = self.frame(frame).form.kinds();
-        match frame(ParamKind::X) {
-            ParamRef::Base(_) => m.base = f,
-            _ => m.tool = f,
+        match frame {
+            FrameRef::Base => m.base = f,
+            FrameRef::Tool => m.tool = f,
         }
         for p in &mut m.params {
-            let Some(i) = old.iter().position(|&k| p.at == frame(k)) else {
+            let Some(i) = old.iter().position(|&k| p.at == frame.param(k)) else {
                 continue;
             };
             let k = form.kinds()[i];
-            p.at = frame(k);
+            p.at = frame.param(k);
             p.name = p.at.name();
             p.nominal = values[i];
             p.nominal_in_file = self.units.value_from_si(k.unit(), values[i]);

@@ -210,3 +210,31 @@ pub(crate) fn selects(entry: &str, p: &Param) -> bool {
         _ => false,
     }
 }
+
+/// The base or the tool frame: the two six-parameter frames around the
+/// chain, where a function takes either.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FrameRef {
+    /// World (measurement) frame to frame 0.
+    Base,
+    /// Frame n to the end effector.
+    Tool,
+}
+
+impl FrameRef {
+    /// Its parameter of `kind`.
+    pub fn param(self, kind: ParamKind) -> ParamRef {
+        match self {
+            FrameRef::Base => ParamRef::Base(kind),
+            FrameRef::Tool => ParamRef::Tool(kind),
+        }
+    }
+
+    /// Its key in a robot file.
+    pub fn key(self) -> &'static str {
+        match self {
+            FrameRef::Base => "base",
+            FrameRef::Tool => "tool",
+        }
+    }
+}

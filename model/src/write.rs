@@ -4,7 +4,7 @@
 use std::fmt::Write;
 
 use crate::model::Model;
-use crate::params::{ParamKind, ParamRef};
+use crate::params::{FrameRef, ParamKind, ParamRef};
 
 /// Shortest text that reads back to exactly `v`.
 fn num(v: f64) -> String {
@@ -49,18 +49,16 @@ impl Model {
             self.units.length_name(),
             self.units.angle_name()
         );
-        let frame = |s: &mut String, key: &str, mk: fn(ParamKind) -> ParamRef| {
+        for frame in [FrameRef::Base, FrameRef::Tool] {
             let parts: Vec<String> = self
-                .frame(mk)
+                .frame(frame)
                 .form
                 .kinds()
                 .iter()
-                .map(|&k| format!("{}: {}", k.key(), num(self.value_in_file_units(mk(k)))))
+                .map(|&k| format!("{}: {}", k.key(), num(self.value_in_file_units(frame.param(k)))))
                 .collect();
-            let _ = writeln!(s, "{key}: {{ {} }}", parts.join(", "));
-        };
-        frame(&mut s, "base", ParamRef::Base);
-        frame(&mut s, "tool", ParamRef::Tool);
+            let _ = writeln!(s, "{}: {{ {} }}", frame.key(), parts.join(", "));
+        }
         let _ = writeln!(s, "joints:");
         for (j, jt) in self.joints.iter().enumerate() {
             let v = |k| num(self.value_in_file_units(ParamRef::Joint(j, k)));

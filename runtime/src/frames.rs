@@ -2,37 +2,34 @@
 //! parameters in its own form (Khalil's or `x .. yaw`, `docs/model.md`),
 //! and choosing the form that is well conditioned for a given pose.
 
-use crate::model::{FrameForm, Model, ParamKind, ParamRef};
+use crate::model::{FrameForm, FrameRef, Model};
 use crate::pose::Pose;
-
-/// Which frame: `ParamRef::Base` or `ParamRef::Tool`.
-pub type Which = fn(ParamKind) -> ParamRef;
 
 /// Indices into `xi` of the frame's six parameters, in its form's order,
 /// where all six are free.
-pub fn free_indices(model: &Model, which: Which) -> Option<[usize; 6]> {
+pub fn free_indices(model: &Model, which: FrameRef) -> Option<[usize; 6]> {
     let kinds = model.frame(which).form.kinds();
     let mut out = [0; 6];
     for (o, k) in out.iter_mut().zip(kinds) {
-        *o = model.free_params().position(|p| p.at == which(k))?;
+        *o = model.free_params().position(|p| p.at == which.param(k))?;
     }
     Some(out)
 }
 
 /// The frame's pose with its six parameters read from `xi` at `idx`.
-pub fn pose_in(model: &Model, which: Which, idx: &[usize; 6], xi: &[f64]) -> Pose {
+pub fn pose_in(model: &Model, which: FrameRef, idx: &[usize; 6], xi: &[f64]) -> Pose {
     Pose::of_form(model.frame(which).form, &idx.map(|i| xi[i]))
 }
 
 /// Writes `pose` as the frame's six parameters into `xi` at `idx`.
-pub fn write_in(model: &Model, which: Which, idx: &[usize; 6], pose: &Pose, xi: &mut [f64]) {
+pub fn write_in(model: &Model, which: FrameRef, idx: &[usize; 6], pose: &Pose, xi: &mut [f64]) {
     for (&i, v) in idx.iter().zip(pose.to_form(model.frame(which).form)) {
         xi[i] = v;
     }
 }
 
 /// Sets the model's frame to `pose` in the frame's form.
-pub fn set_pose(model: &mut Model, which: Which, pose: &Pose) {
+pub fn set_pose(model: &mut Model, which: FrameRef, pose: &Pose) {
     let form = model.frame(which).form;
     model.set_frame(which, pose.to_form(form));
 }
@@ -83,8 +80,8 @@ pub fn condition(model: &Model, started: Option<&Model>) -> (Model, Vec<String>)
     let mut m = model.clone();
     let mut notes = Vec::new();
     for (which, label, parent) in [
-        (ParamRef::Base as Which, "base", "the world's"),
-        (ParamRef::Tool as Which, "tool", "the flange's"),
+        (FrameRef::Base, "base", "the world's"),
+        (FrameRef::Tool, "tool", "the flange's"),
     ] {
         if free_indices(&m, which).is_none() {
             continue;
@@ -120,6 +117,7 @@ pub fn condition(model: &Model, started: Option<&Model>) -> (Model, Vec<String>)
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::{ParamKind, ParamRef};
 
     #[test]
     fn forms_round_trip_and_condition() {

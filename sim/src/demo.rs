@@ -30,6 +30,7 @@ impl From<CalibrationError> for DemoError {
     }
 }
 
+use etalon::model::FrameRef;
 use std::time::{Duration, Instant};
 
 use rand::SeedableRng;
@@ -633,7 +634,7 @@ pub fn run_vision_in(
     };
     if mounting == Mounting::Fixed {
         let cam = crate::vision::camera_for(&robot_chain, &nominal.xi(), 1.2, &mut rng);
-        etalon::frames::set_pose(&mut truth_model, etalon::model::ParamRef::Base, &cam);
+        etalon::frames::set_pose(&mut truth_model, etalon::model::FrameRef::Base, &cam);
     }
     let truth = Chain::new(truth_model.clone());
     let flat = target_grid(centre, if mounting == Mounting::Fixed { 0.05 } else { 0.03 });
@@ -796,7 +797,7 @@ pub fn board_scene(
     let (mount, board_points, board_world) = match mounting {
         Mounting::Fixed => {
             let cam = crate::vision::camera_for(&chain, &blind.xi(), 1.2, &mut rng);
-            etalon::frames::set_pose(&mut truth_model, ParamRef::Base, &cam);
+            etalon::frames::set_pose(&mut truth_model, FrameRef::Base, &cam);
             // A 0.35 x 0.25 m board on a bracket, tilted on the flange.
             let on_flange =
                 pose_rt([0.3, 0.2, -0.4], [0.0, 0.0, 0.06]).compose(&etalon::Pose::translation(-0.175, -0.125, 0.0));
@@ -819,7 +820,7 @@ pub fn board_scene(
             (camera, etalon::board::grid(8, 6, 0.03), Some(world))
         }
     };
-    etalon::frames::set_pose(&mut truth_model, ParamRef::Tool, &mount);
+    etalon::frames::set_pose(&mut truth_model, FrameRef::Tool, &mount);
     let (mount_guess, board_guess) = (
         nudged(&mount, 3.0, 0.5, &mut rng),
         board_world.map(|b| nudged(&b, 3.0, 0.5, &mut rng)),
@@ -839,7 +840,7 @@ pub fn board_scene(
         (false, _) => None,
         (true, Mounting::Fixed) => Some(mount_guess),
         (true, Mounting::OnRobot) => {
-            etalon::frames::set_pose(&mut nominal, ParamRef::Tool, &mount_guess);
+            etalon::frames::set_pose(&mut nominal, FrameRef::Tool, &mount_guess);
             board_guess
         }
     };

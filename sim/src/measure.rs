@@ -2,6 +2,7 @@
 //! instrument frame somewhere in the room, contacts with balls and planes,
 //! dockings in one pose.
 
+use etalon::model::FrameRef;
 use etalon::nalgebra::Vector3;
 use rand::Rng;
 use rand_distr::{Distribution, Normal, UnitSphere};
@@ -77,11 +78,11 @@ pub fn instrument_frame(distance: f64, rng: &mut impl Rng) -> Pose {
 /// is known and the model is returned unchanged).
 pub fn in_instrument_frame(model: &Model, instrument: &Pose) -> Model {
     let mut m = model.clone();
-    if etalon::frames::free_indices(model, ParamRef::Base).is_none() {
+    if etalon::frames::free_indices(model, FrameRef::Base).is_none() {
         return m;
     }
     let base = instrument.compose(&Pose::of_frame6(&model.base));
-    etalon::frames::set_pose(&mut m, ParamRef::Base, &base);
+    etalon::frames::set_pose(&mut m, FrameRef::Base, &base);
     m
 }
 

@@ -76,7 +76,7 @@ fn methods(c: &mut Criterion) {
         // Vision, fixed camera: the target on the tool.
         let mut vt = truth_model.clone();
         let cam = etalon_sim::vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
-        etalon::frames::set_pose(&mut vt, etalon::model::ParamRef::Base, &cam);
+        etalon::frames::set_pose(&mut vt, etalon::model::FrameRef::Base, &cam);
         let vtruth = Chain::new(vt.clone());
         let points: Vec<Vector3<f64>> = (0..7)
             .flat_map(|i| (0..5).map(move |j| Vector3::new((i as f64 - 3.0) * 0.05, (j as f64 - 2.0) * 0.05, 0.0)))
@@ -109,7 +109,7 @@ fn methods(c: &mut Criterion) {
             etalon::pose::exp_so3(&Vector3::new(0.35, -0.25, 0.6)),
             Vector3::new(0.04, -0.03, 0.12),
         );
-        etalon::frames::set_pose(&mut tilted, etalon::model::ParamRef::Tool, &mount);
+        etalon::frames::set_pose(&mut tilted, etalon::model::FrameRef::Tool, &mount);
         let btruth = Chain::new(tilted.clone());
         let board = Setup {
             image: (1280.0, 1024.0),

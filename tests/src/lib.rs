@@ -180,7 +180,7 @@ pub fn vision_plan_scene(robot: &str, mounting: etalon::methods::vision::Mountin
     let (mut scene, _) = etalon_sim::demo::board_scene(robot, mounting, 7, true, &Default::default()).expect("a scene");
     if mounting == Mounting::Fixed {
         let camera = Pose::of_frame6(&scene.truth.base);
-        etalon::frames::set_pose(&mut scene.nominal, etalon::model::ParamRef::Base, &camera);
+        etalon::frames::set_pose(&mut scene.nominal, etalon::model::FrameRef::Base, &camera);
     }
     scene
 }
@@ -205,7 +205,7 @@ pub fn vision_held_out_error(
     use etalon::methods::vision::{self, Mounting};
     let mut r = rng(seed);
     let mut truth = etalon_sim::perturb(&scene.nominal, &etalon_sim::ErrorLevels::default(), &mut r);
-    etalon::frames::set_pose(&mut truth, etalon::model::ParamRef::Tool, &scene.mount);
+    etalon::frames::set_pose(&mut truth, etalon::model::FrameRef::Tool, &scene.mount);
     let mut xi = scene.nominal.xi();
     if scene.setup_true.mounting == Mounting::OnRobot {
         let t = truth.xi();

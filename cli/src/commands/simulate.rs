@@ -155,7 +155,7 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
         if setup.mounting == etalon::methods::vision::Mounting::Fixed && identity_base {
             // A fixed camera must look at the robot: place it 1.2 m away.
             let cam = etalon_sim::vision::camera_for(&Chain::new(nominal.clone()), &nominal.xi(), 1.2, &mut rng);
-            etalon::frames::set_pose(&mut truth, etalon::model::ParamRef::Base, &cam);
+            etalon::frames::set_pose(&mut truth, etalon::model::FrameRef::Base, &cam);
             chain = Chain::new(truth.clone());
             outln!(
                 "the robot file's base is the identity: the simulated camera is placed 1.2 m from the workspace (see the truth file)"

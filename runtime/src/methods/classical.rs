@@ -7,6 +7,7 @@
 //! `n sin(theta)` of the rotation from the model to the measurement. With
 //! `dR = [w]x R` for a twist column, `de = -1/2 (tr(E) I - E^T) w`.
 
+use crate::model::FrameRef;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -275,16 +276,16 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
     let mut xi = xi.to_vec();
     let mut start = Start::default();
     let model = robot.model();
-    let base = crate::frames::free_indices(model, ParamRef::Base);
-    let tool = crate::frames::free_indices(model, ParamRef::Tool).filter(|_| obs.has_orientation());
-    let tool_point = crate::frames::free_indices(model, ParamRef::Tool);
+    let base = crate::frames::free_indices(model, FrameRef::Base);
+    let tool = crate::frames::free_indices(model, FrameRef::Tool).filter(|_| obs.has_orientation());
+    let tool_point = crate::frames::free_indices(model, FrameRef::Tool);
     if base.is_none() {
         start
             .notes
             .push("some base parameters are fixed: the base frame is not registered".into());
     }
-    let get = |xi: &[f64], which: crate::frames::Which, idx: &[usize; 6]| crate::frames::pose_in(model, which, idx, xi);
-    let set = |xi: &mut Vec<f64>, which: crate::frames::Which, idx: &[usize; 6], p: &Pose| {
+    let get = |xi: &[f64], which: FrameRef, idx: &[usize; 6]| crate::frames::pose_in(model, which, idx, xi);
+    let set = |xi: &mut Vec<f64>, which: FrameRef, idx: &[usize; 6], p: &Pose| {
         crate::frames::write_in(model, which, idx, p, xi)
     };
     // Twice (each registration moves the other); with a tool to find, four
@@ -306,8 +307,8 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             let model: Vec<Vector3<f64>> = obs.q.iter().map(|q| robot.pose(&prep, q).pos).collect();
             match register(&model, &obs.pos) {
                 Some(t) => {
-                    let b = t.compose(&get(&xi, ParamRef::Base, &bi));
-                    set(&mut xi, ParamRef::Base, &bi, &b);
+                    let b = t.compose(&get(&xi, FrameRef::Base, &bi));
+                    set(&mut xi, FrameRef::Base, &bi, &b);
                     start.base_registered = true;
                 }
                 None => {
@@ -334,8 +335,8 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
             let delta = delta / obs.len() as f64;
             // Once moved, refined in every round (the base moves with it).
             if delta.norm() > TOOL_REGISTRATION_DISTANCE || start.tool_registered {
-                let t = get(&xi, ParamRef::Tool, &ti).compose(&Pose::from_parts(Matrix3::identity(), delta));
-                set(&mut xi, ParamRef::Tool, &ti, &t);
+                let t = get(&xi, FrameRef::Tool, &ti).compose(&Pose::from_parts(Matrix3::identity(), delta));
+                set(&mut xi, FrameRef::Tool, &ti, &t);
                 start.tool_registered = true;
             }
         }
@@ -359,8 +360,8 @@ pub fn initial_xi<R: Robot>(robot: &R, obs: &Observations, xi: &[f64]) -> (Vec<f
                 || delta.pos.norm() > TOOL_REGISTRATION_DISTANCE
                 || start.tool_registered
             {
-                let t = get(&xi, ParamRef::Tool, &ti).compose(&delta);
-                set(&mut xi, ParamRef::Tool, &ti, &t);
+                let t = get(&xi, FrameRef::Tool, &ti).compose(&delta);
+                set(&mut xi, FrameRef::Tool, &ti, &t);
                 start.tool_registered = true;
             }
         }

@@ -83,7 +83,7 @@ pub fn plan_vision<R: Robot>(
     let xi = match (&setup.board, setup.mounting) {
         (Some(crate::methods::vision::Board { pose: Some(v) }), Mounting::Fixed) => {
             let mut m = model.clone();
-            crate::frames::set_pose(&mut m, crate::model::ParamRef::Tool, &crate::pose::pose_of_vector(v));
+            crate::frames::set_pose(&mut m, crate::model::FrameRef::Tool, &crate::pose::pose_of_vector(v));
             m.xi()
         }
         _ => model.xi(),

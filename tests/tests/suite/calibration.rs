@@ -274,7 +274,7 @@ fn a_tool_far_from_its_nominal_is_registered_with_the_base() {
         etalon::pose::exp_so3(&etalon::nalgebra::Vector3::new(0.5, -0.3, 0.6)),
         etalon::nalgebra::Vector3::new(0.05, -0.04, 0.15),
     );
-    etalon::frames::set_pose(&mut mounted, etalon::model::ParamRef::Tool, &tool);
+    etalon::frames::set_pose(&mut mounted, etalon::model::FrameRef::Tool, &tool);
     let mut r = etalon_tests::rng(2);
     let instrument = etalon_sim::instrument_frame(2.0, &mut r);
     let truth = etalon_sim::in_instrument_frame(

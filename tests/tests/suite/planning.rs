@@ -608,7 +608,7 @@ fn a_vision_plan_without_its_guesses_is_refused() {
     // A fixed camera where the robot file's base says: not the identity.
     let fixed = etalon_tests::vision_plan_scene("puma560", Mounting::Fixed);
     let mut at_base = fixed.nominal.clone();
-    etalon::frames::set_pose(&mut at_base, etalon::model::ParamRef::Base, &etalon::Pose::identity());
+    etalon::frames::set_pose(&mut at_base, etalon::model::FrameRef::Base, &etalon::Pose::identity());
     let e = etalon::plan::plan_vision(&Chain::new(at_base), 10, &fixed.setup_guess, 0.2, &opts).unwrap_err();
     assert!(e.0.contains("robot file's base"), "{e}");
     // A board too far to be seen whole: said, with how many tries.

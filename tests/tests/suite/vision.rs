@@ -153,7 +153,7 @@ fn residual_jacobian_matches_central_differences() {
         let mut model = nominal.clone();
         let centre = if mounting == Mounting::Fixed {
             let cam = etalon_sim::vision::camera_for(&robot, &nominal.xi(), 1.2, &mut rng);
-            etalon::frames::set_pose(&mut model, etalon::model::ParamRef::Base, &cam);
+            etalon::frames::set_pose(&mut model, etalon::model::FrameRef::Base, &cam);
             Vector3::zeros()
         } else {
             Vector3::new(0.45, 0.0, -0.4)

@@ -5,6 +5,7 @@ use crate::board::dlt_pose;
 use crate::calibrate::CalibrationError;
 use crate::calibrate::driver::Unknowns;
 use crate::camera::INTRINSICS;
+use crate::model::FrameRef;
 use crate::model::{Model, Unit};
 use crate::pose::Pose;
 use crate::pose::{pose_of_vector, vector_of_pose};
@@ -26,7 +27,6 @@ pub(super) fn place_camera<R: Robot>(
     xi: &mut [f64],
     notes: &mut Vec<String>,
 ) -> Result<(), CalibrationError> {
-    use crate::model::ParamRef;
     let model = robot.model();
     let start0: Vec<f64> = xi
         .iter()
@@ -44,7 +44,7 @@ pub(super) fn place_camera<R: Robot>(
     match setup.mounting {
         _ if !place => {}
         Mounting::Fixed => {
-            let base = crate::frames::free_indices(model, ParamRef::Base);
+            let base = crate::frames::free_indices(model, FrameRef::Base);
             if let Some(bi) = base {
                 let mut x0 = xi.to_vec();
                 for &k in &bi {
@@ -57,13 +57,13 @@ pub(super) fn place_camera<R: Robot>(
                     .map(|o| robot.pose(&prep, &data.q[o.0]).transform_point(&setup.points[o.1]))
                     .collect();
                 let t = dlt_pose(&pts, &xy).ok_or(CalibrationError::CameraPlacement)?;
-                crate::frames::write_in(model, ParamRef::Base, &bi, &t, xi);
+                crate::frames::write_in(model, FrameRef::Base, &bi, &t, xi);
             } else {
                 notes.push("some base parameters are fixed: the camera placement is not initialised".into());
             }
         }
         Mounting::OnRobot => {
-            let tool = crate::frames::free_indices(model, ParamRef::Tool);
+            let tool = crate::frames::free_indices(model, FrameRef::Tool);
             if let Some(ti) = tool {
                 let mut x0 = xi.to_vec();
                 for &k in &ti {
@@ -82,7 +82,7 @@ pub(super) fn place_camera<R: Robot>(
                     })
                     .collect();
                 let t = dlt_pose(&pts, &xy).ok_or(CalibrationError::CameraPlacement)?;
-                crate::frames::write_in(model, ParamRef::Tool, &ti, &t.inverse(), xi);
+                crate::frames::write_in(model, FrameRef::Tool, &ti, &t.inverse(), xi);
             } else {
                 notes.push("some tool parameters are fixed: the camera mount is not initialised".into());
             }
@@ -195,7 +195,6 @@ pub(super) fn board_start<R: Robot>(
     xi: &mut [f64],
     notes: &mut Vec<String>,
 ) -> Result<Option<[f64; 6]>, CalibrationError> {
-    use crate::model::ParamRef;
     let model = robot.model();
     let shape = crate::board::shape(&setup.points).map_err(CalibrationError::Board)?;
     let seen = by_pose(data);
@@ -216,14 +215,14 @@ pub(super) fn board_start<R: Robot>(
         })
         .collect::<Result<_, _>>()?;
     refine_start(setup, &seen, k0, &mut cams);
-    let frame = |at: crate::frames::Which| crate::frames::free_indices(model, at);
-    let of = |x: &[f64], i: &[usize; 6]| crate::frames::pose_in(model, ParamRef::Tool, i, x);
+    let frame = |at: FrameRef| crate::frames::free_indices(model, at);
+    let of = |x: &[f64], i: &[usize; 6]| crate::frames::pose_in(model, FrameRef::Tool, i, x);
     let fixed = setup.mounting == Mounting::Fixed;
     // The mount the hand-eye equation gives (the tool frame either way) and,
     // for a fixed camera, its placement (the base frame): zeroed in the
     // flange poses when they are free, part of them when they are not.
-    let tool = frame(ParamRef::Tool);
-    let base = if fixed { frame(ParamRef::Base) } else { None };
+    let tool = frame(FrameRef::Tool);
+    let base = if fixed { frame(FrameRef::Base) } else { None };
     let mut x0 = xi.to_vec();
     for &k in tool.iter().chain(base.iter()).flatten() {
         x0[k] = 0.0;
@@ -265,8 +264,8 @@ pub(super) fn board_start<R: Robot>(
     // placement as the base; a board's world pose is returned.
     let place = |x: &mut [f64], t: &Pose, other: Option<Pose>| -> Option<[f64; 6]> {
         for (which, ix, frame) in [
-            (ParamRef::Tool as crate::frames::Which, &tool, Some(*t)),
-            (ParamRef::Base, &base, other.filter(|_| fixed)),
+            (FrameRef::Tool as FrameRef, &tool, Some(*t)),
+            (FrameRef::Base, &base, other.filter(|_| fixed)),
         ] {
             if let (Some(ix), Some(f)) = (ix, frame) {
                 crate::frames::write_in(model, which, ix, &f, x);
