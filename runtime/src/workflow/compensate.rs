@@ -8,7 +8,7 @@ use std::fmt::Write;
 use std::path::Path;
 
 use nalgebra::Vector3;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 
 use crate::compensate::{Compensated, Options, Status, Target, compensate_xi};
 use crate::data::Table;
@@ -57,11 +57,9 @@ pub struct Compensation {
 /// within the nominal's limits (docs/compensation.md).
 pub fn registration<C: Robot, N: Robot>(cal: &C, cal_xi: &[f64], nom: &N) -> Option<Pose> {
     let (cp, np) = (cal.prepare(cal_xi), nom.prepare(&nom.model().xi()));
-    let limits = nom.model().reading_limits();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::defaults::DESIGN_SEED);
     let (mut a, mut b) = (Vec::new(), Vec::new());
-    for _ in 0..500 {
-        let q: Vec<f64> = limits.iter().map(|(lo, hi)| rng.random_range(*lo..=*hi)).collect();
+    for q in crate::plan::random_configurations(nom.model(), 500, &mut rng) {
         let (pc, pn) = (cal.pose(&cp, &q), nom.pose(&np, &q));
         for off in [
             Vector3::zeros(),
