@@ -123,20 +123,13 @@ pub(super) fn calibrate<L: Load>(
     } else {
         Vec::new()
     };
-    Ok(Outcome {
-        method: request.method,
-        data: request.data.clone(),
-        generated: load.is_generated(robot),
-        written: cal.model.clone(),
-        model,
-        plots,
-        fit: Fit::Classical {
-            cal,
-            selection,
-            gear_prior,
-            cross_validation,
-        },
-    })
+    let fit = Fit::Classical {
+        cal,
+        selection,
+        gear_prior,
+        cross_validation,
+    };
+    Ok(Outcome::new(request, load.is_generated(robot), model, fit, plots))
 }
 
 /// Errors over every pose (held-out ones too), in mm and mrad: registered

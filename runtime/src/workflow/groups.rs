@@ -111,21 +111,14 @@ pub(super) fn calibrate<L: Load>(
     } else {
         Vec::new()
     };
-    Ok(Outcome {
-        method: request.method,
-        data: request.data.clone(),
-        generated: load.is_generated(robot),
-        written: cal.model.clone(),
-        model,
-        plots,
-        fit: Fit::Groups {
-            cal,
-            constraint,
-            configurations: fit_data.len(),
-            holdout,
-            cross_validation,
-        },
-    })
+    let fit = Fit::Groups {
+        cal,
+        constraint,
+        configurations: fit_data.len(),
+        holdout,
+        cross_validation,
+    };
+    Ok(Outcome::new(request, load.is_generated(robot), model, fit, plots))
 }
 
 /// The fitted groups in the form the constraint shows without its

@@ -15,6 +15,8 @@ use crate::model::{Model, Unit};
 use crate::report;
 use crate::select::{GearPrior, Selection};
 
+use super::Request;
+
 /// What the before series of the classical plots is.
 pub(super) const NOMINAL: &str = "before (nominal, registered)";
 
@@ -166,6 +168,25 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// The outcome of `request`: `model` as estimated, the method's `fit`
+    /// (its calibrated robot is the one written), on generated code or not.
+    pub(super) fn new(request: &Request, generated: bool, model: Model, fit: Fit, plots: Vec<Plot>) -> Outcome {
+        let written = match &fit {
+            Fit::Classical { cal, .. } => cal.model.clone(),
+            Fit::Groups { cal, .. } => cal.model.clone(),
+            Fit::Vision { cal, .. } => cal.model.clone(),
+        };
+        Outcome {
+            method: request.method,
+            data: request.data.clone(),
+            generated,
+            model,
+            written,
+            fit,
+            plots,
+        }
+    }
+
     /// Whether the result is to be used: the solver converged and no
     /// warning stands against it. The command's exit status follows it.
     pub fn accepted(&self) -> bool {

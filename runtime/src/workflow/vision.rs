@@ -81,22 +81,15 @@ pub(super) fn calibrate<L: Load>(
     } else {
         Vec::new()
     };
-    Ok(Outcome {
-        method: request.method,
-        data: request.data.clone(),
-        generated: load.is_generated(robot),
-        written: cal.model.clone(),
-        model,
-        plots,
-        fit: Fit::Vision {
-            cal,
-            setup,
-            images: fit_data.q.len(),
-            points: fit_data.obs.len(),
-            holdout,
-            cross_validation,
-        },
-    })
+    let fit = Fit::Vision {
+        cal,
+        setup,
+        images: fit_data.q.len(),
+        points: fit_data.obs.len(),
+        holdout,
+        cross_validation,
+    };
+    Ok(Outcome::new(request, load.is_generated(robot), model, fit, plots))
 }
 
 /// Pixel errors of the fitted images, at the start and calibrated.

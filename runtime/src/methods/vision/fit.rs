@@ -17,7 +17,7 @@ pub struct VisionFit {
     pub reprojection_rms: (f64, f64),
 }
 
-/// The estimated intrinsics of a vision calibration ([`INTRINSICS`] order).
+/// The estimated intrinsics of a vision calibration ([`INTRINSICS`](crate::camera::INTRINSICS) order).
 pub fn intrinsics(cal: &Calibration<VisionFit>) -> [f64; 8] {
     std::array::from_fn(|i| cal.estimate[cal.p + i])
 }

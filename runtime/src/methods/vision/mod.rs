@@ -14,9 +14,9 @@
 //! columns, `dP_c/dX` a rotation, `d uv / d intrinsics` directly.
 
 //!
-//! By concern: [`setup`] (the setup file and its guesses), [`data`] (the
-//! pixels), [`problem`] (residuals and Jacobian, reprojection), [`start`]
-//! (the closed forms: Zhang, hand-eye, DLT) and [`fit`] (the unknowns, the
+//! By concern: `setup` (the setup file and its guesses), `data` (the
+//! pixels), `problem` (residuals and Jacobian, reprojection), `start`
+//! (the closed forms: Zhang, hand-eye, DLT) and `fit` (the unknowns, the
 //! driver's experiment, the calibrated camera and target).
 
 mod data;

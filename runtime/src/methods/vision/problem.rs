@@ -220,7 +220,7 @@ impl<R: Robot> Problem for VisionProblem<'_, R> {
 
 /// Reprojection RMS (pixels) of the images `data` predicted by a vision
 /// calibration's `full` vector (`[xi | intrinsics | points | board]`, e.g.
-/// [`Calibration::estimate`] or `start`): the error on images it was not
+/// [`Calibration::estimate`](crate::calibrate::Calibration::estimate) or `start`): the error on images it was not
 /// fitted to, from the readings alone. A point the model puts behind the
 /// camera counts as a miss of 1e6 px.
 pub fn reprojection_rms<R: Robot>(robot: &R, data: &VisionData, setup: &Setup, full: &[f64]) -> f64 {
