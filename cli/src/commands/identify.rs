@@ -185,20 +185,18 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
         vec!["weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component".to_string()];
     let noise_words = if orientation {
         format!(
-            "{} {} and {} deg",
-            noise.pos / l,
-            model.units.length_name(),
-            a.noise_rot
+            "{} and {}",
+            report::human::length(noise.pos),
+            report::human::angle(noise.rot)
         )
     } else {
-        format!("{} {}", noise.pos / l, model.units.length_name())
+        report::human::length(noise.pos)
     };
     if let Some(e) = expected {
         lines.push(format!(
-            "expected position uncertainty after calibrating on these poses with noise {noise_words} (1 sigma): RMS {:.6}, max {:.6} {}",
-            e.rms / l,
-            e.max / l,
-            model.units.length_name()
+            "expected position uncertainty after calibrating on these poses with noise {noise_words} (1 sigma): RMS {}, max {}",
+            report::human::length(e.rms),
+            report::human::length(e.max)
         ));
     }
     let extra = json!({

@@ -286,7 +286,6 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
         csv
     };
     write(&a.out, &csv)?;
-    let lu = model.units.length_name();
     outln!(
         "etalon plan: robot {}, method {}, {} configurations from {} candidates (criterion {}), {} identifiable {}",
         model.name,
@@ -304,7 +303,9 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
             "parameters"
         }
     );
-    outln!("predicted position uncertainty of the calibrated tool point (1 sigma, RMS over new poses, {lu}):");
+    // Read by a person: mm, four significant digits (the CSV keeps file units).
+    let mm = |v: f64| etalon::report::human::significant(v * 1e3, 4);
+    outln!("predicted position uncertainty of the calibrated tool point (1 sigma, RMS over new poses, mm):");
     outln!("     n      planned       random");
     let mut ns: Vec<usize> = [1, 2, 5, 10, 15, 20, 30, 40, 60, 80, 100, 150, 200]
         .into_iter()
@@ -312,8 +313,8 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
         .collect();
     ns.push(p.planned.len());
     for k in ns {
-        let r = p.random.get(k - 1).map_or("-".to_string(), |v| format!("{:.6}", v / l));
-        outln!("  {k:>4}  {:>11.6}  {r:>11}", p.planned[k - 1] / l);
+        let r = p.random.get(k - 1).map_or("-".to_string(), |&v| mm(v));
+        outln!("  {k:>4}  {:>11}  {r:>11}", mm(p.planned[k - 1]));
     }
     if let Some(last) = p.planned.last() {
         match p.random.iter().position(|v| v <= last) {
@@ -332,10 +333,10 @@ pub(crate) fn run(a: PlanArgs) -> Result<()> {
     if let (Some(b), Some(&last)) = (p.bound, p.planned.last()) {
         let by = (last / b - 1.0) * 100.0;
         outln!(
-            "no {} of the candidates predict below {:.6} {lu}: the plan's {:.6} is {}",
+            "no {} of the candidates predict below {}: the plan's {} is {}",
             p.planned.len(),
-            b / l,
-            last / l,
+            etalon::report::human::length(b),
+            etalon::report::human::length(last),
             if by >= 0.0 {
                 format!("{by:.1} % above")
             } else {
