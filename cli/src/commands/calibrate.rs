@@ -181,15 +181,7 @@ pub(crate) fn run(a: CalibrateArgs) -> Result<()> {
     let model = load_robot(&a.robot)?;
     let request = request(&a, &model)?;
     let outcome = workflow::calibrate_with_progress(&Shipped, model, &request, &progress)?;
-    if let Some(out) = &a.out {
-        write(out, &outcome.robot_yaml())?;
-    }
-    if let (Some(out), Some(setup)) = (&a.setup_out, outcome.setup_yaml()) {
-        write(out, &setup)?;
-    }
-    if let Some(r) = &a.report {
-        write(r, &outcome.json_text())?;
-    }
+    outcome.write(a.out.as_deref(), a.setup_out.as_deref(), a.report.as_deref())?;
     if let Some(dir) = &a.plot {
         write_plots(dir, &outcome)?;
     }

@@ -68,6 +68,6 @@ fn run(args: Vec<String>) -> Result<bool, String> {
     print!("{}", outcome.text());
     outcome
         .write(Some(out.as_ref()), setup_out.as_deref(), Some(report.as_ref()))
-        .map_err(|e| format!("cannot write the results: {e}"))?;
+        .map_err(|e| e.to_string())?;
     Ok(outcome.accepted())
 }

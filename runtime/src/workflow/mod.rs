@@ -78,6 +78,13 @@ pub enum Error {
     /// The data cannot determine the unknowns, or the method's inputs
     /// contradict each other.
     Calibration(CalibrationError),
+    /// An output file could not be written (the old one, if any, is whole).
+    Write {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
 }
 
 impl fmt::Display for Error {
@@ -87,6 +94,7 @@ impl fmt::Display for Error {
             Error::Model(e) => e.fmt(f),
             Error::Data(e) => e.fmt(f),
             Error::Calibration(e) => e.fmt(f),
+            Error::Write { path, source } => write!(f, "cannot write `{}`: {source}", path.display()),
         }
     }
 }

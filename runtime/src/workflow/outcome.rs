@@ -15,7 +15,7 @@ use crate::model::{Model, Unit};
 use crate::report;
 use crate::select::{GearPrior, Selection};
 
-use super::Request;
+use super::{Error, Request};
 
 /// What the before series of the classical plots is.
 pub(super) const NOMINAL: &str = "before (nominal, registered)";
@@ -488,16 +488,26 @@ impl Outcome {
     }
 
     /// Writes the calibrated robot file, the calibrated setup (vision) and
-    /// the JSON report where a path is given, each whole or not at all.
-    pub fn write(&self, robot: Option<&Path>, setup: Option<&Path>, report: Option<&Path>) -> std::io::Result<()> {
-        if let Some(p) = robot {
-            crate::io::write_atomic(p, self.robot_yaml().as_bytes())?;
+    /// the JSON report where a path is given, in that order, each whole or
+    /// not at all; an error names the file.
+    pub fn write(&self, robot: Option<&Path>, setup: Option<&Path>, report: Option<&Path>) -> Result<(), Error> {
+        let put = |path: &Path, text: String| {
+            crate::io::write_atomic(path, text.as_bytes()).map_err(|source| Error::Write {
+                path: path.to_path_buf(),
+                source,
+            })
+        };
+        // Each text is made only where its file is asked for.
+        if let Some(path) = robot {
+            put(path, self.robot_yaml())?;
         }
-        if let (Some(p), Some(s)) = (setup, self.setup_yaml()) {
-            crate::io::write_atomic(p, s.as_bytes())?;
+        if let Some(path) = setup
+            && let Some(text) = self.setup_yaml()
+        {
+            put(path, text)?;
         }
-        if let Some(p) = report {
-            crate::io::write_atomic(p, self.json_text().as_bytes())?;
+        if let Some(path) = report {
+            put(path, self.json_text())?;
         }
         Ok(())
     }
