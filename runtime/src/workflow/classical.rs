@@ -11,6 +11,7 @@ use crate::robot::Robot;
 use crate::select;
 
 use super::outcome::{Fit, Outcome, Plot, PlotKind};
+use super::split::fold_count;
 use super::{Error, Load, Request, Select};
 
 pub(super) fn calibrate<L: Load>(
@@ -49,15 +50,7 @@ pub(super) fn calibrate<L: Load>(
         prior: Vec::new(),
         start: None,
     };
-    let check_folds = |k: usize| {
-        if k < 2 || k > obs.len() {
-            return Err(Error::Input(format!(
-                "--folds {k} must be between 2 and the number of poses ({})",
-                obs.len()
-            )));
-        }
-        Ok(k)
-    };
+    let check_folds = |k: usize| fold_count(k, obs.len(), "poses");
     let select = request.selection();
     let selection = if select == Select::Cv {
         if request.holdout != 0.0 {

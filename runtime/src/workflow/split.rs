@@ -30,6 +30,17 @@ pub(super) fn holdout_split(
     Ok((order, n_test))
 }
 
+/// `k` where K-fold cross-validation over `n` items (`what`) can run:
+/// between 2 and `n`.
+pub(super) fn fold_count(k: usize, n: usize, what: &str) -> Result<usize, Error> {
+    if k < 2 || k > n {
+        return Err(Error::Input(format!(
+            "--folds {k} must be between 2 and the number of {what} ({n})"
+        )));
+    }
+    Ok(k)
+}
+
 /// A fold: the held-out items and the rest, both sorted.
 type Fold = (Vec<usize>, Vec<usize>);
 
@@ -38,11 +49,7 @@ type Fold = (Vec<usize>, Vec<usize>);
 /// and the number of items.
 pub(super) fn folds(order: &[usize], k: usize, what: &str) -> Result<Vec<Fold>, Error> {
     let n = order.len();
-    if k < 2 || k > n {
-        return Err(Error::Input(format!(
-            "--folds {k} must be between 2 and the number of {what} ({n})"
-        )));
-    }
+    fold_count(k, n, what)?;
     Ok((0..k)
         .map(|f| {
             let mut held: Vec<usize> = order.iter().copied().skip(f).step_by(k).collect();
