@@ -18,7 +18,7 @@
 //! twist of a rotation has its lever `l3a_*` (end effector minus the axis'
 //! origin) and linear part `v3a_*`.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use proc_macro2::{Ident, Literal, Span, TokenStream, TokenTree};
 use quote::quote;
@@ -455,22 +455,28 @@ fn param_ident(name: &str) -> Ident {
     Ident::new(&id, Span::call_site())
 }
 
-/// Whether `ts` names `id` anywhere.
-fn mentions(ts: &TokenStream, id: &Ident) -> bool {
-    ts.clone().into_iter().any(|t| match t {
-        TokenTree::Ident(i) => &i == id,
-        TokenTree::Group(g) => mentions(&g.stream(), id),
-        _ => false,
-    })
+/// Every identifier `ts` names, at any depth.
+fn idents(ts: TokenStream, out: &mut HashSet<String>) {
+    for t in ts {
+        match t {
+            TokenTree::Ident(i) => {
+                out.insert(i.to_string());
+            }
+            TokenTree::Group(g) => idents(g.stream(), out),
+            _ => {}
+        }
+    }
 }
 
 /// `body` after the bindings of the free parameters it uses, in vector
 /// order: `let j2_gear: f64 = c.xi[8];`.
 fn bound(names: &[Ident], body: TokenStream) -> TokenStream {
+    let mut used = HashSet::new();
+    idents(body.clone(), &mut used);
     let lets = names
         .iter()
         .enumerate()
-        .filter(|(_, id)| mentions(&body, id))
+        .filter(|(_, id)| used.contains(&id.to_string()))
         .map(|(i, id)| {
             let i = index(i);
             quote!(let #id: f64 = c.xi[#i];)
