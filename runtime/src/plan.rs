@@ -2,13 +2,16 @@
 //! exist, drawn within the joint limits. The identifiability of a method
 //! on such a design (`calibrate::design_identifiability`) and the accuracy
 //! to expect from it (`calibrate::RegressorParts::expected_accuracy`) are
-//! computed on them; the simulator (`etalon-sim`) measures them.
+//! computed on them; the simulator (`etalon-sim`) measures them. The
+//! grouped methods' random designs (balls, planes, one pose reached
+//! several ways) are drawn in [`draw`].
 
 use rand::Rng;
 
 use crate::model::Model;
 
 mod contacts;
+pub mod draw;
 mod exchange;
 mod vision;
 pub use contacts::{Site, plan_contacts};
@@ -57,6 +60,17 @@ pub enum Criterion {
     /// column-scaled regressor: `log det M - sum_c log M_cc`, how
     /// independent the parameters' effects are, whatever their size.
     O1,
+}
+
+impl Criterion {
+    /// Name on the command line (`--criterion accuracy`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::Accuracy => "accuracy",
+            Criterion::D => "d",
+            Criterion::O1 => "o1",
+        }
+    }
 }
 
 /// The gain in O1's objective of adding a block whose columns have squared

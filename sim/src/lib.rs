@@ -19,5 +19,6 @@ pub mod demo;
 mod measure;
 pub mod vision;
 
+pub use etalon::plan::draw::{Seat, ball_groups, ball_groups_at, grouped, plane_groups, same_pose_groups};
 pub use etalon::plan::random_configurations;
 pub use measure::*;
