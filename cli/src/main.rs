@@ -121,14 +121,6 @@ pub(crate) fn progress(msg: &str) {
     }
 }
 
-/// The robot to estimate (or plan or analyse) as `calibrate` estimates it:
-/// each wholly free base or tool frame in the form that is well conditioned
-/// at its nominal pose (`etalon::frames::condition`), with a note per
-/// rewritten frame.
-pub(crate) fn conditioned(model: &Model) -> (Model, Vec<String>) {
-    etalon::frames::condition(model, None)
-}
-
 /// Every mistake of a robot file, each on an `etalon: error:` line.
 pub(crate) fn every_mistake(e: etalon::model::ModelError) -> Failure {
     Failure::Input(e.to_string().replace('\n', "\netalon: error: "))

@@ -3,16 +3,11 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use etalon::calibrate::{self, Settings};
-use etalon::data::Observations;
 use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
 use etalon::model::Unit;
-use etalon::{Model, Robot, report};
-use etalon_robots::Kinematics;
-use etalon_sim::{self as simulate};
-use rand::SeedableRng;
-use serde_json::json;
+use etalon::workflow::{self, IdentifyRequest};
+use etalon_robots::Shipped;
 
 use crate::values::{Angle, Length};
 use crate::{Failure, Result, RobotArg, load_robot};
@@ -50,196 +45,34 @@ pub(crate) struct IdentifyArgs {
 }
 
 pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
-    let (model, notes) = crate::conditioned(&load_robot(&a.robot)?);
-    for n in notes {
-        eprintln!("etalon: note: {n}");
-    }
-    let robot = Kinematics::load(model);
-    let model = robot.model();
-    let orientation = a.method == Method::Pose;
-    if a.method == Method::Vision {
-        let setup_path = a
-            .setup
-            .as_ref()
-            .ok_or_else(|| Failure::Input("method vision needs --setup setup.yaml".into()))?;
-        let data_path = a
-            .data
-            .as_ref()
-            .ok_or_else(|| Failure::Input("method vision needs --data (pose,point,u,v,q1..qn)".into()))?;
-        let setup = etalon::methods::vision::Setup::read(setup_path, model)?;
-        let data = etalon::methods::vision::VisionData::read(data_path, model, &setup)?;
-        let settings = Settings {
-            rank_tolerance: a.rank_tolerance,
-            sigma_pos: Some(1.0),
-            solver: etalon::solve::Options {
-                max_iterations: 0,
-                ..Default::default()
-            },
-            ..Settings::default()
-        };
-        let cal = etalon::methods::vision::calibrate(&robot, &data, &setup, &settings)?;
-        if a.json {
-            let mut v = report::identifiability_json(&cal.identifiability);
-            v["robot"] = json!(model.name);
-            v["method"] = json!("vision");
-            v["notes"] = json!(cal.notes);
-            outln!("{}", serde_json::to_string_pretty(&v)?);
-        } else {
-            out!(
-                "{}",
-                report::identifiability_text(
-                    &cal.identifiability,
-                    &format!(
-                        "etalon identify: robot {}, method vision, from {}",
-                        model.name,
-                        data_path.display()
-                    )
-                )
-            );
-            for n in &cal.notes {
-                outln!("note: {n}");
-            }
-        }
-        return Ok(());
-    }
-    if let Some(constraint) = a.method.constraint() {
-        let (data, source) = match &a.data {
-            Some(path) => (
-                etalon::data::Groups::read(path, model, a.method.group_column())?,
-                path.display().to_string(),
-            ),
-            None => {
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(etalon::defaults::DESIGN_SEED);
-                let xi = model.xi();
-                let groups = (a.poses / 10).max(2);
-                let data = match constraint {
-                    etalon::methods::constrained::Constraint::Ball => {
-                        simulate::ball_groups(&robot, &xi, groups, 10, 0.0, &mut rng).map(|(g, _)| g)
-                    }
-                    etalon::methods::constrained::Constraint::Plane => {
-                        simulate::plane_groups(&robot, &xi, groups, 10, 0.0, &mut rng).map(|(g, _)| g)
-                    }
-                    etalon::methods::constrained::Constraint::Same { orientation } => simulate::same_pose_groups(
-                        &robot,
-                        &xi,
-                        a.poses / 3,
-                        3,
-                        orientation,
-                        Sigmas { pos: 0.0, rot: 0.0 },
-                        &mut rng,
-                    ),
-                }
-                .map_err(Failure::Input)?;
-                (
-                    data,
-                    format!("{} simulated configurations of the nominal robot", a.poses),
-                )
-            }
-        };
-        let (id, notes) = etalon::methods::constrained::identifiability(&robot, &data, constraint, a.rank_tolerance);
-        return print_identifiability(&a, model, &id, &source, &notes, &[], json!({}));
-    }
+    let model = load_robot(&a.robot)?;
     let l = model.units.to_si(Unit::Length);
     let noise = Sigmas {
         pos: a.noise.map_or(etalon::defaults::TRACKER_NOISE_POS, |v| v.si(l)),
         rot: a.noise_rot.si(),
     };
-    if !(noise.pos.is_finite() && noise.pos > 0.0 && noise.rot.is_finite() && noise.rot > 0.0) {
+    let classical = matches!(a.method, Method::Position | Method::Pose);
+    if classical && !(noise.pos.is_finite() && noise.pos > 0.0 && noise.rot.is_finite() && noise.rot > 0.0) {
         return Err(Failure::Input(
             "--noise and --noise-rot must be positive numbers".into(),
         ));
     }
-    let (obs, xi, source) = match &a.data {
-        Some(path) => {
-            let obs = Observations::read(path, model, orientation)?;
-            let (xi, _) = etalon::methods::classical::initial_xi(&robot, &obs, &model.xi());
-            (obs, xi, path.display().to_string())
-        }
-        None => {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(etalon::defaults::DESIGN_SEED);
-            let configs = simulate::random_configurations(model, a.poses.max(1), &mut rng);
-            let xi = model.xi();
-            let obs = simulate::measure(
-                &robot,
-                &xi,
-                &configs,
-                orientation,
-                Sigmas { pos: 0.0, rot: 0.0 },
-                &mut rng,
-            );
-            (
-                obs,
-                xi,
-                format!("{} random configurations within the joint limits", a.poses.max(1)),
-            )
-        }
+    let request = IdentifyRequest {
+        method: a.method,
+        data: a.data,
+        poses: a.poses,
+        setup: a.setup,
+        rank_tolerance: a.rank_tolerance,
+        noise,
     };
-    // One linearisation serves the analysis and the expected accuracy.
-    let parts = calibrate::RegressorParts::new(&robot, &obs, &xi, orientation);
-    let w = parts.weighted(etalon::defaults::ANALYSIS_WEIGHTS);
-    let typical = etalon::identify::robot_typical_errors(model);
-    let id = etalon::identify::analyse(&w, &model.free_names(), &typical, obs.len(), a.rank_tolerance);
-    let expected = parts.expected_accuracy(&robot, &obs.q, &id.kept, noise);
-    let notes = report::method_notes(&id);
-    let mut lines =
-        vec!["weights for this analysis: 1 mm per position coordinate, 1 mrad per orientation component".to_string()];
-    let noise_words = if orientation {
-        format!(
-            "{} and {}",
-            report::human::length(noise.pos),
-            report::human::angle(noise.rot)
-        )
-    } else {
-        report::human::length(noise.pos)
-    };
-    if let Some(e) = expected {
-        lines.push(format!(
-            "expected position uncertainty after calibrating on these poses with noise {noise_words} (1 sigma): RMS {}, max {}",
-            report::human::length(e.rms),
-            report::human::length(e.max)
-        ));
+    let found = workflow::identify(&Shipped, model, &request)?;
+    for n in &found.frame_notes {
+        eprintln!("etalon: note: {n}");
     }
-    let extra = json!({
-        "expected_position_std": expected.map(|e| json!({"rms": e.rms / l, "max": e.max / l, "unit": model.units.length_name()})),
-        "planned_noise": { "position": noise.pos / l, "orientation_deg": a.noise_rot.degrees() },
-    });
-    print_identifiability(&a, model, &id, &source, &notes, &lines, extra)
-}
-
-/// The identifiability report, as JSON or text with its notes.
-fn print_identifiability(
-    a: &IdentifyArgs,
-    model: &Model,
-    id: &etalon::identify::Identifiability,
-    source: &str,
-    notes: &[String],
-    lines: &[String],
-    extra: serde_json::Value,
-) -> Result<()> {
     if a.json {
-        let mut v = report::identifiability_json(id);
-        v["robot"] = json!(model.name);
-        v["method"] = json!(a.method.name());
-        v["source"] = json!(source);
-        v["notes"] = json!(notes);
-        if let serde_json::Value::Object(fields) = extra {
-            for (k, x) in fields {
-                v[k] = x;
-            }
-        }
-        outln!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", found.json_text());
     } else {
-        let title = format!(
-            "etalon identify: robot {}, method {}, from {source}",
-            model.name, a.method
-        );
-        out!("{}", report::identifiability_text(id, &title));
-        for n in notes {
-            outln!("note: {n}");
-        }
-        for line in lines {
-            outln!("{line}");
-        }
+        out!("{}", found.text());
     }
     Ok(())
 }

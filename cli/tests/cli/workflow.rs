@@ -237,3 +237,139 @@ fn the_readme_calibration_is_the_example_s_code() {
         );
     }
 }
+
+/// `etalon identify` and `etalon plan` are `workflow::identify` and
+/// `workflow::plan`: the library's report and plan, byte for byte, for a
+/// classical method on data and without, a grouped method's design, and
+/// plans of poses (with the bound) and of ball contacts.
+#[test]
+fn identify_and_plan_are_the_library_calls() {
+    use etalon::methods::Method;
+    use etalon::workflow::{self, IdentifyRequest, PlanRequest};
+    use etalon_robots::Shipped;
+
+    let d = crate::common::tmp("workflow-identify-plan");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "pose", "--poses", "30", "--out", "pose.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let puma = || etalon_robots::model("puma560").unwrap();
+    let panda = || etalon_robots::model("panda").unwrap();
+    let stdout = |args: &[&str]| {
+        let o = etalon(args, &d);
+        assert!(o.status.success(), "{args:?}: {}", text(&o));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let with_data = IdentifyRequest {
+        data: Some(d.join("pose.csv")),
+        ..IdentifyRequest::new(Method::Pose)
+    };
+    let data_arg = d.join("pose.csv").display().to_string();
+    let found = workflow::identify(&Shipped, puma(), &with_data).unwrap();
+    assert_eq!(
+        stdout(&[
+            "identify", "--robot", "puma560", "--method", "pose", "--data", &data_arg, "--json"
+        ]),
+        format!("{}\n", found.json_text())
+    );
+    assert_eq!(
+        stdout(&[
+            "identify", "--robot", "puma560", "--method", "pose", "--data", &data_arg
+        ]),
+        found.text()
+    );
+    let design = IdentifyRequest {
+        poses: 30,
+        ..IdentifyRequest::new(Method::Position)
+    };
+    let found = workflow::identify(&Shipped, puma(), &design).unwrap();
+    assert!(found.expected.is_some() && found.source.starts_with("30 random configurations"));
+    assert_eq!(
+        stdout(&[
+            "identify", "--robot", "puma560", "--method", "position", "--poses", "30"
+        ]),
+        found.text()
+    );
+    let balls = IdentifyRequest {
+        poses: 30,
+        ..IdentifyRequest::new(Method::Ball)
+    };
+    let found = workflow::identify(&Shipped, panda(), &balls).unwrap();
+    assert!(found.expected.is_none() && found.identifiability.rank() > 0);
+    assert_eq!(
+        stdout(&[
+            "identify", "--robot", "panda", "--method", "ball", "--poses", "30", "--json"
+        ]),
+        format!("{}\n", found.json_text())
+    );
+
+    let poses = PlanRequest {
+        bound: true,
+        candidates: Some(400),
+        ..PlanRequest::new(Method::Pose, 20)
+    };
+    let planned = workflow::plan(&Shipped, puma(), &poses).unwrap();
+    let printed = stdout(&[
+        "plan",
+        "--robot",
+        "puma560",
+        "--method",
+        "pose",
+        "--poses",
+        "20",
+        "--candidates",
+        "400",
+        "--bound",
+        "--out",
+        "plan.csv",
+    ]);
+    assert_eq!(printed, format!("{}wrote plan.csv\n", planned.text()));
+    assert!(planned.text().contains("no 20 of the candidates predict below"));
+    assert_eq!(std::fs::read_to_string(d.join("plan.csv")).unwrap(), planned.csv());
+    let contacts = PlanRequest {
+        candidates: Some(400),
+        sites: vec![
+            (
+                "1".into(),
+                etalon::plan::Site::Ball(etalon::nalgebra::Vector3::new(0.5, 0.2, 0.1)),
+            ),
+            (
+                "2".into(),
+                etalon::plan::Site::Ball(etalon::nalgebra::Vector3::new(0.4, -0.3, 0.2)),
+            ),
+        ],
+        ..PlanRequest::new(Method::Ball, 24)
+    };
+    let planned = workflow::plan(&Shipped, panda(), &contacts).unwrap();
+    stdout(&[
+        "plan",
+        "--robot",
+        "panda",
+        "--method",
+        "ball",
+        "--ball",
+        "0.5,0.2,0.1",
+        "--ball",
+        "0.4,-0.3,0.2",
+        "--poses",
+        "24",
+        "--candidates",
+        "400",
+        "--out",
+        "contacts.csv",
+    ]);
+    let csv = std::fs::read_to_string(d.join("contacts.csv")).unwrap();
+    assert_eq!(csv, planned.csv());
+    assert!(csv.starts_with("ball,q1") && csv.lines().count() == 25, "{csv}");
+    // A plan that cannot be made is an error that says why.
+    let too_few = workflow::plan(&Shipped, puma(), &PlanRequest::new(Method::Pose, 3)).unwrap_err();
+    assert!(
+        too_few.to_string().contains("need at least 6 pose measurements"),
+        "{too_few}"
+    );
+    let no_sites = workflow::plan(&Shipped, puma(), &PlanRequest::new(Method::Plane, 30)).unwrap_err();
+    assert!(no_sites.to_string().contains("give each plane"), "{no_sites}");
+}

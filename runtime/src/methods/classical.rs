@@ -402,14 +402,21 @@ pub fn regressor<R: Robot>(
     RegressorParts::new(robot, obs, xi, orientation).weighted(sigmas)
 }
 
+/// A design before any data exist: the nominal robot's exact measurements
+/// at `n` random configurations within the joint limits (seeded).
+pub fn design<R: Robot>(robot: &R, orientation: bool, n: usize, seed: u64) -> Observations {
+    let model = robot.model();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let configs = crate::plan::random_configurations(model, n, &mut rng);
+    Observations::exact(robot, &model.xi(), &configs, orientation)
+}
+
 /// Identifiability before any data exist: `n` random configurations within
 /// the joint limits at the nominal parameters (seeded).
 pub fn design_identifiability<R: Robot>(robot: &R, orientation: bool, n: usize, seed: u64) -> Identifiability {
     let model = robot.model();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let configs = crate::plan::random_configurations(model, n, &mut rng);
     let xi = model.xi();
-    let obs = Observations::exact(robot, &xi, &configs, orientation);
+    let obs = design(robot, orientation, n, seed);
     let w = regressor(robot, &obs, &xi, orientation, crate::defaults::ANALYSIS_WEIGHTS);
     let typical = identify::robot_typical_errors(model);
     identify::analyse(&w, &model.free_names(), &typical, n, 1e-8)

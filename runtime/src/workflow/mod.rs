@@ -13,7 +13,9 @@
 //! file with its header and warnings, the calibrated camera setup).
 //! [`compensate`] is what `etalon compensate` runs: targets read, brought
 //! into the calibrated robot's world ([`registration`]), compensated, and
-//! the CSV it writes.
+//! the CSV it writes. [`identify`] is `etalon identify`: what a method
+//! can identify, from its data or from a design drawn before any exist;
+//! [`plan`] is `etalon plan`: which configurations to measure.
 //!
 //! ```
 //! use etalon::methods::Method;
@@ -47,15 +49,19 @@
 mod classical;
 mod compensate;
 mod groups;
+mod identify;
 mod load;
 mod outcome;
+mod plan;
 mod request;
 mod split;
 mod vision;
 
 pub use compensate::{Compensation, TargetFrame, Targets, compensate, registration};
+pub use identify::{Identification, IdentifyRequest, identify};
 pub use load::{Compiled, CompiledPrepared, Interpreted, Load};
 pub use outcome::{Fit, GroupHoldout, ImageHoldout, Outcome, Plot, PlotKind};
+pub use plan::{Curves, PlanRequest, Planned, plan};
 pub use request::{Request, Select};
 
 use std::fmt;
