@@ -124,7 +124,7 @@ impl Arrow {
             let (mut cost, mut finite) = (0.0, true);
             problem.linearize(x, range, &mut |i, r, j| {
                 let ss: f64 = r.iter().map(|v| v * v).sum();
-                let (rho, w) = super::block_loss(problem, loss, i, ss);
+                let (rho, w) = super::loss::block_loss(problem, loss, i, ss);
                 cost += 0.5 * rho;
                 weights[i - start] = w;
                 finite &= ss.is_finite() && j.iter().all(|v| v.is_finite());
