@@ -1,6 +1,7 @@
-//! The default demonstration: perturbed bundled robots, simulated
-//! measurements by a tracker 2 m away, calibration by every available
-//! method, and the result against the truth.
+//! The simulated experiments of `etalon demo` (and of the test suite):
+//! perturbed bundled robots measured by a tracker 2 m away, by contacts,
+//! dockings and cameras, calibrated by every method, each result judged
+//! against its truth ([`crate::oracle`]) in its scene ([`crate::scenes`]).
 
 /// Why a demo scenario cannot run: its calibration failed, or the scenario
 /// itself cannot be set up (an unknown robot, a simulation that found no
@@ -30,7 +31,6 @@ impl From<CalibrationError> for DemoError {
     }
 }
 
-use etalon::model::FrameRef;
 use std::time::{Duration, Instant};
 
 use rand::SeedableRng;
@@ -46,6 +46,7 @@ use etalon::{Chain, Robot};
 
 use crate as simulate;
 use crate::ErrorLevels;
+use crate::{oracle, scenes};
 
 /// One simulated experiment.
 #[derive(Clone, Debug)]
@@ -108,10 +109,23 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// `(name, (estimate - truth) / std)` of every identified parameter,
+    /// the truth taken in identifiable form.
+    pub fn z_scores(&self) -> Vec<(String, f64)> {
+        let cal = &self.calibration;
+        oracle::z_scores(
+            &cal.names,
+            &cal.estimate,
+            &self.truth_identifiable,
+            &cal.std,
+            cal.identified.iter().copied(),
+        )
+    }
+
     /// `(d^2, unknowns)`: the squared Mahalanobis distance of the estimate
     /// from the identifiable truth under the reported covariance.
     pub fn chi_square(&self) -> Option<(f64, usize)> {
-        chi_square(
+        oracle::chi_square(
             self.calibration.covariance.as_ref()?,
             self.calibration.xi(),
             &self.truth_identifiable,
@@ -121,25 +135,8 @@ impl Outcome {
     /// Held-out position (RMS, max) against the truth of a parameter vector.
     pub fn holdout_errors(&self, xi: &[f64]) -> (f64, f64) {
         let robot = Chain::new(self.calibration.model.clone());
-        truth_errors(&robot, xi, &self.test.0, &self.test.1)
+        oracle::position_errors(&robot, xi, &self.test.0, &self.test.1)
     }
-}
-
-/// Position RMS and max of `xi` against true positions.
-fn truth_errors(
-    robot: &Chain,
-    xi: &[f64],
-    configs: &[Vec<f64>],
-    truth: &[etalon::nalgebra::Vector3<f64>],
-) -> (f64, f64) {
-    let prep = robot.prepare(xi);
-    let e: Vec<f64> = configs
-        .iter()
-        .zip(truth)
-        .map(|(q, t)| (robot.pose(&prep, q).pos - t).norm())
-        .collect();
-    let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
-    (rms, e.iter().cloned().fold(0.0, f64::max))
 }
 
 /// Runs one experiment with seed `seed`.
@@ -179,31 +176,12 @@ pub fn run(s: &Scenario, seed: u64) -> Result<Outcome, DemoError> {
     let cal = classical::calibrate(&robot, &obs, &options, &settings)?;
     let time = t0.elapsed();
     // The identifiable form of the truth.
-    let exact = simulate::measure(
-        &truth_chain,
-        &truth.xi(),
-        &configs,
-        orientation,
-        Sigmas { pos: 0.0, rot: 0.0 },
-        &mut rng,
-    );
-    let (truth_identifiable, _) = classical::refit(
-        &robot,
-        &exact,
-        cal.xi(),
-        &cal.identified,
-        &classical::FitSpec {
-            orientation,
-            sigmas: cal.weights,
-            loss: etalon::solve::Loss::Squared,
-            options: settings.solver,
-        },
-    );
+    let truth_identifiable = oracle::classical_truth(&robot, &truth_chain, &configs, orientation, &cal);
     let test = simulate::random_configurations(robot.model(), 200, &mut rng);
     let prep = truth_chain.prepare(&truth.xi());
     let truth_pos: Vec<_> = test.iter().map(|q| truth_chain.pose(&prep, q).pos).collect();
-    let (before, _) = truth_errors(&robot, cal.xi_start(), &test, &truth_pos);
-    let (after, after_max) = truth_errors(&robot, cal.xi(), &test, &truth_pos);
+    let (before, _) = oracle::position_errors(&robot, cal.xi_start(), &test, &truth_pos);
+    let (after, after_max) = oracle::position_errors(&robot, cal.xi(), &test, &truth_pos);
     Ok(Outcome {
         scenario: s.clone(),
         truth,
@@ -224,30 +202,6 @@ pub fn scenarios() -> Vec<Scenario> {
         Scenario::standard("panda", Method::Pose),
         Scenario::standard("stanford", Method::Position),
     ]
-}
-
-/// (estimate - truth) / std of every identified parameter, with its name.
-pub fn z_scores(o: &Outcome) -> Vec<(String, f64)> {
-    let cal = &o.calibration;
-    z_of(
-        &cal.names,
-        &cal.estimate,
-        &o.truth_identifiable,
-        &cal.std,
-        cal.identified.iter().copied(),
-    )
-}
-
-/// Largest |estimate - truth| / std over the identified parameters.
-pub fn worst_z(o: &Outcome) -> (f64, String) {
-    worst(&z_scores(o))
-}
-
-/// The largest |z| of a list of `(name, z)` and its name.
-pub fn worst(zs: &[(String, f64)]) -> (f64, String) {
-    zs.iter()
-        .map(|(n, z)| (z.abs(), n.clone()))
-        .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a })
 }
 
 /// A grouped experiment (ball, plane, self-calibration) and its result.
@@ -283,7 +237,7 @@ impl GroupOutcome {
     /// [`GroupOutcome::truth_identifiable`]).
     pub fn z_scores(&self) -> Vec<(String, f64)> {
         let cal = &self.calibration;
-        z_of(&cal.names, &cal.estimate, &self.truth_identifiable, &cal.std, 0..cal.p)
+        oracle::z_scores(&cal.names, &cal.estimate, &self.truth_identifiable, &cal.std, 0..cal.p)
     }
 
     /// `(d^2, unknowns)`: the squared Mahalanobis distance of the estimate
@@ -291,7 +245,7 @@ impl GroupOutcome {
     /// covariance, chi-square with `unknowns` degrees of freedom when that
     /// covariance is right.
     pub fn chi_square(&self) -> Option<(f64, usize)> {
-        chi_square(
+        oracle::chi_square(
             self.calibration.covariance.as_ref()?,
             &self.calibration.estimate,
             &self.truth_identifiable,
@@ -299,129 +253,23 @@ impl GroupOutcome {
     }
 }
 
-/// `(name, (estimate - truth) / std)` of the unknowns `ks` that have a std.
-fn z_of(
-    names: &[String],
-    estimate: &[f64],
-    truth: &[f64],
-    std: &[Option<f64>],
-    ks: impl IntoIterator<Item = usize>,
-) -> Vec<(String, f64)> {
-    ks.into_iter()
-        .filter_map(|k| std[k].map(|sd| (names[k].clone(), (estimate[k] - truth[k]) / sd)))
-        .collect()
-}
-
-fn chi_square(cov: &etalon::solve::Covariance, estimate: &[f64], truth: &[f64]) -> Option<(f64, usize)> {
-    let delta: Vec<f64> = estimate.iter().zip(truth).map(|(a, b)| a - b).collect();
-    Some((cov.mahalanobis_sq(&delta)?, cov.index.len()))
-}
-
-/// The truth in the unknowns a grouped calibration identifies: the same
-/// fit (same unknowns, dropped parameters held where the estimate holds
-/// them, same weights) on noise-free data of the same configurations, moved
-/// by inverse kinematics on the true robot onto the true seats (ball
-/// centres, planes; for the same pose the first member's pose). Exact
-/// also where a dropped parameter is absorbed other than as a sum (a tool
-/// tilt becomes a joint offset through the stylus' lever), which a
-/// first-order mapping gets wrong by more than the noise-limited spread.
-fn grouped_truth_identifiable(
-    robot: &Chain,
-    truth: &Chain,
-    data: &etalon::data::Groups,
-    seats: &[simulate::Seat],
-    cal: &Calibration<GroupFit>,
-    distance: Vec<(usize, usize, f64, Option<f64>)>,
-) -> Result<Vec<f64>, DemoError> {
-    use etalon::methods::constrained::{Constraint, GroupProblem};
-    let prep = truth.prepare(&truth.model().xi());
-    let target = match cal.extra.constraint {
-        Constraint::Same { orientation: true } => etalon::ik::Target::Pose,
-        _ => etalon::ik::Target::Position,
-    };
-    // The copies are micrometres from their start: little damping, and
-    // enough iterations for a start near a singular wrist.
-    let ik = etalon::ik::Options {
-        position_tolerance: 1e-12,
-        orientation_tolerance: 1e-12,
-        damping: 1e-6,
-        max_iterations: 1000,
-        ..Default::default()
-    };
-    let mut exact = data.clone();
-    for g in 0..data.n_groups() {
-        let members = data.members(g);
-        let tips: Vec<etalon::pose::Pose> = members.iter().map(|&i| truth.pose(&prep, &data.q[i])).collect();
-        for (&i, tip) in members.iter().zip(&tips) {
-            let goal = match seats.get(g) {
-                Some(simulate::Seat::Ball(c)) => etalon::pose::Pose::from_parts(tip.rot, *c),
-                Some(simulate::Seat::Plane { point, normal }) => {
-                    etalon::pose::Pose::from_parts(tip.rot, tip.pos - normal * normal.dot(&(tip.pos - point)))
-                }
-                None => tips[0],
-            };
-            exact.q[i] = etalon::ik::solve(truth, &prep, &goal, &data.q[i], target, &ik)
-                .map_err(|e| DemoError::Setup(format!("noise-free copy of configuration {}: {e}", i + 1)))?;
-        }
-    }
-    let mut pr = GroupProblem::new(
-        robot,
-        &exact,
-        cal.extra.constraint,
-        cal.identified.clone(),
-        cal.estimate.clone(),
-        cal.extra.plane_frames.clone(),
-        cal.weights,
-    );
-    pr.distance = distance;
-    let sol = etalon::solve::levenberg_marquardt(&pr, &pr.x0(), etalon::solve::Loss::Squared, &Default::default());
-    Ok(pr.combined(&sol.x))
-}
-
-/// The robot file of a grouped experiment: a bundled robot with a stylus
-/// 50 mm sideways and 100 mm out of the flange (what makes the wrist
-/// visible to contacts) and a known link length as the length reference.
-pub fn grouped_model(robot: &str) -> Result<Model, DemoError> {
-    grouped_model_in(robot, etalon::model::FrameForm::XyzRpy)
-}
-
-/// [`grouped_model`] with the stylus written in `form` (`x: 0.05, z: ..` or
-/// Khalil's `d: 0.05, r: ..`, the same transform).
-pub fn grouped_model_in(robot: &str, form: etalon::model::FrameForm) -> Result<Model, DemoError> {
-    let yaml = etalon_robots::yaml(robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{robot}`")))?;
-    let base = Model::from_yaml_str(yaml, robot).map_err(|e| DemoError::Setup(e.to_string()))?;
-    let reference = etalon::methods::constrained::longest_joint_length(&base)
-        .map(|k| base.free_names()[k].clone())
-        .ok_or_else(|| DemoError::Setup("no link length to serve as the length reference".into()))?;
-    let mut text: String = yaml
-        .lines()
-        .filter(|l| !l.starts_with("tool:"))
-        .map(|l| format!("{l}\n"))
-        .collect();
-    let keys = match form {
-        etalon::model::FrameForm::XyzRpy => ("x", "z"),
-        etalon::model::FrameForm::Khalil => ("d", "r"),
-    };
-    text.push_str(&format!(
-        "tool: {{ {}: 0.05, {}: {} }}\nfixed: [{reference}]\n",
-        keys.0,
-        keys.1,
-        0.1 + etalon::Pose::of_frame6(&base.tool).pos.z
-    ));
-    Model::from_yaml_str(&text, robot).map_err(|e| DemoError::Setup(e.to_string()))
-}
-
 /// Runs a grouped experiment: 4 balls x 15 configurations, 4 planes x 25,
 /// or 25 poses x 3 configurations; 0.01 mm play (and 0.002 degree for the
 /// same pose); ~1 mm / ~0.1 degree errors.
 pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<GroupOutcome, DemoError> {
-    run_grouped_with(robot, method, seed, grouped_model(robot)?, false)
+    run_grouped_with(
+        robot,
+        method,
+        seed,
+        scenes::grouped_model(robot).map_err(DemoError::Setup)?,
+        false,
+    )
 }
 
 /// Ball calibration whose length reference is the known distance between
 /// the first two balls' centres (the robot file fixes no length).
 pub fn run_ball_distance(robot: &'static str, seed: u64) -> Result<GroupOutcome, DemoError> {
-    let mut nominal = grouped_model(robot)?;
+    let mut nominal = scenes::grouped_model(robot).map_err(DemoError::Setup)?;
     for p in nominal.params.iter_mut() {
         p.fixed = false;
     }
@@ -498,7 +346,8 @@ fn run_grouped_with(
     };
     let holdout = (aligned(&seen(&nominal.xi())), aligned(&seen(&cal.estimate[..cal.p])));
     let reference_distance = distance.first().map(|d| d.2);
-    let truth_identifiable = grouped_truth_identifiable(&robot_chain, &truth, &data, &seats, &cal, distance)?;
+    let truth_identifiable =
+        oracle::grouped_truth(&robot_chain, &truth, &data, &seats, &cal, distance).map_err(DemoError::Setup)?;
     Ok(GroupOutcome {
         robot,
         method,
@@ -521,11 +370,6 @@ pub fn grouped_scenarios() -> Vec<(&'static str, Method)> {
         ("panda", Method::SelfPose),
     ]
 }
-
-/// True intrinsics of the simulated camera (1280 x 1024 pixels).
-pub const VISION_TRUE_K: [f64; 8] = [1000.0, 1000.0, 640.0, 512.0, -0.1, 0.02, 0.0005, -0.0005];
-/// The rough guess the calibration starts from (4 % off, no distortion).
-pub const VISION_GUESS_K: [f64; 8] = [1040.0, 965.0, 655.0, 500.0, 0.0, 0.0, 0.0, 0.0];
 
 /// A vision experiment and its result.
 #[derive(Clone, Debug)]
@@ -556,7 +400,7 @@ impl VisionOutcome {
     /// intrinsics, target points).
     pub fn z_scores(&self) -> Vec<(String, f64)> {
         let cal = &self.calibration;
-        z_of(
+        oracle::z_scores(
             &cal.names,
             &cal.estimate,
             &self.truth_identifiable,
@@ -570,23 +414,12 @@ impl VisionOutcome {
     /// covariance, chi-square with `unknowns` degrees of freedom when that
     /// covariance is right.
     pub fn chi_square(&self) -> Option<(f64, usize)> {
-        chi_square(
+        oracle::chi_square(
             self.calibration.covariance.as_ref()?,
             &self.calibration.estimate,
             &self.truth_identifiable,
         )
     }
-}
-
-/// A flat grid of 7 x 5 target points, `pitch` apart.
-fn target_grid(centre: etalon::nalgebra::Vector3<f64>, pitch: f64) -> Vec<etalon::nalgebra::Vector3<f64>> {
-    (0..7)
-        .flat_map(|i| {
-            (0..5).map(move |j| {
-                centre + etalon::nalgebra::Vector3::new((i as f64 - 3.0) * pitch, (j as f64 - 2.0) * pitch, 0.0)
-            })
-        })
-        .collect()
 }
 
 /// Runs a vision experiment: ~1 mm / ~0.1 degree robot errors, a camera
@@ -614,7 +447,7 @@ pub fn run_vision_in(
     use etalon::methods::vision::{Mounting, Setup};
     use etalon::nalgebra::Vector3;
     use rand::Rng;
-    let nominal = grouped_model_in(robot, form)?;
+    let nominal = scenes::grouped_model_in(robot, form).map_err(DemoError::Setup)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let robot_chain = Chain::new(nominal.clone());
@@ -637,10 +470,10 @@ pub fn run_vision_in(
         etalon::frames::set_pose(&mut truth_model, etalon::model::FrameRef::Base, &cam);
     }
     let truth = Chain::new(truth_model.clone());
-    let flat = target_grid(centre, if mounting == Mounting::Fixed { 0.05 } else { 0.03 });
+    let flat = scenes::target_grid(centre, if mounting == Mounting::Fixed { 0.05 } else { 0.03 });
     let setup_true = Setup {
         image: (1280.0, 1024.0),
-        intrinsics: Some(VISION_TRUE_K),
+        intrinsics: Some(scenes::VISION_TRUE_K),
         mounting,
         points: flat
             .iter()
@@ -652,7 +485,7 @@ pub fn run_vision_in(
     let data = crate::vision::simulate(&truth, &truth_model.xi(), &setup_true, 30, noise_px, &mut rng)
         .map_err(DemoError::Setup)?;
     let guess = Setup {
-        intrinsics: Some(VISION_GUESS_K),
+        intrinsics: Some(scenes::VISION_GUESS_K),
         points: flat,
         ..setup_true.clone()
     };
@@ -684,29 +517,6 @@ pub struct BoardOutcome {
     pub data: etalon::methods::vision::VisionData,
 }
 
-/// The pose of a rotation vector and a translation.
-fn pose_rt(w: [f64; 3], t: [f64; 3]) -> etalon::Pose {
-    etalon::Pose::from_parts(
-        etalon::pose::exp_so3(&etalon::nalgebra::Vector3::from(w)),
-        etalon::nalgebra::Vector3::from(t),
-    )
-}
-
-/// `truth` moved by `mm` millimetres and `deg` degrees in random directions.
-fn nudged(truth: &etalon::Pose, mm: f64, deg: f64, rng: &mut impl rand::Rng) -> etalon::Pose {
-    use etalon::nalgebra::Vector3;
-    let mut dir = || {
-        Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        )
-        .normalize()
-    };
-    let (dt, dw) = (dir() * mm * 1e-3, dir() * deg.to_radians());
-    etalon::Pose::from_parts(truth.rot * etalon::pose::exp_so3(&dw), truth.pos + dt)
-}
-
 /// Runs a vision experiment with a rigid 8 x 6 board of known geometry and
 /// unknown pose: ~1 mm / ~0.1 degree robot errors, a fixed camera 1.2 m
 /// away looking at a board on the flange (50 mm pitch), or a camera on the
@@ -723,154 +533,7 @@ pub fn run_board(
     noise_px: f64,
     guess: bool,
 ) -> Result<BoardOutcome, DemoError> {
-    run_board_case(robot, mounting, seed, noise_px, guess, &BoardCase::default())
-}
-
-/// Variations of [`run_board`].
-#[derive(Clone, Copy, Debug)]
-pub struct BoardCase {
-    /// Images measured.
-    pub images: usize,
-    /// A camera on the robot looking along the flange axis (its mount
-    /// turns only about that axis) instead of tilted off it.
-    pub on_axis: bool,
-    /// The form of the robot file's tool (the flange).
-    pub tool_form: etalon::model::FrameForm,
-}
-
-impl Default for BoardCase {
-    fn default() -> Self {
-        BoardCase {
-            images: 30,
-            on_axis: false,
-            tool_form: etalon::model::FrameForm::XyzRpy,
-        }
-    }
-}
-
-/// A rigid-board vision scene as [`run_board`] builds it: the robot file
-/// the calibration starts from, the simulated truth, and the setups.
-#[derive(Clone, Debug)]
-pub struct BoardScene {
-    /// The robot file (its tool the flange, or the mount's guess).
-    pub nominal: Model,
-    /// The simulated robot (its tool the true mount, its base the true
-    /// camera placement for a fixed camera).
-    pub truth: Model,
-    /// The true camera and board.
-    pub setup_true: etalon::methods::vision::Setup,
-    /// What the calibration is told: the guesses, or neither intrinsics
-    /// nor pose.
-    pub setup_guess: etalon::methods::vision::Setup,
-    /// The true camera and board, held (the robot-only fit).
-    pub setup_known: etalon::methods::vision::Setup,
-    /// The true mount (camera on the flange, or board on the flange).
-    pub mount: etalon::Pose,
-    /// The board's true pose in the world (a camera on the robot).
-    pub board_world: Option<etalon::Pose>,
-}
-
-/// The scene of [`run_board_case`] for `seed`, and the random generator
-/// that goes on to simulate its images.
-pub fn board_scene(
-    robot: &str,
-    mounting: etalon::methods::vision::Mounting,
-    seed: u64,
-    guess: bool,
-    case: &BoardCase,
-) -> Result<(BoardScene, rand_chacha::ChaCha8Rng), DemoError> {
-    use etalon::methods::vision::{self, Board, Mounting, Setup};
-    use etalon::nalgebra::Vector3;
-    let yaml = etalon_robots::yaml(robot).ok_or_else(|| DemoError::Setup(format!("no bundled robot `{robot}`")))?;
-    let mut text: String = yaml
-        .lines()
-        .filter(|l| !l.starts_with("tool:"))
-        .map(|l| format!("{l}\n"))
-        .collect();
-    if case.tool_form == etalon::model::FrameForm::Khalil {
-        text.push_str("tool: { r: 0 }\n");
-    }
-    let blind = Model::from_yaml_str(&text, robot).map_err(|e| DemoError::Setup(e.to_string()))?;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut truth_model = simulate::perturb(&blind, &ErrorLevels::default(), &mut rng);
-    let chain = Chain::new(blind.clone());
-    let (mount, board_points, board_world) = match mounting {
-        Mounting::Fixed => {
-            let cam = crate::vision::camera_for(&chain, &blind.xi(), 1.2, &mut rng);
-            etalon::frames::set_pose(&mut truth_model, FrameRef::Base, &cam);
-            // A 0.35 x 0.25 m board on a bracket, tilted on the flange.
-            let on_flange =
-                pose_rt([0.3, 0.2, -0.4], [0.0, 0.0, 0.06]).compose(&etalon::Pose::translation(-0.175, -0.125, 0.0));
-            (on_flange, etalon::board::grid(8, 6, 0.05), None)
-        }
-        Mounting::OnRobot => {
-            let prep = chain.prepare(&blind.xi());
-            let configs = simulate::random_configurations(&blind, 100, &mut rng);
-            let c = configs.iter().map(|q| chain.pose(&prep, q).pos).sum::<Vector3<f64>>() / 100.0;
-            let centre = Vector3::new(0.45, 0.0, c.z - 0.35);
-            // Nearly horizontal in front of the robot, turned about the vertical.
-            let world =
-                pose_rt([0.05, -0.04, 0.3], centre.into()).compose(&etalon::Pose::translation(-0.105, -0.075, 0.0));
-            let turn = if case.on_axis {
-                [0.0, 0.0, 0.6]
-            } else {
-                [0.35, -0.25, 0.6]
-            };
-            let camera = pose_rt(turn, [0.04, -0.03, 0.12]);
-            (camera, etalon::board::grid(8, 6, 0.03), Some(world))
-        }
-    };
-    etalon::frames::set_pose(&mut truth_model, FrameRef::Tool, &mount);
-    let (mount_guess, board_guess) = (
-        nudged(&mount, 3.0, 0.5, &mut rng),
-        board_world.map(|b| nudged(&b, 3.0, 0.5, &mut rng)),
-    );
-    let setup_true = Setup {
-        image: (1280.0, 1024.0),
-        intrinsics: Some(VISION_TRUE_K),
-        mounting,
-        points: board_points,
-        board: Some(Board {
-            pose: board_world.map(|b| vision::vector_of_pose(&b)),
-        }),
-        fixed: Vec::new(),
-    };
-    let mut nominal = blind.clone();
-    let pose_guess = match (guess, mounting) {
-        (false, _) => None,
-        (true, Mounting::Fixed) => Some(mount_guess),
-        (true, Mounting::OnRobot) => {
-            etalon::frames::set_pose(&mut nominal, FrameRef::Tool, &mount_guess);
-            board_guess
-        }
-    };
-    let guess_setup = Setup {
-        intrinsics: guess.then_some(VISION_GUESS_K),
-        board: Some(Board {
-            pose: pose_guess.map(|b| vision::vector_of_pose(&b)),
-        }),
-        ..setup_true.clone()
-    };
-    let known = Setup {
-        fixed: if mounting == Mounting::OnRobot {
-            vec!["intrinsics".into(), "distortion".into(), "board".into()]
-        } else {
-            vec!["intrinsics".into(), "distortion".into()]
-        },
-        ..setup_true.clone()
-    };
-    Ok((
-        BoardScene {
-            nominal,
-            truth: truth_model,
-            setup_true,
-            setup_guess: guess_setup,
-            setup_known: known,
-            mount,
-            board_world,
-        },
-        rng,
-    ))
+    run_board_case(robot, mounting, seed, noise_px, guess, &scenes::BoardCase::default())
 }
 
 /// [`run_board`] with the variations of `case`.
@@ -880,11 +543,11 @@ pub fn run_board_case(
     seed: u64,
     noise_px: f64,
     guess: bool,
-    case: &BoardCase,
+    case: &scenes::BoardCase,
 ) -> Result<BoardOutcome, DemoError> {
     use etalon::methods::vision::{self, Mounting};
-    let (scene, mut rng) = board_scene(robot, mounting, seed, guess, case)?;
-    let BoardScene {
+    let (scene, mut rng) = scenes::board_scene(robot, mounting, seed, guess, case).map_err(DemoError::Setup)?;
+    let scenes::BoardScene {
         nominal,
         truth: truth_model,
         setup_true,
@@ -995,48 +658,8 @@ fn evaluate_vision(
     };
     let holdout = (held_out(&cal.start), held_out(&cal.estimate));
     let known_camera_holdout = held_out(&oracle.estimate);
-    // The true pixels of the same observations: each residual of the truth
-    // is (observed - true) / sigma.
-    let truth_full: Vec<f64> = truth_model
-        .xi()
-        .into_iter()
-        .chain(VISION_TRUE_K)
-        .chain(setup_true.points.iter().flat_map(|x| [x.x, x.y, x.z]))
-        .chain(
-            setup_true
-                .board
-                .iter()
-                .filter(|_| board)
-                .flat_map(|b| b.pose.unwrap_or_default()),
-        )
-        .collect();
-    let mut exact = data.clone();
-    let unit = vision::VisionProblem {
-        robot: &robot_chain,
-        data: &data,
-        mounting,
-        active: Vec::new(),
-        full: truth_full,
-        sigma: 1.0,
-        board_pose: board,
-    };
-    let mut r = vec![0.0; etalon::solve::Problem::n_residuals(&unit)];
-    etalon::solve::Problem::residuals(&unit, &[], &mut r);
-    for (o, d) in exact.obs.iter_mut().zip(r.chunks(2)) {
-        o.2 = [o.2[0] - d[0], o.2[1] - d[1]];
-    }
-    let refit = vision::VisionProblem {
-        robot: &robot_chain,
-        data: &exact,
-        mounting,
-        active: cal.identified.clone(),
-        full: cal.estimate.clone(),
-        sigma: cal.weights.pos,
-        board_pose: board,
-    };
-    let sol =
-        etalon::solve::levenberg_marquardt(&refit, &refit.x0(), etalon::solve::Loss::Squared, &Default::default());
-    let truth_identifiable = refit.combined(&sol.x);
+    let truth_identifiable =
+        oracle::vision_truth(&robot_chain, truth_model, setup_true, &data, &cal).map_err(DemoError::Setup)?;
     Ok(VisionOutcome {
         poses: data.q.len(),
         pixels: data.obs.len(),

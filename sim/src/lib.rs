@@ -1,7 +1,9 @@
 //! The simulator of etalon: a "true" robot from the nominal one plus seeded
 //! random errors, measurements of it by an instrument somewhere in the room,
-//! by contacts (balls, planes), by dockings (same pose) and by a camera, and
-//! the demo's scenarios that calibrate them and compare with the truth.
+//! by contacts (balls, planes), by dockings (same pose) and by a camera;
+//! the robots and scenes the experiments are made in ([`scenes`]), how an
+//! estimate is judged against the truth ([`oracle`]), and the experiments
+//! `etalon demo` and the test suite run ([`demo`]).
 //!
 //! It depends on the calibration library, never the other way round: the
 //! library plans configurations (`etalon::plan`), the simulator measures
@@ -17,6 +19,8 @@
 
 pub mod demo;
 mod measure;
+pub mod oracle;
+pub mod scenes;
 pub mod vision;
 
 pub use etalon::plan::draw::{Seat, ball_groups, ball_groups_at, grouped, plane_groups, same_pose_groups};

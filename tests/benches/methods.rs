@@ -16,12 +16,12 @@ use etalon::methods::classical::{self, Classical};
 use etalon::methods::constrained::{self, Constraint};
 use etalon::methods::vision::{self, Mounting, Setup};
 use etalon::nalgebra::Vector3;
-use etalon_sim::demo;
+use etalon_sim::scenes;
 use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
 fn methods(c: &mut Criterion) {
-    let nominal = demo::grouped_model("puma560").unwrap();
+    let nominal = scenes::grouped_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
@@ -83,7 +83,7 @@ fn methods(c: &mut Criterion) {
             .collect();
         let setup = Setup {
             image: (1280.0, 1024.0),
-            intrinsics: Some(demo::VISION_TRUE_K),
+            intrinsics: Some(scenes::VISION_TRUE_K),
             mounting: Mounting::Fixed,
             points,
             board: None,
@@ -91,7 +91,7 @@ fn methods(c: &mut Criterion) {
         };
         let data = etalon_sim::vision::simulate(&vtruth, &vt.xi(), &setup, n, 0.2, &mut rng).unwrap();
         let guess = Setup {
-            intrinsics: Some(demo::VISION_GUESS_K),
+            intrinsics: Some(scenes::VISION_GUESS_K),
             ..setup.clone()
         };
         g.bench_with_input(BenchmarkId::new("vision", n), &data, |b, d| {
@@ -113,7 +113,7 @@ fn methods(c: &mut Criterion) {
         let btruth = Chain::new(tilted.clone());
         let board = Setup {
             image: (1280.0, 1024.0),
-            intrinsics: Some(demo::VISION_TRUE_K),
+            intrinsics: Some(scenes::VISION_TRUE_K),
             mounting: Mounting::OnRobot,
             points: etalon::board::grid(8, 6, 0.03),
             board: Some(vision::Board {

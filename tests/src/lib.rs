@@ -172,12 +172,13 @@ pub fn held_out_error(
 }
 
 /// The rigid-board scene the vision planning measurements use (`seed` 7 of
-/// `etalon_sim::demo::board_scene`, the guesses given): for a fixed camera
+/// `etalon_sim::scenes::board_scene`, the guesses given): for a fixed camera
 /// the robot file's base is where the camera is (a plan needs it), the
 /// board's guessed pose on the flange in the setup.
-pub fn vision_plan_scene(robot: &str, mounting: etalon::methods::vision::Mounting) -> etalon_sim::demo::BoardScene {
+pub fn vision_plan_scene(robot: &str, mounting: etalon::methods::vision::Mounting) -> etalon_sim::scenes::BoardScene {
     use etalon::methods::vision::Mounting;
-    let (mut scene, _) = etalon_sim::demo::board_scene(robot, mounting, 7, true, &Default::default()).expect("a scene");
+    let (mut scene, _) =
+        etalon_sim::scenes::board_scene(robot, mounting, 7, true, &Default::default()).expect("a scene");
     if mounting == Mounting::Fixed {
         let camera = Pose::of_frame6(&scene.truth.base);
         etalon::frames::set_pose(&mut scene.nominal, etalon::model::FrameRef::Base, &camera);
@@ -195,7 +196,7 @@ pub fn vision_plan_scene(robot: &str, mounting: etalon::methods::vision::Mountin
 /// the true robot share their world) or the board's frame seen by the fixed
 /// camera.
 pub fn vision_held_out_error(
-    scene: &etalon_sim::demo::BoardScene,
+    scene: &etalon_sim::scenes::BoardScene,
     configs: Option<&[Vec<f64>]>,
     random: usize,
     seed: u64,

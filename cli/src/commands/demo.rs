@@ -26,7 +26,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
         let o = etalon_sim::demo::run(s, a.seed + i as u64)?;
         let cal = &o.calibration;
         let (before, after, max) = o.holdout_truth;
-        let (z, zname) = etalon_sim::demo::worst_z(&o);
+        let (z, zname) = etalon_sim::oracle::worst(&o.z_scores());
         rows.push(format!(
             "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9.4} {:<21} {:>8.1} ms{}",
             s.robot,
@@ -56,11 +56,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
                 "std",
                 "z"
             );
-            for (name, zv) in etalon_sim::demo::z_scores(&o)
-                .iter()
-                .filter(|(n, _)| n.starts_with('j'))
-                .take(14)
-            {
+            for (name, zv) in o.z_scores().iter().filter(|(n, _)| n.starts_with('j')).take(14) {
                 let k = cal.names.iter().position(|x| x == name).expect("a free parameter");
                 let p = cal.model.free_params().nth(k).expect("free");
                 let f = |v: f64| {
@@ -94,7 +90,7 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
         progress(&format!("{robot} / {method}"));
         let o = etalon_sim::demo::run_grouped(robot, method, a.seed + 100 + i as u64)?;
         let cal = &o.calibration;
-        let (z, zname) = etalon_sim::demo::worst(&o.z_scores());
+        let (z, zname) = etalon_sim::oracle::worst(&o.z_scores());
         rows.push(format!(
             "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:<21} {:>8.1} ms{}",
             robot,
@@ -122,9 +118,9 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
         let cal = &o.calibration;
         let k = etalon::methods::vision::intrinsics(cal);
         let worst_k = (0..4)
-            .map(|j| ((k[j] - etalon_sim::demo::VISION_TRUE_K[j]) / etalon_sim::demo::VISION_TRUE_K[j]).abs())
+            .map(|j| ((k[j] - etalon_sim::scenes::VISION_TRUE_K[j]) / etalon_sim::scenes::VISION_TRUE_K[j]).abs())
             .fold(0.0, f64::max);
-        let (z, zname) = etalon_sim::demo::worst(&o.z_scores());
+        let (z, zname) = etalon_sim::oracle::worst(&o.z_scores());
         rows.push(format!(
             "  {:<10} {:<9} {:>5} {:>6}/{:<3} {:>10.3} {:>10.4} {:>9} {:<21} {:>8.1} ms  K {:.2} %{}",
             robot,

@@ -6,8 +6,9 @@
 
 use etalon::methods::vision::{self, Mounting};
 use etalon_sim::demo::{self, BoardOutcome};
+use etalon_sim::scenes;
 
-const TRUE_K: [f64; 8] = demo::VISION_TRUE_K;
+const TRUE_K: [f64; 8] = scenes::VISION_TRUE_K;
 
 fn report(label: &str, o: &BoardOutcome) {
     let cal = &o.vision.calibration;
@@ -158,7 +159,7 @@ fn a_degenerate_view_is_named() {
     use etalon::calibrate::CalibrationError;
     use etalon::methods::vision::{Board, Setup};
     use rand::SeedableRng;
-    let nominal = demo::grouped_model("puma560").unwrap();
+    let nominal = scenes::grouped_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let setup = Setup {

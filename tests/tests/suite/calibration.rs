@@ -8,7 +8,8 @@ use etalon::methods::classical;
 use etalon::model::Unit;
 use etalon::solve::{Loss, Options};
 use etalon::{Chain, Robot};
-use etalon_sim::demo::{self, Scenario, worst_z};
+use etalon_sim::demo::{self, Scenario};
+use etalon_sim::oracle::worst;
 
 fn check(robot: &'static str, method: Method, seed: u64) {
     let s = Scenario::standard(robot, method);
@@ -42,12 +43,12 @@ fn check(robot: &'static str, method: Method, seed: u64) {
     // this for about one seed in ten (measured: 3 to 6 of seeds 100..139 per
     // case); the seeds here are fixed. `standard_deviations_are_calibrated`
     // below checks the deviations themselves over many seeds.
-    let (z, name) = worst_z(&o);
+    let (z, name) = worst(&o.z_scores());
     assert!(
         z < 3.0,
         "{robot} {method}: {name} is {z:.2} standard deviations from the truth"
     );
-    let zs = demo::z_scores(&o);
+    let zs = o.z_scores();
     let mean_sq = zs.iter().map(|(_, z)| z * z).sum::<f64>() / zs.len() as f64;
     // Per seed, mean z^2 ranged 0.42 to 2.7 over 40 seeds (correlated z).
     assert!(
@@ -156,7 +157,7 @@ fn standard_deviations_are_calibrated() {
         );
         actual += a;
         predicted += p;
-        for (_, z) in demo::z_scores(&o) {
+        for (_, z) in o.z_scores() {
             sum += z * z;
             count += 1;
         }

@@ -9,8 +9,8 @@ use etalon::data::Groups;
 use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
 use etalon::methods::constrained::{self, Constraint, GroupProblem};
-use etalon_sim::demo;
 use etalon_sim::{self as simulate, ErrorLevels};
+use etalon_sim::{demo, scenes};
 use rand::SeedableRng;
 
 fn groups(truth: &Chain, constraint: Constraint, seed: u64) -> Groups {
@@ -37,7 +37,7 @@ fn groups(truth: &Chain, constraint: Constraint, seed: u64) -> Groups {
 
 #[test]
 fn residual_jacobians_match_central_differences() {
-    let nominal = demo::grouped_model("puma560").unwrap();
+    let nominal = scenes::grouped_model("puma560").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
     let robot = Chain::new(nominal.clone());
@@ -451,7 +451,7 @@ fn judging_again_at_the_estimate_keeps_what_was_fitted() {
 /// plane), and they see the play: a wrong plane normal or centre would not.
 #[test]
 fn configuration_errors_are_the_consistency_per_configuration() {
-    let truth = Chain::new(demo::grouped_model("puma560").unwrap());
+    let truth = Chain::new(scenes::grouped_model("puma560").unwrap());
     for (constraint, seed) in [
         (Constraint::Ball, 1),
         (Constraint::Plane, 2),
@@ -504,7 +504,7 @@ impl<P: etalon::solve::Problem> etalon::solve::Problem for Dense<'_, P> {
 fn eliminating_the_groups_unknowns_matches_the_dense_solve() {
     use etalon::identify;
     use etalon::solve::{Arrow, Loss, Options, Problem, Triangular, levenberg_marquardt};
-    let nominal = demo::grouped_model("puma560").unwrap();
+    let nominal = scenes::grouped_model("puma560").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let truth = Chain::new(truth_model.clone());
@@ -608,7 +608,7 @@ fn eliminating_the_groups_unknowns_matches_the_dense_solve() {
 /// iterations, 1.9e-4 m against residuals of 1.1e-5 m.
 #[test]
 fn a_single_estimated_weight_is_the_data_s_at_the_optimum() {
-    let nominal = demo::grouped_model("puma560").unwrap();
+    let nominal = scenes::grouped_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     for constraint in [Constraint::Ball, Constraint::Plane] {
         let (mut sum, mut worst, seeds) = (0.0, 0.0f64, 8);

@@ -5,9 +5,9 @@
 //! flat grid for the points, the fixed camera's placement unknown).
 
 use etalon::methods::vision::{self, Mounting};
-use etalon_sim::demo;
+use etalon_sim::{demo, scenes};
 
-const TRUE_K: [f64; 8] = demo::VISION_TRUE_K;
+const TRUE_K: [f64; 8] = scenes::VISION_TRUE_K;
 
 fn run(
     robot: &'static str,
@@ -142,7 +142,7 @@ fn residual_jacobian_matches_central_differences() {
     use etalon::methods::vision::{Board, Setup, VisionProblem};
     use etalon::nalgebra::Vector3;
     use rand::SeedableRng;
-    let nominal = demo::grouped_model("puma560").unwrap();
+    let nominal = scenes::grouped_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     for (mounting, board) in [
         (Mounting::Fixed, false),
@@ -170,7 +170,7 @@ fn residual_jacobian_matches_central_differences() {
             .collect();
         let setup = Setup {
             image: (1280.0, 1024.0),
-            intrinsics: Some(demo::VISION_TRUE_K),
+            intrinsics: Some(scenes::VISION_TRUE_K),
             mounting,
             points: points.clone(),
             board: board.then_some(Board { pose: Some(pose) }),
@@ -180,7 +180,7 @@ fn residual_jacobian_matches_central_differences() {
         let full: Vec<f64> = model
             .xi()
             .into_iter()
-            .chain(demo::VISION_TRUE_K)
+            .chain(scenes::VISION_TRUE_K)
             .chain(points.iter().flat_map(|p| [p.x + 1e-3, p.y, p.z - 1e-3]))
             .chain(pose.into_iter().filter(|_| board).map(|v| v + 1e-3))
             .collect();
@@ -221,7 +221,7 @@ fn a_camera_along_the_flange_axis_converges_in_the_x_yaw_form() {
     .unwrap();
     assert_eq!(etalon::frames::condition(&flange, None).0.tool.form, FrameForm::XyzRpy);
     for (robot, seed) in [("panda", 61), ("puma560", 62), ("panda", 63)] {
-        let case = |tool_form| demo::BoardCase {
+        let case = |tool_form| scenes::BoardCase {
             images: 100,
             on_axis: true,
             tool_form,
