@@ -39,7 +39,7 @@ use etalon::calibrate::{Calibration, CalibrationError, Settings};
 use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
 use etalon::methods::classical::{self, Classical, ClassicalFit};
-use etalon::methods::constrained::{BallDistance, GroupFit};
+use etalon::methods::constrained::{BallDistance, ConstrainedFit};
 use etalon::methods::vision::VisionFit;
 use etalon::model::{Model, ParamKind, ParamRef};
 use etalon::{Chain, Robot};
@@ -206,7 +206,7 @@ pub fn scenarios() -> Vec<Scenario> {
 
 /// A grouped experiment (ball, plane, self-calibration) and its result.
 #[derive(Clone, Debug)]
-pub struct GroupOutcome {
+pub struct ConstrainedOutcome {
     /// Robot and method.
     pub robot: &'static str,
     /// The method.
@@ -214,7 +214,7 @@ pub struct GroupOutcome {
     /// Configurations used.
     pub rows: usize,
     /// The calibration.
-    pub calibration: Calibration<GroupFit>,
+    pub calibration: Calibration<ConstrainedFit>,
     /// Held-out position error (RMS, m) against the truth of the nominal
     /// and the calibrated robot, on what the method can see: the gauge
     /// parameters take the truth's values and the rigid placement is aligned.
@@ -231,10 +231,10 @@ pub struct GroupOutcome {
     pub reference_distance: Option<f64>,
 }
 
-impl GroupOutcome {
+impl ConstrainedOutcome {
     /// `(name, (estimate - truth) / std)` of every identified robot
     /// parameter, the truth taken in identifiable form (see
-    /// [`GroupOutcome::truth_identifiable`]).
+    /// [`ConstrainedOutcome::truth_identifiable`]).
     pub fn z_scores(&self) -> Vec<(String, f64)> {
         let cal = &self.calibration;
         oracle::z_scores(&cal.names, &cal.estimate, &self.truth_identifiable, &cal.std, 0..cal.p)
@@ -256,33 +256,33 @@ impl GroupOutcome {
 /// Runs a grouped experiment: 4 balls x 15 configurations, 4 planes x 25,
 /// or 25 poses x 3 configurations; 0.01 mm play (and 0.002 degree for the
 /// same pose); ~1 mm / ~0.1 degree errors.
-pub fn run_grouped(robot: &'static str, method: Method, seed: u64) -> Result<GroupOutcome, DemoError> {
-    run_grouped_with(
+pub fn run_constrained(robot: &'static str, method: Method, seed: u64) -> Result<ConstrainedOutcome, DemoError> {
+    run_constrained_with(
         robot,
         method,
         seed,
-        scenes::grouped_model(robot).map_err(DemoError::Setup)?,
+        scenes::stylus_model(robot).map_err(DemoError::Setup)?,
         false,
     )
 }
 
 /// Ball calibration whose length reference is the known distance between
 /// the first two balls' centres (the robot file fixes no length).
-pub fn run_ball_distance(robot: &'static str, seed: u64) -> Result<GroupOutcome, DemoError> {
-    let mut nominal = scenes::grouped_model(robot).map_err(DemoError::Setup)?;
+pub fn run_ball_distance(robot: &'static str, seed: u64) -> Result<ConstrainedOutcome, DemoError> {
+    let mut nominal = scenes::stylus_model(robot).map_err(DemoError::Setup)?;
     for p in nominal.params.iter_mut() {
         p.fixed = false;
     }
-    run_grouped_with(robot, Method::Ball, seed, nominal, true)
+    run_constrained_with(robot, Method::Ball, seed, nominal, true)
 }
 
-fn run_grouped_with(
+fn run_constrained_with(
     robot: &'static str,
     method: Method,
     seed: u64,
     nominal: Model,
     ball_distance: bool,
-) -> Result<GroupOutcome, DemoError> {
+) -> Result<ConstrainedOutcome, DemoError> {
     use etalon::methods::constrained::{self, Constraint};
     let constraint = method
         .constraint()
@@ -347,8 +347,8 @@ fn run_grouped_with(
     let holdout = (aligned(&seen(&nominal.xi())), aligned(&seen(&cal.estimate[..cal.p])));
     let reference_distance = distance.first().map(|d| d.2);
     let truth_identifiable =
-        oracle::grouped_truth(&robot_chain, &truth, &data, &seats, &cal, distance).map_err(DemoError::Setup)?;
-    Ok(GroupOutcome {
+        oracle::constrained_truth(&robot_chain, &truth, &data, &seats, &cal, distance).map_err(DemoError::Setup)?;
+    Ok(ConstrainedOutcome {
         robot,
         method,
         rows: data.len(),
@@ -362,7 +362,7 @@ fn run_grouped_with(
 }
 
 /// The grouped experiments of `etalon demo`.
-pub fn grouped_scenarios() -> Vec<(&'static str, Method)> {
+pub fn constrained_scenarios() -> Vec<(&'static str, Method)> {
     vec![
         ("puma560", Method::Ball),
         ("puma560", Method::Plane),
@@ -447,7 +447,7 @@ pub fn run_vision_in(
     use etalon::methods::vision::{Mounting, Setup};
     use etalon::nalgebra::Vector3;
     use rand::Rng;
-    let nominal = scenes::grouped_model_in(robot, form).map_err(DemoError::Setup)?;
+    let nominal = scenes::stylus_model_in(robot, form).map_err(DemoError::Setup)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let mut truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let robot_chain = Chain::new(nominal.clone());

@@ -5,7 +5,7 @@
 
 use etalon::calibrate::Calibration;
 use etalon::methods::classical::{self, ClassicalFit};
-use etalon::methods::constrained::GroupFit;
+use etalon::methods::constrained::ConstrainedFit;
 use etalon::methods::vision::{self, VisionFit};
 use etalon::model::Model;
 use etalon::{Chain, Robot};
@@ -59,15 +59,15 @@ pub fn chi_square(cov: &etalon::solve::Covariance, estimate: &[f64], truth: &[f6
 /// also where a dropped parameter is absorbed other than as a sum (a tool
 /// tilt becomes a joint offset through the stylus' lever), which a
 /// first-order mapping gets wrong by more than the noise-limited spread.
-pub fn grouped_truth(
+pub fn constrained_truth(
     robot: &Chain,
     truth: &Chain,
     data: &etalon::data::Groups,
     seats: &[simulate::Seat],
-    cal: &Calibration<GroupFit>,
+    cal: &Calibration<ConstrainedFit>,
     distance: Vec<(usize, usize, f64, Option<f64>)>,
 ) -> Result<Vec<f64>, String> {
-    use etalon::methods::constrained::{Constraint, GroupProblem};
+    use etalon::methods::constrained::{ConstrainedProblem, Constraint};
     let prep = truth.prepare(&truth.model().xi());
     let target = match cal.extra.constraint {
         Constraint::Same { orientation: true } => etalon::ik::Target::Pose,
@@ -98,7 +98,7 @@ pub fn grouped_truth(
                 .map_err(|e| format!("noise-free copy of configuration {}: {e}", i + 1))?;
         }
     }
-    let mut pr = GroupProblem::new(
+    let mut pr = ConstrainedProblem::new(
         robot,
         &exact,
         cal.extra.constraint,

@@ -12,16 +12,16 @@ use rand::SeedableRng;
 use crate as simulate;
 use crate::ErrorLevels;
 
-/// The robot file of a grouped experiment: a bundled robot with a stylus
+/// The robot file of a constrained (or vision) experiment: a bundled robot with a stylus
 /// 50 mm sideways and 100 mm out of the flange (what makes the wrist
 /// visible to contacts) and a known link length as the length reference.
-pub fn grouped_model(robot: &str) -> Result<Model, String> {
-    grouped_model_in(robot, etalon::model::FrameForm::XyzRpy)
+pub fn stylus_model(robot: &str) -> Result<Model, String> {
+    stylus_model_in(robot, etalon::model::FrameForm::XyzRpy)
 }
 
-/// [`grouped_model`] with the stylus written in `form` (`x: 0.05, z: ..` or
+/// [`stylus_model`] with the stylus written in `form` (`x: 0.05, z: ..` or
 /// Khalil's `d: 0.05, r: ..`, the same transform).
-pub fn grouped_model_in(robot: &str, form: etalon::model::FrameForm) -> Result<Model, String> {
+pub fn stylus_model_in(robot: &str, form: etalon::model::FrameForm) -> Result<Model, String> {
     let yaml = etalon_robots::yaml(robot).ok_or_else(|| format!("no bundled robot `{robot}`"))?;
     let base = Model::from_yaml_str(yaml, robot).map_err(|e| e.to_string())?;
     let reference = etalon::methods::constrained::longest_joint_length(&base)

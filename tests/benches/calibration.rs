@@ -58,8 +58,8 @@ fn run_pipeline(robot_file: &Path, data_file: &Path, out: &Path, report_file: &P
     assert!(model.name == "puma560" && Puma560.model() == &model);
     let obs = Observations::read(data_file, &model, true).expect("data");
     let cal = classical::calibrate(&Puma560, &obs, &Classical::pose(), settings).expect("calibrates");
-    let json = report::calibration_json(&cal, &model);
-    let text = report::calibration_text(&cal, &model);
+    let json = report::classical_calibration_json(&cal, &model);
+    let text = report::classical_calibration_text(&cal, &model);
     let header = [format!("Calibrated by etalon from {}.", data_file.display())];
     etalon::io::write_atomic(out, cal.model.to_yaml(&header).as_bytes()).expect("writes");
     etalon::io::write_atomic(report_file, serde_json::to_string_pretty(&json).unwrap().as_bytes()).expect("writes");

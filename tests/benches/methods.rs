@@ -21,7 +21,7 @@ use etalon_sim::{self as simulate, ErrorLevels};
 use rand::SeedableRng;
 
 fn methods(c: &mut Criterion) {
-    let nominal = scenes::grouped_model("puma560").unwrap();
+    let nominal = scenes::stylus_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);

@@ -86,9 +86,9 @@ pub(crate) fn run(a: DemoArgs) -> Result<()> {
             outln!("  ... ({} identified parameters in all)\n", cal.identifiability.rank());
         }
     }
-    for (i, (robot, method)) in etalon_sim::demo::grouped_scenarios().into_iter().enumerate() {
+    for (i, (robot, method)) in etalon_sim::demo::constrained_scenarios().into_iter().enumerate() {
         progress(&format!("{robot} / {method}"));
-        let o = etalon_sim::demo::run_grouped(robot, method, a.seed + 100 + i as u64)?;
+        let o = etalon_sim::demo::run_constrained(robot, method, a.seed + 100 + i as u64)?;
         let cal = &o.calibration;
         let (z, zname) = etalon_sim::oracle::worst(&o.z_scores());
         rows.push(format!(

@@ -59,7 +59,7 @@ pub struct Prior {
 /// `active` (indices into xi); the others keep their values in `xi`. Priors
 /// on active parameters add blocks after the observations' (as many rows
 /// each, zero-padded).
-pub struct PoseProblem<'a, R: Robot> {
+pub struct ClassicalProblem<'a, R: Robot> {
     /// The robot.
     pub robot: &'a R,
     /// The measurements.
@@ -76,7 +76,7 @@ pub struct PoseProblem<'a, R: Robot> {
     pub prior: Vec<Prior>,
 }
 
-impl<R: Robot> PoseProblem<'_, R> {
+impl<R: Robot> ClassicalProblem<'_, R> {
     /// The priors on active parameters: (position in `active`, prior).
     fn active_priors(&self) -> impl Iterator<Item = (usize, &Prior)> {
         self.prior
@@ -149,7 +149,7 @@ impl<R: Robot> PoseProblem<'_, R> {
     }
 }
 
-impl<R: Robot> Problem for PoseProblem<'_, R> {
+impl<R: Robot> Problem for ClassicalProblem<'_, R> {
     fn n_blocks(&self) -> usize {
         self.obs.len() + self.prior_blocks()
     }
@@ -376,7 +376,7 @@ impl RegressorParts {
     /// The classical regressor of `obs` at `xi`, linearised once (unit
     /// weights).
     pub fn new<R: Robot>(robot: &R, obs: &Observations, xi: &[f64], orientation: bool) -> RegressorParts {
-        let problem = PoseProblem {
+        let problem = ClassicalProblem {
             robot,
             obs,
             orientation,
@@ -457,7 +457,7 @@ fn refit_from<R: Robot>(
     spec: &FitSpec,
     first: Option<(solve::Triangular, f64)>,
 ) -> (Vec<f64>, solve::Solution) {
-    let problem = PoseProblem {
+    let problem = ClassicalProblem {
         robot,
         obs,
         orientation: spec.orientation,
@@ -600,7 +600,7 @@ impl crate::calibrate::Calibration<ClassicalFit> {
 
 /// A classical calibration as the driver sees it: the fitted poses, their
 /// registered start, and the poses held out.
-struct Poses<'a, R: Robot> {
+struct ClassicalExperiment<'a, R: Robot> {
     robot: &'a R,
     options: &'a Classical,
     train: Observations,
@@ -610,10 +610,10 @@ struct Poses<'a, R: Robot> {
     registration: Start,
 }
 
-impl<R: Robot> Experiment for Poses<'_, R> {
+impl<R: Robot> Experiment for ClassicalExperiment<'_, R> {
     type Robot = R;
     type Problem<'b>
-        = PoseProblem<'b, R>
+        = ClassicalProblem<'b, R>
     where
         Self: 'b;
     type Extra = ClassicalFit;
@@ -650,8 +650,8 @@ impl<R: Robot> Experiment for Poses<'_, R> {
         })
     }
 
-    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> PoseProblem<'_, R> {
-        PoseProblem {
+    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> ClassicalProblem<'_, R> {
+        ClassicalProblem {
             robot: self.robot,
             obs: &self.train,
             orientation: self.options.orientation,
@@ -862,7 +862,7 @@ pub fn calibrate_split<R: Robot>(
     }
     let (start, registration) = initial_xi(robot, &train, &model.xi());
     let test = (!test_idx.is_empty()).then(|| obs.subset(test_idx));
-    let poses = Poses {
+    let poses = ClassicalExperiment {
         robot,
         options,
         train,

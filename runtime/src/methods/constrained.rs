@@ -100,7 +100,7 @@ struct Scratch {
 
 /// The grouped least-squares problem over `[xi | extras]`; `active` indexes
 /// that combined vector.
-pub struct GroupProblem<'a, R: Robot> {
+pub struct ConstrainedProblem<'a, R: Robot> {
     /// The robot.
     pub robot: &'a R,
     /// The configurations.
@@ -123,7 +123,7 @@ pub struct GroupProblem<'a, R: Robot> {
     pub distance: Vec<(usize, usize, f64, Option<f64>)>,
 }
 
-impl<'a, R: Robot> GroupProblem<'a, R> {
+impl<'a, R: Robot> ConstrainedProblem<'a, R> {
     /// The problem; `full` is `[xi | extras]`.
     pub fn new(
         robot: &'a R,
@@ -144,7 +144,7 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
             }
             _ => (0..data.len()).map(|i| (i, i)).collect(),
         };
-        GroupProblem {
+        ConstrainedProblem {
             robot,
             data,
             constraint,
@@ -275,7 +275,7 @@ impl<'a, R: Robot> GroupProblem<'a, R> {
     }
 }
 
-impl<R: Robot> GroupProblem<'_, R> {
+impl<R: Robot> ConstrainedProblem<'_, R> {
     /// Known-distance block `k` (rows after the first are zero).
     fn distance_block(&self, k: usize, f: &[f64], r: &mut [f64], j: Option<&mut [f64]>) {
         r.fill(0.0);
@@ -297,7 +297,7 @@ impl<R: Robot> GroupProblem<'_, R> {
     }
 }
 
-impl<R: Robot> Problem for GroupProblem<'_, R> {
+impl<R: Robot> Problem for ConstrainedProblem<'_, R> {
     fn n_blocks(&self) -> usize {
         self.blocks.len() + self.distance.len()
     }
@@ -426,7 +426,7 @@ pub fn initial_extras<R: Robot>(
 /// What a constrained or self-calibration reports besides the common
 /// result.
 #[derive(Clone, Debug)]
-pub struct GroupFit {
+pub struct ConstrainedFit {
     /// The constraint.
     pub constraint: Constraint,
     /// RMS of the unweighted residual rows before and after (m, or m and rad mixed for the same pose).
@@ -555,7 +555,7 @@ fn rms(v: &[f64]) -> f64 {
 }
 
 /// A grouped calibration as the driver sees it.
-struct Grouped<'a, R: Robot> {
+struct ConstrainedExperiment<'a, R: Robot> {
     robot: &'a R,
     data: &'a Groups,
     constraint: Constraint,
@@ -568,7 +568,7 @@ struct Grouped<'a, R: Robot> {
     notes: Vec<String>,
 }
 
-impl<'a, R: Robot> Grouped<'a, R> {
+impl<'a, R: Robot> ConstrainedExperiment<'a, R> {
     /// The unknowns, the gauge and the length reference of `constraint` on
     /// `data`, starting at the nominal robot.
     fn new(
@@ -660,7 +660,7 @@ impl<'a, R: Robot> Grouped<'a, R> {
                 names[k]
             ));
         }
-        Ok(Grouped {
+        Ok(ConstrainedExperiment {
             robot,
             data,
             constraint,
@@ -683,13 +683,13 @@ impl<'a, R: Robot> Grouped<'a, R> {
     }
 }
 
-impl<R: Robot> Experiment for Grouped<'_, R> {
+impl<R: Robot> Experiment for ConstrainedExperiment<'_, R> {
     type Robot = R;
     type Problem<'b>
-        = GroupProblem<'b, R>
+        = ConstrainedProblem<'b, R>
     where
         Self: 'b;
-    type Extra = GroupFit;
+    type Extra = ConstrainedFit;
 
     fn robot(&self) -> &R {
         self.robot
@@ -708,8 +708,8 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
         })
     }
 
-    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> GroupProblem<'_, R> {
-        let mut pr = GroupProblem::new(
+    fn problem(&self, active: Vec<usize>, full: Vec<f64>, weights: Sigmas) -> ConstrainedProblem<'_, R> {
+        let mut pr = ConstrainedProblem::new(
             self.robot,
             self.data,
             self.constraint,
@@ -762,7 +762,7 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
         Some(&self.data.q)
     }
 
-    fn finish(&self, f: &Finished<'_>) -> (GroupFit, Option<String>, Vec<String>) {
+    fn finish(&self, f: &Finished<'_>) -> (ConstrainedFit, Option<String>, Vec<String>) {
         let id = f.identifiability;
         // What the method cannot see.
         let dropped_tool = id
@@ -775,7 +775,7 @@ impl<R: Robot> Experiment for Grouped<'_, R> {
             .into_iter()
             .collect();
         (
-            GroupFit {
+            ConstrainedFit {
                 constraint: self.constraint,
                 residual_rms: (self.raw_rms(&self.start), self.raw_rms(f.estimate)),
                 plane_frames: self.frames.clone(),
@@ -905,6 +905,9 @@ pub fn calibrate<R: Robot>(
     constraint: Constraint,
     ball_distances: &[BallDistance],
     settings: &Settings,
-) -> Result<Calibration<GroupFit>, CalibrationError> {
-    crate::calibrate::calibrate(&Grouped::new(robot, data, constraint, ball_distances)?, settings)
+) -> Result<Calibration<ConstrainedFit>, CalibrationError> {
+    crate::calibrate::calibrate(
+        &ConstrainedExperiment::new(robot, data, constraint, ball_distances)?,
+        settings,
+    )
 }

@@ -12,7 +12,7 @@ use crate::calibrate::Outlier;
 use crate::calibrate::{Calibration, Comparison, ErrorStats, LossKind, Prediction};
 use crate::identify::{Absorbed, Identifiability};
 use crate::methods::classical::ClassicalFit;
-use crate::methods::constrained::GroupFit;
+use crate::methods::constrained::ConstrainedFit;
 use crate::methods::vision::{self, VisionFit};
 use crate::model::Model;
 
@@ -518,7 +518,7 @@ pub struct GroupCalibrationReport {
 
 impl GroupCalibrationReport {
     /// The report of a constrained or self-calibration of `nominal`.
-    pub fn of(cal: &Calibration<GroupFit>, nominal: &Model) -> Self {
+    pub fn of(cal: &Calibration<ConstrainedFit>, nominal: &Model) -> Self {
         GroupCalibrationReport {
             outcome: Outcome::of(cal, nominal),
             constraint: cal.extra.constraint.method_name(),
@@ -751,12 +751,12 @@ pub fn identifiability_json(id: &Identifiability) -> Value {
 }
 
 /// JSON of a classical calibration.
-pub fn calibration_json(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Value {
+pub fn classical_calibration_json(cal: &Calibration<ClassicalFit>, nominal: &Model) -> Value {
     value(CalibrationReport::of(cal, nominal))
 }
 
 /// JSON of a constrained or self-calibration.
-pub fn group_calibration_json(cal: &Calibration<GroupFit>, nominal: &Model) -> Value {
+pub fn constrained_calibration_json(cal: &Calibration<ConstrainedFit>, nominal: &Model) -> Value {
     value(GroupCalibrationReport::of(cal, nominal))
 }
 

@@ -10,12 +10,12 @@ pub mod json;
 pub mod text;
 
 pub use json::{
-    calibration_json, gear_prior_json, group_calibration_json, identifiability_json, selection_json, stats_json,
-    vision_calibration_json,
+    classical_calibration_json, constrained_calibration_json, gear_prior_json, identifiability_json, selection_json,
+    stats_json, vision_calibration_json,
 };
 pub use text::{
-    calibration_text, cross_validation_text, gear_prior_text, group_calibration_text, identifiability_text,
-    method_notes, selection_text, vision_calibration_text,
+    classical_calibration_text, constrained_calibration_text, cross_validation_text, gear_prior_text,
+    identifiability_text, method_notes, selection_text, vision_calibration_text,
 };
 
 use crate::calibrate::Calibration;

@@ -7,7 +7,7 @@ use super::{in_file_units, method_name, unit_name};
 use crate::calibrate::{Calibration, ErrorStats};
 use crate::identify::Identifiability;
 use crate::methods::classical::ClassicalFit;
-use crate::methods::constrained::GroupFit;
+use crate::methods::constrained::ConstrainedFit;
 use crate::methods::vision::VisionFit;
 use crate::model::{Model, Unit};
 
@@ -171,7 +171,7 @@ fn stats_row(s: &mut String, label: &str, e: &ErrorStats, orientation: bool) {
 }
 
 /// The readable summary of a calibration.
-pub fn calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> String {
+pub fn classical_calibration_text(cal: &Calibration<ClassicalFit>, nominal: &Model) -> String {
     let mut s = String::new();
     let orientation = cal.extra.options.orientation;
     let _ = writeln!(
@@ -372,7 +372,7 @@ pub fn gear_prior_text(g: &crate::select::GearPrior) -> String {
 }
 
 /// The readable summary of a constrained or self-calibration.
-pub fn group_calibration_text(cal: &Calibration<GroupFit>, nominal: &Model, rows: usize) -> String {
+pub fn constrained_calibration_text(cal: &Calibration<ConstrainedFit>, nominal: &Model, rows: usize) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,

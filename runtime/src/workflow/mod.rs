@@ -48,7 +48,7 @@
 
 mod classical;
 mod compensate;
-mod groups;
+mod constrained;
 mod identify;
 mod load;
 mod outcome;
@@ -153,7 +153,7 @@ pub fn calibrate_with_progress<L: Load>(
         Method::Position | Method::Pose => classical::calibrate(load, model, request, progress)?,
         m => {
             let constraint = m.constraint().expect("a grouped method has a constraint");
-            groups::calibrate(load, model, request, constraint, progress)?
+            constrained::calibrate(load, model, request, constraint, progress)?
         }
     };
     for (p, &fixed) in outcome.written.params.iter_mut().zip(&file_fixed) {

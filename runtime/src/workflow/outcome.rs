@@ -9,7 +9,7 @@ use serde_json::{Value, json};
 use crate::calibrate::{Calibration, ErrorStats};
 use crate::methods::Method;
 use crate::methods::classical::ClassicalFit;
-use crate::methods::constrained::{Consistency, Constraint, GroupFit};
+use crate::methods::constrained::{Consistency, ConstrainedFit, Constraint};
 use crate::methods::vision::{self, Setup, VisionFit};
 use crate::model::{Model, Unit};
 use crate::report;
@@ -64,9 +64,9 @@ pub enum Fit {
         cross_validation: Option<(usize, ErrorStats)>,
     },
     /// Ball, plane or self-calibration.
-    Groups {
+    Constrained {
         /// The calibration.
-        cal: Calibration<GroupFit>,
+        cal: Calibration<ConstrainedFit>,
         /// The constraint.
         constraint: Constraint,
         /// Configurations fitted.
@@ -173,7 +173,7 @@ impl Outcome {
     pub(super) fn new(request: &Request, generated: bool, model: Model, fit: Fit, plots: Vec<Plot>) -> Outcome {
         let written = match &fit {
             Fit::Classical { cal, .. } => cal.model.clone(),
-            Fit::Groups { cal, .. } => cal.model.clone(),
+            Fit::Constrained { cal, .. } => cal.model.clone(),
             Fit::Vision { cal, .. } => cal.model.clone(),
         };
         Outcome {
@@ -192,7 +192,7 @@ impl Outcome {
     pub fn accepted(&self) -> bool {
         match &self.fit {
             Fit::Classical { cal, .. } => cal.accepted(),
-            Fit::Groups { cal, .. } => cal.accepted(),
+            Fit::Constrained { cal, .. } => cal.accepted(),
             Fit::Vision { cal, .. } => cal.accepted(),
         }
     }
@@ -207,7 +207,7 @@ impl Outcome {
     pub fn xi(&self) -> &[f64] {
         match &self.fit {
             Fit::Classical { cal, .. } => cal.xi(),
-            Fit::Groups { cal, .. } => cal.xi(),
+            Fit::Constrained { cal, .. } => cal.xi(),
             Fit::Vision { cal, .. } => cal.xi(),
         }
     }
@@ -220,7 +220,7 @@ impl Outcome {
                 cal.stop.describe(),
                 cal.warning.as_ref(),
             ),
-            Fit::Groups { cal, .. } => (
+            Fit::Constrained { cal, .. } => (
                 &cal.notes,
                 cal.stop.converged(),
                 cal.stop.describe(),
@@ -244,7 +244,7 @@ impl Outcome {
                 "Calibrated by etalon from {data} ({} method, {} poses).",
                 self.method, cal.extra.fit.calibrated.n
             ),
-            Fit::Groups { configurations, .. } => format!(
+            Fit::Constrained { configurations, .. } => format!(
                 "Calibrated by etalon from {data} ({} method, {configurations} configurations).",
                 self.method
             ),
@@ -318,7 +318,7 @@ impl Outcome {
                 cross_validation,
             } => {
                 let orientation = self.method == Method::Pose;
-                let mut text = report::calibration_text(cal, model);
+                let mut text = report::classical_calibration_text(cal, model);
                 if let Some(sel) = selection {
                     text.push_str(&report::selection_text(sel, orientation));
                 }
@@ -336,7 +336,7 @@ impl Outcome {
                 }
                 text
             }
-            Fit::Groups {
+            Fit::Constrained {
                 cal,
                 constraint,
                 configurations,
@@ -351,7 +351,7 @@ impl Outcome {
                             .map_or(String::new(), |r| format!("   {:>12}", report::human::angle(r)))
                     )
                 };
-                let mut text = report::group_calibration_text(cal, model, *configurations);
+                let mut text = report::constrained_calibration_text(cal, model, *configurations);
                 if let Some(h) = holdout {
                     text.push_str(&format!(
                         "Held-out groups ({} of {}: {}), RMS {}:\n",
@@ -412,7 +412,7 @@ impl Outcome {
                 gear_prior,
                 cross_validation,
             } => {
-                let mut json = report::calibration_json(cal, model);
+                let mut json = report::classical_calibration_json(cal, model);
                 if let Some(sel) = selection {
                     json["selection"] = report::selection_json(model, sel);
                 }
@@ -424,7 +424,7 @@ impl Outcome {
                 }
                 json
             }
-            Fit::Groups {
+            Fit::Constrained {
                 cal,
                 constraint,
                 holdout,
@@ -439,7 +439,7 @@ impl Outcome {
                     }
                     v
                 };
-                let mut json = report::group_calibration_json(cal, model);
+                let mut json = report::constrained_calibration_json(cal, model);
                 if let Some(h) = holdout {
                     json["holdout"] = json!({
                         "measure": constraint.consistency_name(),

@@ -159,7 +159,7 @@ fn a_degenerate_view_is_named() {
     use etalon::calibrate::CalibrationError;
     use etalon::methods::vision::{Board, Setup};
     use rand::SeedableRng;
-    let nominal = scenes::grouped_model("puma560").unwrap();
+    let nominal = scenes::stylus_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let setup = Setup {

@@ -1,6 +1,6 @@
 //! Constrained (ball, plane) and self-calibration: analytic Jacobians of the
 //! residuals against central differences, and calibration on simulated data
-//! with fixed seeds (`etalon_sim::demo::run_grouped`: ~1 mm / ~0.1 degree
+//! with fixed seeds (`etalon_sim::demo::run_constrained`: ~1 mm / ~0.1 degree
 //! errors, 0.01 mm play, a stylus off the wrist and a known link length).
 
 use etalon::Chain;
@@ -8,7 +8,7 @@ use etalon::calibrate::Settings;
 use etalon::data::Groups;
 use etalon::methods::Method;
 use etalon::methods::classical::Sigmas;
-use etalon::methods::constrained::{self, Constraint, GroupProblem};
+use etalon::methods::constrained::{self, ConstrainedProblem, Constraint};
 use etalon_sim::{self as simulate, ErrorLevels};
 use etalon_sim::{demo, scenes};
 use rand::SeedableRng;
@@ -37,7 +37,7 @@ fn groups(truth: &Chain, constraint: Constraint, seed: u64) -> Groups {
 
 #[test]
 fn residual_jacobians_match_central_differences() {
-    let nominal = scenes::grouped_model("puma560").unwrap();
+    let nominal = scenes::stylus_model("puma560").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let truth = Chain::new(simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng));
     let robot = Chain::new(nominal.clone());
@@ -55,7 +55,7 @@ fn residual_jacobians_match_central_differences() {
             *v += 0.003;
         }
         let active: Vec<usize> = (0..full.len()).collect();
-        let pr = GroupProblem::new(
+        let pr = ConstrainedProblem::new(
             &robot,
             &data,
             constraint,
@@ -75,7 +75,7 @@ fn residual_jacobians_match_central_differences() {
 }
 
 fn check(robot: &'static str, method: Method, seed: u64) {
-    let o = demo::run_grouped(robot, method, seed).expect("runs");
+    let o = demo::run_constrained(robot, method, seed).expect("runs");
     let cal = &o.calibration;
     println!(
         "{robot} {method}: {} configurations, {} of {} identifiable, held-out {:.4} mm -> {:.4} mm",
@@ -168,7 +168,7 @@ fn grouped_standard_deviations_are_calibrated() {
     let (mut actual, mut predicted) = (0.0, 0.0);
     for method in [Method::Ball, Method::Plane] {
         for seed in 300..310 {
-            let o = demo::run_grouped("panda", method, seed).expect("runs");
+            let o = demo::run_constrained("panda", method, seed).expect("runs");
             zs.extend(
                 o.z_scores()
                     .into_iter()
@@ -316,7 +316,11 @@ fn ball_plate(
     seed: u64,
     levels: &ErrorLevels,
     play: f64,
-) -> (etalon::calibrate::Calibration<constrained::GroupFit>, Vec<f64>, f64) {
+) -> (
+    etalon::calibrate::Calibration<constrained::ConstrainedFit>,
+    Vec<f64>,
+    f64,
+) {
     use etalon::Robot;
     use etalon::methods::constrained::BallDistance;
     let yaml = etalon_robots::yaml("panda").unwrap();
@@ -451,7 +455,7 @@ fn judging_again_at_the_estimate_keeps_what_was_fitted() {
 /// plane), and they see the play: a wrong plane normal or centre would not.
 #[test]
 fn configuration_errors_are_the_consistency_per_configuration() {
-    let truth = Chain::new(scenes::grouped_model("puma560").unwrap());
+    let truth = Chain::new(scenes::stylus_model("puma560").unwrap());
     for (constraint, seed) in [
         (Constraint::Ball, 1),
         (Constraint::Plane, 2),
@@ -504,7 +508,7 @@ impl<P: etalon::solve::Problem> etalon::solve::Problem for Dense<'_, P> {
 fn eliminating_the_groups_unknowns_matches_the_dense_solve() {
     use etalon::identify;
     use etalon::solve::{Arrow, Loss, Options, Problem, Triangular, levenberg_marquardt};
-    let nominal = scenes::grouped_model("puma560").unwrap();
+    let nominal = scenes::stylus_model("puma560").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let truth_model = simulate::perturb(&nominal, &ErrorLevels::default(), &mut rng);
     let truth = Chain::new(truth_model.clone());
@@ -532,7 +536,8 @@ fn eliminating_the_groups_unknowns_matches_the_dense_solve() {
                 pos: 0.01e-3,
                 rot: 1e-3,
             };
-            let mut pr = GroupProblem::new(&robot, &data, constraint, active, full.clone(), frames.clone(), sigmas);
+            let mut pr =
+                ConstrainedProblem::new(&robot, &data, constraint, active, full.clone(), frames.clone(), sigmas);
             if tie {
                 let at = |k: usize| match centres[k] {
                     simulate::Seat::Ball(c) => c,
@@ -608,7 +613,7 @@ fn eliminating_the_groups_unknowns_matches_the_dense_solve() {
 /// iterations, 1.9e-4 m against residuals of 1.1e-5 m.
 #[test]
 fn a_single_estimated_weight_is_the_data_s_at_the_optimum() {
-    let nominal = scenes::grouped_model("puma560").unwrap();
+    let nominal = scenes::stylus_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     for constraint in [Constraint::Ball, Constraint::Plane] {
         let (mut sum, mut worst, seeds) = (0.0, 0.0f64, 8);

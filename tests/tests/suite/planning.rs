@@ -291,7 +291,7 @@ fn random_contacts(
 fn contact_planning(sites: &[(String, etalon::plan::Site)], n: usize, seeds: u64, tolerance: f64) -> [f64; 4] {
     use etalon::methods::constrained::{self, Constraint};
     use etalon::plan::{Site, plan_contacts};
-    let nominal = etalon_sim::scenes::grouped_model("puma560").unwrap();
+    let nominal = etalon_sim::scenes::stylus_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     let constraint = match sites[0].1 {
         Site::Ball(_) => Constraint::Ball,
@@ -359,10 +359,10 @@ fn contact_planning(sites: &[(String, etalon::plan::Site)], n: usize, seeds: u64
     sums
 }
 
-/// The tool points of the nominal PUMA with a stylus (`scenes::grouped_model`)
+/// The tool points of the nominal PUMA with a stylus (`scenes::stylus_model`)
 /// at three configurations (degrees).
 fn reachable_points() -> Vec<etalon::nalgebra::Vector3<f64>> {
-    let nominal = etalon_sim::scenes::grouped_model("puma560").unwrap();
+    let nominal = etalon_sim::scenes::stylus_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     let prep = robot.prepare(&nominal.xi());
     [
@@ -417,7 +417,7 @@ fn planned_plane_contacts_calibrate_better_than_random_ones() {
 /// retried from starts near it, as a robot is jogged into a socket.
 #[test]
 fn a_contact_planned_against_a_joint_limit_is_still_made() {
-    let nominal = etalon_sim::scenes::grouped_model("puma560").unwrap();
+    let nominal = etalon_sim::scenes::stylus_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     let sites: Vec<(String, etalon::plan::Site)> = reachable_points()
         .into_iter()

@@ -7,7 +7,7 @@
 use etalon::calibrate::{Settings, Sigmas};
 use etalon::data::Observations;
 use etalon::methods::classical::{self, Classical};
-use etalon::methods::classical::{PoseProblem, Prior};
+use etalon::methods::classical::{ClassicalProblem, Prior};
 use etalon::model::{ParamKind, ParamRef};
 use etalon::plan::random_configurations;
 use etalon::select::{GearPrior, gear_prior_of};
@@ -269,7 +269,7 @@ fn a_prior_adds_its_rows_after_the_observations() {
             sigma: 5e-4,
         },
     ];
-    let problem = PoseProblem {
+    let problem = ClassicalProblem {
         robot: &chain,
         obs: &obs,
         orientation: false,
@@ -417,7 +417,7 @@ fn a_robust_loss_leaves_the_prior_s_blocks_alone() {
     let chain = Chain::new(nominal.clone());
     let xi = nominal.xi();
     let g1 = nominal.free_index("j1.gear").unwrap();
-    let problem = PoseProblem {
+    let problem = ClassicalProblem {
         robot: &chain,
         obs: &obs,
         orientation: false,

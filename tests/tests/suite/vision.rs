@@ -142,7 +142,7 @@ fn residual_jacobian_matches_central_differences() {
     use etalon::methods::vision::{Board, Setup, VisionProblem};
     use etalon::nalgebra::Vector3;
     use rand::SeedableRng;
-    let nominal = scenes::grouped_model("puma560").unwrap();
+    let nominal = scenes::stylus_model("puma560").unwrap();
     let robot = Chain::new(nominal.clone());
     for (mounting, board) in [
         (Mounting::Fixed, false),

@@ -6,7 +6,7 @@ use etalon::Robot;
 use etalon::calibrate::{RegressorParts, Settings, position_std, settle_weights, weight_change};
 use etalon::data::Observations;
 use etalon::identify;
-use etalon::methods::classical::{self, Classical, FitSpec, PoseProblem, Sigmas, calibrate, refit};
+use etalon::methods::classical::{self, Classical, ClassicalProblem, FitSpec, Sigmas, calibrate, refit};
 use etalon::nalgebra::DMatrix;
 use etalon::solve::{self, Loss};
 use rand::SeedableRng;
@@ -41,7 +41,7 @@ fn the_first_factor_from_the_parts_is_the_solvers() {
     let active: Vec<usize> = (0..xi.len()).filter(|k| k % 3 != 1).collect();
     let sigmas = Sigmas { pos: 2e-4, rot: 7e-4 };
     let (t, cost) = parts.first_factor(&active, sigmas);
-    let problem = PoseProblem {
+    let problem = ClassicalProblem {
         robot: &robot,
         obs: &obs,
         orientation: true,

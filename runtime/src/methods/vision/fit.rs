@@ -46,21 +46,21 @@ pub fn board_pose(cal: &Calibration<VisionFit>) -> Option<[f64; 6]> {
 }
 
 /// A vision calibration as the driver sees it.
-pub(super) struct Images<'a, R: Robot> {
+pub(super) struct VisionExperiment<'a, R: Robot> {
     robot: &'a R,
     data: &'a VisionData,
     setup: &'a Setup,
     unknowns: Unknowns,
 }
 
-impl<R: Robot> Images<'_, R> {
+impl<R: Robot> VisionExperiment<'_, R> {
     /// Reprojection RMS (pixels) at `full`.
     fn rms_px(&self, full: &[f64]) -> f64 {
         rms_at(self.robot, self.data, self.setup, full.to_vec())
     }
 }
 
-impl<R: Robot> Experiment for Images<'_, R> {
+impl<R: Robot> Experiment for VisionExperiment<'_, R> {
     type Robot = R;
     type Problem<'b>
         = VisionProblem<'b, R>
@@ -166,7 +166,7 @@ pub fn calibrate<R: Robot>(
             });
         }
     }
-    let images = Images {
+    let images = VisionExperiment {
         robot,
         data,
         setup,

@@ -111,7 +111,7 @@ pub(super) fn calibrate<L: Load>(
     } else {
         Vec::new()
     };
-    let fit = Fit::Groups {
+    let fit = Fit::Constrained {
         cal,
         constraint,
         configurations: fit_data.len(),
@@ -125,7 +125,7 @@ pub(super) fn calibrate<L: Load>(
 /// unknowns, nominal against calibrated, in mm.
 fn plots<R: Robot>(
     robot: &R,
-    cal: &crate::calibrate::Calibration<constrained::GroupFit>,
+    cal: &crate::calibrate::Calibration<constrained::ConstrainedFit>,
     fit_data: &Groups,
     constraint: Constraint,
     request: &Request,
