@@ -55,6 +55,14 @@ fn simulate_calibrate_and_recompile_the_result() {
     assert_eq!(report["converged"], true);
     let held = report["holdout"]["calibrated"]["position"]["rms"].as_f64().unwrap();
     assert!(held < 0.2e-3, "held-out RMS {held} m");
+    // Keyed as every method's held-out report: what is measured, the
+    // start (the registered nominal) and the calibrated model.
+    assert_eq!(
+        report["holdout"]["measure"],
+        "position and orientation error of each pose"
+    );
+    let start = report["holdout"]["start"]["position"]["rms"].as_f64().unwrap();
+    assert!(start > 10.0 * held, "start {start} m, calibrated {held} m");
     // The calibrated robot is in the same schema: it parses (as the macro
     // would) and reproduces the report's parameters.
     let cal = etalon::Model::from_file(&d.join("cal.yaml")).unwrap();
@@ -679,4 +687,42 @@ fn the_gear_prior_is_the_default_selection() {
         2,
         "--select",
     );
+}
+
+/// The cross-validation of a classical fit is keyed as the other methods':
+/// the folds, what is measured, the calibrated figure; a report without a
+/// holdout has no `holdout` key, as theirs.
+#[test]
+fn classical_cross_validation_is_keyed_as_every_method() {
+    let d = tmp("classical-cv-keys");
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--method", "position", "--poses", "30", "--out", "data.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--method",
+            "position",
+            "--data",
+            "data.csv",
+            "--folds",
+            "3",
+            "--json",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cv = &v["cross_validation"];
+    assert_eq!(cv["folds"], 3, "{cv}");
+    assert_eq!(cv["measure"], "position error of each pose");
+    let rms = cv["calibrated"]["position"]["rms"].as_f64().unwrap();
+    assert!(rms > 0.0 && rms < 1e-3, "{rms}");
+    assert!(v.get("holdout").is_none(), "{v}");
 }

@@ -193,7 +193,7 @@ fn grouped_methods_hold_out_whole_groups() {
     assert_eq!(h["groups"].as_array().unwrap().len(), 3, "{h}");
     assert_eq!(h["measure"], "spread about each ball's centre");
     let (before, after) = (
-        h["nominal"]["position_rms"].as_f64().unwrap(),
+        h["start"]["position_rms"].as_f64().unwrap(),
         h["calibrated"]["position_rms"].as_f64().unwrap(),
     );
     // Millimetres before, the contact play (0.01 mm) after.

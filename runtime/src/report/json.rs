@@ -71,8 +71,9 @@ impl Stats {
 pub struct ComparisonReport {
     /// The nominal model as the file gives it.
     pub nominal: Stats,
-    /// The nominal model after base (and tool) registration.
-    pub initial: Stats,
+    /// The nominal model after base (and tool) registration: where the fit
+    /// starts (`start` in every method's held-out report).
+    pub start: Stats,
     /// The calibrated model.
     pub calibrated: Stats,
 }
@@ -82,9 +83,30 @@ impl ComparisonReport {
     pub fn of(model: &Model, c: &Comparison) -> Self {
         ComparisonReport {
             nominal: Stats::of(model, &c.nominal),
-            initial: Stats::of(model, &c.initial),
+            start: Stats::of(model, &c.initial),
             calibrated: Stats::of(model, &c.calibrated),
         }
+    }
+}
+
+/// The errors of held-out poses, keyed as every method's held-out report:
+/// what is measured, the start's figure and the calibrated one (and the
+/// nominal's before registration).
+#[derive(Clone, Debug, Serialize)]
+pub struct HoldoutReport {
+    /// What is measured.
+    pub measure: &'static str,
+    /// The nominal, the start and the calibrated model's errors.
+    #[serde(flatten)]
+    pub errors: ComparisonReport,
+}
+
+/// What a classical held-out or cross-validated figure measures.
+pub fn classical_measure(cal: &Calibration<ClassicalFit>) -> &'static str {
+    if cal.extra.options.orientation {
+        "position and orientation error of each pose"
+    } else {
+        "position error of each pose"
     }
 }
 
@@ -386,8 +408,10 @@ pub struct CalibrationReport {
     pub correlations: Vec<Correlation>,
     /// Errors on the fitted poses.
     pub fit: ComparisonReport,
-    /// Errors on the held-out poses.
-    pub holdout: Option<ComparisonReport>,
+    /// Errors on the held-out poses (absent without a holdout, as in every
+    /// method's report).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub holdout: Option<HoldoutReport>,
     /// Down-weighted poses.
     pub outliers: Vec<OutlierRow>,
     /// The lack-of-fit test and the error to expect on new poses.
@@ -447,7 +471,10 @@ impl CalibrationReport {
             parameters,
             correlations: correlations(cal),
             fit: ComparisonReport::of(nominal, &cal.extra.fit),
-            holdout: cal.extra.holdout.as_ref().map(|h| ComparisonReport::of(nominal, h)),
+            holdout: cal.extra.holdout.as_ref().map(|h| HoldoutReport {
+                measure: classical_measure(cal),
+                errors: ComparisonReport::of(nominal, h),
+            }),
             outliers: cal.extra.outliers.iter().map(OutlierRow::from).collect(),
             lack_of_fit: cal.lack_of_fit().map(|f| {
                 let l = length_scale(nominal);

@@ -420,7 +420,11 @@ impl Outcome {
                     json["gear_prior"] = report::gear_prior_json(g);
                 }
                 if let Some((k, s)) = cross_validation {
-                    json["cross_validation"] = json!({ "folds": k, "errors": report::stats_json(model, s) });
+                    json["cross_validation"] = json!({
+                        "folds": k,
+                        "measure": report::json::classical_measure(cal),
+                        "calibrated": report::stats_json(model, s),
+                    });
                 }
                 json
             }
@@ -444,7 +448,7 @@ impl Outcome {
                     json["holdout"] = json!({
                         "measure": constraint.consistency_name(),
                         "groups": h.labels,
-                        "nominal": figure(&h.nominal),
+                        "start": figure(&h.nominal),
                         "calibrated": figure(&h.calibrated),
                     });
                 }
