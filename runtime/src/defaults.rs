@@ -1,6 +1,7 @@
 //! What etalon assumes where it is told nothing, defined once: the noise of
-//! a tracker and the play of a contact (simulation, planning, the expected
-//! accuracy of `identify`), the weights of an analysis made before any
+//! a tracker and of a camera and the play of a contact (simulation,
+//! planning, the expected accuracy of `identify`), a plan's distance from
+//! the joint limits, the weights of an analysis made before any
 //! data, and the seed of the random configurations drawn where none are
 //! given.
 
@@ -18,6 +19,13 @@ pub const CONTACT_PLAY: f64 = 0.01e-3;
 /// The orientation play of a self-calibration's common pose: 0.002 degree
 /// (degrees).
 pub const SELF_NOISE_ROT_DEG: f64 = 0.002;
+
+/// A camera's pixel noise where none is stated (simulating, planning
+/// images): 0.2 px per coordinate.
+pub const PIXEL_NOISE: f64 = 0.2;
+
+/// How far a plan keeps from the joint limits: 5 degrees (degrees).
+pub const PLAN_MARGIN_DEG: f64 = 5.0;
 
 /// The weights of an identifiability analysis before any data, and a fit's
 /// first weights: 1 mm per position coordinate, 1 mrad per orientation

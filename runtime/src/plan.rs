@@ -127,7 +127,7 @@ impl Default for PlanOptions {
     fn default() -> Self {
         PlanOptions {
             candidates: 2000,
-            margin: 5f64.to_radians(),
+            margin: crate::defaults::PLAN_MARGIN_DEG.to_radians(),
             orientation: false,
             noise: crate::defaults::tracker_noise(),
             criterion: Criterion::Accuracy,

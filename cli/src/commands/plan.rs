@@ -41,7 +41,7 @@ pub(crate) struct PlanArgs {
     #[arg(long, value_name = "setup.yaml")]
     setup: Option<PathBuf>,
     /// Pixel noise (method vision), standard deviation.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = etalon::defaults::PIXEL_NOISE)]
     noise_px: f64,
     #[command(flatten)]
     sites: SiteArgs,

@@ -64,7 +64,7 @@ pub(crate) struct SimulateArgs {
     #[arg(long, value_name = "setup.yaml")]
     setup: Option<PathBuf>,
     /// Pixel noise (method vision), standard deviation.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = etalon::defaults::PIXEL_NOISE)]
     noise_px: f64,
     /// Number of balls, planes or common poses (ball, plane, self); the poses are shared among them.
     #[arg(long)]

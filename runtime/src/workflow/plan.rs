@@ -69,7 +69,7 @@ impl PlanRequest {
             candidates: None,
             margin: d.margin,
             noise: d.noise,
-            noise_px: 0.2,
+            noise_px: crate::defaults::PIXEL_NOISE,
             criterion: d.criterion,
             seed: d.seed,
             refine: d.refine,
