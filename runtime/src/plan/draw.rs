@@ -10,7 +10,7 @@ use rand_distr::{Distribution, Normal, UnitSphere};
 
 use super::random_configurations as configurations;
 use crate::data::Groups;
-use crate::methods::classical::Sigmas;
+use crate::calibrate::Sigmas;
 use crate::methods::constrained::Constraint;
 use crate::pose::{Pose, exp_so3, perpendiculars};
 use crate::robot::Robot;
