@@ -62,7 +62,8 @@ impl Spec {
 
 /// The generated items for one robot.
 pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
-    let generated = walk::Generated::new(model);
+    let frames = format_ident!("{}Frames", spec.name);
+    let generated = walk::Generated::new(model, &frames);
     let Spec {
         name,
         vis,
@@ -78,6 +79,8 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
     let table_doc = doc::table(model, file_label);
     let prepare_body = &generated.prepare;
     let field_names = &generated.fields;
+    let frames_body = &generated.frames;
+    let frame_fields = &generated.frame_fields;
     let fk_body = &generated.pose;
     let jac_body = &generated.param_jacobian;
     let joint_body = &generated.joint_jacobian;
@@ -129,8 +132,21 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             }
         }
 
+        /// The chain walked at one reading vector: the frames' values that
+        /// the pose and the Jacobians read, computed by one function they share.
+        struct #frames {
+            #(#frame_fields: f64,)*
+        }
+
         #allow
         impl #prepared {
+            /// The chain walked at readings `q` (SI), inlined into each caller.
+            #[inline(always)]
+            fn frames(&self, q: &[f64; #n]) -> #frames {
+                let c = self;
+                #frames_body
+            }
+
             #[doc = #fk_doc]
             #[inline]
             pub fn pose(&self, q: &[f64; #n]) -> ::etalon::Pose {
@@ -210,5 +226,5 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
 
 /// Operation counts of the generated code, for the documentation and tests.
 pub fn stats(model: &Model) -> Stats {
-    walk::Generated::new(model).stats
+    walk::Generated::new(model, &format_ident!("Frames")).stats
 }

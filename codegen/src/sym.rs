@@ -72,6 +72,8 @@ pub struct Code {
     pub sin_cos_calls: usize,
     /// Number of bound arithmetic expressions emitted.
     pub ops: usize,
+    /// The locals bound, in order.
+    pub names: Vec<Ident>,
     /// Names bound so far (a name asked for twice gets a numbered suffix).
     used: HashSet<String>,
 }
@@ -89,6 +91,7 @@ impl Code {
             stmts: Vec::new(),
             sin_cos_calls: 0,
             ops: 0,
+            names: Vec::new(),
             used: HashSet::new(),
         }
     }
@@ -101,7 +104,9 @@ impl Code {
             k += 1;
             n = format!("{name}_{k}");
         }
-        Ident::new(&n, Span::call_site())
+        let id = Ident::new(&n, Span::call_site());
+        self.names.push(id.clone());
+        id
     }
 
     /// Binds an expression to a new local called `name`.

@@ -490,14 +490,27 @@ pub(crate) struct Generated {
     pub prepare: TokenStream,
     /// The prepared struct's cached fields (each named after its local).
     pub fields: Vec<Ident>,
+    /// The walk of the chain at the readings, shared by the three
+    /// functions: its statements, ending in the frames struct's literal.
+    pub frames: TokenStream,
+    /// The frames struct's fields: the walk's values a function reads.
+    pub frame_fields: Vec<Ident>,
     pub pose: TokenStream,
     pub param_jacobian: TokenStream,
     pub joint_jacobian: TokenStream,
     pub stats: Stats,
 }
 
+/// What a function adds to the shared walk: its statements after the walk's
+/// (`walked` of them), its Jacobian columns and the pose.
+fn after_walk(w: &Walk, walked: usize, cols: &[TokenStream]) -> TokenStream {
+    let stmts = &w.code.stmts[walked..];
+    let pose = pose_expr(&w.frame);
+    quote!(#(#stmts)* #(#cols)* #pose)
+}
+
 impl Generated {
-    pub fn new(model: &Model) -> Generated {
+    pub fn new(model: &Model, frames_type: &Ident) -> Generated {
         let ctx = Ctx {
             model,
             free: model.free_params().enumerate().map(|(i, p)| (p.at, i)).collect(),
@@ -509,12 +522,13 @@ impl Generated {
         let prepare_stmts = &pr.code.stmts;
         let prepare_ts = quote!(#(#prepare_stmts)*);
 
+        // The walk, the same statements in each function: emitted once.
+        let shared = walk(&ctx, &pr);
+        let (fk_sin_cos, fk_ops) = (shared.code.sin_cos_calls, shared.code.ops);
+        let walked = shared.code.stmts.len();
+
         // Pose only.
-        let w = walk(&ctx, &pr);
-        let (fk_sin_cos, fk_ops) = (w.code.sin_cos_calls, w.code.ops);
-        let stmts = &w.code.stmts;
-        let pose = pose_expr(&w.frame);
-        let fk = quote!(#(#stmts)* #pose);
+        let pose = after_walk(&shared, walked, &[]);
 
         // Pose and parameter Jacobian.
         let mut w = walk(&ctx, &pr);
@@ -539,9 +553,7 @@ impl Generated {
             cols.push(column_stmt(index, &col));
         }
         let jacobian_ops = w.code.ops;
-        let stmts = &w.code.stmts;
-        let pose = pose_expr(&w.frame);
-        let param_jacobian = quote!(#(#stmts)* #(#cols)* #pose);
+        let param_jacobian = after_walk(&w, walked, &cols);
 
         // Pose and joint Jacobian.
         let mut w = walk(&ctx, &pr);
@@ -557,9 +569,32 @@ impl Generated {
             let col = w.combine(&format!("jq{}", k + 1), &scale);
             cols.push(column_stmt(k, &col));
         }
-        let stmts = &w.code.stmts;
-        let pose = pose_expr(&w.frame);
-        let joint_jacobian = quote!(#(#stmts)* #(#cols)* #pose);
+        let joint_jacobian = after_walk(&w, walked, &cols);
+
+        // The frames struct holds the walk's values some function reads
+        // after it; each function takes those it reads.
+        let reads = |body: &TokenStream| {
+            let mut used = HashSet::new();
+            idents(body.clone(), &mut used);
+            used
+        };
+        let read: Vec<HashSet<String>> = [&pose, &param_jacobian, &joint_jacobian].map(reads).into();
+        let frame_fields: Vec<Ident> = shared
+            .code
+            .names
+            .iter()
+            .filter(|id| read.iter().any(|r| r.contains(&id.to_string())))
+            .cloned()
+            .collect();
+        let taking = |used: &HashSet<String>, body: TokenStream| {
+            let taken = frame_fields.iter().filter(|id| used.contains(&id.to_string()));
+            bound(&ctx.names, quote!(let #frames_type { #(#taken,)* .. } = c.frames(q); #body))
+        };
+        let walk_stmts = &shared.code.stmts;
+        let frames = bound(
+            &ctx.names,
+            quote!(#(#walk_stmts)* #frames_type { #(#frame_fields),* }),
+        );
 
         Generated {
             prepare: prepare_ts,
@@ -571,9 +606,11 @@ impl Generated {
                 cached: pr.fields.len(),
             },
             fields: pr.fields,
-            pose: bound(&ctx.names, fk),
-            param_jacobian: bound(&ctx.names, param_jacobian),
-            joint_jacobian: bound(&ctx.names, joint_jacobian),
+            frames,
+            pose: taking(&read[0], pose),
+            param_jacobian: taking(&read[1], param_jacobian),
+            joint_jacobian: taking(&read[2], joint_jacobian),
+            frame_fields,
         }
     }
 }

@@ -66,16 +66,21 @@ fn a_prismatic_joint_a_beta_a_coupling_and_an_x_yaw_base_expand_to_readable_code
 fn a_fixed_quarter_turn_costs_no_sine_and_folds_to_literals() {
     let code = expand(TWO);
     // The fixed alpha of 90 degrees is an axis permutation: the only sin_cos
-    // calls are the two joints' variables (plus the free alphas in prepare).
-    let pose_fn = code.split("pub fn pose(").nth(1).expect("a pose function");
-    let pose_fn = pose_fn.split("pub fn pose_param_jacobian(").next().unwrap();
-    assert_eq!(pose_fn.matches("sin_cos").count(), 2, "{pose_fn}");
+    // calls are the two joints' variables (plus the free alphas in prepare),
+    // in the walk the three functions share, which each calls once.
+    let walk_fn = code.split("fn frames(").nth(1).expect("the shared walk");
+    let walk_fn = walk_fn.split("pub fn pose(").next().unwrap();
+    assert_eq!(walk_fn.matches("sin_cos(").count(), 2, "{walk_fn}");
+    let after = code.split("pub fn pose(").nth(1).unwrap();
+    let after = after.split("impl ::etalon::Robot").next().unwrap();
+    assert_eq!(after.matches("sin_cos(").count(), 0, "{after}");
+    assert_eq!(after.matches("c.frames(q)").count(), 3, "{after}");
     assert!(
         !code.contains("sin_cos(1.5707963267948966"),
         "a constant angle reached sin_cos"
     );
     // Folded constants appear as literals: the fixed tool d of 0.25 m.
-    assert!(pose_fn.contains("0.25f64"), "{pose_fn}");
+    assert!(walk_fn.contains("0.25f64"), "{walk_fn}");
     let s = stats(&Model::from_yaml_str(TWO, "two.yaml").unwrap());
     assert_eq!(s.fk_sin_cos, 2);
 }
