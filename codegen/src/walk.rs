@@ -588,13 +588,13 @@ impl Generated {
             .collect();
         let taking = |used: &HashSet<String>, body: TokenStream| {
             let taken = frame_fields.iter().filter(|id| used.contains(&id.to_string()));
-            bound(&ctx.names, quote!(let #frames_type { #(#taken,)* .. } = c.frames(q); #body))
+            bound(
+                &ctx.names,
+                quote!(let #frames_type { #(#taken,)* .. } = c.frames(q); #body),
+            )
         };
         let walk_stmts = &shared.code.stmts;
-        let frames = bound(
-            &ctx.names,
-            quote!(#(#walk_stmts)* #frames_type { #(#frame_fields),* }),
-        );
+        let frames = bound(&ctx.names, quote!(#(#walk_stmts)* #frames_type { #(#frame_fields),* }));
 
         Generated {
             prepare: prepare_ts,

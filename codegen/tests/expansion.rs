@@ -13,8 +13,33 @@ fn expand(yaml: &str) -> String {
     let model = Model::from_yaml_str(yaml, &file).expect("valid");
     let ty: String = name[..1].to_uppercase() + &name[1..];
     let tokens = generate(&model, &Spec::new(&ty, &format!("/robots/{file}"), &file));
-    let file: syn::File = syn::parse2(tokens).expect("the generated code parses");
-    prettyplease::unparse(&file)
+    let mut file: syn::File = syn::parse2(tokens).expect("the generated code parses");
+    // The items only `std` gives (the parsed model, the `Robot` impl) sit in
+    // a `with_std!` invocation, whose body a formatter leaves as tokens:
+    // formatted as the items they are, as `cargo expand` shows them.
+    let mut std_items = String::new();
+    file.items.retain(|item| match item {
+        syn::Item::Macro(m) if m.mac.path.segments.last().is_some_and(|s| s.ident == "with_std") => {
+            let body: syn::File = syn::parse2(m.mac.tokens.clone()).expect("with_std! holds items");
+            std_items = prettyplease::unparse(&body);
+            false
+        }
+        _ => true,
+    });
+    let indented: String = std_items
+        .lines()
+        .map(|l| {
+            if l.is_empty() {
+                "\n".to_string()
+            } else {
+                format!("    {l}\n")
+            }
+        })
+        .collect();
+    format!(
+        "{}::etalon::__private::with_std! {{\n{indented}}}\n",
+        prettyplease::unparse(&file)
+    )
 }
 
 /// A two-joint arm with a fixed 90-degree twist in its tool, base and tool

@@ -9,8 +9,8 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal, UnitSphere};
 
 use super::random_configurations as configurations;
-use crate::data::Groups;
 use crate::calibrate::Sigmas;
+use crate::data::Groups;
 use crate::methods::constrained::Constraint;
 use crate::pose::{Pose, exp_so3, perpendiculars};
 use crate::robot::Robot;
