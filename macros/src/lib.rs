@@ -41,7 +41,7 @@ fn expand(path: &LitStr, item: &ItemStruct) -> syn::Result<proc_macro2::TokenStr
     let dir = std::env::var("CARGO_MANIFEST_DIR")
         .map_err(|_| err("CARGO_MANIFEST_DIR is not set; build with cargo".into()))?;
     let full = std::path::Path::new(&dir).join(rel);
-    let src = std::fs::read_to_string(&full).map_err(|e| {
+    let src = etalon_model::limits::read_text(&full).map_err(|e| {
         err(format!(
             "cannot read robot file `{label}` (relative to CARGO_MANIFEST_DIR): {}",
             io_reason(&e)

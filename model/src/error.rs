@@ -35,8 +35,21 @@ impl ModelError {
 
     /// The mistakes of one pass as one error (the first in file order
     /// carries the others), or `None` when there are none.
+    /// Past [`MAX_MISTAKES`](crate::limits::MAX_MISTAKES), the rest are
+    /// counted in a last mistake of their own.
     pub(crate) fn collected(mut all: Vec<ModelError>) -> Option<ModelError> {
         all.sort_by_key(|e| (e.line.unwrap_or(usize::MAX), e.column.unwrap_or(0)));
+        let max = crate::limits::MAX_MISTAKES;
+        if all.len() > max {
+            let file = all[0].file.clone();
+            let rest = all.len() - max;
+            all.truncate(max);
+            all.push(ModelError::new(
+                &file,
+                "",
+                format!("{rest} more mistakes of the same pass not listed (the first {max} are)"),
+            ));
+        }
         let mut all = all.into_iter();
         let mut first = all.next()?;
         first.more = all.collect();

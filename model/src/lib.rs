@@ -20,6 +20,7 @@
 //! ```
 
 pub mod error;
+pub mod limits;
 pub mod model;
 pub mod params;
 mod schema;

@@ -117,6 +117,18 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
         )
         .at(spans::locate(src, "joints", None, None)));
     }
+    if raw.joints.len() > crate::limits::MAX_JOINTS {
+        return Err(ModelError::new(
+            file,
+            format!("joints[{}]", crate::limits::MAX_JOINTS),
+            format!(
+                "{} joints; etalon takes chains of up to {} joints",
+                raw.joints.len(),
+                crate::limits::MAX_JOINTS
+            ),
+        )
+        .at(spans::locate(src, "joints", Some(crate::limits::MAX_JOINTS), None)));
+    }
     // Every mistake of this pass is collected (serde_derive's Ctxt), so the
     // user fixes them all in one edit, not one per compile.
     let mut mistakes = Vec::new();
@@ -355,6 +367,7 @@ fn is_singular(m: &[Vec<f64>]) -> bool {
 impl Model {
     /// Parses and validates a robot file's text; `file` names it in errors.
     pub fn from_yaml_str(src: &str, file: &str) -> Result<Model, ModelError> {
+        crate::limits::check_yaml(src, file)?;
         let de = serde_yaml::Deserializer::from_str(src);
         let raw: RawRobot = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
@@ -366,7 +379,7 @@ impl Model {
     /// Reads and parses a robot file.
     pub fn from_file(path: &std::path::Path) -> Result<Model, ModelError> {
         let label = path.display().to_string();
-        let src = std::fs::read_to_string(path)
+        let src = crate::limits::read_text(path)
             .map_err(|e| ModelError::new(&label, "", format!("cannot read the robot file: {e}")))?;
         Model::from_yaml_str(&src, &label)
     }

@@ -8,6 +8,8 @@
 //! tape with one `sin_cos` per revolute joint and no allocation on the pose
 //! path.
 
+use std::collections::{HashMap, HashSet};
+
 use nalgebra::{Matrix3, Vector3};
 
 use crate::model::{Model, ParamKind, ParamRef};
@@ -35,9 +37,8 @@ pub struct Chain {
     model: Model,
     ops: Vec<Op>,
     n_free: usize,
-    /// Coupling over the readings (identity when absent).
-    coupling: Vec<Vec<f64>>,
-    identity_coupling: bool,
+    /// Coupling over the readings (the identity where absent).
+    coupling: Option<Vec<Vec<f64>>>,
     /// xi index of each reading's gear, or its fixed value.
     gears: Vec<(Option<usize>, f64)>,
     /// For each free parameter: the op it drives, or the reading of a gear.
@@ -63,8 +64,10 @@ pub struct ChainPrepared {
 impl Chain {
     /// Compiles the chain of a model.
     pub fn new(model: Model) -> Chain {
-        let free_index = |at: ParamRef| model.free_params().position(|p| p.at == at);
-        let fixed = |at: ParamRef| model.params.iter().any(|p| p.at == at && p.fixed);
+        // One pass over the parameters, then lookups: linear in the chain.
+        let free: HashMap<ParamRef, usize> = model.free_params().enumerate().map(|(i, p)| (p.at, i)).collect();
+        let free_index = |at: ParamRef| free.get(&at).copied();
+        let fixed: HashSet<ParamRef> = model.params.iter().filter(|p| p.fixed).map(|p| p.at).collect();
         let ops: Vec<Op> = model
             .motions()
             .into_iter()
@@ -72,10 +75,16 @@ impl Chain {
                 kind: m.at.kind(),
                 free: free_index(m.at),
                 value: model.value(m.at),
-                exact: m.reading.is_none() && fixed(m.at),
+                exact: m.reading.is_none() && fixed.contains(&m.at),
                 reading: m.reading,
             })
             .collect();
+        let mut op_of_free = vec![None; free.len()];
+        for (i, o) in ops.iter().enumerate() {
+            if let Some(f) = o.free {
+                op_of_free[f].get_or_insert(i);
+            }
+        }
         let moving = model.moving_joints();
         let gears = moving
             .iter()
@@ -87,35 +96,41 @@ impl Chain {
                 ParamRef::Joint(j, ParamKind::Gear) => {
                     Column::Gear(model.joints[j].reading.expect("a gear has a reading"))
                 }
-                at => Column::Op(
-                    free_index(at)
-                        .and_then(|f| ops.iter().position(|o| o.free == Some(f)))
-                        .expect("walked"),
-                ),
+                at => Column::Op(free_index(at).and_then(|f| op_of_free[f]).expect("walked")),
             })
             .collect();
-        let coupling = model.coupling_matrix();
-        let identity_coupling = model.coupling.is_none();
+        // The identity is not stored: n^2 values for a long chain.
+        let coupling = model.coupling.clone();
         Chain {
             n_free: model.n_free(),
             model,
             ops,
             coupling,
-            identity_coupling,
             gears,
             columns,
         }
     }
 
+    /// Coupling entry `C_ik`.
+    fn coupling(&self, i: usize, k: usize) -> f64 {
+        match &self.coupling {
+            Some(c) => c[i][k],
+            None => f64::from(u8::from(i == k)),
+        }
+    }
+
     /// Effective readings u = C diag(K) q into `u`.
     fn effective(&self, prep: &ChainPrepared, q: &[f64], u: &mut [f64]) {
-        if self.identity_coupling {
-            for i in 0..q.len() {
-                u[i] = prep.gears[i] * q[i];
+        match &self.coupling {
+            None => {
+                for i in 0..q.len() {
+                    u[i] = prep.gears[i] * q[i];
+                }
             }
-        } else {
-            for (i, row) in self.coupling.iter().enumerate() {
-                u[i] = row.iter().zip(q).zip(&prep.gears).map(|((c, q), k)| c * k * q).sum();
+            Some(c) => {
+                for (i, row) in c.iter().enumerate() {
+                    u[i] = row.iter().zip(q).zip(&prep.gears).map(|((c, q), k)| c * k * q).sum();
+                }
             }
         }
     }
@@ -257,7 +272,7 @@ impl Robot for Chain {
                     // d var_i / d K_k = C_ik q_k.
                     let mut col = [0.0; 6];
                     for (i, (kind, a, o)) in var.iter().enumerate() {
-                        let f = self.coupling[i][k] * q[k];
+                        let f = self.coupling(i, k) * q[k];
                         if f != 0.0 {
                             let t = Chain::twist(*kind, a, o, &p_e);
                             for r in 0..6 {
@@ -278,7 +293,7 @@ impl Robot for Chain {
         for (k, col) in jac.iter_mut().enumerate() {
             let mut c = [0.0; 6];
             for (i, t) in var.iter().enumerate() {
-                let f = self.coupling[i][k] * prep.gears[k];
+                let f = self.coupling(i, k) * prep.gears[k];
                 for r in 0..6 {
                     c[r] += f * t[r];
                 }

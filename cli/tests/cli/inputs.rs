@@ -203,3 +203,118 @@ fn a_closed_standard_output_is_not_a_panic() {
     assert!(o.status.success() && !err.contains("panicked"), "{:?}: {err}", o.status);
     assert!(std::fs::read_to_string(d.join("c.yaml")).unwrap().contains("joints:"));
 }
+
+/// What no robot has is refused before anything is parsed, with where: a
+/// chain past the joint limit (at the first joint too many), brackets
+/// nested past the depth limit (at the bracket), a file past the size
+/// limit; a robot at the joint limit still loads. (Before the limits, 8,000
+/// joints took 12 s and 513 MB, 100,000 nested brackets over 20 s.)
+#[test]
+fn hostile_robot_files_are_refused_at_once_and_say_where() {
+    use etalon::model::limits::{MAX_FILE_BYTES, MAX_FLOW_DEPTH, MAX_JOINTS};
+    let d = tmp("hostile");
+    let chain = |n: usize| {
+        let mut s = String::from("name: long\njoints:\n");
+        for _ in 0..n {
+            s.push_str("  - { sigma: 0, alpha: 0, d: 0.1, theta: 0, r: 0 }\n");
+        }
+        s
+    };
+    std::fs::write(d.join("longest.yaml"), chain(MAX_JOINTS)).unwrap();
+    std::fs::write(d.join("too_long.yaml"), chain(4 * MAX_JOINTS)).unwrap();
+    let deep = 100 * MAX_FLOW_DEPTH;
+    std::fs::write(
+        d.join("deep.yaml"),
+        format!("name: deep\njoints: {}{}\n", "[".repeat(deep), "]".repeat(deep)),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("huge.yaml"),
+        format!("name: huge\n#{}\n", "x".repeat(MAX_FILE_BYTES)),
+    )
+    .unwrap();
+    let q = vec!["0"; MAX_JOINTS].join(",");
+    let o = etalon(&["fk", "--robot", "longest.yaml", "--q", &q], &d);
+    assert!(o.status.success(), "{}", text(&o));
+    fails_with(
+        &["fk", "--robot", "too_long.yaml", "--q", "0"],
+        &d,
+        2,
+        &format!(
+            "too_long.yaml:{}:3: `joints[{MAX_JOINTS}]`: 4000 joints; etalon takes chains of up to {MAX_JOINTS}",
+            MAX_JOINTS + 3
+        ),
+    );
+    fails_with(
+        &["fk", "--robot", "deep.yaml", "--q", "0"],
+        &d,
+        2,
+        &format!(
+            "deep.yaml:2:{}: brackets nested {} deep",
+            9 + MAX_FLOW_DEPTH,
+            MAX_FLOW_DEPTH + 1
+        ),
+    );
+    fails_with(
+        &["fk", "--robot", "huge.yaml", "--q", "0"],
+        &d,
+        2,
+        &format!("huge.yaml: the file is larger than {MAX_FILE_BYTES} bytes"),
+    );
+    // A URDF chain past the joint limit, said at the first joint too many;
+    // a URDF tree of as many links with a leaf on each is read at once.
+    let urdf = |n: usize, comb: bool| {
+        let mut s = String::from("<robot name=\"long\">\n");
+        for i in 0..=n {
+            s.push_str(&format!("<link name=\"l{i}\"/>\n"));
+        }
+        for i in 0..n {
+            let parent = if comb && i % 2 == 1 { i - 1 } else { i };
+            s.push_str(&format!(
+                "<joint name=\"j{i}\" type=\"revolute\"><parent link=\"l{parent}\"/><child link=\"l{}\"/><origin xyz=\"0 0 0.1\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n",
+                i + 1
+            ));
+        }
+        s + "</robot>\n"
+    };
+    std::fs::write(d.join("long.urdf"), urdf(4 * MAX_JOINTS, false)).unwrap();
+    fails_with(
+        &["import", "--urdf", "long.urdf", "--out", "long.yaml"],
+        &d,
+        2,
+        &format!(
+            "long.urdf:{}: the chain from link `l0` to link `l4000` has 4000 joints; etalon takes chains of up to {MAX_JOINTS} (this is joint 1001)",
+            4 * MAX_JOINTS + 2 + MAX_JOINTS + 1
+        ),
+    );
+    assert!(!d.join("long.yaml").exists());
+    std::fs::write(d.join("comb.urdf"), urdf(4 * MAX_JOINTS, true)).unwrap();
+    fails_with(
+        &["import", "--urdf", "comb.urdf", "--out", "comb.yaml"],
+        &d,
+        2,
+        "below link `l0` the URDF has 2001 leaves",
+    );
+    // A setup file is held to the same limits.
+    std::fs::write(
+        d.join("setup.yaml"),
+        format!("image: {}{}\n", "{".repeat(deep), "}".repeat(deep)),
+    )
+    .unwrap();
+    fails_with(
+        &[
+            "identify",
+            "--robot",
+            "puma560",
+            "--method",
+            "vision",
+            "--setup",
+            "setup.yaml",
+            "--data",
+            "none.csv",
+        ],
+        &d,
+        2,
+        "setup.yaml:1:",
+    );
+}

@@ -8,7 +8,7 @@
 //! and the base six-tuple places it, the tool six-tuple places the tip link.
 //! Every number is computed, nothing is rounded beyond what the FK can see.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::f64::consts::FRAC_PI_2;
 use std::fmt::Write;
 
@@ -60,11 +60,14 @@ impl Line {
 
 /// The path of joints from `base` to `tip` (defaults: the root, the only leaf).
 fn path(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<(String, String, Vec<usize>), UrdfError> {
+    // Every step below is linear in the URDF: a lookup per joint and link,
+    // one walk up from each link that stops where an earlier walk passed.
+    let known: HashSet<&str> = urdf.links.iter().map(|(n, _)| n.as_str()).collect();
     let mut parent_of: HashMap<&str, usize> = HashMap::new();
-    let mut has_child: HashMap<&str, bool> = HashMap::new();
+    let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
     for (i, j) in urdf.joints.iter().enumerate() {
         for l in [&j.parent, &j.child] {
-            if !urdf.has_link(l) {
+            if !known.contains(l.as_str()) {
                 return Err(urdf.error(
                     Some(j.line),
                     format!("joint `{}` names link `{l}`, which is not defined", j.name),
@@ -81,7 +84,7 @@ fn path(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<(String, S
             ));
         }
         parent_of.insert(&j.child, i);
-        has_child.insert(&j.parent, true);
+        children.entry(&j.parent).or_default().push(i);
     }
     // Walking up from any link must end at a root within as many steps as joints.
     let up = |from: &str, stop: Option<&str>| -> Result<Vec<usize>, UrdfError> {
@@ -110,8 +113,26 @@ fn path(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<(String, S
         .map(|(n, _)| n.as_str())
         .filter(|n| !parent_of.contains_key(n))
         .collect();
+    // No cycle: each walk up ends at a root or at a link an earlier walk
+    // reached (its way up is known to end); one that meets itself is a cycle.
+    let mut ends: HashSet<&str> = HashSet::new();
     for (n, _) in &urdf.links {
-        up(n, None)?;
+        let mut trail: HashSet<&str> = HashSet::new();
+        let mut at = n.as_str();
+        while !ends.contains(at) && trail.insert(at) {
+            match parent_of.get(at) {
+                Some(&i) => at = urdf.joints[i].parent.as_str(),
+                None => break,
+            }
+        }
+        if trail.contains(at) && !ends.contains(at) && parent_of.contains_key(at) {
+            let i = parent_of[at];
+            return Err(urdf.error(
+                Some(urdf.joints[i].line),
+                format!("the joints form a cycle through link `{at}`"),
+            ));
+        }
+        ends.extend(trail);
     }
     let link_named = |what: &str, name: &str| -> Result<(), UrdfError> {
         if urdf.has_link(name) {
@@ -142,9 +163,18 @@ fn path(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<(String, S
             }
         },
     };
-    let below = |l: &str| -> bool {
-        l == base || up(l, Some(&base)).is_ok_and(|p| p.last().is_some_and(|&i| urdf.joints[i].parent == base))
-    };
+    // The links below the base: the base and its descendants, found once.
+    let mut under: HashSet<&str> = HashSet::from([base.as_str()]);
+    let mut stack = vec![base.as_str()];
+    while let Some(l) = stack.pop() {
+        for &i in children.get(l).map_or(&[][..], Vec::as_slice) {
+            let child = urdf.joints[i].child.as_str();
+            if under.insert(child) {
+                stack.push(child);
+            }
+        }
+    }
+    let below = |l: &str| under.contains(l);
     let tip = match tip {
         Some(t) => {
             link_named("tip", t)?;
@@ -155,7 +185,7 @@ fn path(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<(String, S
                 .links
                 .iter()
                 .map(|(n, _)| n.as_str())
-                .filter(|n| !has_child.contains_key(n) && below(n))
+                .filter(|n| !children.contains_key(n) && below(n))
                 .collect();
             match leaves.as_slice() {
                 [l] => l.to_string(),
@@ -358,6 +388,17 @@ pub(crate) fn frames_at_zero(m: &Model) -> (Vec<Pose>, Pose) {
 /// Imports the chain from `base` to `tip` of a URDF.
 pub fn import(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<Imported, UrdfError> {
     let (base, tip, path) = path(urdf, base, tip)?;
+    let most = crate::model::limits::MAX_JOINTS;
+    if path.len() > most {
+        return Err(urdf.error(
+            Some(urdf.joints[path[most]].line),
+            format!(
+                "the chain from link `{base}` to link `{tip}` has {} joints; etalon takes chains of up to {most} (this is joint {})",
+                path.len(),
+                most + 1
+            ),
+        ));
+    }
     // World poses at zero readings: the joint frames (= child link frames).
     let mut cur = Pose::identity();
     let mut axes: Vec<(usize, Line, Pose)> = Vec::new();

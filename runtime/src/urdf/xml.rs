@@ -156,6 +156,26 @@ pub fn rpy_of(p: &Pose) -> [f64; 3] {
     }
 }
 
+/// Where each line of a text starts: the line of a byte offset by binary
+/// search (roxmltree's `text_pos_at` scans from the start each time, which
+/// made reading a URDF quadratic in its length).
+struct LineIndex(Vec<usize>);
+
+impl LineIndex {
+    fn new(text: &str) -> LineIndex {
+        LineIndex(
+            std::iter::once(0)
+                .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+                .collect(),
+        )
+    }
+
+    /// The 1-based line of byte `at`.
+    fn line(&self, at: usize) -> u32 {
+        self.0.partition_point(|&start| start <= at) as u32
+    }
+}
+
 /// The byte offset of the first `<xacro:` outside an XML comment.
 fn xacro_tag(text: &str) -> Option<usize> {
     let mut from = 0;
@@ -191,7 +211,8 @@ impl Urdf {
             ));
         }
         let doc = roxmltree::Document::parse(text).map_err(|e| err(e.pos().row, format!("malformed XML: {e}")))?;
-        let line_of = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row;
+        let lines = LineIndex::new(text);
+        let line_of = |n: roxmltree::Node| lines.line(n.range().start);
         let root = doc.root_element();
         if root.tag_name().name() != "robot" {
             return Err(err(
@@ -207,7 +228,7 @@ impl Urdf {
                     let name = required(&n, "name", file, line_of(n))?;
                     links.push((name, line_of(n)));
                 }
-                "joint" => joints.push(read_joint(&doc, n, file)?),
+                "joint" => joints.push(read_joint(&lines, n, file)?),
                 _ => {}
             }
         }
@@ -242,11 +263,19 @@ impl Urdf {
     /// Reads and parses a URDF file.
     pub fn from_file(path: &std::path::Path) -> Result<Urdf, UrdfError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| UrdfError {
+        let most = crate::model::limits::MAX_URDF_BYTES;
+        let text = crate::model::limits::read_at_most(path, most).map_err(|e| UrdfError {
             file: file.clone(),
             line: None,
             message: format!("cannot read the URDF: {e}"),
         })?;
+        if text.len() > most {
+            return Err(UrdfError {
+                file,
+                line: None,
+                message: format!("the URDF is larger than {most} bytes, the most etalon reads"),
+            });
+        }
         Urdf::parse(&text, &file)
     }
 
@@ -287,8 +316,8 @@ fn numbers<const N: usize>(s: &str, what: &str, file: &str, line: u32) -> Result
     })
 }
 
-fn read_joint(doc: &roxmltree::Document, n: roxmltree::Node, file: &str) -> Result<UrdfJoint, UrdfError> {
-    let line = doc.text_pos_at(n.range().start).row;
+fn read_joint(lines: &LineIndex, n: roxmltree::Node, file: &str) -> Result<UrdfJoint, UrdfError> {
+    let line = lines.line(n.range().start);
     let name = required(&n, "name", file, line)?;
     let err = |l: u32, message: String| UrdfError {
         file: file.to_string(),
@@ -307,13 +336,13 @@ fn read_joint(doc: &roxmltree::Document, n: roxmltree::Node, file: &str) -> Resu
         let el = child_el(tag).ok_or_else(|| err(line, format!("no <{tag} link=\"..\"/>")))?;
         el.attribute("link")
             .map(str::to_string)
-            .ok_or_else(|| err(doc.text_pos_at(el.range().start).row, format!("<{tag}> has no `link`")))
+            .ok_or_else(|| err(lines.line(el.range().start), format!("<{tag}> has no `link`")))
     };
     let parent = link_of("parent")?;
     let child = link_of("child")?;
     let (origin, rpy, origin_range) = match child_el("origin") {
         Some(o) => {
-            let l = doc.text_pos_at(o.range().start).row;
+            let l = lines.line(o.range().start);
             let xyz = o
                 .attribute("xyz")
                 .map_or(Ok([0.0; 3]), |s| numbers::<3>(s, "origin xyz", file, l))?;
@@ -326,7 +355,7 @@ fn read_joint(doc: &roxmltree::Document, n: roxmltree::Node, file: &str) -> Resu
     };
     let axis = match child_el("axis") {
         Some(a) => {
-            let l = doc.text_pos_at(a.range().start).row;
+            let l = lines.line(a.range().start);
             let v = a
                 .attribute("xyz")
                 .map_or(Ok([1.0, 0.0, 0.0]), |s| numbers::<3>(s, "axis xyz", file, l))?;
@@ -340,7 +369,7 @@ fn read_joint(doc: &roxmltree::Document, n: roxmltree::Node, file: &str) -> Resu
     };
     let limits = match (kind, child_el("limit")) {
         (JointType::Revolute | JointType::Prismatic, Some(l)) => {
-            let at = doc.text_pos_at(l.range().start).row;
+            let at = lines.line(l.range().start);
             let get = |k: &str| -> Result<f64, UrdfError> {
                 l.attribute(k).map_or(Ok(0.0), |s| {
                     s.trim()
@@ -361,7 +390,7 @@ fn read_joint(doc: &roxmltree::Document, n: roxmltree::Node, file: &str) -> Resu
     };
     let mimic = match child_el("mimic") {
         Some(m) => {
-            let at = doc.text_pos_at(m.range().start).row;
+            let at = lines.line(m.range().start);
             let num = |k: &str, default: f64| -> Result<f64, UrdfError> {
                 m.attribute(k).map_or(Ok(default), |s| {
                     s.trim()

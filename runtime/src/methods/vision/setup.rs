@@ -112,6 +112,7 @@ pub struct Setup {
 impl Setup {
     /// Parses a setup file; lengths in the robot file's unit.
     pub fn from_yaml_str(src: &str, file: &str, model: &Model) -> Result<Setup, ModelError> {
+        crate::model::limits::check_yaml(src, file)?;
         let de = serde_yaml::Deserializer::from_str(src);
         let raw: RawSetup = serde_path_to_error::deserialize(de).map_err(|e| {
             let inner = e.inner();
@@ -286,7 +287,7 @@ impl Setup {
     /// Reads a setup file.
     pub fn read(path: &Path, model: &Model) -> Result<Setup, ModelError> {
         let label = path.display().to_string();
-        let src = std::fs::read_to_string(path)
+        let src = crate::model::limits::read_text(path)
             .map_err(|e| ModelError::new(&label, "", format!("cannot read the setup file: {e}")))?;
         Setup::from_yaml_str(&src, &label, model)
     }
