@@ -7,6 +7,7 @@ mod calibration;
 mod compensate;
 mod consistency;
 mod constrained;
+mod file_props;
 mod ik;
 mod planning;
 mod positioner;

@@ -410,3 +410,110 @@ fn gears_go_to_the_side_file() {
     // The joints' origins did not change: a gear is not a geometry.
     assert!(out.urdf == text, "{:?}", out.changed);
 }
+
+/// Random URDF chains, in the shapes real files take: frames at the same
+/// origin, quarter-turn and arbitrary `rpy`, axes along a principal axis
+/// or anywhere, fixed, continuous and prismatic joints.
+mod random_chains {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[derive(Clone, Debug)]
+    struct J {
+        kind: &'static str,
+        xyz: [f64; 3],
+        rpy: [f64; 3],
+        axis: [f64; 3],
+    }
+
+    fn triple(r: std::ops::Range<f64>) -> impl Strategy<Value = [f64; 3]> {
+        (r.clone(), r.clone(), r).prop_map(|(a, b, c)| [a, b, c])
+    }
+
+    fn joint() -> impl Strategy<Value = J> {
+        let quarter = (-2i32..=2, -2i32..=2, -2i32..=2)
+            .prop_map(|(a, b, c)| [a, b, c].map(|k| f64::from(k) * std::f64::consts::FRAC_PI_2));
+        let principal = (0usize..3, any::<bool>()).prop_map(|(i, neg)| {
+            let mut a = [0.0; 3];
+            a[i] = if neg { -1.0 } else { 1.0 };
+            a
+        });
+        let anywhere = triple(-1.0..1.0).prop_filter("a direction", |a| a.iter().map(|v| v * v).sum::<f64>() > 0.01);
+        (
+            prop_oneof![Just("revolute"), Just("continuous"), Just("prismatic"), Just("fixed")],
+            prop_oneof![Just([0.0; 3]), triple(-0.4..0.4)],
+            prop_oneof![Just([0.0; 3]), quarter, triple(-3.1..3.1)],
+            prop_oneof![principal, anywhere],
+        )
+            .prop_map(|(kind, xyz, rpy, axis)| J { kind, xyz, rpy, axis })
+    }
+
+    fn urdf_text(joints: &[J]) -> String {
+        let mut s = String::from("<robot name=\"random\">\n");
+        for i in 0..=joints.len() {
+            s.push_str(&format!("  <link name=\"l{i}\"/>\n"));
+        }
+        let v = |a: &[f64; 3]| format!("{:?} {:?} {:?}", a[0], a[1], a[2]);
+        for (i, j) in joints.iter().enumerate() {
+            let limit = match j.kind {
+                "revolute" => "<limit lower=\"-2\" upper=\"2\" effort=\"1\" velocity=\"1\"/>",
+                "prismatic" => "<limit lower=\"-0.2\" upper=\"0.2\" effort=\"1\" velocity=\"1\"/>",
+                _ => "",
+            };
+            s.push_str(&format!(
+                "  <joint name=\"j{i}\" type=\"{}\"><parent link=\"l{i}\"/><child link=\"l{}\"/><origin xyz=\"{}\" rpy=\"{}\"/><axis xyz=\"{}\"/>{limit}</joint>\n",
+                j.kind,
+                i + 1,
+                v(&j.xyz),
+                v(&j.rpy),
+                v(&j.axis)
+            ));
+        }
+        s + "</robot>\n"
+    }
+
+    proptest! {
+        // A fixed seed: the same 256 chains on every run (CI reproduces a
+        // failure); a failure prints its smallest chain.
+        #![proptest_config(ProptestConfig {
+            cases: 256,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(32),
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        })]
+
+        /// The imported table is the URDF's FK, its file parses back to the
+        /// same table, and a calibrated table exported into the URDF and
+        /// imported again is the calibrated FK.
+        #[test]
+        fn import_and_export_keep_the_fk(joints in proptest::collection::vec(joint(), 1..7), seed in 0u64..1000) {
+            prop_assume!(joints.iter().any(|j| j.kind != "fixed"));
+            let text = urdf_text(&joints);
+            let urdf = Urdf::parse(&text, "random.urdf").unwrap();
+            let tip = format!("l{}", joints.len());
+            let imp = import(&urdf, Some("l0"), Some(&tip)).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+            let walker = Walker::new(&text, "l0", &tip);
+            let worst = max_difference(&imp.model, &walker, seed);
+            // The fixtures import to 1e-12 (above); random chains reach
+            // 1.4e-11 m, e.g. where two axes pass 6.5 um apart at 32 degrees:
+            // the table's conditioning there is not yet understood.
+            prop_assert!(worst < 1e-10, "FK differs by {worst:e}\n{text}\n{}", imp.yaml);
+            let again = Model::from_yaml_str(&imp.yaml, "random.yaml").unwrap();
+            prop_assert_eq!(&again, &imp.model);
+            let cal = perturbed(&imp.model, seed);
+            let out = export(&urdf, &cal, Some("l0"), Some(&tip), &ExportOptions::default())
+                .map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+            let back = Urdf::parse(&out.urdf, "out.urdf").unwrap();
+            let tool = if back.has_link(&format!("{tip}_tool")) { format!("{tip}_tool") } else { tip.clone() };
+            let walker = Walker::new(&out.urdf, "l0", &tool);
+            let mut check = cal.clone();
+            // Without a world link the base frame stays the model's own.
+            check.base = imp.model.base;
+            let worst = max_difference(&check, &walker, seed + 1);
+            // URDF writes a rotation as roll, pitch, yaw: within a milliradian
+            // of pitch 90 degrees, roll and yaw are told apart to eps / cos(pitch)
+            // only (2e-12 m seen at 1 mrad); the imported FK above is exact.
+            prop_assert!(worst < 1e-10, "exported FK differs by {worst:e}\n{text}\n{}", out.urdf);
+        }
+    }
+}
