@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests: random configurations and
 //! parameter perturbations, finite differences of poses.
 
+pub mod contract;
+
 use etalon::nalgebra::Vector3;
 use etalon::pose::vee;
 use etalon::{Model, Pose, Robot};

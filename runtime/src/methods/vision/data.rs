@@ -25,7 +25,11 @@ impl VisionData {
     /// Reads `pose,point,u,v,q1..qn` rows; the rows of a pose share its
     /// readings; points are numbered 1..J as in the setup.
     pub fn read(path: &Path, model: &Model, setup: &Setup) -> Result<VisionData, DataError> {
-        let t = Table::read(path)?;
+        VisionData::from_table(&Table::read(path)?, model, setup)
+    }
+
+    /// Extracts the observations of a parsed table.
+    pub fn from_table(t: &Table, model: &Model, setup: &Setup) -> Result<VisionData, DataError> {
         let q = t.readings(model)?;
         let (cp, ck, cu, cv) = (
             t.require("pose", "the pose each row belongs to")?,
