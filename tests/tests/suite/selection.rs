@@ -6,13 +6,16 @@
 
 use etalon::calibrate::{Settings, Sigmas};
 use etalon::data::Observations;
+use etalon::methods::Method;
 use etalon::methods::classical::{self, Classical};
 use etalon::methods::classical::{ClassicalProblem, Prior};
 use etalon::model::{ParamKind, ParamRef};
 use etalon::plan::random_configurations;
-use etalon::select::{GearPrior, gear_prior_of};
+use etalon::select::GearPrior;
 use etalon::solve::Problem;
+use etalon::workflow::{self, Fit, Request, Select};
 use etalon::{Chain, Model, Robot};
+use etalon_robots::Shipped;
 use etalon_sim::{ErrorLevels, in_instrument_frame, instrument_frame, measure, perturb};
 use etalon_tests::rng;
 
@@ -152,23 +155,36 @@ fn selection_keeps_what_the_data_support() {
 }
 
 /// (all identifiable, gears fixed, with the gear ratios' prior) held-out
-/// errors for one seed of [`case`], the prior as the command applies it.
+/// errors for one seed of [`case`], each as `etalon calibrate` makes it:
+/// the library's workflow on the measurement file, `--select all` on the
+/// robot file and on it with its gears held, and the default.
 fn prior_errors(poses: usize, noise: f64, gear: f64, seed: u64) -> (f64, f64, f64, GearPrior) {
     let (nominal, tc, obs, test) = case("panda", poses, noise, gear, seed);
-    let (settings, options) = (Settings::default(), Classical::position());
-    let full = classical::calibrate(&Chain::new(nominal.clone()), &obs, &options, &settings).expect("calibrates");
-    let fixed = classical::calibrate(&Chain::new(gears_held(&nominal)), &obs, &options, &settings).expect("calibrates");
-    let g = gear_prior_of(&nominal, &full).expect("gears identified");
-    let with_prior = if g.changes_fit() {
-        let (m, o, s) = g.apply(&nominal, &options, &settings);
-        classical::calibrate(&Chain::new(m), &obs, &o, &s).expect("calibrates")
-    } else {
-        full.clone()
+    let dir = std::env::temp_dir().join(format!("etalon-selection-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = dir.join(format!("positions-{poses}-{noise}-{gear}-{seed}.csv"));
+    std::fs::write(&data, obs.to_csv(&nominal)).unwrap();
+    let run = |model: &Model, select: Select| {
+        let request = Request {
+            select: Some(select),
+            ..Request::new(Method::Position, &data)
+        };
+        workflow::calibrate(&Shipped, model.clone(), &request).expect("calibrates")
     };
+    let (full, fixed, default) = (
+        run(&nominal, Select::All),
+        run(&gears_held(&nominal), Select::All),
+        run(&nominal, Select::Prior),
+    );
+    let g = match &default.fit {
+        Fit::Classical { gear_prior, .. } => gear_prior.clone().expect("gears identified"),
+        _ => unreachable!("a position fit is classical"),
+    };
+    let _ = std::fs::remove_file(&data);
     (
-        held_out(&full.model, &tc, &test),
-        held_out(&fixed.model, &tc, &test),
-        held_out(&with_prior.model, &tc, &test),
+        held_out(full.calibrated(), &tc, &test),
+        held_out(fixed.calibrated(), &tc, &test),
+        held_out(default.calibrated(), &tc, &test),
         g,
     )
 }
