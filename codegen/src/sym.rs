@@ -65,6 +65,7 @@ pub fn lit(v: f64) -> TokenStream {
 }
 
 /// Statements of one generated function.
+#[derive(Clone)]
 pub struct Code {
     /// `let` statements in order.
     pub stmts: Vec<TokenStream>,

@@ -285,6 +285,7 @@ fn prepare(ctx: &Ctx) -> Prepared {
     pr
 }
 
+#[derive(Clone)]
 struct Walk {
     code: Code,
     frame: Frame,
@@ -530,8 +531,8 @@ impl Generated {
         // Pose only.
         let pose = after_walk(&shared, walked, &[]);
 
-        // Pose and parameter Jacobian.
-        let mut w = walk(&ctx, &pr);
+        // Pose and parameter Jacobian: the shared walk, then its columns.
+        let mut w = shared.clone();
         let mut cols = Vec::new();
         for (index, p) in model.free_params().enumerate() {
             let col = match p.at {
@@ -556,7 +557,7 @@ impl Generated {
         let param_jacobian = after_walk(&w, walked, &cols);
 
         // Pose and joint Jacobian.
-        let mut w = walk(&ctx, &pr);
+        let mut w = shared.clone();
         let mut cols = Vec::new();
         for k in 0..ctx.moving.len() {
             let gear = ctx.in_walk(ParamRef::Joint(ctx.moving[k], ParamKind::Gear));
