@@ -86,27 +86,6 @@ fn path(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<(String, S
         parent_of.insert(&j.child, i);
         children.entry(&j.parent).or_default().push(i);
     }
-    // Walking up from any link must end at a root within as many steps as joints.
-    let up = |from: &str, stop: Option<&str>| -> Result<Vec<usize>, UrdfError> {
-        let mut out = Vec::new();
-        let mut at = from.to_string();
-        while Some(at.as_str()) != stop {
-            match parent_of.get(at.as_str()) {
-                Some(&i) => {
-                    if out.len() > urdf.joints.len() {
-                        return Err(urdf.error(
-                            Some(urdf.joints[i].line),
-                            format!("the joints form a cycle through link `{at}`"),
-                        ));
-                    }
-                    out.push(i);
-                    at = urdf.joints[i].parent.clone();
-                }
-                None => break,
-            }
-        }
-        Ok(out)
-    };
     let roots: Vec<&str> = urdf
         .links
         .iter()
@@ -205,7 +184,15 @@ fn path(urdf: &Urdf, base: Option<&str>, tip: Option<&str>) -> Result<(String, S
     if !below(&tip) {
         return Err(urdf.error(None, format!("link `{tip}` is not below link `{base}`")));
     }
-    let mut p = up(&tip, Some(&base))?;
+    // The joints from the tip up to the base: the tip is below the base and
+    // the links form no cycle, so every link on the way has its parent.
+    let mut p = Vec::new();
+    let mut at = tip.as_str();
+    while at != base {
+        let i = parent_of[at];
+        p.push(i);
+        at = urdf.joints[i].parent.as_str();
+    }
     p.reverse();
     Ok((base, tip, p))
 }
