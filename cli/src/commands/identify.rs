@@ -10,7 +10,7 @@ use etalon::workflow::{self, IdentifyRequest};
 use etalon_robots::Shipped;
 
 use crate::values::{Angle, Length};
-use crate::{Failure, Result, RobotArg, load_robot};
+use crate::{Result, RobotArg, load_robot};
 
 #[derive(Args)]
 pub(crate) struct IdentifyArgs {
@@ -51,12 +51,6 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
         pos: a.noise.map_or(etalon::defaults::TRACKER_NOISE_POS, |v| v.si(l)),
         rot: a.noise_rot.si(),
     };
-    let classical = matches!(a.method, Method::Position | Method::Pose);
-    if classical && !(noise.pos.is_finite() && noise.pos > 0.0 && noise.rot.is_finite() && noise.rot > 0.0) {
-        return Err(Failure::Input(
-            "--noise and --noise-rot must be positive numbers".into(),
-        ));
-    }
     let request = IdentifyRequest {
         method: a.method,
         data: a.data,

@@ -159,9 +159,7 @@ pub fn identify<L: Load>(load: &L, model: Model, request: &IdentifyRequest) -> R
     }
     let Sigmas { pos, rot } = request.noise;
     if !(pos.is_finite() && pos > 0.0 && rot.is_finite() && rot > 0.0) {
-        return Err(Error::Input(format!(
-            "the planned noise must be positive: {pos} m per coordinate, {rot} rad per orientation component"
-        )));
+        return Err(Error::Input("--noise and --noise-rot must be positive numbers".into()));
     }
     let orientation = request.method == Method::Pose;
     let (obs, xi, source) = match &request.data {
