@@ -19,6 +19,15 @@ fn puma() -> &'static Model {
     PUMA.get_or_init(|| etalon_robots::model("puma560").expect("a shipped robot"))
 }
 
+/// The setup the vision reader reads for: a fixed camera, a 4 x 3 board.
+fn board() -> &'static Setup {
+    static BOARD: std::sync::OnceLock<Setup> = std::sync::OnceLock::new();
+    BOARD.get_or_init(|| {
+        let yaml = "image: { width: 1280, height: 1024 }\nmounting: fixed\nboard:\n  grid: { cols: 4, rows: 3, spacing: 0.03 }\n";
+        Setup::from_yaml_str(yaml, "board.yaml", puma()).expect("a valid setup")
+    })
+}
+
 fn text(data: &[u8]) -> Option<&str> {
     std::str::from_utf8(data).ok()
 }
@@ -64,10 +73,7 @@ pub fn data_file(data: &[u8]) {
             assert_eq!(e.file, FILE);
         }
     }
-    let board =
-        "image: { width: 1280, height: 1024 }\nmounting: fixed\nboard:\n  grid: { cols: 4, rows: 3, spacing: 0.03 }\n";
-    let setup = Setup::from_yaml_str(board, "board.yaml", model).expect("a valid setup");
-    if let Err(e) = VisionData::from_table(&table, model, &setup) {
+    if let Err(e) = VisionData::from_table(&table, model, board()) {
         assert_eq!(e.file, FILE);
     }
 }
