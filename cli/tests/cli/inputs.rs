@@ -318,3 +318,99 @@ fn hostile_robot_files_are_refused_at_once_and_say_where() {
         "setup.yaml:1:",
     );
 }
+
+/// A run killed at any moment (SIGKILL: no clean-up runs) leaves each output
+/// either as it was or whole as a finished run writes it, never cut short.
+/// `simulate` writing 100,000 poses (25 MB) and its truth, and `calibrate`
+/// of 2,000 writing its robot file, JSON report and plots, each killed at 16 moments
+/// spread over a finished run's duration. (A writer that truncates the file
+/// and then writes it in place fails this: tried.)
+#[test]
+fn a_killed_run_leaves_every_output_old_or_whole() {
+    let d = tmp("killed");
+    killed_at_moments(
+        &[
+            "simulate",
+            "--robot",
+            "puma560",
+            "--poses",
+            "100000",
+            "--out",
+            "big.csv",
+            "--truth",
+            "true.yaml",
+        ],
+        &["big.csv", "true.yaml"],
+        &d,
+    );
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "puma560",
+            "--poses",
+            "2000",
+            "--out",
+            "small.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    killed_at_moments(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "small.csv",
+            "--out",
+            "cal.yaml",
+            "--report",
+            "r.json",
+            "--plot",
+            "plots",
+        ],
+        &[
+            "cal.yaml",
+            "r.json",
+            "plots/position_per_pose.svg",
+            "plots/orientation_histogram.svg",
+        ],
+        &d,
+    );
+}
+
+/// Runs `args` once to the end, then 16 times killed at moments spread over
+/// that run's duration, each time from `outputs` holding "previous": after
+/// every kill each output is "previous" or the finished run's file.
+fn killed_at_moments(args: &[&str], outputs: &[&str], d: &std::path::Path) {
+    let started = std::time::Instant::now();
+    let o = etalon(args, d);
+    let duration = started.elapsed();
+    assert!(o.status.success(), "{}", text(&o));
+    let whole: Vec<Vec<u8>> = outputs.iter().map(|f| std::fs::read(d.join(f)).unwrap()).collect();
+    for i in 0..16u32 {
+        for f in outputs {
+            std::fs::write(d.join(f), "previous").unwrap();
+        }
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_etalon"))
+            .args(args)
+            .current_dir(d)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(duration * (i + 1) / 16);
+        let _ = child.kill();
+        child.wait().unwrap();
+        for (f, whole) in outputs.iter().zip(&whole) {
+            let now = std::fs::read(d.join(f)).unwrap();
+            assert!(
+                now == b"previous" || &now == whole,
+                "{args:?} killed at {i}/16: `{f}` is neither the old file nor the whole new one ({} bytes of {})",
+                now.len(),
+                whole.len()
+            );
+        }
+    }
+}
