@@ -170,14 +170,32 @@ impl Table {
         self.headers.iter().position(|h| h == name)
     }
 
-    /// Index of a column that must be there.
+    /// Index of a column that must be there, once.
     pub fn require(&self, name: &str, why: &str) -> Result<usize, DataError> {
-        self.column(name).ok_or_else(|| DataError {
+        let e = |message: String| DataError {
             file: self.file.clone(),
             line: Some(1),
             column: Some(name.into()),
-            message: format!("missing column ({why}); the header has: {}", self.headers.join(",")),
-        })
+            message,
+        };
+        let i = self.column(name).ok_or_else(|| {
+            // A generated header can be huge: the message names what it
+            // needs and the first columns, not a megabyte of them.
+            const SHOWN: usize = 20;
+            let mut has = self.headers.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(",");
+            if self.headers.len() > SHOWN {
+                has.push_str(&format!(",... ({} columns)", self.headers.len()));
+            }
+            e(format!("missing column ({why}); the header has: {has}"))
+        })?;
+        if let Some(again) = self.headers[i + 1..].iter().position(|h| h == name) {
+            return Err(e(format!(
+                "the header names this column twice (columns {} and {}): which one is meant?",
+                i + 1,
+                i + again + 2
+            )));
+        }
+        Ok(i)
     }
 
     /// A finite number in row `row`, column `col`.
@@ -488,6 +506,19 @@ mod tests {
         assert_eq!(e.line, Some(2));
         let e = read("q1,q2,x,y,z\n", false).unwrap_err();
         assert!(e.message.contains("no measurements"));
+        // A column named twice is ambiguous; unused ones may repeat.
+        let e = read("q1,q2,x,q2,y,z\n0,0,1,2,3,4\n", false).unwrap_err();
+        assert_eq!((e.line, e.column.as_deref()), (Some(1), Some("q2")));
+        assert!(e.message.contains("twice (columns 2 and 4)"), "{e}");
+        assert!(read("note,q1,q2,x,y,z,note\na,0,0,1,2,3,b\n", false).is_ok());
+        // A huge header is not quoted whole.
+        let wide = format!("{}q1\n", "a,".repeat(100_000));
+        let e = read(&wide, false).unwrap_err();
+        assert!(
+            e.message.len() < 200 && e.message.ends_with("a,... (100001 columns)"),
+            "{}",
+            e.message
+        );
     }
 
     #[test]
