@@ -249,12 +249,46 @@ impl Table {
         Ok(Pose::from_quaternion(v[0], v[1], v[2], v[3], Vector3::zeros()).rot)
     }
 
-    /// The readings `q1..qn` of every row, converted to SI.
+    /// The readings of every row, converted to SI: columns `q1..qn`, or,
+    /// where the header has no `q1` and names every joint that has a
+    /// reading by its `name:` in the robot file, those columns (a robot's
+    /// own log, `torso_lift_joint,arm_1_joint,...`, read as it is).
     pub fn readings(&self, model: &Model) -> Result<Vec<Vec<f64>>, DataError> {
         let n = model.n_readings();
-        let cols: Vec<usize> = (1..=n)
-            .map(|k| self.require(&format!("q{k}"), &format!("the robot has {n} joint readings, q1..q{n}")))
-            .collect::<Result<_, _>>()?;
+        let mut named: Vec<(usize, &str)> = model
+            .joints
+            .iter()
+            .filter_map(|j| Some((j.reading?, j.name.as_deref()?)))
+            .collect();
+        named.sort_unstable();
+        let by_name = self.column("q1").is_none()
+            && named.len() == n
+            && n > 0
+            && named.iter().all(|(_, name)| self.column(name).is_some());
+        let cols: Vec<usize> = if by_name {
+            let why = "the joint's name in the robot file";
+            named
+                .iter()
+                .map(|(_, name)| self.require(name, why))
+                .collect::<Result<_, _>>()?
+        } else {
+            let also = if named.len() == n && n > 0 {
+                format!(
+                    " or the joints' names {}",
+                    named.iter().map(|(_, s)| *s).collect::<Vec<_>>().join(",")
+                )
+            } else {
+                String::new()
+            };
+            (1..=n)
+                .map(|k| {
+                    self.require(
+                        &format!("q{k}"),
+                        &format!("the robot has {n} joint readings, q1..q{n}{also}"),
+                    )
+                })
+                .collect::<Result<_, _>>()?
+        };
         if let Some(extra) = self.column(&format!("q{}", n + 1)) {
             return Err(DataError {
                 file: self.file.clone(),
@@ -474,6 +508,29 @@ mod tests {
         assert!((back.rot - Matrix3::identity()).norm() < 1e-15 && back.pos.norm() < 1e-15);
         let e = read("q1,q2,x,y,z\n10,20,0.1,0.2,0.3\n", true).unwrap_err();
         assert!(e.to_string().contains("rotation vector rx,ry,rz"), "{e}");
+    }
+
+    #[test]
+    fn readings_are_read_by_the_joints_names_where_the_header_uses_them() {
+        let named = Model::from_yaml_str(
+            "name: two\nunits: { length: mm, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, name: shoulder }\n  - { sigma: 0, alpha: 0, d: 300, theta: 0, r: 0, name: elbow }\n",
+            "two.yaml",
+        )
+        .unwrap();
+        let read = |text: &str| Observations::from_table(&Table::parse(text, "d.csv")?, &named, false);
+        // Any column order: each joint's column by its name.
+        let o = read("x,elbow,y,shoulder,z\n0,20,300,90,0\n").unwrap();
+        assert!((o.q[0][0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert!((o.q[0][1] - 20f64.to_radians()).abs() < 1e-15);
+        // q1..qn win where both are there; a name short of the set falls
+        // back to q1..qn, and the message offers both.
+        let o = read("q1,q2,shoulder,elbow,x,y,z\n1,2,90,20,0,300,0\n").unwrap();
+        assert!((o.q[0][0] - 1f64.to_radians()).abs() < 1e-15);
+        let e = read("shoulder,x,y,z\n90,0,300,0\n").unwrap_err();
+        assert_eq!(e.column.as_deref(), Some("q1"));
+        assert!(e.message.contains("or the joints' names shoulder,elbow"), "{e}");
+        let e = read("shoulder,elbow,x,y,z\n90,oops,0,300,0\n").unwrap_err();
+        assert_eq!(e.column.as_deref(), Some("elbow"));
     }
 
     #[test]
