@@ -2,6 +2,7 @@
 //! parameter perturbations, finite differences of poses.
 
 pub mod contract;
+pub mod real;
 
 use etalon::nalgebra::Vector3;
 use etalon::pose::vee;

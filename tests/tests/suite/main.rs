@@ -12,6 +12,7 @@ mod fuzz_corpus;
 mod ik;
 mod planning;
 mod positioner;
+mod real_data;
 mod reference_fk;
 mod selection;
 mod transform_props;
