@@ -208,6 +208,9 @@ pub struct Model {
     pub params: Vec<Param>,
     /// The URDF chain the table was imported from, where it was (`urdf:`).
     pub urdf: Option<UrdfChain>,
+    /// A calibrated robot's own uncertainty (`uncertainty:`), where its
+    /// calibration wrote it.
+    pub uncertainty: Option<crate::uncertainty::Uncertainty>,
 }
 
 /// Where an imported table came from: the URDF's file name and the chain's

@@ -29,6 +29,8 @@ pub(crate) struct RawRobot {
     pub fixed: Vec<String>,
     #[serde(default)]
     pub urdf: Option<RawUrdf>,
+    #[serde(default)]
+    pub uncertainty: Option<crate::uncertainty::RawUncertainty>,
 }
 
 /// `urdf: { file, base, tip }`: the chain an imported table came from.

@@ -291,6 +291,17 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
         }
     }
 
+    let uncertainty = match &raw.uncertainty {
+        Some(u) => match crate::uncertainty::validate(u, &params, &units, src, file) {
+            Ok(u) => Some(u),
+            Err(m) => {
+                mistakes.extend(m);
+                None
+            }
+        },
+        None => None,
+    };
+
     if let Some(e) = ModelError::collected(mistakes) {
         return Err(e);
     }
@@ -308,6 +319,7 @@ pub(crate) fn build(raw: RawRobot, src: &str, file: &str) -> Result<Model, Model
             base: u.base,
             tip: u.tip,
         }),
+        uncertainty,
     })
 }
 

@@ -106,6 +106,9 @@ impl Model {
         if !fixed.is_empty() {
             let _ = writeln!(s, "fixed: [{}]", fixed.join(", "));
         }
+        if let Some(u) = &self.uncertainty {
+            s.push_str(&crate::uncertainty::to_yaml(u, &self.params, &self.units, num));
+        }
         s
     }
 }
