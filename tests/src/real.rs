@@ -53,6 +53,9 @@ impl Variant {
     }
 }
 
+/// Position (m) and orientation (rad) errors, one each per posture.
+pub type Errors = (Vec<f64>, Vec<f64>);
+
 /// What one protocol measured for one variant. Lengths m, angles rad.
 #[derive(Clone, Debug)]
 pub struct Figures {
@@ -181,7 +184,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Position (and orientation) errors of `model` at `t`'s readings against
 /// `poses`.
-fn errors(model: &Model, t: &Table, poses: &[Pose]) -> Result<(Vec<f64>, Vec<f64>), String> {
+fn errors(model: &Model, t: &Table, poses: &[Pose]) -> Result<Errors, String> {
     let chain = Chain::new(model.clone());
     let prep = chain.prepare(&model.xi());
     let qs = t.readings(model).map_err(|e| e.to_string())?;
@@ -195,7 +198,8 @@ fn errors(model: &Model, t: &Table, poses: &[Pose]) -> Result<(Vec<f64>, Vec<f64
         .unzip())
 }
 
-fn rms(v: &[f64]) -> f64 {
+/// Root mean square.
+pub fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt()
 }
 
@@ -214,21 +218,63 @@ fn calibrate(model: Model, request: &Request) -> Result<Outcome, String> {
     Ok(o)
 }
 
+/// The TIAGo split as files: the robot file (with the variant's edit), the
+/// fitted day written as etalon reads it, and both days' readings and
+/// measured poses.
+pub struct TiagoSplit {
+    /// The robot file's model.
+    pub model: Model,
+    /// The 2021-11-30 postures as a measurement file (position or 6D).
+    pub fit_data: PathBuf,
+    /// The fitted day's table and measured poses.
+    pub fit: (Table, Vec<Pose>),
+    /// The next day's (2021-11-26) table and measured poses.
+    pub next: (Table, Vec<Pose>),
+    dir: PathBuf,
+}
+
+impl TiagoSplit {
+    /// Reads the split; `six_d` writes the markers' 6D pose, else marker 1.
+    pub fn new(variant: Variant, six_d: bool) -> Result<TiagoSplit, String> {
+        let model = robot("figaroh_mocap", "tiago_nominal.yaml", variant)?;
+        let read = |f: &str| Table::read(&fixtures("figaroh_mocap").join(f)).map_err(|e| e.to_string());
+        let (fit, next) = (read(TIAGO_FIT)?, read(TIAGO_NEXT)?);
+        let (fit_poses, next_poses) = (tiago_poses(&fit)?, tiago_poses(&next)?);
+        let dir = scratch(if six_d { "tiago6d" } else { "tiago" });
+        let fit_data = dir.join("fit.csv");
+        write_data(&model, &fit, &fit_poses, six_d, &fit_data)?;
+        Ok(TiagoSplit {
+            model,
+            fit_data,
+            fit: (fit, fit_poses),
+            next: (next, next_poses),
+            dir,
+        })
+    }
+
+    /// Position and orientation errors of `calibrated` on the fitted day
+    /// and on the next day.
+    pub fn errors(&self, calibrated: &Model) -> Result<[Errors; 2], String> {
+        Ok([
+            errors(calibrated, &self.fit.0, &self.fit.1)?,
+            errors(calibrated, &self.next.0, &self.next.1)?,
+        ])
+    }
+}
+
+impl Drop for TiagoSplit {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
 /// TIAGo: fit the 2021-11-30 postures, predict the 2021-11-26 ones with the
 /// frames carried over; marker 1's position, or the markers' 6D pose.
 pub fn tiago_next_day(variant: Variant, six_d: bool) -> Result<Figures, String> {
-    let model = robot("figaroh_mocap", "tiago_nominal.yaml", variant)?;
-    let read = |f: &str| Table::read(&fixtures("figaroh_mocap").join(f)).map_err(|e| e.to_string());
-    let (fit, next) = (read(TIAGO_FIT)?, read(TIAGO_NEXT)?);
-    let (fit_poses, next_poses) = (tiago_poses(&fit)?, tiago_poses(&next)?);
-    let dir = scratch(if six_d { "tiago6d" } else { "tiago" });
-    let data = dir.join("fit.csv");
-    write_data(&model, &fit, &fit_poses, six_d, &data)?;
+    let split = TiagoSplit::new(variant, six_d)?;
     let method = if six_d { Method::Pose } else { Method::Position };
-    let o = calibrate(model, &request(method, &data, variant))?;
-    let (fit_p, _) = errors(o.calibrated(), &fit, &fit_poses)?;
-    let (held_p, held_r) = errors(o.calibrated(), &next, &next_poses)?;
-    let _ = std::fs::remove_dir_all(&dir);
+    let o = calibrate(split.model.clone(), &request(method, &split.fit_data, variant))?;
+    let [(fit_p, _), (held_p, held_r)] = split.errors(o.calibrated())?;
     Ok(Figures {
         identified: identified(&o),
         fit_rms: rms(&fit_p),

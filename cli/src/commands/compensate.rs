@@ -1,6 +1,7 @@
 //! `etalon compensate`: targets rewritten for a controller that knows only
 //! the nominal model (docs/compensation.md), by `etalon::workflow::compensate`.
 
+use etalon::calibrate::Forecast;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
@@ -56,7 +57,9 @@ pub(crate) struct CompensateArgs {
 
 pub(crate) fn run(a: CompensateArgs) -> Result<()> {
     // A calibrated file of a shipped robot runs on its generated code.
-    let (cal, cal_xi) = Kinematics::load_calibrated(load_robot(&a.robot)?);
+    let file = load_robot(&a.robot)?;
+    let forecast = Forecast::of(&file);
+    let (cal, cal_xi) = Kinematics::load_calibrated(file);
     let nom_arg = RobotArg {
         robot: a.nominal.clone(),
         chain: crate::commands::urdf::ChainArgs {
@@ -78,7 +81,10 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
         max_condition: a.max_condition,
         ..Options::default()
     };
-    let out = workflow::compensate(&cal, &cal_xi, &nom, targets, frame, &opts)?;
+    let mut out = workflow::compensate(&cal, &cal_xi, &nom, targets, frame, &opts)?;
+    if let (None, Some(f)) = (&out.forecast, forecast) {
+        out.set_forecast(f, &cal, &cal_xi);
+    }
     let cm = cal.model();
     let ls = cm.units.to_si(Unit::Length);
     write(&a.out, &out.csv())?;
@@ -102,6 +108,9 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
             "no (interpreted chain)"
         }
     );
+    if let Some(f) = out.forecast_text() {
+        outln!("etalon: {f}");
+    }
     if bad > 0 {
         eprintln!("etalon: {bad} of {} rows are not ok (see the status column)", n);
         return Err(Failure::NotConverged);

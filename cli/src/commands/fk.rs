@@ -4,8 +4,10 @@ use std::path::PathBuf;
 
 use clap::Args;
 use etalon::Robot;
+use etalon::calibrate::{EXTRAPOLATION, Forecast};
 use etalon::data::Table;
 use etalon::model::Unit;
+use etalon::report::human;
 use etalon_robots::Kinematics;
 use serde_json::json;
 
@@ -61,11 +63,17 @@ pub(crate) fn run(a: FkArgs) -> Result<()> {
         (None, Some(file)) => Table::read(file)?.readings(model)?,
         (None, None) => return Err(Failure::Input("give the readings with --q or --q-file".into())),
     };
-    let prep = robot.prepare(&model.xi());
+    let xi = model.xi();
+    let prep = robot.prepare(&xi);
+    // A calibrated robot file says how well it predicts each configuration.
+    let forecast = Forecast::of(model).map(|f| (f.std(&robot, &xi, &configs), f));
     let ls = 1.0 / model.units.to_si(Unit::Length);
     let moving = model.moving_joints();
     let mut jac = vec![[0.0; 6]; n];
-    for q in &configs {
+    for (i, q) in configs.iter().enumerate() {
+        let predicted = forecast
+            .as_ref()
+            .map(|(std, f)| (std[i], f.beyond(std[i]), f.measured()));
         let pose = robot.pose_joint_jacobian(&prep, q, &mut jac);
         let mut t = pose.to_matrix4();
         for r in 0..3 {
@@ -89,12 +97,26 @@ pub(crate) fn run(a: FkArgs) -> Result<()> {
             if a.jacobian {
                 obj["jacobian"] = json!(jrows);
             }
+            if let Some((std, beyond, _)) = predicted {
+                obj["predicted_std"] = json!(std * ls);
+                obj["beyond_measured"] = json!(beyond);
+            }
             outln!("{obj}");
         } else {
             let qf: Vec<String> = model.readings_from_si(q).iter().map(|v| format!("{v}")).collect();
             outln!("q = [{}]", qf.join(", "));
             for r in &rows {
                 outln!("  {:>14.9} {:>14.9} {:>14.9} {:>14.9}", r[0], r[1], r[2], r[3]);
+            }
+            if let Some((std, beyond, there)) = predicted {
+                let (std, there) = (human::length(std), human::length(there));
+                if beyond {
+                    outln!(
+                        "  predicted position deviation {std}: BEYOND what the calibration measured (over {EXTRAPOLATION} x the {there} it reached there); measure near here and calibrate again"
+                    );
+                } else {
+                    outln!("  predicted position deviation {std} (the calibration reached {there} where it measured)");
+                }
             }
             if a.jacobian {
                 outln!(

@@ -99,3 +99,131 @@ fn compensate_a_program_and_mark_what_cannot_be_reached() {
     );
     assert!(!d.join("c3.csv").exists());
 }
+
+/// A calibrated file says where it extrapolates: calibrated on 40 poses
+/// within 5 degrees of one configuration, `fk` and `compensate` flag a
+/// configuration far from them and not one among them; a re-registration
+/// (`--only base,tool`) keeps the file's uncertainty.
+#[test]
+fn a_calibrated_file_flags_configurations_beyond_what_it_measured() {
+    let d = tmp("forecast");
+    let mut plan = String::from("q1,q2,q3,q4,q5,q6\n");
+    for i in 0..40 {
+        let w = |k: usize| 5.0 * (((i * 7 + k * 13) % 11) as f64 / 5.0 - 1.0);
+        plan.push_str(&format!(
+            "{},{},{},{},{},{}\n",
+            10.0 + w(1),
+            -40.0 + w(2),
+            30.0 + w(3),
+            20.0 + w(4),
+            45.0 + w(5),
+            -10.0 + w(6)
+        ));
+    }
+    std::fs::write(d.join("plan.csv"), plan).unwrap();
+    let o = etalon(
+        &[
+            "simulate", "--robot", "puma560", "--q-file", "plan.csv", "--out", "d.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "puma560",
+            "--data",
+            "d.csv",
+            "--out",
+            "cal.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let cal = std::fs::read_to_string(d.join("cal.yaml")).unwrap();
+    assert!(cal.contains("\nuncertainty:\n"), "{cal}");
+    let o = etalon(&["fk", "--robot", "cal.yaml", "--q", "10,-40,30,20,45,-10"], &d);
+    assert!(
+        o.status.success() && text(&o).contains("predicted position deviation"),
+        "{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains("BEYOND"), "{}", text(&o));
+    let o = etalon(&["fk", "--robot", "cal.yaml", "--q", "-60,-120,150,-80,-30,90"], &d);
+    assert!(
+        text(&o).contains("BEYOND what the calibration measured"),
+        "{}",
+        text(&o)
+    );
+    let o = etalon(
+        &["fk", "--robot", "cal.yaml", "--q", "-60,-120,150,-80,-30,90", "--json"],
+        &d,
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["beyond_measured"], true);
+    assert!(v["predicted_std"].as_f64().unwrap() > 0.0);
+    // A nominal table has no forecast to give.
+    let o = etalon(&["fk", "--robot", "puma560", "--q", "0,0,0,0,0,0"], &d);
+    assert!(!text(&o).contains("predicted"), "{}", text(&o));
+    std::fs::write(
+        d.join("program.csv"),
+        "q1,q2,q3,q4,q5,q6\n10,-40,30,20,45,-10\n-60,-120,150,-80,-30,90\n",
+    )
+    .unwrap();
+    let o = etalon(
+        &[
+            "compensate",
+            "--robot",
+            "cal.yaml",
+            "--nominal",
+            "puma560",
+            "--program",
+            "program.csv",
+            "--out",
+            "c.csv",
+        ],
+        &d,
+    );
+    assert!(
+        text(&o).contains("1 of 2 targets lie beyond what the calibration measured"),
+        "{}",
+        text(&o)
+    );
+    let c = std::fs::read_to_string(d.join("c.csv")).unwrap();
+    let rows: Vec<&str> = c.lines().collect();
+    assert!(rows[0].ends_with(",predicted_std,measured"), "{}", rows[0]);
+    assert!(rows[1].ends_with(",inside") && rows[2].ends_with(",beyond"), "{c}");
+    // Re-registered on the same poses: the joints' uncertainty stays.
+    let o = etalon(
+        &[
+            "calibrate",
+            "--robot",
+            "cal.yaml",
+            "--data",
+            "d.csv",
+            "--only",
+            "base,tool",
+            "--out",
+            "again.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let read = |f: &str| etalon::Model::from_file(&d.join(f)).unwrap().uncertainty.unwrap();
+    let (before, after) = (read("cal.yaml"), read("again.yaml"));
+    assert_eq!(after.parameters, before.parameters);
+    assert_eq!(after.measured, before.measured);
+    // Equal to the rounding of a correlation written and read again.
+    for (a, b) in after
+        .covariance
+        .iter()
+        .flatten()
+        .zip(before.covariance.iter().flatten())
+    {
+        assert!(
+            (a - b).abs() <= 1e-14 * (before.covariance[0][0] + b.abs()),
+            "{a} vs {b}"
+        );
+    }
+}

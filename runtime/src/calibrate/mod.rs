@@ -17,7 +17,9 @@ pub use error::CalibrationError;
 pub use regressor::RegressorParts;
 pub use result::{Calibration, Comparison, ErrorStats, Outlier, error_stats, pose_errors};
 pub use settings::{LossKind, Settings};
-pub use uncertainty::{LackOfFit, Prediction, chi_square_tail, position_std, predict};
+pub use uncertainty::{
+    EXTRAPOLATION, Forecast, LackOfFit, Prediction, chi_square_tail, file_uncertainty, position_std, predict,
+};
 pub use weights::{Sigmas, robust_sigma, settle_weights, weight_change};
 
 /// A calibrated robot still off by more than this fraction of the spread of

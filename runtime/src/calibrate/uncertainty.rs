@@ -48,6 +48,85 @@ pub fn predict<R: Robot>(robot: &R, xi: &[f64], cov: &solve::Covariance, configs
     Prediction::of(&position_std(robot, xi, cov, &sample))
 }
 
+/// How far past the largest predicted deviation at the measured
+/// configurations a new configuration's may go before it is flagged as
+/// beyond what the calibration measured.
+pub const EXTRAPOLATION: f64 = 2.0;
+
+/// What a calibrated robot file's `uncertainty:` says of new
+/// configurations: the predicted position deviation of each, and whether
+/// it lies beyond what the calibration measured (docs/methods.md, "Where a
+/// calibration extrapolates").
+#[derive(Clone, Debug)]
+pub struct Forecast {
+    cov: solve::Covariance,
+    measured: f64,
+}
+
+impl Forecast {
+    /// The forecast of a robot file that carries its calibration's
+    /// uncertainty; `None` for one that does not (a nominal table).
+    pub fn of(model: &crate::model::Model) -> Option<Forecast> {
+        let u = model.uncertainty.as_ref()?;
+        let free = model.free_names();
+        let index: Vec<usize> = u
+            .parameters
+            .iter()
+            .filter_map(|n| free.iter().position(|f| f == n))
+            .collect();
+        if index.len() != u.parameters.len() {
+            return None;
+        }
+        let n = index.len();
+        let matrix = nalgebra::DMatrix::from_fn(n, n, |i, j| u.covariance[i][j]);
+        Some(Forecast {
+            cov: solve::Covariance { index, matrix },
+            measured: u.measured,
+        })
+    }
+
+    /// The largest predicted position deviation at the configurations the
+    /// calibration measured (m).
+    pub fn measured(&self) -> f64 {
+        self.measured
+    }
+
+    /// The predicted position deviation (m) at each of `configs` (SI) of
+    /// `robot` at its parameters `xi`.
+    pub fn std<R: Robot>(&self, robot: &R, xi: &[f64], configs: &[Vec<f64>]) -> Vec<f64> {
+        position_std(robot, xi, &self.cov, configs)
+    }
+
+    /// Whether a predicted deviation lies beyond what the calibration
+    /// measured: more than [`EXTRAPOLATION`] times its largest there.
+    pub fn beyond(&self, std: f64) -> bool {
+        std > EXTRAPOLATION * self.measured
+    }
+}
+
+/// The uncertainty a calibrated robot file carries: the covariance of the
+/// robot parameters `cov` covers (indices into `names`) and the largest
+/// predicted deviation at the measured configurations; `None` without
+/// them or past [`crate::model::uncertainty::MAX_PARAMETERS`].
+pub fn file_uncertainty(
+    cov: Option<&solve::Covariance>,
+    names: &[String],
+    p: usize,
+    predicted: Option<Prediction>,
+) -> Option<crate::model::Uncertainty> {
+    let cov = cov?.restricted(|k| k < p)?;
+    let measured = predicted?.max;
+    let n = cov.index.len();
+    if n > crate::model::uncertainty::MAX_PARAMETERS || measured.is_nan() || measured <= 0.0 {
+        return None;
+    }
+    Some(crate::model::Uncertainty {
+        parameters: cov.index.iter().map(|&k| names[k].clone()).collect(),
+        covariance: (0..n).map(|i| (0..n).map(|j| cov.matrix[(i, j)]).collect()).collect(),
+        measured,
+    })
+}
+
 /// RMS and largest predicted position standard deviation (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {

@@ -122,7 +122,7 @@ fn lack_of_fit_lines(s: &mut String, cal: &Calibration<ClassicalFit>) {
     };
     let _ = write!(
         s,
-        "  expected position error of a new pose measured the same way (3D RMS): {} (residual scatter {} per coordinate, parameter uncertainty {})",
+        "  expected position error of a new pose like the measured ones (same day and frames, configurations within those measured; 3D RMS): {} (residual scatter {} per coordinate, parameter uncertainty {})",
         length(lof.expected_new_pos_rms),
         length(lof.residual_pos),
         length(cal.predicted.map_or(0.0, |p| p.rms))
@@ -133,6 +133,10 @@ fn lack_of_fit_lines(s: &mut String, cal: &Calibration<ClassicalFit>) {
         }
         None => s.push('\n'),
     }
+    let _ = writeln!(
+        s,
+        "  not covered: another day with the frames carried over (measure a few poses that day and compare them with etalon fk of the written file), nor configurations unlike the measured ones (etalon fk and compensate of the written file flag those)"
+    );
 }
 
 /// The predicted position uncertainty as a report line; `what` says where.

@@ -10,6 +10,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use rand::SeedableRng;
 
+use crate::calibrate::Forecast;
 use crate::compensate::{Compensated, Options, Status, Target, compensate_xi};
 use crate::data::Table;
 use crate::methods::classical::register;
@@ -48,6 +49,11 @@ pub struct Compensation {
     pub rows: Vec<Compensated>,
     /// Whether the targets have orientations.
     pub orientation: bool,
+    /// Where the calibrated robot file carries its calibration's
+    /// uncertainty: the predicted position deviation at each row's
+    /// compensated readings (m), and the calibration's largest where it
+    /// measured.
+    pub forecast: Option<(Vec<f64>, Forecast)>,
     /// The calibrated model's units and readings, for the CSV.
     model: crate::model::Model,
 }
@@ -148,9 +154,15 @@ where
     for t in &mut goals {
         t.pose = to_cal.compose(&t.pose);
     }
+    let rows = compensate_xi(cal, cal_xi, nom, &nm.xi(), &goals, options);
+    let forecast = Forecast::of(cm).map(|f| {
+        let qs: Vec<Vec<f64>> = rows.iter().map(|c| c.q.clone()).collect();
+        (f.std(cal, cal_xi, &qs), f)
+    });
     Ok(Compensation {
-        rows: compensate_xi(cal, cal_xi, nom, &nm.xi(), &goals, options),
+        rows,
         orientation,
+        forecast,
         model: cm.clone(),
     })
 }
@@ -159,6 +171,47 @@ impl Compensation {
     /// How many rows have `status`.
     pub fn count(&self, status: Status) -> usize {
         self.rows.iter().filter(|c| c.status == status).count()
+    }
+
+    /// Gives the rows the forecast `f` (of the calibrated robot file) at
+    /// their compensated readings: for kinematics whose own model is not the
+    /// file's (a shipped robot's generated code run with a calibrated
+    /// parameter vector `xi` has the nominal model, without the file's
+    /// `uncertainty:`).
+    pub fn set_forecast<R: Robot>(&mut self, f: Forecast, robot: &R, xi: &[f64]) {
+        let qs: Vec<Vec<f64>> = self.rows.iter().map(|c| c.q.clone()).collect();
+        self.forecast = Some((f.std(robot, xi, &qs), f));
+    }
+
+    /// How many rows lie beyond what the calibration measured (their
+    /// predicted deviation past [`crate::calibrate::EXTRAPOLATION`] times
+    /// its largest where it measured); 0 without a forecast.
+    pub fn beyond_measured(&self) -> usize {
+        self.forecast
+            .as_ref()
+            .map_or(0, |(std, f)| std.iter().filter(|&&s| f.beyond(s)).count())
+    }
+
+    /// What the forecast says of the rows, in a sentence (`None` without
+    /// one): how many lie beyond what the calibration measured.
+    pub fn forecast_text(&self) -> Option<String> {
+        let (std, f) = self.forecast.as_ref()?;
+        let largest = std.iter().copied().fold(0.0, f64::max);
+        let k = self.beyond_measured();
+        let there = crate::report::human::length(f.measured());
+        Some(if k == 0 {
+            format!(
+                "every target lies within what the calibration measured: predicted position deviation at most {} (at most {there} where it measured)",
+                crate::report::human::length(largest)
+            )
+        } else {
+            format!(
+                "{k} of {} targets lie beyond what the calibration measured (predicted position deviation over {} x the {there} it reached where it measured, up to {}): the `measured` column says which; measure near them and calibrate again",
+                std.len(),
+                crate::calibrate::EXTRAPOLATION,
+                crate::report::human::length(largest)
+            )
+        })
     }
 
     /// The largest position residual of the rows that are ok (m).
@@ -171,7 +224,9 @@ impl Compensation {
     }
 
     /// The CSV: readings in file units, the filtered target in the nominal
-    /// frame, the residuals, a status per row.
+    /// frame, the residuals, a status per row; with a forecast, the
+    /// predicted position deviation (length unit) and whether the row lies
+    /// `inside` or `beyond` what the calibration measured.
     pub fn csv(&self) -> String {
         let cm = &self.model;
         let ls = cm.units.to_si(Unit::Length);
@@ -182,7 +237,12 @@ impl Compensation {
         if self.orientation {
             s.push_str(",qw,qx,qy,qz");
         }
-        s.push_str(",error_position,error_orientation,condition,iterations\n");
+        s.push_str(",error_position,error_orientation,condition,iterations");
+        s.push_str(if self.forecast.is_some() {
+            ",predicted_std,measured\n"
+        } else {
+            "\n"
+        });
         let au = cm.units.to_si(Unit::Angle);
         for (i, c) in self.rows.iter().enumerate() {
             let q = cm.readings_from_si(&c.q);
@@ -196,7 +256,7 @@ impl Compensation {
                 let [w, x, y, z] = c.filtered.quaternion();
                 let _ = write!(s, ",{w:?},{x:?},{y:?},{z:?}");
             }
-            let _ = writeln!(
+            let _ = write!(
                 s,
                 ",{:e},{:e},{:.1},{}",
                 c.position_error / ls,
@@ -204,6 +264,11 @@ impl Compensation {
                 c.condition,
                 c.iterations
             );
+            if let Some((std, f)) = &self.forecast {
+                let at = if f.beyond(std[i]) { "beyond" } else { "inside" };
+                let _ = write!(s, ",{:e},{at}", std[i] / ls);
+            }
+            s.push('\n');
         }
         s
     }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::{Value, json};
 
-use crate::calibrate::{Calibration, ErrorStats};
+use crate::calibrate::{Calibration, ErrorStats, file_uncertainty};
 use crate::methods::Method;
 use crate::methods::classical::ClassicalFit;
 use crate::methods::constrained::{Consistency, ConstrainedFit, Constraint};
@@ -171,10 +171,28 @@ impl Outcome {
     /// The outcome of `request`: `model` as estimated, the method's `fit`
     /// (its calibrated robot is the one written), on generated code or not.
     pub(super) fn new(request: &Request, generated: bool, model: Model, fit: Fit, plots: Vec<Plot>) -> Outcome {
+        // The file carries this calibration's uncertainty, never one
+        // inherited from the robot file it started from; but a partial
+        // re-fit (`--only base,tool` of a calibrated file: a new day's
+        // registration) keeps the file's, which covers the joints it leaves
+        // alone and the span their calibration measured.
+        let keep = |m: &Model| (!request.only.is_empty()).then(|| m.uncertainty.clone()).flatten();
         let written = match &fit {
-            Fit::Classical { cal, .. } => cal.model.clone(),
-            Fit::Constrained { cal, .. } => cal.model.clone(),
-            Fit::Vision { cal, .. } => cal.model.clone(),
+            Fit::Classical { cal, .. } => Model {
+                uncertainty: keep(&cal.model)
+                    .or_else(|| file_uncertainty(cal.covariance.as_ref(), &cal.names, cal.p, cal.predicted)),
+                ..cal.model.clone()
+            },
+            Fit::Constrained { cal, .. } => Model {
+                uncertainty: keep(&cal.model)
+                    .or_else(|| file_uncertainty(cal.covariance.as_ref(), &cal.names, cal.p, cal.predicted)),
+                ..cal.model.clone()
+            },
+            Fit::Vision { cal, .. } => Model {
+                uncertainty: keep(&cal.model)
+                    .or_else(|| file_uncertainty(cal.covariance.as_ref(), &cal.names, cal.p, cal.predicted)),
+                ..cal.model.clone()
+            },
         };
         Outcome {
             method: request.method,

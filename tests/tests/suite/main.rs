@@ -8,6 +8,7 @@ mod compensate;
 mod consistency;
 mod constrained;
 mod file_props;
+mod forecast;
 mod fuzz_corpus;
 mod ik;
 mod planning;

@@ -26,17 +26,18 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-/// Copies `examples/<name>` to a temporary folder outside the workspace, its
-/// path dependency pointed at this checkout's runtime, with the workspace's
-/// lock file; returns (folder, shared target directory).
-fn outside_copy(name: &str) -> (PathBuf, PathBuf) {
+/// Copies `examples/<name>` to a temporary folder of its own (`tag`: the
+/// tests run at once) outside the workspace, its path dependency pointed at
+/// this checkout's runtime, with the workspace's lock file; returns
+/// (folder, shared target directory).
+fn outside_copy(name: &str, tag: &str) -> (PathBuf, PathBuf) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("..")
         .canonicalize()
         .unwrap();
     let exe = std::env::current_exe().expect("test binary path");
     let target = exe.ancestors().nth(3).expect("target directory").to_path_buf();
-    let dir = std::env::temp_dir().join(format!("etalon-{name}-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("etalon-{name}-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     copy_dir(&root.join("examples").join(name), &dir);
     let manifest = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
@@ -53,7 +54,7 @@ fn outside_copy(name: &str) -> (PathBuf, PathBuf) {
 
 #[test]
 fn user_crate_outside_the_workspace_builds_and_runs() {
-    let (dir, target) = outside_copy("user-crate");
+    let (dir, target) = outside_copy("user-crate", "run");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
         .args(["run", "--quiet", "--offline", "--manifest-path"])
@@ -84,7 +85,7 @@ fn user_crate_outside_the_workspace_builds_and_runs() {
 /// its dependency graph (checked by hand with etalon's default features on).
 #[test]
 fn a_no_std_staticlib_embeds_the_generated_kinematics() {
-    let (dir, target) = outside_copy("no-std-user");
+    let (dir, target) = outside_copy("no-std-user", "build");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let out = Command::new(cargo)
         .args(["build", "--quiet", "--offline", "--manifest-path"])
@@ -116,7 +117,15 @@ fn calibrated_files_recompile_through_the_macro() {
     use etalon::workflow::{self, Interpreted, Request};
     use etalon::{Chain, Model};
 
-    let (dir, target) = outside_copy("user-crate");
+    let (dir, target) = outside_copy("user-crate", "calibrated");
+    // A binary of its own name: the other user-crate test builds into the
+    // same target directory at the same time.
+    let manifest = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
+    std::fs::write(
+        dir.join("Cargo.toml"),
+        manifest.replace("name = \"etalon-user-example\"", "name = \"etalon-user-calibrated\""),
+    )
+    .unwrap();
     let arm = Model::from_file(&dir.join("robots/arm.yaml")).expect("the arm parses");
     let cases: [(Model, Method, u64); 4] = [
         (arm, Method::Position, 1),
