@@ -210,6 +210,9 @@ impl Table {
         let text = self
             .field(row, col)
             .ok_or_else(|| e("the row has no value here".into()))?;
+        if text.is_empty() {
+            return Err(e("the field is empty: a number is needed".into()));
+        }
         let v: f64 = text.parse().map_err(|_| e(format!("`{text}` is not a number")))?;
         if v.is_finite() {
             Ok(v)
@@ -247,6 +250,90 @@ impl Table {
             });
         }
         Ok(Pose::from_quaternion(v[0], v[1], v[2], v[3], Vector3::zeros()).rot)
+    }
+
+    /// What a fit should say of the file's rows before it uses them (real
+    /// logs carry both): readings outside the limits the robot file states
+    /// (a reading a full turn off, or limits that are wrong), and rows
+    /// repeated field for field (a copied row counts twice). The fit still
+    /// uses every row; each note names the first lines.
+    pub fn reading_notes(&self, model: &Model) -> Vec<String> {
+        let mut notes = Vec::new();
+        let Ok(qs) = self.readings(model) else {
+            return notes;
+        };
+        let moving = model.moving_joints();
+        let mut outside: Vec<(usize, usize, f64)> = Vec::new();
+        for (r, q) in qs.iter().enumerate() {
+            for (k, &j) in moving.iter().enumerate() {
+                let Some((lo, hi)) = model.joints[j].limits else {
+                    continue;
+                };
+                let tol = 1e-9 * (hi - lo).abs().max(1.0);
+                if q[k] < lo - tol || q[k] > hi + tol {
+                    outside.push((r, k, q[k]));
+                }
+            }
+        }
+        if let Some(&(r, k, v)) = outside.first() {
+            let j = &model.joints[moving[k]];
+            let (lo, hi) = j.limits.unwrap_or_default();
+            let unit = j.sigma.reading_unit();
+            let file = |v: f64| model.units.value_from_si(unit, v);
+            let mut lines: Vec<usize> = outside.iter().map(|&(r, _, _)| self.line(r)).collect();
+            lines.dedup();
+            let first = format!(
+                "line {}: q{} = {} against {}..{}",
+                self.line(r),
+                k + 1,
+                crate::report::human::significant(file(v), 4),
+                file(lo),
+                file(hi)
+            );
+            let what = if outside.len() == 1 {
+                format!("a reading lies outside the robot file's limits ({first})")
+            } else {
+                format!(
+                    "{} readings lie outside the robot file's limits (lines {}; the first, {first})",
+                    outside.len(),
+                    shown(&lines)
+                )
+            };
+            notes.push(format!(
+                "{what}: a reading a full turn off, or limits that are wrong; the fit uses them as they are"
+            ));
+        }
+        let mut seen: std::collections::HashMap<Vec<&str>, usize> =
+            std::collections::HashMap::with_capacity(self.len());
+        let mut repeats: Vec<(usize, usize)> = Vec::new();
+        for r in 0..self.len() {
+            let (_, first, count) = self.rows[r];
+            let fields: Vec<&str> = self.cells[first..first + count]
+                .iter()
+                .map(|&(a, b)| &self.text[a..b])
+                .collect();
+            match seen.entry(fields) {
+                std::collections::hash_map::Entry::Occupied(e) => repeats.push((self.line(*e.get()), self.line(r))),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert(r);
+                }
+            }
+        }
+        if !repeats.is_empty() {
+            let pairs: Vec<String> = repeats
+                .iter()
+                .take(5)
+                .map(|(a, b)| format!("{b} repeats {a}"))
+                .collect();
+            notes.push(format!(
+                "{} {} the same as an earlier one field for field (line {}{}): a copied row counts twice in the fit",
+                repeats.len(),
+                if repeats.len() == 1 { "row is" } else { "rows are" },
+                pairs.join(", line "),
+                if repeats.len() > 5 { ", ..." } else { "" }
+            ));
+        }
+        notes
     }
 
     /// The readings of every row, converted to SI: columns `q1..qn`, or,
@@ -307,6 +394,15 @@ impl Table {
             })
             .collect()
     }
+}
+
+/// At most the first five of `lines`, comma-separated, with "..." after.
+fn shown(lines: &[usize]) -> String {
+    let mut s: Vec<String> = lines.iter().take(5).map(|l| l.to_string()).collect();
+    if lines.len() > 5 {
+        s.push("...".into());
+    }
+    s.join(", ")
 }
 
 /// Measured end-effector poses (or positions) with their readings, SI.
@@ -534,6 +630,35 @@ mod tests {
     }
 
     #[test]
+    fn readings_past_the_limits_and_repeated_rows_are_noted() {
+        let limited = Model::from_yaml_str(
+            "name: two\nunits: { length: mm, angle: deg }\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-170, 170] }\n  - { sigma: 0, alpha: 0, d: 300, theta: 0, r: 0 }\n",
+            "two.yaml",
+        )
+        .unwrap();
+        let notes = |text: &str| Table::parse(text, "d.csv").unwrap().reading_notes(&limited);
+        assert!(notes("q1,q2,x,y,z\n10,20,1,2,3\n170,-400,1,2,3\n").is_empty());
+        // A reading a full turn off; the second joint states no limits.
+        let n = notes("q1,q2,x,y,z\n10,20,1,2,3\n# c\n370,20,1,2,3\n-171,800,1,2,3\n");
+        assert_eq!(n.len(), 1, "{n:?}");
+        assert!(
+            n[0].starts_with("2 readings lie outside the robot file's limits (lines 4, 5; the first, line 4: q1 = 370.0 against -170..170)"),
+            "{}",
+            n[0]
+        );
+        let n = notes("q1,q2,x,y,z\n-171.25,20,1,2,3\n");
+        assert!(n[0].starts_with("a reading lies outside the robot file's limits (line 2: q1 = -171.2 against -170..170): a reading a full turn off"), "{}", n[0]);
+        // A copied row (field for field; the same fields split otherwise are not).
+        let n = notes("q1,q2,x,y,z\n10,20,1,2,3\n10,20,1,23,\n10, 20,1,2,3\n1,02,1,2,3\n");
+        assert_eq!(
+            n,
+            [
+                "1 row is the same as an earlier one field for field (line 4 repeats 2): a copied row counts twice in the fit"
+            ]
+        );
+    }
+
+    #[test]
     fn reads_units_and_ignores_other_columns() {
         let o = read("id,time,q1,q2,x,y,z\n7,0.1,90,0,0,300,0\n", false).unwrap();
         assert!((o.q[0][0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
@@ -590,7 +715,7 @@ mod tests {
         // An empty field names its line and column.
         let e = t.number(1, 2).unwrap_err();
         assert_eq!((e.line, e.column.as_deref()), (Some(5), Some("c")));
-        assert!(e.message.contains("is not a number"), "{e}");
+        assert!(e.message.contains("the field is empty"), "{e}");
         // A short row too.
         let e = Table::parse("a,b\n1,2\n\n3\n", "t.csv").unwrap_err();
         assert_eq!(e.line, Some(4), "{e}");

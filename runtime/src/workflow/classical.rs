@@ -3,7 +3,7 @@
 //! poses and folds.
 
 use crate::calibrate::{self, Settings};
-use crate::data::Observations;
+use crate::data::{Observations, Table};
 use crate::methods::Method;
 use crate::methods::classical::{self, Classical};
 use crate::model::Model;
@@ -21,7 +21,9 @@ pub(super) fn calibrate<L: Load>(
     progress: &dyn Fn(&str),
 ) -> Result<Outcome, Error> {
     let orientation = request.method == Method::Pose;
-    let obs = Observations::read(&request.data, &file, orientation)?;
+    let table = Table::read(&request.data)?;
+    let obs = Observations::from_table(&table, &file, orientation)?;
+    let data_notes = table.reading_notes(&file);
     // An instrument on the robot measuring a fixed target: the inverse is
     // the end effector in the target's frame (then the world).
     let obs = if request.invert_poses { obs.inverted() } else { obs };
@@ -102,7 +104,7 @@ pub(super) fn calibrate<L: Load>(
         // estimated there unless given.
         cal.weights_estimated = g.weights_estimated;
     }
-    cal.notes.splice(0..0, frame_notes);
+    cal.notes.splice(0..0, data_notes.into_iter().chain(frame_notes));
     let cross_validation = match request.folds {
         Some(k) => {
             let k = check_folds(k)?;

@@ -3,7 +3,7 @@
 //! without its unknowns.
 
 use crate::calibrate::{CalibrationError, Settings};
-use crate::data::Groups;
+use crate::data::{Groups, Table};
 use crate::methods::constrained::{self, BallDistance, Consistency, Constraint, consistency};
 use crate::model::Model;
 use crate::robot::Robot;
@@ -24,7 +24,9 @@ pub(super) fn calibrate<L: Load>(
     // parallel): see `crate::frames`.
     let (model, frame_notes) = crate::frames::condition(&model, None);
     let robot = &load.load(model.clone());
-    let data = Groups::read(&request.data, &model, request.method.group_column())?;
+    let table = Table::read(&request.data)?;
+    let data = Groups::from_table(&table, &model, request.method.group_column())?;
+    let data_notes = table.reading_notes(&model);
     let settings = Settings {
         sigma_pos: request.sigma_pos,
         sigma_rot: request.sigma_rot,
@@ -68,7 +70,7 @@ pub(super) fn calibrate<L: Load>(
         fit_data.len()
     ));
     let mut cal = constrained::calibrate(robot, &fit_data, constraint, &distances_in(&fit_data), &settings)?;
-    cal.notes.splice(0..0, frame_notes);
+    cal.notes.splice(0..0, data_notes.into_iter().chain(frame_notes));
     let holdout = (n_test > 0).then(|| {
         let mut groups = test_groups.to_vec();
         groups.sort_unstable();

@@ -3,6 +3,7 @@
 //! cross-validated by their reprojection from the readings alone.
 
 use crate::calibrate::Settings;
+use crate::data::Table;
 use crate::methods::vision::{self, Setup, VisionData};
 use crate::model::Model;
 use crate::robot::Robot;
@@ -23,7 +24,9 @@ pub(super) fn calibrate<L: Load>(
         )
     })?;
     let setup = Setup::read(setup_path, &model)?;
-    let data = VisionData::read(&request.data, &model, &setup)?;
+    let table = Table::read(&request.data)?;
+    let data = VisionData::from_table(&table, &model, &setup)?;
+    let data_notes = table.reading_notes(&model);
     let settings = Settings {
         sigma_pos: request.sigma_pos,
         rank_tolerance: request.rank_tolerance,
@@ -49,7 +52,7 @@ pub(super) fn calibrate<L: Load>(
         fit_data.obs.len()
     ));
     let mut cal = vision::calibrate(robot, &fit_data, &setup, &settings)?;
-    cal.notes.splice(0..0, frame_notes);
+    cal.notes.splice(0..0, data_notes.into_iter().chain(frame_notes));
     let holdout = (n_test > 0).then(|| {
         let held = data.subset(&test);
         ImageHoldout {
