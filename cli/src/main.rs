@@ -142,8 +142,8 @@ pub(crate) fn load_robot(arg: &RobotArg) -> Result<Model> {
     }
     if path.exists() || arg.robot.ends_with(".yaml") || arg.robot.ends_with(".yml") {
         Model::from_file(path).map_err(every_mistake)
-    } else if let Some(yaml) = etalon_robots::yaml(&arg.robot) {
-        Model::from_yaml_str(yaml, &format!("{} (bundled)", arg.robot)).map_err(every_mistake)
+    } else if let Some(model) = etalon_robots::shipped_model(&arg.robot) {
+        Ok(model.clone())
     } else {
         let names: Vec<&str> = etalon_robots::ROBOTS.iter().map(|(n, _)| *n).collect();
         Err(Failure::Input(format!(

@@ -23,6 +23,7 @@
 //! ```
 
 mod doc;
+mod literal;
 pub mod sym;
 mod walk;
 
@@ -76,6 +77,7 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
     let p = walk::index(model.n_free());
     let names = model.free_params().map(|p| p.name.as_str());
     let nominal = model.free_params().map(|p| sym::lit(p.nominal));
+    let literal = literal::model(model);
     let table_doc = doc::table(model, file_label);
     let prepare_body = &generated.prepare;
     let field_names = &generated.fields;
@@ -176,13 +178,11 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
         ::etalon::__private::with_std! {
         #allow
         impl #name {
-            /// The parsed model (parsed once, from [`Self::YAML`]).
+            /// The parsed model (built once, from the table parsed when the type
+            /// was compiled: the same as a parse of [`Self::YAML`]).
             pub fn robot_model() -> &'static ::etalon::Model {
                 static MODEL: ::etalon::__private::OnceLock<::etalon::Model> = ::etalon::__private::OnceLock::new();
-                MODEL.get_or_init(|| {
-                    ::etalon::Model::from_yaml_str(Self::YAML, #file_label)
-                        .expect("the robot file was validated when the type was compiled")
-                })
+                MODEL.get_or_init(|| #literal)
             }
         }
 

@@ -27,6 +27,19 @@ macro_rules! shipped {
         /// `(name, YAML text)` of every shipped robot, in the order of this crate.
         pub const ROBOTS: &[(&str, &str)] = &[$(($name, $ty::YAML)),*];
 
+        /// The parsed model of a shipped robot, the one its generated type
+        /// holds (parsed once per process, on first use: a command that
+        /// names a shipped robot and runs its generated code parses its
+        /// YAML once, not twice).
+        pub fn shipped_model(name: &str) -> Option<&'static Model> {
+            $(
+                if name == $name {
+                    return Some($ty.model());
+                }
+            )*
+            None
+        }
+
         /// A robot's kinematics: the generated code of a shipped robot, or the
         /// interpreted chain of any other model. Every method takes it like any
         /// [`Robot`].
@@ -196,9 +209,9 @@ pub fn yaml(name: &str) -> Option<&'static str> {
     ROBOTS.iter().find(|(n, _)| *n == name).map(|(_, y)| *y)
 }
 
-/// The parsed model of a shipped robot.
+/// The parsed model of a shipped robot (a copy of [`shipped_model`]).
 pub fn model(name: &str) -> Option<Model> {
-    yaml(name).map(|y| Model::from_yaml_str(y, name).expect("a shipped robot parses"))
+    shipped_model(name).cloned()
 }
 
 #[cfg(test)]
@@ -207,9 +220,29 @@ mod tests {
 
     #[test]
     fn every_shipped_robot_parses_under_its_name_and_loads_its_generated_code() {
-        for (name, _) in ROBOTS {
+        for (name, yaml) in ROBOTS {
             let m = model(name).unwrap();
             assert_eq!(m.name, *name);
+            // The model the generated type builds is the parse of its file,
+            // to the bit (PartialEq would let -0.0 pass for 0.0).
+            let parsed = Model::from_yaml_str(yaml, name).unwrap();
+            assert_eq!(m, parsed, "{name}");
+            let bits = |m: &Model| -> Vec<u64> {
+                let mut v: Vec<u64> = m
+                    .params
+                    .iter()
+                    .flat_map(|p| [p.nominal.to_bits(), p.nominal_in_file.to_bits()])
+                    .collect();
+                v.extend(m.base.values.iter().chain(&m.tool.values).map(|x| x.to_bits()));
+                for j in &m.joints {
+                    v.extend([j.alpha, j.d, j.theta, j.r, j.gear, j.beta.unwrap_or(7.0)].map(f64::to_bits));
+                    if let Some((lo, hi)) = j.limits {
+                        v.extend([lo.to_bits(), hi.to_bits()]);
+                    }
+                }
+                v
+            };
+            assert_eq!(bits(&m), bits(&parsed), "{name}");
             let k = Kinematics::load(m.clone());
             assert!(k.is_generated(), "{name}");
             assert_eq!(k.n_params(), m.n_free());
