@@ -64,7 +64,8 @@ impl Spec {
 /// The generated items for one robot.
 pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
     let frames = format_ident!("{}Frames", spec.name);
-    let generated = walk::Generated::new(model, &frames);
+    let lanes = format_ident!("{}FramesLanes", spec.name);
+    let generated = walk::Generated::new(model, &frames, &lanes);
     let Spec {
         name,
         vis,
@@ -84,6 +85,9 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
     let frames_body = &generated.frames;
     let frame_fields = &generated.frame_fields;
     let fk_body = &generated.pose;
+    let lanes_body = &generated.frames_lanes;
+    let lane_fields = &generated.lane_fields;
+    let poses_body = &generated.poses;
     let jac_body = &generated.param_jacobian;
     let joint_body = &generated.joint_jacobian;
     let stats = generated.stats;
@@ -140,8 +144,33 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
             #(#frame_fields: f64,)*
         }
 
+        /// The values of the chain's walk that the pose reads, for four
+        /// configurations at once.
+        struct #lanes {
+            #(#lane_fields: ::etalon::__private::F64x4,)*
+        }
+
         #allow
         impl #prepared {
+            /// The chain walked at four reading vectors at once (one per lane).
+            #[inline(always)]
+            #[allow(unused_variables)]
+            fn frames_lanes(&self, q: &[::etalon::__private::F64x4; #n]) -> #lanes {
+                let c = self;
+                #lanes_body
+            }
+
+            /// Poses at many configurations (`out[i]` for `qs[i]`, SI), four
+            /// at a time: the same arithmetic as [`Self::pose`] on four lanes,
+            /// with a lane-wise `sin_cos` within 1 ulp of the library's (angles
+            /// up to 1e5 rad; beyond, the library's), so each pose equals
+            /// `pose(qs[i])` to rounding. Panics if the lengths differ.
+            #[inline]
+            pub fn poses(&self, qs: &[[f64; #n]], out: &mut [::etalon::Pose]) {
+                let c = self;
+                #poses_body
+            }
+
             /// The chain walked at readings `q` (SI), inlined into each caller.
             #[inline(always)]
             fn frames(&self, q: &[f64; #n]) -> #frames {
@@ -226,5 +255,5 @@ pub fn generate(model: &Model, spec: &Spec) -> TokenStream {
 
 /// Operation counts of the generated code, for the documentation and tests.
 pub fn stats(model: &Model) -> Stats {
-    walk::Generated::new(model, &format_ident!("Frames")).stats
+    walk::Generated::new(model, &format_ident!("Frames"), &format_ident!("FramesLanes")).stats
 }

@@ -485,6 +485,46 @@ fn bound(names: &[Ident], body: TokenStream) -> TokenStream {
     quote!(#(#lets)* #body)
 }
 
+/// The walk's statements rewritten for four configurations at once: the
+/// bindings lose their `f64` (a value of the readings becomes
+/// `F64x4`, one of the parameters alone stays `f64`, by inference) and
+/// `sin_cos` becomes the lane-wise one. Both are written by [`Code`]
+/// in exactly these forms.
+fn to_lanes(ts: TokenStream) -> TokenStream {
+    use proc_macro2::TokenTree;
+    let tokens: Vec<TokenTree> = ts.into_iter().collect();
+    let mut out = Vec::with_capacity(tokens.len());
+    let mut i = 0;
+    while i < tokens.len() {
+        let t = &tokens[i];
+        let is = |k: usize, s: &str| match tokens.get(k) {
+            Some(TokenTree::Ident(id)) => id == s,
+            Some(TokenTree::Punct(p)) => p.as_char().to_string() == s,
+            _ => false,
+        };
+        match t {
+            // `let x: f64 =` -> `let x =`
+            TokenTree::Ident(id) if id == "let" && is(i + 2, ":") && is(i + 3, "f64") && is(i + 4, "=") => {
+                out.push(t.clone());
+                out.push(tokens[i + 1].clone());
+                i += 4;
+                continue;
+            }
+            TokenTree::Ident(id) if id == "sin_cos" && i >= 3 && is(i - 3, "__private") => {
+                out.push(TokenTree::Ident(Ident::new("lanes_sin_cos", id.span())));
+            }
+            TokenTree::Group(g) => {
+                let mut ng = proc_macro2::Group::new(g.delimiter(), to_lanes(g.stream()));
+                ng.set_span(g.span());
+                out.push(TokenTree::Group(ng));
+            }
+            _ => out.push(t.clone()),
+        }
+        i += 1;
+    }
+    out.into_iter().collect()
+}
+
 /// The generated bodies and their statistics.
 pub(crate) struct Generated {
     /// `prepare`'s statements.
@@ -497,6 +537,13 @@ pub(crate) struct Generated {
     /// The frames struct's fields: the walk's values a function reads.
     pub frame_fields: Vec<Ident>,
     pub pose: TokenStream,
+    /// The walk for four configurations at once, ending in the lane frames
+    /// struct's literal (the values the pose reads).
+    pub frames_lanes: TokenStream,
+    /// The lane frames struct's fields.
+    pub lane_fields: Vec<Ident>,
+    /// `poses`: configurations four at a time through the lane walk.
+    pub poses: TokenStream,
     pub param_jacobian: TokenStream,
     pub joint_jacobian: TokenStream,
     pub stats: Stats,
@@ -511,7 +558,7 @@ fn after_walk(w: &Walk, walked: usize, cols: &[TokenStream]) -> TokenStream {
 }
 
 impl Generated {
-    pub fn new(model: &Model, frames_type: &Ident) -> Generated {
+    pub fn new(model: &Model, frames_type: &Ident, lanes_type: &Ident) -> Generated {
         let ctx = Ctx {
             model,
             free: model.free_params().enumerate().map(|(i, p)| (p.at, i)).collect(),
@@ -597,6 +644,41 @@ impl Generated {
         let walk_stmts = &shared.code.stmts;
         let frames = bound(&ctx.names, quote!(#(#walk_stmts)* #frames_type { #(#frame_fields),* }));
 
+        // Four configurations at once: the same walk on lanes, the values
+        // the pose reads, then the pose of each lane from its values.
+        let lane_fields: Vec<Ident> = frame_fields
+            .iter()
+            .filter(|id| read[0].contains(&id.to_string()))
+            .cloned()
+            .collect();
+        let lane_walk = to_lanes(quote!(#(#walk_stmts)*));
+        let frames_lanes = bound(
+            &ctx.names,
+            quote!(#lane_walk #lanes_type { #(#lane_fields: ::core::convert::Into::into(#lane_fields)),* }),
+        );
+        let n = index(ctx.moving.len());
+        let poses = bound(
+            &ctx.names,
+            quote! {
+                assert_eq!(qs.len(), out.len(), "one output pose per configuration");
+                for (qc, oc) in qs.chunks(::etalon::__private::LANES).zip(out.chunks_mut(::etalon::__private::LANES)) {
+                    // A short last chunk repeats its last configuration: every
+                    // configuration takes the same lane path.
+                    let mut q = [::etalon::__private::F64x4::splat(0.0); #n];
+                    for (k, lanes) in q.iter_mut().enumerate() {
+                        for (l, v) in lanes.0.iter_mut().enumerate() {
+                            *v = qc[l.min(qc.len() - 1)][k];
+                        }
+                    }
+                    let #lanes_type { #(#lane_fields),* } = c.frames_lanes(&q);
+                    for (l, o) in oc.iter_mut().enumerate() {
+                        #(let #lane_fields = #lane_fields.0[l];)*
+                        *o = #pose;
+                    }
+                }
+            },
+        );
+
         Generated {
             prepare: prepare_ts,
             stats: Stats {
@@ -608,7 +690,10 @@ impl Generated {
             },
             fields: pr.fields,
             frames,
-            pose: taking(&read[0], pose),
+            pose: taking(&read[0], pose.clone()),
+            frames_lanes,
+            lane_fields,
+            poses,
             param_jacobian: taking(&read[1], param_jacobian),
             joint_jacobian: taking(&read[2], joint_jacobian),
             frame_fields,

@@ -52,6 +52,7 @@ pub mod identify;
 pub mod ik;
 #[cfg(feature = "std")]
 pub mod io;
+pub mod lanes;
 #[cfg(feature = "std")]
 pub mod methods;
 #[cfg(feature = "std")]
@@ -104,6 +105,15 @@ pub mod __private {
         {
             (libm::sin(x), libm::cos(x))
         }
+    }
+
+    pub use crate::lanes::{F64x4, LANES};
+
+    /// Lane-wise `(sin x, cos x)` of the batched kinematics (see
+    /// [`crate::lanes`]), the scalar [`sin_cos`] beyond its range.
+    #[inline(always)]
+    pub fn lanes_sin_cos(x: F64x4) -> (F64x4, F64x4) {
+        crate::lanes::sin_cos_with(x, sin_cos)
     }
 
     /// What generated code can offer only with `std` (the parsed model and

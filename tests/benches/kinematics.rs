@@ -65,9 +65,50 @@ fn bench_robot<R: Robot>(c: &mut Criterion, label: &str, robot: &R) {
     g.finish();
 }
 
+/// Poses of 1,024 configurations: one at a time (`pose`), four lanes at a
+/// time (`poses`), and the floor of the scalar path, the library's
+/// `sin_cos` of every joint angle of the same readings. Criterion reports
+/// the time per batch; divide by 1,024 for a pose.
+macro_rules! bench_batch {
+    ($c:expr, $label:expr, $ty:ty, $n:expr) => {{
+        let model = <$ty>::robot_model().clone();
+        let mut r = rng(42);
+        let xi = perturbed_xi(&model, &mut r);
+        let qs: Vec<[f64; $n]> = (0..1024)
+            .map(|_| random_readings(&model, &mut r).try_into().expect("n readings"))
+            .collect();
+        let prep = <$ty>::prepare(&xi.clone().try_into().expect("P values"));
+        let mut out = vec![etalon::Pose::identity(); qs.len()];
+        let mut g = $c.benchmark_group(concat!($label, "_batch_1024"));
+        g.bench_function("scalar_fk", |b| {
+            b.iter(|| {
+                for (q, o) in black_box(&qs).iter().zip(out.iter_mut()) {
+                    *o = prep.pose(q);
+                }
+            })
+        });
+        g.bench_function("batched_fk", |b| b.iter(|| prep.poses(black_box(&qs), &mut out)));
+        g.bench_function("floor_scalar_sin_cos", |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for q in black_box(&qs) {
+                    for &v in q {
+                        let (s, c) = v.sin_cos();
+                        acc += s + c;
+                    }
+                }
+                acc
+            })
+        });
+        g.finish();
+    }};
+}
+
 fn kinematics(c: &mut Criterion) {
     bench_robot(c, "puma560", &Puma560);
     bench_robot(c, "panda", &Panda);
+    bench_batch!(c, "puma560", Puma560, 6);
+    bench_batch!(c, "panda", Panda, 7);
 }
 
 criterion_group! {

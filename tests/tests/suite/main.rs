@@ -2,6 +2,7 @@
 //! generic numerical code they share is compiled and linked once, not once
 //! per file (`cargo test -p etalon-tests -- vision::` runs one module).
 
+mod batched;
 mod board;
 mod calibration;
 mod compensate;
