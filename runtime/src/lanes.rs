@@ -92,7 +92,7 @@ impl Neg for F64x4 {
     }
 }
 
-/// Largest error of [`sin_cos`] against the library's values, in units in
+/// Largest error of [`sin_cos_with`] against the library's values, in units in
 /// the last place of the larger of |sin| and |cos| (measured over 10^6
 /// random angles in [-100, 100] and the quarter turns; the test holds it).
 pub const SIN_COS_ULP: f64 = 1.0;
