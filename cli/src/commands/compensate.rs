@@ -108,6 +108,9 @@ pub(crate) fn run(a: CompensateArgs) -> Result<()> {
             "no (interpreted chain)"
         }
     );
+    if let Some(w) = out.tool_text() {
+        eprintln!("etalon: {w}");
+    }
     if let Some(f) = out.forecast_text() {
         outln!("etalon: {f}");
     }

@@ -227,3 +227,73 @@ fn a_calibrated_file_flags_configurations_beyond_what_it_measured() {
         );
     }
 }
+
+/// A calibrated tool far from the nominal one (a marker, not the tool) is
+/// said: the program would bring the marker to the targets. The same robot
+/// with its tool corrected by a millimetre is not.
+#[test]
+fn a_calibrated_tool_that_is_not_the_nominal_tool_is_a_warning() {
+    let d = tmp("tool_apart");
+    let o = etalon(
+        &[
+            "simulate",
+            "--robot",
+            "puma560",
+            "--poses",
+            "10",
+            "--out",
+            "d.csv",
+            "--truth",
+            "real.yaml",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::write(d.join("program.csv"), "q1,q2,q3,q4,q5,q6\n10,-30,20,15,40,-20\n").unwrap();
+    let run = |robot: &str| {
+        etalon(
+            &[
+                "compensate",
+                "--robot",
+                robot,
+                "--nominal",
+                "puma560",
+                "--program",
+                "program.csv",
+                "--out",
+                "c.csv",
+            ],
+            &d,
+        )
+    };
+    let o = run("real.yaml");
+    assert!(o.status.success() && !text(&o).contains("WARNING"), "{}", text(&o));
+    // The tool's z moved by 50 mm: the marker 50 mm past the flange.
+    let real = std::fs::read_to_string(d.join("real.yaml")).unwrap();
+    let marker: String = real
+        .lines()
+        .map(|l| match l.strip_prefix("tool: {") {
+            Some(rest) => {
+                let fields: Vec<String> = rest
+                    .trim_end_matches('}')
+                    .split(',')
+                    .map(|f| match f.trim().strip_prefix("z: ") {
+                        Some(v) => format!(" z: {}", v.trim().parse::<f64>().unwrap() + 0.05),
+                        None => f.to_string(),
+                    })
+                    .collect();
+                format!("tool: {{{} }}\n", fields.join(","))
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    assert_ne!(marker, real);
+    std::fs::write(d.join("marker.yaml"), marker).unwrap();
+    let o = run("marker.yaml");
+    assert!(o.status.success(), "a warning, not a failure: {}", text(&o));
+    assert!(
+        text(&o).contains("WARNING: the calibrated tool frame is 49.") && text(&o).contains("mm and"),
+        "{}",
+        text(&o)
+    );
+}

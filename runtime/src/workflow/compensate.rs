@@ -54,9 +54,19 @@ pub struct Compensation {
     /// compensated readings (m), and the calibration's largest where it
     /// measured.
     pub forecast: Option<(Vec<f64>, Forecast)>,
+    /// How far the calibrated tool frame is from the nominal one (m, rad),
+    /// where past [`TOOL_APART`]: the compensated readings bring the
+    /// calibrated tool to the nominal tool's poses.
+    pub tool_apart: Option<(f64, f64)>,
     /// The calibrated model's units and readings, for the CSV.
     model: crate::model::Model,
 }
+
+/// A calibrated tool frame this far from the nominal's (10 mm, 5 degrees)
+/// is not the same tool corrected but another one (a tracker's marker, a
+/// probe): a compensated program would bring it, not the tool the robot
+/// carries, to the targets.
+pub const TOOL_APART: (f64, f64) = (0.01, 5.0 * std::f64::consts::PI / 180.0);
 
 /// The rigid transform that takes the calibrated model's world onto the
 /// nominal's: the best fit of three points on the tool over 500 poses
@@ -155,6 +165,12 @@ where
         t.pose = to_cal.compose(&t.pose);
     }
     let rows = compensate_xi(cal, cal_xi, nom, &nm.xi(), &goals, options);
+    let (ct, nt) = (Pose::of_frame6(&cm.with_xi(cal_xi).tool), Pose::of_frame6(&nm.tool));
+    let apart = (
+        (ct.pos - nt.pos).norm(),
+        crate::pose::rotation_angle(&(nt.rot.transpose() * ct.rot)),
+    );
+    let tool_apart = (apart.0 > TOOL_APART.0 || apart.1 > TOOL_APART.1).then_some(apart);
     let forecast = Forecast::of(cm).map(|f| {
         let qs: Vec<Vec<f64>> = rows.iter().map(|c| c.q.clone()).collect();
         (f.std(cal, cal_xi, &qs), f)
@@ -163,6 +179,7 @@ where
         rows,
         orientation,
         forecast,
+        tool_apart,
         model: cm.clone(),
     })
 }
@@ -212,6 +229,17 @@ impl Compensation {
                 crate::report::human::length(largest)
             )
         })
+    }
+
+    /// A warning where the calibrated tool is not the nominal tool
+    /// ([`TOOL_APART`]); `None` where they agree.
+    pub fn tool_text(&self) -> Option<String> {
+        let (d, a) = self.tool_apart?;
+        Some(format!(
+            "WARNING: the calibrated tool frame is {} and {} from the nominal one: the compensated readings bring the calibrated tool (what the calibration measured, e.g. a marker) to the nominal tool's poses; if the robot carries the nominal tool, write its frame into the calibrated file's `tool:` first",
+            crate::report::human::length(d),
+            crate::report::human::angle(a)
+        ))
     }
 
     /// The largest position residual of the rows that are ok (m).

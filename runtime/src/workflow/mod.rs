@@ -57,7 +57,7 @@ mod request;
 mod split;
 mod vision;
 
-pub use compensate::{Compensation, TargetFrame, Targets, compensate, registration};
+pub use compensate::{Compensation, TOOL_APART, TargetFrame, Targets, compensate, registration};
 pub use identify::{Identification, IdentifyRequest, identify};
 pub use load::{Compiled, CompiledPrepared, Interpreted, Load};
 pub use outcome::{Fit, GroupHoldout, ImageHoldout, Outcome, Plot, PlotKind};
