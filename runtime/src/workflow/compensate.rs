@@ -171,17 +171,17 @@ where
         crate::pose::rotation_angle(&(nt.rot.transpose() * ct.rot)),
     );
     let tool_apart = (apart.0 > TOOL_APART.0 || apart.1 > TOOL_APART.1).then_some(apart);
-    let forecast = Forecast::of(cm).map(|f| {
-        let qs: Vec<Vec<f64>> = rows.iter().map(|c| c.q.clone()).collect();
-        (f.std(cal, cal_xi, &qs), f)
-    });
-    Ok(Compensation {
+    let mut out = Compensation {
         rows,
         orientation,
-        forecast,
+        forecast: None,
         tool_apart,
         model: cm.clone(),
-    })
+    };
+    if let Some(f) = Forecast::of(cm) {
+        out.set_forecast(f, cal, cal_xi);
+    }
+    Ok(out)
 }
 
 impl Compensation {

@@ -167,32 +167,28 @@ pub struct Outcome {
     pub plots: Vec<Plot>,
 }
 
+/// The calibrated robot as written: `cal`'s model with this calibration's
+/// uncertainty, never one inherited from the robot file it started from;
+/// but a partial re-fit (`keep`: `--only base,tool` of a calibrated file, a
+/// new day's registration) keeps the file's, which covers the joints it
+/// leaves alone and the span their calibration measured.
+fn written<X>(cal: &Calibration<X>, keep: bool) -> Model {
+    let kept = if keep { cal.model.uncertainty.clone() } else { None };
+    Model {
+        uncertainty: kept.or_else(|| file_uncertainty(cal.covariance.as_ref(), &cal.names, cal.p, cal.predicted)),
+        ..cal.model.clone()
+    }
+}
+
 impl Outcome {
     /// The outcome of `request`: `model` as estimated, the method's `fit`
     /// (its calibrated robot is the one written), on generated code or not.
     pub(super) fn new(request: &Request, generated: bool, model: Model, fit: Fit, plots: Vec<Plot>) -> Outcome {
-        // The file carries this calibration's uncertainty, never one
-        // inherited from the robot file it started from; but a partial
-        // re-fit (`--only base,tool` of a calibrated file: a new day's
-        // registration) keeps the file's, which covers the joints it leaves
-        // alone and the span their calibration measured.
-        let keep = |m: &Model| (!request.only.is_empty()).then(|| m.uncertainty.clone()).flatten();
+        let keep = !request.only.is_empty();
         let written = match &fit {
-            Fit::Classical { cal, .. } => Model {
-                uncertainty: keep(&cal.model)
-                    .or_else(|| file_uncertainty(cal.covariance.as_ref(), &cal.names, cal.p, cal.predicted)),
-                ..cal.model.clone()
-            },
-            Fit::Constrained { cal, .. } => Model {
-                uncertainty: keep(&cal.model)
-                    .or_else(|| file_uncertainty(cal.covariance.as_ref(), &cal.names, cal.p, cal.predicted)),
-                ..cal.model.clone()
-            },
-            Fit::Vision { cal, .. } => Model {
-                uncertainty: keep(&cal.model)
-                    .or_else(|| file_uncertainty(cal.covariance.as_ref(), &cal.names, cal.p, cal.predicted)),
-                ..cal.model.clone()
-            },
+            Fit::Classical { cal, .. } => written(cal, keep),
+            Fit::Constrained { cal, .. } => written(cal, keep),
+            Fit::Vision { cal, .. } => written(cal, keep),
         };
         Outcome {
             method: request.method,

@@ -52,17 +52,22 @@ fn outside_copy(name: &str, tag: &str) -> (PathBuf, PathBuf) {
     (dir, target.join("user-crate"))
 }
 
+/// `cargo <verb>` (run, build) of the crate in `dir`, offline, into `target`.
+fn cargo(verb: &str, dir: &Path, target: &Path) -> std::process::Output {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    Command::new(cargo)
+        .args([verb, "--quiet", "--offline", "--manifest-path"])
+        .arg(dir.join("Cargo.toml"))
+        .arg("--target-dir")
+        .arg(target)
+        .output()
+        .expect("run cargo")
+}
+
 #[test]
 fn user_crate_outside_the_workspace_builds_and_runs() {
     let (dir, target) = outside_copy("user-crate", "run");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .args(["run", "--quiet", "--offline", "--manifest-path"])
-        .arg(dir.join("Cargo.toml"))
-        .arg("--target-dir")
-        .arg(&target)
-        .output()
-        .expect("run cargo");
+    let out = cargo("run", &dir, &target);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -86,14 +91,7 @@ fn user_crate_outside_the_workspace_builds_and_runs() {
 #[test]
 fn a_no_std_staticlib_embeds_the_generated_kinematics() {
     let (dir, target) = outside_copy("no-std-user", "build");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .args(["build", "--quiet", "--offline", "--manifest-path"])
-        .arg(dir.join("Cargo.toml"))
-        .arg("--target-dir")
-        .arg(&target)
-        .output()
-        .expect("run cargo");
+    let out = cargo("build", &dir, &target);
     assert!(
         out.status.success(),
         "the no_std crate failed to build:\n{}",
@@ -178,14 +176,7 @@ fn calibrated_files_recompile_through_the_macro() {
     body.push_str("}\n");
     main.push_str(&body);
     std::fs::write(dir.join("src/main.rs"), main).unwrap();
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .args(["run", "--quiet", "--offline", "--manifest-path"])
-        .arg(dir.join("Cargo.toml"))
-        .arg("--target-dir")
-        .arg(&target)
-        .output()
-        .expect("run cargo");
+    let out = cargo("run", &dir, &target);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
