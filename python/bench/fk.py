@@ -1,0 +1,34 @@
+"""Per-pose time of `Robot.fk` and `Robot.param_jacobian` on 100,000 PUMA 560
+configurations (the best of 7 runs), to hold against the library's own
+per-pose time (`cargo bench -p etalon-tests --bench kinematics`, group
+`puma560_batch_1024`, `scalar_fk`).
+
+    python python/bench/fk.py
+"""
+
+import time
+
+import numpy as np
+
+import etalon
+
+
+def best(f, runs=7):
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+robot = etalon.Robot.shipped("puma560")
+lo, hi = robot.limits.T
+Q = np.random.default_rng(1).uniform(lo, hi, size=(100_000, 6))
+for name, call in [
+    ("fk", lambda: robot.fk(Q)),
+    ("fk, SI readings", lambda: robot.fk(Q, si=True)),
+    ("param_jacobian", lambda: robot.param_jacobian(Q)),
+]:
+    t = best(call)
+    print(f"{name:>16}: {t * 1e9 / len(Q):7.1f} ns per pose ({t * 1e3:.1f} ms for {len(Q)})")

@@ -1,0 +1,39 @@
+"""etalon: geometric calibration of serial robots, from Python.
+
+The Rust library's robots, kinematics and calibration workflow over numpy
+arrays. ``calibrate`` is the library call ``etalon calibrate`` makes: the
+same options (in SI), the same report, the same files byte for byte.
+
+>>> import etalon
+>>> puma = etalon.Robot.shipped("puma560")
+>>> puma.fk([0, 0, 0, 0, 0, 0]).shape
+(4, 4)
+"""
+
+from ._etalon import (
+    Calibration,
+    CalibrationError,
+    DataError,
+    Error,
+    InputError,
+    Robot,
+    RobotFileError,
+    UrdfError,
+    WriteError,
+    calibrate,
+    shipped,
+)
+
+__all__ = [
+    "Calibration",
+    "CalibrationError",
+    "DataError",
+    "Error",
+    "InputError",
+    "Robot",
+    "RobotFileError",
+    "UrdfError",
+    "WriteError",
+    "calibrate",
+    "shipped",
+]

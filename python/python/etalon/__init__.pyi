@@ -1,0 +1,159 @@
+"""etalon: geometric calibration of serial robots, from Python (type stubs)."""
+
+from os import PathLike
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, PathLike[str]]
+_Readings = npt.ArrayLike
+
+class Error(Exception):
+    """Every error etalon raises."""
+
+class RobotFileError(Error):
+    """A robot or setup file is not valid."""
+
+    file: Optional[str]
+    line: Optional[int]
+    column: Optional[str]
+    key: Optional[str]
+
+class DataError(Error):
+    """A measurement file is not valid."""
+
+    file: Optional[str]
+    line: Optional[int]
+    column: Optional[str]
+    key: None
+
+class UrdfError(Error):
+    """A URDF is not valid or has no such chain."""
+
+    file: Optional[str]
+    line: Optional[int]
+    column: None
+    key: None
+
+class InputError(Error):
+    """An option or argument is not valid."""
+
+class CalibrationError(Error):
+    """The data cannot determine the unknowns."""
+
+class WriteError(Error):
+    """An output file could not be written (the old one is whole)."""
+
+    file: Optional[str]
+
+class Robot:
+    """A serial robot: its Khalil-Kleinfinger table and its kinematics."""
+
+    @staticmethod
+    def load(path: _Path) -> Robot:
+        """A robot file (YAML), or a shipped robot's name when no such file exists."""
+    @staticmethod
+    def shipped(name: str) -> Robot:
+        """A robot shipped with etalon, by name (see `shipped()`)."""
+    @staticmethod
+    def from_yaml(text: str, file: str = "<string>") -> Robot:
+        """A robot file's text; `file` names it in errors."""
+    @staticmethod
+    def from_urdf(path: _Path, base: Optional[str] = None, tip: Optional[str] = None) -> Robot:
+        """The chain of a URDF from link `base` to link `tip`, as `etalon import` reads it."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def names(self) -> list[str]:
+        """The moving joints' names, in reading order."""
+    @property
+    def parameter_names(self) -> list[str]:
+        """The free parameters' names (order of `nominal` and of the parameter Jacobian)."""
+    @property
+    def nominal(self) -> npt.NDArray[np.float64]:
+        """The free parameters' values, SI (metres, radians, ratios)."""
+    @property
+    def limits(self) -> npt.NDArray[np.float64]:
+        """The readings' limits, shape (n, 2), in the file's units."""
+    @property
+    def length_unit(self) -> str:
+        """The file's length unit: that of `fk`'s translations."""
+    @property
+    def generated(self) -> bool:
+        """Whether the robot runs on code generated from its table (a shipped robot)."""
+    def to_yaml(self) -> str:
+        """The robot file's text."""
+    def export_urdf(
+        self,
+        urdf: _Path,
+        out: _Path,
+        base: Optional[str] = None,
+        tip: Optional[str] = None,
+        side_file: Optional[_Path] = None,
+        world_link: Optional[str] = None,
+        tool_link: Optional[str] = None,
+    ) -> list[str]:
+        """Writes this calibrated robot back into `urdf` at `out` (as `etalon export`); the joints changed."""
+    def fk(self, q: _Readings, xi: Optional[Sequence[float]] = None, si: bool = False) -> npt.NDArray[np.float64]:
+        """(4, 4) for q of shape (n,), (N, 4, 4) for (N, n); file units unless `si`."""
+    def param_jacobian(
+        self, q: _Readings, xi: Optional[Sequence[float]] = None, si: bool = False
+    ) -> npt.NDArray[np.float64]:
+        """(6, P) or (N, 6, P): [dp (m); w (rad)] per SI parameter."""
+    def joint_jacobian(
+        self, q: _Readings, xi: Optional[Sequence[float]] = None, si: bool = False
+    ) -> npt.NDArray[np.float64]:
+        """(6, n) or (N, 6, n): [dp (m); w (rad)] per SI reading (rad, m)."""
+
+class Calibration:
+    """A calibration's result."""
+
+    @property
+    def accepted(self) -> bool:
+        """Whether the fit converged and its verdict is to use it."""
+    @property
+    def robot(self) -> Robot:
+        """The calibrated robot."""
+    @property
+    def xi(self) -> npt.NDArray[np.float64]:
+        """The calibrated free parameters (SI)."""
+    @property
+    def report(self) -> dict[str, Any]:
+        """The report (the JSON schema of `etalon calibrate --json`)."""
+    @property
+    def text(self) -> str:
+        """The report as `etalon calibrate` prints it."""
+    def robot_yaml(self) -> str:
+        """The calibrated robot file's text (`--out`)."""
+    def setup_yaml(self) -> Optional[str]:
+        """The calibrated camera setup's text (method vision)."""
+    def write(
+        self, robot: Optional[_Path] = None, setup: Optional[_Path] = None, report: Optional[_Path] = None
+    ) -> None:
+        """Writes the robot file, camera setup and JSON report where given, each whole or not at all."""
+
+def calibrate(
+    robot: Robot,
+    method: str,
+    data: _Path,
+    *,
+    setup: Optional[_Path] = None,
+    select: Optional[str] = None,
+    holdout: float = 0.0,
+    seed: int = 1,
+    folds: Optional[int] = None,
+    only: Optional[Sequence[str]] = None,
+    loss: str = "none",
+    loss_threshold: Optional[float] = None,
+    sigma_pos: Optional[float] = None,
+    sigma_rot: Optional[float] = None,
+    ball_distances: Optional[Sequence[Tuple[str, str, float, Optional[float]]]] = None,
+    invert_poses: bool = False,
+    rank_tolerance: float = 1e-8,
+    plots: bool = False,
+) -> Calibration:
+    """Calibrates `robot` from a measurement CSV as `etalon calibrate` does (options in SI)."""
+
+def shipped() -> list[str]:
+    """The names of the robots shipped with etalon."""

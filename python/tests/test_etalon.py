@@ -1,0 +1,207 @@
+"""The Python package against the command line and against finite differences.
+
+Run by `cargo test -p etalon-python` (tests/python.rs), which builds the
+extension and sets ETALON_BIN (the `etalon` binary of the same build) and
+ETALON_ROOT (the checkout).
+"""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import etalon
+
+BIN = os.environ["ETALON_BIN"]
+ROOT = Path(os.environ["ETALON_ROOT"])
+POSITIONER = ROOT / "tests/fixtures/positioner_2axis"
+PANDA_URDF = ROOT / "tests/fixtures/urdf/panda.urdf"
+
+
+def cli(*args, cwd=None, ok=True):
+    out = subprocess.run([BIN, *map(str, args)], cwd=cwd, capture_output=True, text=True)
+    if ok:
+        assert out.returncode == 0, out.stderr + out.stdout
+    return out
+
+
+def configurations(robot, count, seed):
+    lo, hi = robot.limits.T
+    return np.random.default_rng(seed).uniform(lo, hi, size=(count, len(lo)))
+
+
+@pytest.mark.parametrize("name", etalon.shipped())
+def test_fk_of_every_shipped_robot_is_the_command_lines(name):
+    robot = etalon.Robot.shipped(name)
+    assert robot.generated
+    qs = configurations(robot, 3, 7)
+    poses = robot.fk(qs)
+    assert poses.shape == (3, 4, 4)
+    for q, pose in zip(qs, poses):
+        out = cli("fk", "--robot", name, "--q", ",".join(repr(float(v)) for v in q), "--json")
+        expected = np.array(json.loads(out.stdout)["T"])
+        np.testing.assert_array_equal(pose, expected)
+        np.testing.assert_array_equal(robot.fk(q), expected)
+
+
+def twist(dT, T):
+    """[dp; w] of a pose derivative, with [w]x = dR R^T."""
+    w = dT[:3, :3] @ T[:3, :3].T
+    return np.concatenate([dT[:3, 3], [w[2, 1], w[0, 2], w[1, 0]]])
+
+
+def test_jacobians_are_the_derivatives_of_fk():
+    # The Stanford arm: metres and degrees, its third joint prismatic.
+    robot = etalon.Robot.shipped("stanford")
+    q = configurations(robot, 1, 3)[0]
+    q_si = np.where(np.arange(6) == 2, q, np.deg2rad(q))
+    np.testing.assert_array_equal(robot.fk(q_si, si=True), robot.fk(q))
+    T, xi, h = robot.fk(q_si, si=True), robot.nominal, 1e-6
+    jp = robot.param_jacobian(q)
+    assert jp.shape == (6, len(xi))
+    for k in range(len(xi)):
+        up, down = xi.copy(), xi.copy()
+        up[k] += h
+        down[k] -= h
+        dT = (robot.fk(q_si, xi=up, si=True) - robot.fk(q_si, xi=down, si=True)) / (2 * h)
+        np.testing.assert_allclose(twist(dT, T), jp[:, k], atol=1e-7, err_msg=robot.parameter_names[k])
+    jq = robot.joint_jacobian(q)
+    assert jq.shape == (6, 6)
+    np.testing.assert_array_equal(robot.joint_jacobian(q_si, si=True), jq)
+    for k in range(6):
+        up, down = q_si.copy(), q_si.copy()
+        up[k] += h
+        down[k] -= h
+        dT = (robot.fk(up, si=True) - robot.fk(down, si=True)) / (2 * h)
+        np.testing.assert_allclose(twist(dT, T), jq[:, k], atol=1e-7, err_msg=robot.names[k])
+    # A batch is its rows.
+    qs = configurations(robot, 4, 5)
+    np.testing.assert_array_equal(robot.param_jacobian(qs)[2], robot.param_jacobian(qs[2]))
+
+
+def test_arrays_of_any_real_dtype_and_layout():
+    robot = etalon.Robot.shipped("puma560")
+    qs = configurations(robot, 5, 1)
+    expected = robot.fk(qs)
+    np.testing.assert_array_equal(robot.fk(np.asfortranarray(qs)), expected)
+    wide = np.zeros((5, 12))
+    wide[:, ::2] = qs
+    np.testing.assert_array_equal(robot.fk(wide[:, ::2]), expected)
+    np.testing.assert_array_equal(robot.fk(qs.astype(np.float32)), robot.fk(qs.astype(np.float32).astype(float)))
+    np.testing.assert_array_equal(robot.fk([0, 0, 0, 0, 0, 0]), robot.fk(np.zeros(6)))
+    with pytest.raises(ValueError, match="shape"):
+        robot.fk(np.zeros(5))
+    with pytest.raises(ValueError, match="shape"):
+        robot.fk(np.zeros((2, 3, 6)))
+    bad = qs.copy()
+    bad[2, 4] = np.nan
+    with pytest.raises(ValueError, match=r"q\[2, 4\] is NaN"):
+        robot.fk(bad)
+    with pytest.raises(ValueError, match="not an array of numbers"):
+        robot.fk(np.array(["a"] * 6))
+    with pytest.raises(ValueError, match="free parameters"):
+        robot.fk(qs, xi=[0.0, 1.0])
+
+
+def test_the_positioner_calibrates_as_the_command_does(tmp_path):
+    cli(
+        "calibrate", "--robot", POSITIONER / "nominal.yaml", "--method", "pose",
+        "--data", POSITIONER / "measurements.csv", "--folds", "5",
+        "--out", tmp_path / "cli.yaml", "--report", tmp_path / "cli.json",
+    )
+    robot = etalon.Robot.load(POSITIONER / "nominal.yaml")
+    result = etalon.calibrate(robot, "pose", POSITIONER / "measurements.csv", folds=5)
+    assert result.accepted
+    result.write(robot=tmp_path / "py.yaml", report=tmp_path / "py.json")
+    assert (tmp_path / "py.yaml").read_bytes() == (tmp_path / "cli.yaml").read_bytes()
+    assert (tmp_path / "py.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
+    assert result.report == json.loads((tmp_path / "cli.json").read_text())
+    assert repr(result) == result.text
+    assert "RMS" in result.text
+    calibrated = result.robot
+    assert calibrated.parameter_names == robot.parameter_names
+    np.testing.assert_array_equal(calibrated.nominal, result.xi)
+
+
+@pytest.mark.parametrize(
+    "method,extra",
+    [
+        ("pose", ()),
+        ("position", ()),
+        ("ball", ("--groups", "3")),
+    ],
+)
+def test_simulated_data_calibrates_as_the_command_does(tmp_path, method, extra):
+    data = tmp_path / "data.csv"
+    cli("simulate", "--robot", "puma560", "--method", method, "--poses", "45", *extra, "--out", data)
+    cli("calibrate", "--robot", "puma560", "--method", method, "--data", data, "--out", tmp_path / "cli.yaml")
+    result = etalon.calibrate(etalon.Robot.shipped("puma560"), method, data)
+    result.write(robot=tmp_path / "py.yaml")
+    assert (tmp_path / "py.yaml").read_bytes() == (tmp_path / "cli.yaml").read_bytes()
+    assert result.robot_yaml().encode() == (tmp_path / "cli.yaml").read_bytes()
+
+
+def test_urdf_in_and_out_as_the_command_line(tmp_path):
+    tip = "panda_hand_tcp"
+    cli("import", "--urdf", PANDA_URDF, "--tip", tip, "--out", tmp_path / "panda.yaml")
+    robot = etalon.Robot.from_urdf(PANDA_URDF, tip=tip)
+    assert not robot.generated
+    assert robot.names == etalon.Robot.load(tmp_path / "panda.yaml").names
+    qs = configurations(robot, 4, 2)
+    np.testing.assert_array_equal(robot.fk(qs), etalon.Robot.load(tmp_path / "panda.yaml").fk(qs))
+    data = tmp_path / "d.csv"
+    cli("simulate", "--robot", PANDA_URDF, "--tip", tip, "--method", "pose", "--poses", "40", "--out", data)
+    result = etalon.calibrate(robot, "pose", data)
+    result.write(robot=tmp_path / "cal.yaml")
+    cli(
+        "export", "--robot", tmp_path / "cal.yaml", "--urdf", PANDA_URDF, "--tip", tip,
+        "--out", tmp_path / "cli.urdf", "--side-file", tmp_path / "cli_side.yaml",
+    )
+    changed = etalon.Robot.load(tmp_path / "cal.yaml").export_urdf(
+        PANDA_URDF, tmp_path / "py.urdf", tip=tip, side_file=tmp_path / "py_side.yaml"
+    )
+    assert changed
+    assert (tmp_path / "py.urdf").read_bytes() == (tmp_path / "cli.urdf").read_bytes()
+    assert (tmp_path / "py_side.yaml").read_bytes() == (tmp_path / "cli_side.yaml").read_bytes()
+
+
+def test_errors_say_what_and_where(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: arm\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, colour: red }\n")
+    with pytest.raises(etalon.RobotFileError) as e:
+        etalon.Robot.load(bad)
+    assert e.value.file == str(bad) and e.value.line == 3 and "colour" in e.value.key
+    assert isinstance(e.value, etalon.Error)
+    with pytest.raises(etalon.RobotFileError):
+        etalon.Robot.from_yaml("name: x\njoints: 3\n")
+    with pytest.raises(etalon.InputError, match="shipped"):
+        etalon.Robot.shipped("no_such_robot")
+    with pytest.raises(etalon.UrdfError) as e:
+        etalon.Robot.from_urdf(PANDA_URDF, tip="no_such_link")
+    assert e.value.file == str(PANDA_URDF)
+    data = tmp_path / "d.csv"
+    data.write_text("q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,2,3\n0,0,0,0,zero,0,1,2,3\n")
+    with pytest.raises(etalon.DataError) as e:
+        etalon.calibrate(etalon.Robot.shipped("puma560"), "position", data)
+    assert e.value.file == str(data) and e.value.line == 3 and e.value.column == "q5"
+    with pytest.raises(etalon.InputError):
+        etalon.calibrate(etalon.Robot.shipped("puma560"), "telepathy", data)
+    with pytest.raises(etalon.InputError):
+        etalon.calibrate(etalon.Robot.shipped("puma560"), "pose", data, select="everything")
+
+
+def test_the_stubs_name_every_public_call():
+    import ast
+
+    stub = ast.parse((Path(etalon.__file__).parent / "__init__.pyi").read_text())
+    top = {n.name for n in stub.body if isinstance(n, (ast.ClassDef, ast.FunctionDef))}
+    assert top == set(etalon.__all__)
+    for cls in (n for n in stub.body if isinstance(n, ast.ClassDef) and n.name in ("Robot", "Calibration")):
+        stubbed = {m.name for m in cls.body if isinstance(m, ast.FunctionDef)}
+        public = {a for a in dir(getattr(etalon, cls.name)) if not a.startswith("_")}
+        assert stubbed == public, cls.name
+    for name in etalon.__all__:
+        assert getattr(etalon, name).__doc__, name
