@@ -155,6 +155,7 @@ fn request(a: &CalibrateArgs, model: &etalon::Model) -> Result<Request> {
     Ok(Request {
         method: a.method,
         data: a.data.clone(),
+        data_text: None,
         setup: a.setup.clone(),
         ball_distances,
         loss: a.loss,

@@ -3,7 +3,7 @@
 //! poses and folds.
 
 use crate::calibrate::{self, Settings};
-use crate::data::{Observations, Table};
+use crate::data::Observations;
 use crate::methods::Method;
 use crate::methods::classical::{self, Classical};
 use crate::model::Model;
@@ -21,7 +21,7 @@ pub(super) fn calibrate<L: Load>(
     progress: &dyn Fn(&str),
 ) -> Result<Outcome, Error> {
     let orientation = request.method == Method::Pose;
-    let table = Table::read(&request.data)?;
+    let table = request.table()?;
     let obs = Observations::from_table(&table, &file, orientation)?;
     let data_notes = table.reading_notes(&file);
     // An instrument on the robot measuring a fixed target: the inverse is

@@ -3,7 +3,7 @@
 //! without its unknowns.
 
 use crate::calibrate::{CalibrationError, Settings};
-use crate::data::{Groups, Table};
+use crate::data::Groups;
 use crate::methods::constrained::{self, BallDistance, Consistency, Constraint, consistency};
 use crate::model::Model;
 use crate::robot::Robot;
@@ -24,7 +24,7 @@ pub(super) fn calibrate<L: Load>(
     // parallel): see `crate::frames`.
     let (model, frame_notes) = crate::frames::condition(&model, None);
     let robot = &load.load(model.clone());
-    let table = Table::read(&request.data)?;
+    let table = request.table()?;
     let data = Groups::from_table(&table, &model, request.method.group_column())?;
     let data_notes = table.reading_notes(&model);
     let settings = Settings {

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use crate::calibrate::LossKind;
+use crate::data::{DataError, Table};
 use crate::methods::Method;
 use crate::methods::constrained::BallDistance;
 
@@ -65,6 +66,10 @@ pub struct Request {
     pub method: Method,
     /// The measurement file (CSV), named in the report and the header as given.
     pub data: PathBuf,
+    /// The measurements' CSV text when they are not in a file (arrays from
+    /// Python, a log already in memory): read instead of `data`, which then
+    /// only names them in messages, the report and the header.
+    pub data_text: Option<String>,
     /// Camera and target setup with the initial guesses (method vision).
     pub setup: Option<PathBuf>,
     /// Known distances between balls' centres (method ball), SI.
@@ -105,6 +110,7 @@ impl Request {
         Request {
             method,
             data: data.as_ref().to_path_buf(),
+            data_text: None,
             setup: None,
             ball_distances: Vec::new(),
             loss: LossKind::None,
@@ -119,6 +125,14 @@ impl Request {
             select: None,
             invert_poses: false,
             plots: false,
+        }
+    }
+
+    /// The measurements: `data_text` where given, else the file `data`.
+    pub(crate) fn table(&self) -> Result<Table, DataError> {
+        match &self.data_text {
+            Some(text) => Table::parse(text, &self.data.display().to_string()),
+            None => Table::read(&self.data),
         }
     }
 

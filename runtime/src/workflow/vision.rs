@@ -3,7 +3,6 @@
 //! cross-validated by their reprojection from the readings alone.
 
 use crate::calibrate::Settings;
-use crate::data::Table;
 use crate::methods::vision::{self, Setup, VisionData};
 use crate::model::Model;
 use crate::robot::Robot;
@@ -24,7 +23,7 @@ pub(super) fn calibrate<L: Load>(
         )
     })?;
     let setup = Setup::read(setup_path, &model)?;
-    let table = Table::read(&request.data)?;
+    let table = request.table()?;
     let data = VisionData::from_table(&table, &model, &setup)?;
     let data_notes = table.reading_notes(&model);
     let settings = Settings {
