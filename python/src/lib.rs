@@ -13,14 +13,16 @@ use std::path::PathBuf;
 
 use etalon::Robot as _;
 use etalon::calibrate::LossKind;
+use etalon::calibrate::Sigmas;
 use etalon::methods::Method;
 use etalon::methods::constrained::BallDistance;
 use etalon::model::{Model, ModelError, Unit};
-use etalon::workflow::{self, Outcome, Request, Select};
+use etalon::workflow::{self, Identification, IdentifyRequest, Outcome, PlanRequest, Planned, Request, Select};
 use etalon_robots::{Kinematics, Shipped};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 pyo3::create_exception!(etalon, Error, PyException, "Every error etalon raises.");
 pyo3::create_exception!(
@@ -96,7 +98,14 @@ fn workflow_error(py: Python<'_>, e: workflow::Error) -> PyErr {
     match e {
         workflow::Error::Model(m) => model_error(py, &m),
         workflow::Error::Data(d) => {
-            located::<DataError>(py, d.to_string(), Some(d.file.clone()), d.line, d.column.clone(), None)
+            let err = located::<DataError>(py, d.to_string(), Some(d.file.clone()), d.line, d.column.clone(), None);
+            // Arrays have rows, not lines: line 2 of their CSV is row 0.
+            let row = (d.file == ARRAYS)
+                .then_some(d.line)
+                .flatten()
+                .and_then(|l| l.checked_sub(2));
+            let _ = err.value(py).setattr("row", row);
+            err
         }
         workflow::Error::Input(m) => InputError::new_err(m),
         workflow::Error::Calibration(c) => CalibrationError::new_err(c.to_string()),
@@ -560,12 +569,122 @@ impl PyCalibration {
     }
 }
 
+/// How measurements given as arrays are named in messages and reports.
+const ARRAYS: &str = "<arrays>";
+
+/// The array keys `calibrate` takes and the CSV columns each becomes.
+const ARRAY_COLUMNS: [(&str, &[&str]); 8] = [
+    ("xyz", &["x", "y", "z"]),
+    ("quaternion", &["qw", "qx", "qy", "qz"]),
+    ("ball", &["ball"]),
+    ("plane", &["plane"]),
+    ("pair", &["pair"]),
+    ("pose", &["pose"]),
+    ("point", &["point"]),
+    ("uv", &["u", "v"]),
+];
+
+/// The measurement file that `arrays` (`q` and the method's keys, one row
+/// per measurement) spell, in the robot file's units as a file holds them.
+/// Numbers are written in Rust's shortest form that reads back to the same
+/// double, so that arrays and a file of the same values calibrate alike.
+fn csv_of_arrays(model: &Model, arrays: &Bound<'_, PyDict>) -> PyResult<String> {
+    let np = arrays.py().import("numpy")?;
+    let n = model.n_readings();
+    let mut columns: Vec<String> = (1..=n).map(|k| format!("q{k}")).collect();
+    // Each column's fields, as text.
+    let mut fields: Vec<Vec<String>> = Vec::new();
+    let numbers = |key: &str, value: &Bound<'_, PyAny>, width: usize| -> PyResult<Vec<Vec<String>>> {
+        let a = np
+            .call_method1("ascontiguousarray", (value, np.getattr("float64")?))
+            .map_err(|e| PyValueError::new_err(format!("{key}: not an array of numbers ({e})")))?;
+        let a: Bound<'_, numpy::PyArrayDyn<f64>> = a.cast_into().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let shape = a.shape().to_vec();
+        let ok = match shape.as_slice() {
+            [_] => width == 1,
+            [_, w] => *w == width,
+            _ => false,
+        };
+        if !ok {
+            return Err(PyValueError::new_err(format!(
+                "{key} has shape {shape:?}: give (N, {width}){}",
+                if width == 1 { " or (N,)" } else { "" }
+            )));
+        }
+        let ro = a.readonly();
+        let flat = ro.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        if let Some(at) = flat.iter().position(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "{key}[{}, {}] is {}: measurements must be finite numbers",
+                at / width,
+                at % width,
+                flat[at]
+            )));
+        }
+        Ok((0..width)
+            .map(|c| flat.iter().skip(c).step_by(width).map(|v| format!("{v}")).collect())
+            .collect())
+    };
+    let q = arrays
+        .get_item("q")?
+        .ok_or_else(|| InputError::new_err("the arrays need `q`: the readings, shape (N, n), in the file's units"))?;
+    fields.extend(numbers("q", &q, n)?);
+    for (key, value) in arrays.iter() {
+        let key: String = key.extract()?;
+        if key == "q" {
+            continue;
+        }
+        let Some((_, names)) = ARRAY_COLUMNS.iter().find(|(k, _)| *k == key) else {
+            let known: Vec<&str> = ARRAY_COLUMNS.iter().map(|(k, _)| *k).collect();
+            return Err(InputError::new_err(format!(
+                "no array `{key}`: the arrays are `q` and {}",
+                known.join(", ")
+            )));
+        };
+        columns.extend(names.iter().map(|c| c.to_string()));
+        if matches!(key.as_str(), "ball" | "plane" | "pair") {
+            // Labels: any values, named by their text.
+            let labels: Vec<String> = value
+                .try_iter()?
+                .map(|v| v.and_then(|v| v.str().map(|s| s.to_string())))
+                .collect::<PyResult<_>>()?;
+            if let Some(bad) = labels.iter().find(|l| l.contains([',', '\n', '"', '#'])) {
+                return Err(PyValueError::new_err(format!(
+                    "{key}: label `{bad}` holds a comma, quote, # or line break"
+                )));
+            }
+            fields.push(labels);
+        } else {
+            fields.extend(numbers(&key, &value, names.len())?);
+        }
+    }
+    let rows = fields[0].len();
+    if let Some((c, f)) = columns.iter().zip(&fields).find(|(_, f)| f.len() != rows) {
+        return Err(PyValueError::new_err(format!(
+            "column `{c}` has {} rows and `q` has {rows}: one row per measurement",
+            f.len()
+        )));
+    }
+    let mut csv = columns.join(",");
+    csv.push('\n');
+    for r in 0..rows {
+        let row: Vec<&str> = fields.iter().map(|f| f[r].as_str()).collect();
+        csv.push_str(&row.join(","));
+        csv.push('\n');
+    }
+    Ok(csv)
+}
+
 /// A ball distance `(a, b, metres)` or `(a, b, metres, sigma)`.
 type Distance = (String, String, f64, Option<f64>);
 
 /// Calibrates `robot` from measurements, as `etalon calibrate` does with
 /// the same options (lengths in metres, angles in radians: SI, unlike the
-/// command's unit suffixes). `data` is a CSV file as the command reads it.
+/// command's unit suffixes). `data` is a CSV file as the command reads it,
+/// or a dict of arrays, one row per measurement, in the robot file's units:
+/// `q` (N, n) and the method's own, `xyz` (N, 3), `quaternion` (N, 4: qw,
+/// qx, qy, qz), the labels `ball`, `plane` or `pair` (N,), for vision `pose`
+/// and `point` (N,) and `uv` (N, 2); they calibrate as the same file would.
 #[pyfunction]
 #[pyo3(signature = (
     robot, method, data, *, setup = None, select = None, holdout = 0.0, seed = 1, folds = None,
@@ -577,7 +696,7 @@ fn calibrate(
     py: Python<'_>,
     robot: &PyRobot,
     method: &str,
-    data: PathBuf,
+    data: &Bound<'_, PyAny>,
     setup: Option<PathBuf>,
     select: Option<&str>,
     holdout: f64,
@@ -594,7 +713,14 @@ fn calibrate(
     plots: bool,
 ) -> PyResult<PyCalibration> {
     let method: Method = method.parse().map_err(InputError::new_err)?;
-    let mut request = Request::new(method, data);
+    let mut request = match data.cast::<PyDict>() {
+        Ok(arrays) => {
+            let mut r = Request::new(method, ARRAYS);
+            r.data_text = Some(csv_of_arrays(robot.model(), arrays)?);
+            r
+        }
+        Err(_) => Request::new(method, data.extract::<PathBuf>()?),
+    };
     request.setup = setup;
     request.select = select
         .map(str::parse::<Select>)
@@ -625,6 +751,185 @@ fn calibrate(
     Ok(PyCalibration { outcome })
 }
 
+/// The measurement noise of `identify` and `plan`: the given SI values,
+/// else the command's tracker defaults.
+fn noise(sigma_pos: Option<f64>, sigma_rot: Option<f64>) -> Sigmas {
+    let d = etalon::defaults::tracker_noise();
+    Sigmas {
+        pos: sigma_pos.unwrap_or(d.pos),
+        rot: sigma_rot.unwrap_or(d.rot),
+    }
+}
+
+/// What a method can identify, and the accuracy to expect: `etalon identify`.
+#[pyclass(name = "Identification", module = "etalon", frozen)]
+struct PyIdentification {
+    found: Identification,
+}
+
+#[pymethods]
+impl PyIdentification {
+    /// The identifiable parameters' names.
+    #[getter]
+    fn identifiable(&self) -> Vec<String> {
+        let id = &self.found.identifiability;
+        id.kept.iter().map(|&k| id.names[k].clone()).collect()
+    }
+
+    /// The parameters the method cannot identify, held at their values.
+    #[getter]
+    fn not_identifiable(&self) -> Vec<String> {
+        let id = &self.found.identifiability;
+        (0..id.names.len())
+            .filter(|k| !id.kept.contains(k))
+            .map(|k| id.names[k].clone())
+            .collect()
+    }
+
+    /// The analysis as a dict (the JSON of `etalon identify --json`).
+    #[getter]
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("json")?.call_method1("loads", (self.found.json_text(),))
+    }
+
+    /// The analysis as `etalon identify` prints it.
+    #[getter]
+    fn text(&self) -> String {
+        self.found.text()
+    }
+
+    fn __repr__(&self) -> String {
+        self.found.text()
+    }
+}
+
+/// Which parameters `method` can identify on `robot`: from measurements
+/// (`data`, a CSV file) or, without them, from a design of `poses` random
+/// configurations, as `etalon identify` does (noise in SI: metres, radians).
+#[pyfunction]
+#[pyo3(signature = (robot, method, data = None, *, poses = 100, setup = None, rank_tolerance = 1e-8, sigma_pos = None, sigma_rot = None))]
+#[allow(clippy::too_many_arguments)]
+fn identify(
+    py: Python<'_>,
+    robot: &PyRobot,
+    method: &str,
+    data: Option<PathBuf>,
+    poses: usize,
+    setup: Option<PathBuf>,
+    rank_tolerance: f64,
+    sigma_pos: Option<f64>,
+    sigma_rot: Option<f64>,
+) -> PyResult<PyIdentification> {
+    let request = IdentifyRequest {
+        method: method.parse().map_err(InputError::new_err)?,
+        data,
+        poses,
+        setup,
+        rank_tolerance,
+        noise: noise(sigma_pos, sigma_rot),
+    };
+    let model = robot.model().clone();
+    let found = py
+        .detach(|| workflow::identify(&Shipped, model, &request))
+        .map_err(|e| workflow_error(py, e))?;
+    Ok(PyIdentification { found })
+}
+
+/// A plan: which configurations to measure, and what they predict: `etalon plan`.
+#[pyclass(name = "Plan", module = "etalon", frozen)]
+struct PyPlan {
+    planned: Planned,
+}
+
+#[pymethods]
+impl PyPlan {
+    /// The planned configurations, (N, n), in the robot file's units.
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = &self.planned.model;
+        let rows: Vec<Vec<f64>> = self
+            .planned
+            .plan
+            .configs
+            .iter()
+            .map(|q| m.readings_from_si(q))
+            .collect();
+        Ok(PyArray2::from_vec2(py, &rows)?)
+    }
+
+    /// The plan's CSV, as `etalon plan --out` writes it (ready for
+    /// `etalon simulate --q-file`).
+    fn csv(&self) -> String {
+        self.planned.csv()
+    }
+
+    /// The plan's table, as `etalon plan` prints it.
+    #[getter]
+    fn text(&self) -> String {
+        self.planned.text()
+    }
+
+    fn __repr__(&self) -> String {
+        self.planned.text()
+    }
+}
+
+/// Plans `poses` configurations to measure for `method`, as `etalon plan`
+/// does (margin in radians, noise in metres and radians, `noise_px` for
+/// vision; `setup` the camera and target file of a vision plan).
+#[pyfunction]
+#[pyo3(signature = (
+    robot, method, poses, *, candidates = None, margin = None, sigma_pos = None, sigma_rot = None,
+    noise_px = None, criterion = "accuracy", seed = 1, refine = true, bound = false, setup = None
+))]
+#[allow(clippy::too_many_arguments)]
+fn plan(
+    py: Python<'_>,
+    robot: &PyRobot,
+    method: &str,
+    poses: usize,
+    candidates: Option<usize>,
+    margin: Option<f64>,
+    sigma_pos: Option<f64>,
+    sigma_rot: Option<f64>,
+    noise_px: Option<f64>,
+    criterion: &str,
+    seed: u64,
+    refine: bool,
+    bound: bool,
+    setup: Option<PathBuf>,
+) -> PyResult<PyPlan> {
+    use etalon::plan::Criterion;
+    let mut request = PlanRequest::new(method.parse().map_err(InputError::new_err)?, poses);
+    request.candidates = candidates;
+    if let Some(m) = margin {
+        request.margin = m;
+    }
+    request.noise = noise(sigma_pos, sigma_rot);
+    if let Some(px) = noise_px {
+        request.noise_px = px;
+    }
+    request.criterion = match criterion {
+        "accuracy" => Criterion::Accuracy,
+        "d" | "D" => Criterion::D,
+        "o1" | "O1" => Criterion::O1,
+        other => {
+            return Err(InputError::new_err(format!(
+                "no criterion `{other}`: accuracy, d or o1"
+            )));
+        }
+    };
+    request.seed = seed;
+    request.refine = refine;
+    request.bound = bound;
+    request.setup = setup;
+    let model = robot.model().clone();
+    let planned = py
+        .detach(|| workflow::plan(&Shipped, model, &request))
+        .map_err(|e| workflow_error(py, e))?;
+    Ok(PyPlan { planned })
+}
+
 fn shipped_names() -> Vec<&'static str> {
     etalon_robots::ROBOTS.iter().map(|(n, _)| *n).collect()
 }
@@ -640,6 +945,10 @@ fn _etalon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<PyRobot>()?;
     m.add_class::<PyCalibration>()?;
+    m.add_class::<PyIdentification>()?;
+    m.add_class::<PyPlan>()?;
+    m.add_function(wrap_pyfunction!(identify, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(shipped, m)?)?;
     for (name, class) in [

@@ -186,7 +186,7 @@ def test_errors_say_what_and_where(tmp_path):
     data.write_text("q1,q2,q3,q4,q5,q6,x,y,z\n0,0,0,0,0,0,1,2,3\n0,0,0,0,zero,0,1,2,3\n")
     with pytest.raises(etalon.DataError) as e:
         etalon.calibrate(etalon.Robot.shipped("puma560"), "position", data)
-    assert e.value.file == str(data) and e.value.line == 3 and e.value.column == "q5"
+    assert e.value.file == str(data) and e.value.line == 3 and e.value.column == "q5" and e.value.row is None
     with pytest.raises(etalon.InputError):
         etalon.calibrate(etalon.Robot.shipped("puma560"), "telepathy", data)
     with pytest.raises(etalon.InputError):
@@ -199,9 +199,84 @@ def test_the_stubs_name_every_public_call():
     stub = ast.parse((Path(etalon.__file__).parent / "__init__.pyi").read_text())
     top = {n.name for n in stub.body if isinstance(n, (ast.ClassDef, ast.FunctionDef))}
     assert top == set(etalon.__all__)
-    for cls in (n for n in stub.body if isinstance(n, ast.ClassDef) and n.name in ("Robot", "Calibration")):
+    for cls in (n for n in stub.body if isinstance(n, ast.ClassDef) and not n.name.endswith("Error")):
         stubbed = {m.name for m in cls.body if isinstance(m, ast.FunctionDef)}
         public = {a for a in dir(getattr(etalon, cls.name)) if not a.startswith("_")}
         assert stubbed == public, cls.name
     for name in etalon.__all__:
         assert getattr(etalon, name).__doc__, name
+
+
+def columns(path):
+    """A CSV file's columns by name (labels as text, the rest as floats)."""
+    lines = [l for l in Path(path).read_text().splitlines() if l and not l.startswith("#")]
+    header = lines[0].split(",")
+    rows = [l.split(",") for l in lines[1:]]
+    out = {}
+    for k, name in enumerate(header):
+        values = [r[k] for r in rows]
+        out[name] = values if name in ("ball", "plane", "pair") else np.array([float(v) for v in values])
+    return out
+
+
+@pytest.mark.parametrize("method,extra", [("pose", ()), ("ball", ("--groups", "3"))])
+def test_arrays_calibrate_as_the_same_file(tmp_path, method, extra):
+    data = tmp_path / "data.csv"
+    cli("simulate", "--robot", "puma560", "--method", method, "--poses", "45", *extra, "--out", data)
+    c = columns(data)
+    arrays = {"q": np.column_stack([c[f"q{k}"] for k in range(1, 7)])}
+    if method == "pose":
+        arrays["xyz"] = np.column_stack([c["x"], c["y"], c["z"]])
+        arrays["quaternion"] = np.column_stack([c["qw"], c["qx"], c["qy"], c["qz"]])
+    else:
+        arrays["ball"] = c["ball"]
+    robot = etalon.Robot.shipped("puma560")
+    from_file = etalon.calibrate(robot, method, data)
+    from_arrays = etalon.calibrate(robot, method, arrays)
+    np.testing.assert_array_equal(from_arrays.xi, from_file.xi)
+    # The same file but for the name of the data in its header.
+    strip = lambda text, name: text.replace(str(name), "DATA")  # noqa: E731
+    assert strip(from_arrays.robot_yaml(), "<arrays>") == strip(from_file.robot_yaml(), data)
+    file_report, array_report = from_file.report, from_arrays.report
+    assert array_report.pop("data") == "<arrays>" and file_report.pop("data") == str(data)
+    assert array_report == file_report
+
+
+def test_wrong_arrays_say_which(tmp_path):
+    robot = etalon.Robot.shipped("puma560")
+    q = np.zeros((10, 6))
+    with pytest.raises(etalon.InputError, match="need `q`"):
+        etalon.calibrate(robot, "position", {"xyz": np.zeros((10, 3))})
+    with pytest.raises(etalon.InputError, match="no array `xzy`"):
+        etalon.calibrate(robot, "position", {"q": q, "xzy": np.zeros((10, 3))})
+    with pytest.raises(ValueError, match=r"xyz has shape \[10, 2\]"):
+        etalon.calibrate(robot, "position", {"q": q, "xyz": np.zeros((10, 2))})
+    with pytest.raises(ValueError, match="`x` has 9 rows and `q` has 10"):
+        etalon.calibrate(robot, "position", {"q": q, "xyz": np.zeros((9, 3))})
+    xyz = np.zeros((10, 3))
+    xyz[4, 1] = np.inf
+    with pytest.raises(ValueError, match=r"xyz\[4, 1\] is inf"):
+        etalon.calibrate(robot, "position", {"q": q, "xyz": xyz})
+    # A method's own check on the data names the arrays and the row.
+    with pytest.raises(etalon.DataError) as e:
+        etalon.calibrate(robot, "pose", {"q": q, "xyz": np.zeros((10, 3)), "quaternion": np.ones((10, 4))})
+    assert e.value.file == "<arrays>" and e.value.row == 0
+
+
+def test_identify_and_plan_as_the_command_line(tmp_path):
+    robot = etalon.Robot.shipped("puma560")
+    found = etalon.identify(robot, "position")
+    out = cli("identify", "--robot", "puma560", "--method", "position", "--json")
+    assert found.report == json.loads(out.stdout)
+    assert found.text == cli("identify", "--robot", "puma560", "--method", "position").stdout
+    assert set(found.identifiable).isdisjoint(found.not_identifiable)
+    assert len(found.identifiable) + len(found.not_identifiable) == len(robot.parameter_names)
+    plan = etalon.plan(robot, "position", 12, candidates=300, seed=3)
+    cli("plan", "--robot", "puma560", "--method", "position", "--poses", "12", "--candidates", "300",
+        "--seed", "3", "--out", tmp_path / "plan.csv")
+    assert plan.csv() == (tmp_path / "plan.csv").read_text()
+    assert plan.q.shape == (12, 6)
+    lo, hi = robot.limits.T
+    assert np.all(plan.q >= lo) and np.all(plan.q <= hi)
+    with pytest.raises(etalon.InputError, match="criterion"):
+        etalon.plan(robot, "position", 12, criterion="best")

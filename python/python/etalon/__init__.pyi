@@ -1,7 +1,7 @@
 """etalon: geometric calibration of serial robots, from Python (type stubs)."""
 
 from os import PathLike
-from typing import Any, Optional, Sequence, Tuple, Union
+from typing import Any, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -21,12 +21,14 @@ class RobotFileError(Error):
     key: Optional[str]
 
 class DataError(Error):
-    """A measurement file is not valid."""
+    """Measurements (a file, or arrays: `file` is then "<arrays>") are not valid."""
 
     file: Optional[str]
     line: Optional[int]
     column: Optional[str]
     key: None
+    row: Optional[int]
+    """The row of the arrays at fault (None for a file)."""
 
 class UrdfError(Error):
     """A URDF is not valid or has no such chain."""
@@ -136,7 +138,7 @@ class Calibration:
 def calibrate(
     robot: Robot,
     method: str,
-    data: _Path,
+    data: Union[_Path, Mapping[str, npt.ArrayLike]],
     *,
     setup: Optional[_Path] = None,
     select: Optional[str] = None,
@@ -153,7 +155,72 @@ def calibrate(
     rank_tolerance: float = 1e-8,
     plots: bool = False,
 ) -> Calibration:
-    """Calibrates `robot` from a measurement CSV as `etalon calibrate` does (options in SI)."""
+    """Calibrates `robot` as `etalon calibrate` does (options in SI).
+
+    `data`: a measurement CSV, or arrays in the robot file's units, one row
+    per measurement: `q` (N, n) and the method's `xyz` (N, 3), `quaternion`
+    (N, 4: qw, qx, qy, qz), `ball` / `plane` / `pair` labels (N,), for vision
+    `pose`, `point` (N,) and `uv` (N, 2).
+    """
+
+class Identification:
+    """What a method can identify, and the accuracy to expect (`etalon identify`)."""
+
+    @property
+    def identifiable(self) -> list[str]:
+        """The identifiable parameters' names."""
+    @property
+    def not_identifiable(self) -> list[str]:
+        """The parameters held at their values."""
+    @property
+    def report(self) -> dict[str, Any]:
+        """The analysis (the JSON of `etalon identify --json`)."""
+    @property
+    def text(self) -> str:
+        """The analysis as `etalon identify` prints it."""
+
+def identify(
+    robot: Robot,
+    method: str,
+    data: Optional[_Path] = None,
+    *,
+    poses: int = 100,
+    setup: Optional[_Path] = None,
+    rank_tolerance: float = 1e-8,
+    sigma_pos: Optional[float] = None,
+    sigma_rot: Optional[float] = None,
+) -> Identification:
+    """Which parameters `method` identifies, from data or a random design (noise in SI)."""
+
+class Plan:
+    """Which configurations to measure, and what they predict (`etalon plan`)."""
+
+    @property
+    def q(self) -> npt.NDArray[np.float64]:
+        """The planned configurations, (N, n), file units."""
+    def csv(self) -> str:
+        """The plan's CSV, as `etalon plan --out` writes it."""
+    @property
+    def text(self) -> str:
+        """The plan's table, as `etalon plan` prints it."""
+
+def plan(
+    robot: Robot,
+    method: str,
+    poses: int,
+    *,
+    candidates: Optional[int] = None,
+    margin: Optional[float] = None,
+    sigma_pos: Optional[float] = None,
+    sigma_rot: Optional[float] = None,
+    noise_px: Optional[float] = None,
+    criterion: str = "accuracy",
+    seed: int = 1,
+    refine: bool = True,
+    bound: bool = False,
+    setup: Optional[_Path] = None,
+) -> Plan:
+    """Plans `poses` configurations for `method` (margin in rad, noise in m and rad)."""
 
 def shipped() -> list[str]:
     """The names of the robots shipped with etalon."""
