@@ -280,3 +280,55 @@ def test_identify_and_plan_as_the_command_line(tmp_path):
     assert np.all(plan.q >= lo) and np.all(plan.q <= hi)
     with pytest.raises(etalon.InputError, match="criterion"):
         etalon.plan(robot, "position", 12, criterion="best")
+
+
+ARM = """name: arm
+units: { length: m, angle: deg }
+joints:
+  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: 0, limits: [-160, 160] }
+  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-225, 45] }
+  - { sigma: 0, alpha: 0, d: 0.4318, theta: 0, r: 0.15005, limits: [-45, 225] }
+  - { sigma: 0, alpha: -90, d: 0.0203, theta: 0, r: 0.4318, limits: [-110, 170] }
+  - { sigma: 0, alpha: 90, d: 0, theta: 0, r: 0, limits: [-100, 100] }
+  - { sigma: 0, alpha: -90, d: 0, theta: 0, r: 0, limits: [-266, 266] }
+tool: { d: 0.05, r: 0.1 }
+fixed: [j3.d]
+"""
+
+
+def test_vision_calibrates_as_the_command_does(tmp_path):
+    (tmp_path / "arm.yaml").write_text(ARM)
+    points = "".join(f"  - [{(i - 3) * 0.05}, {(j - 2) * 0.05}, 0]\n" for i in range(7) for j in range(5))
+    setup = (
+        "image: { width: 1280, height: 1024 }\n"
+        "intrinsics: { fx: 1000, fy: 1000, cx: 640, cy: 512, k1: -0.1, k2: 0.02 }\n"
+        f"mounting: fixed\npoints:\n{points}"
+    )
+    (tmp_path / "setup.yaml").write_text(setup)
+    (tmp_path / "guess.yaml").write_text(
+        setup.replace("fx: 1000, fy: 1000, cx: 640, cy: 512, k1: -0.1, k2: 0.02", "fx: 1040, fy: 970, cx: 650, cy: 500")
+    )
+    pixels = tmp_path / "pixels.csv"
+    cli("simulate", "--robot", tmp_path / "arm.yaml", "--method", "vision", "--setup", tmp_path / "setup.yaml",
+        "--poses", "20", "--out", pixels)
+    cli("calibrate", "--robot", tmp_path / "arm.yaml", "--method", "vision", "--setup", tmp_path / "guess.yaml",
+        "--data", pixels, "--out", tmp_path / "cli.yaml", "--setup-out", tmp_path / "cli_camera.yaml",
+        "--report", tmp_path / "cli.json")
+    result = etalon.calibrate(etalon.Robot.load(tmp_path / "arm.yaml"), "vision", pixels, setup=tmp_path / "guess.yaml")
+    assert result.accepted
+    result.write(robot=tmp_path / "py.yaml", setup=tmp_path / "py_camera.yaml", report=tmp_path / "py.json")
+    for name in ("yaml", "_camera.yaml", "json"):
+        sep = "" if name.startswith("_") else "."
+        assert (tmp_path / f"py{sep}{name}").read_bytes() == (tmp_path / f"cli{sep}{name}").read_bytes(), name
+    assert abs(result.report["intrinsics"][0]["estimate"] - 1000) < 5
+    # The same pixels as arrays.
+    c = columns(pixels)
+    arrays = {
+        "q": np.column_stack([c[f"q{k}"] for k in range(1, 7)]),
+        "pose": c["pose"],
+        "point": c["point"],
+        "uv": np.column_stack([c["u"], c["v"]]),
+    }
+    from_arrays = etalon.calibrate(etalon.Robot.load(tmp_path / "arm.yaml"), "vision", arrays, setup=tmp_path / "guess.yaml")
+    np.testing.assert_array_equal(from_arrays.xi, result.xi)
+    assert from_arrays.setup_yaml() == result.setup_yaml().replace(str(pixels), "<arrays>")
