@@ -3,7 +3,8 @@
 //! by contacts (balls, planes), by dockings (same pose) and by a camera;
 //! the robots and scenes the experiments are made in ([`scenes`]), how an
 //! estimate is judged against the truth ([`oracle`]), and the experiments
-//! `etalon demo` and the test suite run ([`demo`]).
+//! `etalon demo` and the test suite run ([`demo`]); [`workflow::simulate`]
+//! is what `etalon simulate` runs.
 //!
 //! It depends on the calibration library, never the other way round: the
 //! library plans configurations (`etalon::plan`), the simulator measures
@@ -22,6 +23,7 @@ mod measure;
 pub mod oracle;
 pub mod scenes;
 pub mod vision;
+pub mod workflow;
 
 pub use etalon::plan::draw::{Seat, ball_groups, ball_groups_at, grouped, plane_groups, same_pose_groups};
 pub use etalon::plan::random_configurations;
