@@ -930,6 +930,234 @@ fn plan(
     Ok(PyPlan { planned })
 }
 
+/// Compensated targets: the readings that bring the calibrated robot where
+/// the nominal controller meant to go, as `etalon compensate` writes them.
+#[pyclass(name = "Compensation", module = "etalon", frozen)]
+struct PyCompensation {
+    out: workflow::Compensation,
+    model: Model,
+}
+
+#[pymethods]
+impl PyCompensation {
+    /// The compensated readings, (N, n), in the robot file's units.
+    #[getter]
+    fn q<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let rows: Vec<Vec<f64>> = self
+            .out
+            .rows
+            .iter()
+            .map(|c| self.model.readings_from_si(&c.q))
+            .collect();
+        Ok(PyArray2::from_vec2(py, &rows)?)
+    }
+
+    /// Each row's status: `ok`, `unreachable`, `near singular` or `limit`.
+    #[getter]
+    fn status(&self) -> Vec<&'static str> {
+        self.out.rows.iter().map(|c| c.status.as_str()).collect()
+    }
+
+    /// Each row's position residual (m) after compensation.
+    #[getter]
+    fn position_error<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.out.rows.iter().map(|c| c.position_error).collect())
+    }
+
+    /// Whether every row is ok (the command exits 1 otherwise).
+    #[getter]
+    fn ok(&self) -> bool {
+        self.out.count(etalon::compensate::Status::Ok) == self.out.rows.len()
+    }
+
+    /// The warnings the command prints: a calibrated tool far from the
+    /// nominal one, targets beyond what the calibration measured.
+    #[getter]
+    fn notes(&self) -> Vec<String> {
+        self.out
+            .tool_text()
+            .into_iter()
+            .chain(self.out.forecast_text())
+            .collect()
+    }
+
+    /// The compensated CSV, as `etalon compensate --out` writes it.
+    fn csv(&self) -> String {
+        self.out.csv()
+    }
+
+    /// Writes the compensated CSV, whole or not at all.
+    fn write(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        etalon::io::write_atomic(&path, self.out.csv().as_bytes())
+            .map_err(|source| workflow_error(py, workflow::Error::Write { path, source }))
+    }
+}
+
+/// Compensates targets for a controller that runs `nominal`, with the
+/// calibrated robot `calibrated`, as `etalon compensate` does: Cartesian
+/// `targets` (a CSV: x,y,z[, qw,qx,qy,qz][, q1..qn]) or a joint `program`
+/// taught on the nominal model (a CSV: q1..qn), in the robot's frame
+/// (`frame="robot"`, the calibrated model registered onto the nominal) or
+/// the calibration's measurement frame (`"measurement"`).
+#[pyfunction]
+#[pyo3(signature = (calibrated, nominal, *, targets = None, program = None, frame = "robot", max_condition = 1e3))]
+fn compensate(
+    py: Python<'_>,
+    calibrated: &PyRobot,
+    nominal: &PyRobot,
+    targets: Option<PathBuf>,
+    program: Option<PathBuf>,
+    frame: &str,
+    max_condition: f64,
+) -> PyResult<PyCompensation> {
+    let file = calibrated.model().clone();
+    let forecast = etalon::calibrate::Forecast::of(&file);
+    // A calibrated file of a shipped robot runs on its generated code.
+    let (cal, cal_xi) = Kinematics::load_calibrated(file);
+    let which = match (&targets, &program) {
+        (Some(f), None) => workflow::Targets::Cartesian(f),
+        (None, Some(f)) => workflow::Targets::Program(f),
+        _ => return Err(InputError::new_err("give targets= or program= (one of them)")),
+    };
+    let frame = match frame {
+        "robot" => workflow::TargetFrame::Robot,
+        "measurement" => workflow::TargetFrame::Measurement,
+        other => return Err(InputError::new_err(format!("no frame `{other}`: robot or measurement"))),
+    };
+    let options = etalon::compensate::Options {
+        max_condition,
+        ..Default::default()
+    };
+    let out = py.detach(|| {
+        let mut out = workflow::compensate(&cal, &cal_xi, &nominal.kin, which, frame, &options)?;
+        if let (None, Some(f)) = (&out.forecast, forecast) {
+            out.set_forecast(f, &cal, &cal_xi);
+        }
+        Ok::<_, workflow::Error>(out)
+    });
+    let out = out.map_err(|e| workflow_error(py, e))?;
+    Ok(PyCompensation {
+        out,
+        model: cal.model().clone(),
+    })
+}
+
+/// Simulated measurements of a true robot drawn from the nominal one:
+/// `etalon simulate`.
+#[pyclass(name = "Simulation", module = "etalon", frozen)]
+struct PySimulation {
+    sim: etalon_sim::workflow::Simulated,
+}
+
+#[pymethods]
+impl PySimulation {
+    /// The measurement file's text (CSV), as `etalon simulate --out` writes it.
+    #[getter]
+    fn csv(&self) -> String {
+        self.sim.csv.clone()
+    }
+
+    /// The true robot the measurements were made of.
+    #[getter]
+    fn truth(&self) -> PyRobot {
+        PyRobot::new(self.sim.truth.clone())
+    }
+
+    /// How many configurations were measured.
+    #[getter]
+    fn measured(&self) -> usize {
+        self.sim.measured
+    }
+
+    /// What the command prints beside the file (a camera placed, rows left out).
+    #[getter]
+    fn notes(&self) -> Vec<String> {
+        self.sim.notes.iter().chain(&self.sim.warnings).cloned().collect()
+    }
+
+    /// Writes the measurements to `data` and, where given, the true robot
+    /// to `truth` (a robot file), each whole or not at all.
+    #[pyo3(signature = (data, truth = None))]
+    fn write(&self, py: Python<'_>, data: PathBuf, truth: Option<PathBuf>) -> PyResult<()> {
+        let write = |path: PathBuf, text: &str| {
+            etalon::io::write_atomic(&path, text.as_bytes())
+                .map_err(|source| workflow_error(py, workflow::Error::Write { path, source }))
+        };
+        write(data, &self.sim.csv)?;
+        if let Some(t) = truth {
+            write(
+                t,
+                &self.sim.truth.to_yaml(&["True robot simulated by etalon.".to_string()]),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Simulates `poses` measurements of `robot` by `method`, as `etalon
+/// simulate` does with the same seed (SI: noise in metres and radians,
+/// errors in metres, radians and a relative gear error, the instrument's
+/// distance in metres; `balls` the centres touched, method ball).
+#[pyfunction]
+#[pyo3(signature = (
+    robot, method, poses = 50, *, q_file = None, balls = None, noise = None, noise_rot = None,
+    length_error = 1e-3, angle_error = None, gear_error = 1e-3, distance = 2.0, setup = None,
+    noise_px = None, groups = None, seed = 1
+))]
+#[allow(clippy::too_many_arguments)]
+fn simulate(
+    py: Python<'_>,
+    robot: &PyRobot,
+    method: &str,
+    poses: usize,
+    q_file: Option<PathBuf>,
+    balls: Option<Vec<[f64; 3]>>,
+    noise: Option<f64>,
+    noise_rot: Option<f64>,
+    length_error: f64,
+    angle_error: Option<f64>,
+    gear_error: f64,
+    distance: f64,
+    setup: Option<PathBuf>,
+    noise_px: Option<f64>,
+    groups: Option<usize>,
+    seed: u64,
+) -> PyResult<PySimulation> {
+    use etalon_sim::workflow::SimulateRequest;
+    let mut request = SimulateRequest::new(method.parse().map_err(InputError::new_err)?, poses);
+    request.q_file = q_file;
+    request.sites = balls
+        .unwrap_or_default()
+        .into_iter()
+        .enumerate()
+        .map(|(i, c)| {
+            (
+                (i + 1).to_string(),
+                etalon::plan::Site::Ball(etalon::nalgebra::Vector3::from(c)),
+            )
+        })
+        .collect();
+    request.noise = noise;
+    request.noise_rot = noise_rot;
+    request.levels.length = length_error;
+    if let Some(a) = angle_error {
+        request.levels.angle = a;
+    }
+    request.levels.gear = gear_error;
+    request.distance = distance;
+    request.setup = setup;
+    if let Some(px) = noise_px {
+        request.noise_px = px;
+    }
+    request.groups = groups;
+    request.seed = seed;
+    let model = robot.model().clone();
+    let sim = py
+        .detach(|| etalon_sim::workflow::simulate(&model, &request))
+        .map_err(|e| workflow_error(py, e))?;
+    Ok(PySimulation { sim })
+}
+
 fn shipped_names() -> Vec<&'static str> {
     etalon_robots::ROBOTS.iter().map(|(n, _)| *n).collect()
 }
@@ -947,6 +1175,10 @@ fn _etalon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCalibration>()?;
     m.add_class::<PyIdentification>()?;
     m.add_class::<PyPlan>()?;
+    m.add_class::<PyCompensation>()?;
+    m.add_class::<PySimulation>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(compensate, m)?)?;
     m.add_function(wrap_pyfunction!(identify, m)?)?;
     m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;

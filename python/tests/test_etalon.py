@@ -332,3 +332,60 @@ def test_vision_calibrates_as_the_command_does(tmp_path):
     from_arrays = etalon.calibrate(etalon.Robot.load(tmp_path / "arm.yaml"), "vision", arrays, setup=tmp_path / "guess.yaml")
     np.testing.assert_array_equal(from_arrays.xi, result.xi)
     assert from_arrays.setup_yaml() == result.setup_yaml().replace(str(pixels), "<arrays>")
+
+
+def test_compensate_as_the_command_line(tmp_path):
+    # A PUMA calibrated from simulated poses; a program taught on the nominal one.
+    data = tmp_path / "d.csv"
+    cli("simulate", "--robot", "puma560", "--poses", "40", "--out", data)
+    etalon.calibrate(etalon.Robot.shipped("puma560"), "pose", data).write(robot=tmp_path / "cal.yaml")
+    program = tmp_path / "program.csv"
+    program.write_text("q1,q2,q3,q4,q5,q6\n10,-30,20,15,40,-20\n-40,-50,35,-30,60,10\n60,-20,10,45,-35,30\n")
+    cli("compensate", "--robot", tmp_path / "cal.yaml", "--nominal", "puma560", "--program", program,
+        "--out", tmp_path / "cli.csv")
+    calibrated, nominal = etalon.Robot.load(tmp_path / "cal.yaml"), etalon.Robot.shipped("puma560")
+    out = etalon.compensate(calibrated, nominal, program=program)
+    out.write(tmp_path / "py.csv")
+    assert (tmp_path / "py.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+    assert out.ok and out.status == ["ok"] * 3 and out.q.shape == (3, 6)
+    # The compensated readings put the calibrated robot where the program meant the nominal one.
+    taught = np.array([[10, -30, 20, 15, 40, -20], [-40, -50, 35, -30, 60, 10], [60, -20, 10, 45, -35, 30]])
+    assert np.abs(out.q - taught).max() > 1e-3
+    with pytest.raises(etalon.InputError, match="one of them"):
+        etalon.compensate(calibrated, nominal)
+
+
+@pytest.mark.parametrize(
+    "method,cli_args,py_args",
+    [
+        ("pose", ("--poses", "20", "--seed", "3"), dict(poses=20, seed=3)),
+        ("position", ("--poses", "15", "--noise", "0.0001", "--distance", "0"), dict(poses=15, noise=1e-4, distance=0.0)),
+        ("ball", ("--poses", "30", "--groups", "3"), dict(poses=30, groups=3)),
+        ("ball", ("--poses", "30", "--ball", "0.5,0,0.3", "--ball", "0.4,-0.3,0.2"),
+         dict(poses=30, balls=[(0.5, 0, 0.3), (0.4, -0.3, 0.2)])),
+        ("self", ("--poses", "30",), dict(poses=30)),
+    ],
+)
+def test_simulate_as_the_command_line(tmp_path, method, cli_args, py_args):
+    cli("simulate", "--robot", "puma560", "--method", method, *cli_args, "--out", tmp_path / "cli.csv",
+        "--truth", tmp_path / "cli_truth.yaml")
+    sim = etalon.simulate(etalon.Robot.shipped("puma560"), method, **py_args)
+    sim.write(tmp_path / "py.csv", truth=tmp_path / "py_truth.yaml")
+    assert (tmp_path / "py.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+    assert sim.csv == (tmp_path / "cli.csv").read_text()
+    np.testing.assert_array_equal(
+        etalon.Robot.load(tmp_path / "py_truth.yaml").nominal, etalon.Robot.load(tmp_path / "cli_truth.yaml").nominal
+    )
+    # In memory the truth is SI; its file holds degrees, which round.
+    np.testing.assert_allclose(sim.truth.nominal, etalon.Robot.load(tmp_path / "cli_truth.yaml").nominal, rtol=1e-15, atol=1e-18)
+    assert sim.measured == py_args["poses"]
+
+
+def test_simulate_refuses_what_the_command_refuses():
+    puma = etalon.Robot.shipped("puma560")
+    with pytest.raises(etalon.InputError, match="at least 1"):
+        etalon.simulate(puma, "pose", 0)
+    with pytest.raises(etalon.InputError, match="finite and not negative"):
+        etalon.simulate(puma, "pose", 10, noise=-1.0)
+    with pytest.raises(etalon.InputError, match="needs --setup"):
+        etalon.simulate(puma, "vision", 10)

@@ -13,6 +13,7 @@ same options (in SI), the same report, the same files byte for byte.
 from ._etalon import (
     Calibration,
     CalibrationError,
+    Compensation,
     DataError,
     Error,
     Identification,
@@ -20,17 +21,21 @@ from ._etalon import (
     Plan,
     Robot,
     RobotFileError,
+    Simulation,
     UrdfError,
     WriteError,
     calibrate,
+    compensate,
     identify,
     plan,
     shipped,
+    simulate,
 )
 
 __all__ = [
     "Calibration",
     "CalibrationError",
+    "Compensation",
     "DataError",
     "Error",
     "Identification",
@@ -38,10 +43,13 @@ __all__ = [
     "Plan",
     "Robot",
     "RobotFileError",
+    "Simulation",
     "UrdfError",
     "WriteError",
     "calibrate",
+    "compensate",
     "identify",
     "plan",
     "shipped",
+    "simulate",
 ]

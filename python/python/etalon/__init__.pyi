@@ -222,5 +222,77 @@ def plan(
 ) -> Plan:
     """Plans `poses` configurations for `method` (margin in rad, noise in m and rad)."""
 
+class Compensation:
+    """Compensated targets (`etalon compensate`)."""
+
+    @property
+    def q(self) -> npt.NDArray[np.float64]:
+        """The compensated readings, (N, n), file units."""
+    @property
+    def status(self) -> list[str]:
+        """Each row's status: ok, unreachable, near singular or limit."""
+    @property
+    def position_error(self) -> npt.NDArray[np.float64]:
+        """Each row's position residual (m)."""
+    @property
+    def ok(self) -> bool:
+        """Whether every row is ok."""
+    @property
+    def notes(self) -> list[str]:
+        """The warnings the command prints."""
+    def csv(self) -> str:
+        """The compensated CSV, as `etalon compensate --out` writes it."""
+    def write(self, path: _Path) -> None:
+        """Writes the compensated CSV, whole or not at all."""
+
+def compensate(
+    calibrated: Robot,
+    nominal: Robot,
+    *,
+    targets: Optional[_Path] = None,
+    program: Optional[_Path] = None,
+    frame: str = "robot",
+    max_condition: float = 1e3,
+) -> Compensation:
+    """Compensates Cartesian `targets` or a joint `program` for a controller running `nominal`."""
+
+class Simulation:
+    """Simulated measurements of a true robot (`etalon simulate`)."""
+
+    @property
+    def csv(self) -> str:
+        """The measurement file's text, as `etalon simulate --out` writes it."""
+    @property
+    def truth(self) -> Robot:
+        """The true robot."""
+    @property
+    def measured(self) -> int:
+        """How many configurations were measured."""
+    @property
+    def notes(self) -> list[str]:
+        """What the command prints beside the file."""
+    def write(self, data: _Path, truth: Optional[_Path] = None) -> None:
+        """Writes the measurements and, where given, the true robot, each whole or not at all."""
+
+def simulate(
+    robot: Robot,
+    method: str,
+    poses: int = 50,
+    *,
+    q_file: Optional[_Path] = None,
+    balls: Optional[Sequence[Tuple[float, float, float]]] = None,
+    noise: Optional[float] = None,
+    noise_rot: Optional[float] = None,
+    length_error: float = 1e-3,
+    angle_error: Optional[float] = None,
+    gear_error: float = 1e-3,
+    distance: float = 2.0,
+    setup: Optional[_Path] = None,
+    noise_px: Optional[float] = None,
+    groups: Optional[int] = None,
+    seed: int = 1,
+) -> Simulation:
+    """Simulates measurements as `etalon simulate` does with the same seed (SI)."""
+
 def shipped() -> list[str]:
     """The names of the robots shipped with etalon."""
