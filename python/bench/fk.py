@@ -1,7 +1,7 @@
 """Per-pose time of `Robot.fk` and `Robot.param_jacobian` on 100,000 PUMA 560
 configurations (the best of 7 runs), to hold against the library's own
-per-pose time (`cargo bench -p etalon-tests --bench kinematics`, group
-`puma560_batch_1024`, `scalar_fk`).
+per-pose time on the same configurations (`cargo run --release -p
+etalon-tests --example fk_per_pose`; interleave the two).
 
     python python/bench/fk.py
 """
@@ -24,10 +24,11 @@ def best(f, runs=7):
 
 robot = etalon.Robot.shipped("puma560")
 lo, hi = robot.limits.T
-Q = np.random.default_rng(1).uniform(lo, hi, size=(100_000, 6))
+Q = np.random.default_rng(1).uniform(lo, hi, size=(100_000, 6))  # degrees
+Qsi = np.deg2rad(Q)
 for name, call in [
     ("fk", lambda: robot.fk(Q)),
-    ("fk, SI readings", lambda: robot.fk(Q, si=True)),
+    ("fk, SI readings", lambda: robot.fk(Qsi, si=True)),
     ("param_jacobian", lambda: robot.param_jacobian(Q)),
 ]:
     t = best(call)

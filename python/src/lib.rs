@@ -148,15 +148,16 @@ impl PyRobot {
         self.kin.model()
     }
 
-    /// Readings as SI rows, flat (row-major): `q` of shape (n,) or (N, n),
-    /// any real dtype, any layout; in the file's units unless `si`. Returns
-    /// (readings, N, whether `q` was one configuration).
-    fn readings(&self, q: &Bound<'_, PyAny>, si: bool) -> PyResult<(Vec<f64>, usize, bool)> {
+    /// The readings `q` of shape (n,) or (N, n), any real dtype, any
+    /// layout, in the file's units unless `si`: checked (shape, finite),
+    /// with the factor that makes each column SI.
+    fn readings<'py>(&self, q: &Bound<'py, PyAny>, si: bool) -> PyResult<Readings<'py>> {
         let model = self.model();
         let n = model.n_readings();
         let np = q.py().import("numpy")?;
-        // numpy converts lists, ints and strided views; a string or object
-        // array fails here with numpy's own message.
+        // numpy converts lists, ints and strided views (a C-contiguous
+        // float64 array is taken as it is); a string or object array fails
+        // here with numpy's own message.
         let arr = np
             .call_method1("ascontiguousarray", (q, np.getattr("float64")?))
             .map_err(|e| PyValueError::new_err(format!("q: not an array of numbers ({e})")))?;
@@ -173,8 +174,8 @@ impl PyRobot {
                 )));
             }
         };
-        let ro = arr.readonly();
-        let flat = ro.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let array = arr.readonly();
+        let flat = array.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
         if let Some(at) = flat.iter().position(|v| !v.is_finite()) {
             return Err(PyValueError::new_err(format!(
                 "q[{}, {}] is {}: readings must be finite numbers",
@@ -193,11 +194,12 @@ impl PyRobot {
                 .map(|&j| model.units.to_si(model.joints[j].sigma.reading_unit()))
                 .collect()
         };
-        let out = flat
-            .chunks(n.max(1))
-            .flat_map(|row| row.iter().zip(&scale).map(|(v, s)| v * s))
-            .collect();
-        Ok((out, rows, single))
+        Ok(Readings {
+            array,
+            scale,
+            rows,
+            single,
+        })
     }
 
     fn xi_or_nominal(&self, xi: Option<Vec<f64>>) -> PyResult<Vec<f64>> {
@@ -221,6 +223,34 @@ impl PyRobot {
         } else {
             1.0 / self.model().units.to_si(Unit::Length)
         }
+    }
+}
+
+/// Checked readings borrowed from their numpy array.
+struct Readings<'py> {
+    array: numpy::PyReadonlyArrayDyn<'py, f64>,
+    /// Per column, the factor to SI.
+    scale: Vec<f64>,
+    rows: usize,
+    single: bool,
+}
+
+impl Readings<'_> {
+    /// The readings, row-major (checked contiguous when made).
+    fn flat(&self) -> &[f64] {
+        self.array.as_slice().unwrap_or(&[])
+    }
+}
+
+/// Calls `f` with each row of `flat` in SI (`scale` per column), through
+/// one buffer: no copy of the whole array.
+fn each_si(flat: &[f64], scale: &[f64], mut f: impl FnMut(&[f64])) {
+    let mut q = vec![0.0; scale.len()];
+    for row in flat.chunks(scale.len().max(1)) {
+        for ((qk, v), s) in q.iter_mut().zip(row).zip(scale) {
+            *qk = v * s;
+        }
+        f(&q);
     }
 }
 
@@ -404,19 +434,20 @@ impl PyRobot {
         xi: Option<Vec<f64>>,
         si: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (qs, rows, single) = self.readings(q, si)?;
+        let readings = self.readings(q, si)?;
+        let (flat, scale, rows, single) = (readings.flat(), &readings.scale, readings.rows, readings.single);
         let xi = self.xi_or_nominal(xi)?;
-        let (ls, n) = (self.length_scale(si), self.model().n_readings());
+        let ls = self.length_scale(si);
         let data = py.detach(|| {
             let prep = self.kin.prepare(&xi);
             let mut out = Vec::with_capacity(rows * 16);
-            for q in qs.chunks(n.max(1)).take(rows) {
+            each_si(flat, scale, |q| {
                 let p = self.kin.pose(&prep, q);
                 for r in 0..3 {
                     out.extend_from_slice(&[p.rot[(r, 0)], p.rot[(r, 1)], p.rot[(r, 2)], p.pos[r] * ls]);
                 }
                 out.extend_from_slice(&[0.0, 0.0, 0.0, 1.0]);
-            }
+            });
             out
         });
         let a = PyArray1::from_vec(py, data);
@@ -438,17 +469,18 @@ impl PyRobot {
         xi: Option<Vec<f64>>,
         si: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (qs, rows, single) = self.readings(q, si)?;
+        let readings = self.readings(q, si)?;
+        let (flat, scale, rows, single) = (readings.flat(), &readings.scale, readings.rows, readings.single);
         let xi = self.xi_or_nominal(xi)?;
-        let (p, n) = (xi.len(), self.model().n_readings());
+        let p = xi.len();
         let data = py.detach(|| {
             let prep = self.kin.prepare(&xi);
             let mut jac = vec![[0.0; 6]; p];
             let mut out = Vec::with_capacity(rows * 6 * p);
-            for q in qs.chunks(n.max(1)).take(rows) {
+            each_si(flat, scale, |q| {
                 self.kin.pose_param_jacobian(&prep, q, &mut jac);
                 transpose_into(&jac, &mut out);
-            }
+            });
             out
         });
         jacobians(py, data, rows, p, single)
@@ -465,17 +497,18 @@ impl PyRobot {
         xi: Option<Vec<f64>>,
         si: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (qs, rows, single) = self.readings(q, si)?;
+        let readings = self.readings(q, si)?;
+        let (flat, scale, rows, single) = (readings.flat(), &readings.scale, readings.rows, readings.single);
         let xi = self.xi_or_nominal(xi)?;
         let n = self.model().n_readings();
         let data = py.detach(|| {
             let prep = self.kin.prepare(&xi);
             let mut jac = vec![[0.0; 6]; n];
             let mut out = Vec::with_capacity(rows * 6 * n);
-            for q in qs.chunks(n.max(1)).take(rows) {
+            each_si(flat, scale, |q| {
                 self.kin.pose_joint_jacobian(&prep, q, &mut jac);
                 transpose_into(&jac, &mut out);
-            }
+            });
             out
         });
         jacobians(py, data, rows, n, single)
