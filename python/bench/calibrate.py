@@ -8,10 +8,10 @@ adds its start-up, the file parse and the writes to the library's time).
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import etalon
+from timing import best
 
 binary = sys.argv[1] if len(sys.argv) > 1 else "etalon"
 work = Path(tempfile.mkdtemp())
@@ -20,22 +20,15 @@ subprocess.run([binary, "simulate", "--robot", "puma560", "--poses", "1000", "--
 robot = etalon.Robot.shipped("puma560")
 
 
-def best(f, runs=5):
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
-
-python = best(lambda: etalon.calibrate(robot, "pose", data).write(robot=work / "py.yaml"))
+python = best(lambda: etalon.calibrate(robot, "pose", data).write(robot=work / "py.yaml"), 5)
 process = best(
     lambda: subprocess.run(
         [binary, "calibrate", "--robot", "puma560", "--data", data, "--out", work / "cli.yaml"],
         check=True,
         capture_output=True,
-    )
+    ),
+    5,
 )
 same = (work / "py.yaml").read_bytes() == (work / "cli.yaml").read_bytes()
 print(f"python {python * 1e3:.1f} ms, process {process * 1e3:.1f} ms, ratio {python / process:.2f}, same file: {same}")

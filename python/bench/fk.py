@@ -1,25 +1,17 @@
 """Per-pose time of `Robot.fk` and `Robot.param_jacobian` on 100,000 PUMA 560
 configurations (the best of 7 runs), to hold against the library's own
-per-pose time on the same configurations (`cargo run --release -p
+per-pose time on as many random configurations (`cargo run --release -p
 etalon-tests --example fk_per_pose`; interleave the two).
 
     python python/bench/fk.py
 """
 
-import time
 
 import numpy as np
 
 import etalon
+from timing import best
 
-
-def best(f, runs=7):
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 robot = etalon.Robot.shipped("puma560")
@@ -31,5 +23,5 @@ for name, call in [
     ("fk, SI readings", lambda: robot.fk(Qsi, si=True)),
     ("param_jacobian", lambda: robot.param_jacobian(Q)),
 ]:
-    t = best(call)
+    t = best(call, 7)
     print(f"{name:>16}: {t * 1e9 / len(Q):7.1f} ns per pose ({t * 1e3:.1f} ms for {len(Q)})")

@@ -7,11 +7,11 @@ tenth of the configurations, scaled, as they pay a Python call per pose).
     python python/bench/peers.py
 """
 
-import time
 
 import numpy as np
 
 import etalon
+from timing import best
 
 robot = etalon.Robot.shipped("puma560")
 lo, hi = robot.limits.T
@@ -26,14 +26,6 @@ table = [  # alpha (deg), d, theta (deg), r: robots/puma560.yaml
     (-90, 0, 0, 0),
 ]
 
-
-def best(f, runs):
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 ours = best(lambda: robot.fk(Q), 5) / len(Q)

@@ -131,6 +131,24 @@ fn urdf_error(py: Python<'_>, e: &etalon::urdf::UrdfError) -> PyErr {
     )
 }
 
+/// Writes `text` to `path` whole or not at all (the library's atomic write).
+fn write_file(py: Python<'_>, path: &std::path::Path, text: &str) -> PyResult<()> {
+    etalon::io::write_atomic(path, text.as_bytes()).map_err(|source| {
+        workflow_error(
+            py,
+            workflow::Error::Write {
+                path: path.to_path_buf(),
+                source,
+            },
+        )
+    })
+}
+
+/// A report's JSON text as a Python dict.
+fn dict<'py>(py: Python<'py>, json: String) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (json,))
+}
+
 /// A serial robot: its table and the kinematics it runs on.
 #[pyclass(name = "Robot", module = "etalon", frozen)]
 struct PyRobot {
@@ -399,17 +417,7 @@ impl PyRobot {
         let options = etalon::urdf::ExportOptions { world_link, tool_link };
         let exported =
             etalon::urdf::export(&parsed, self.model(), base, tip, &options).map_err(|e| urdf_error(py, &e))?;
-        let write = |path: &std::path::Path, text: &str| {
-            etalon::io::write_atomic(path, text.as_bytes()).map_err(|source| {
-                workflow_error(
-                    py,
-                    workflow::Error::Write {
-                        path: path.to_path_buf(),
-                        source,
-                    },
-                )
-            })
-        };
+        let write = |path: &std::path::Path, text: &str| write_file(py, path, text);
         // The side file first: a URDF is never written without what makes it exact.
         if let Some(text) = &exported.side_file {
             let path = side_file.unwrap_or_else(|| {
@@ -563,7 +571,7 @@ impl PyCalibration {
     /// The report as a dict (the JSON schema of `etalon calibrate --json`).
     #[getter]
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        py.import("json")?.call_method1("loads", (self.outcome.json_text(),))
+        dict(py, self.outcome.json_text())
     }
 
     /// The report as `etalon calibrate` prints it.
@@ -822,7 +830,7 @@ impl PyIdentification {
     /// The analysis as a dict (the JSON of `etalon identify --json`).
     #[getter]
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        py.import("json")?.call_method1("loads", (self.found.json_text(),))
+        dict(py, self.found.json_text())
     }
 
     /// The analysis as `etalon identify` prints it.
@@ -1021,8 +1029,7 @@ impl PyCompensation {
 
     /// Writes the compensated CSV, whole or not at all.
     fn write(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        etalon::io::write_atomic(&path, self.out.csv().as_bytes())
-            .map_err(|source| workflow_error(py, workflow::Error::Write { path, source }))
+        write_file(py, &path, &self.out.csv())
     }
 }
 
@@ -1112,14 +1119,11 @@ impl PySimulation {
     /// to `truth` (a robot file), each whole or not at all.
     #[pyo3(signature = (data, truth = None))]
     fn write(&self, py: Python<'_>, data: PathBuf, truth: Option<PathBuf>) -> PyResult<()> {
-        let write = |path: PathBuf, text: &str| {
-            etalon::io::write_atomic(&path, text.as_bytes())
-                .map_err(|source| workflow_error(py, workflow::Error::Write { path, source }))
-        };
-        write(data, &self.sim.csv)?;
+        write_file(py, &data, &self.sim.csv)?;
         if let Some(t) = truth {
-            write(
-                t,
+            write_file(
+                py,
+                &t,
                 &self.sim.truth.to_yaml(&["True robot simulated by etalon.".to_string()]),
             )?;
         }
