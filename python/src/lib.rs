@@ -84,14 +84,10 @@ fn model_error(py: Python<'_>, e: &ModelError) -> PyErr {
         message.push('\n');
         message.push_str(&more.to_string());
     }
-    located::<RobotFileError>(
-        py,
-        message,
-        Some(e.file.clone()),
-        e.line,
-        e.column.map(|c| c.to_string()),
-        key,
-    )
+    let err = located::<RobotFileError>(py, message, Some(e.file.clone()), e.line, None, key);
+    // A robot file's column is a number (a data file's is a name).
+    let _ = err.value(py).setattr("column", e.column);
+    err
 }
 
 fn workflow_error(py: Python<'_>, e: workflow::Error) -> PyErr {

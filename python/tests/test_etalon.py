@@ -174,6 +174,11 @@ def test_errors_say_what_and_where(tmp_path):
     with pytest.raises(etalon.RobotFileError) as e:
         etalon.Robot.load(bad)
     assert e.value.file == str(bad) and e.value.line == 3 and "colour" in e.value.key
+    assert e.value.column is None or isinstance(e.value.column, int)
+    bad.write_text("name: arm\njoints:\n  - { sigma: 0, alpha: 0, d: 0, theta: 0, r: [1 }\n")
+    with pytest.raises(etalon.RobotFileError) as e:
+        etalon.Robot.load(bad)
+    assert e.value.line == 3 and isinstance(e.value.column, int), (e.value, e.value.column)
     assert isinstance(e.value, etalon.Error)
     with pytest.raises(etalon.RobotFileError):
         etalon.Robot.from_yaml("name: x\njoints: 3\n")

@@ -17,7 +17,7 @@ class RobotFileError(Error):
 
     file: Optional[str]
     line: Optional[int]
-    column: Optional[str]
+    column: Optional[int]
     key: Optional[str]
 
 class DataError(Error):
