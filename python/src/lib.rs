@@ -841,7 +841,7 @@ impl PyIdentification {
 }
 
 /// Which parameters `method` can identify on `robot`: from measurements
-/// (`data`, a CSV file) or, without them, from a design of `poses` random
+/// (`data`, a CSV file or arrays as `calibrate` takes them) or, without them, from a design of `poses` random
 /// configurations, as `etalon identify` does (noise in SI: metres, radians).
 #[pyfunction]
 #[pyo3(signature = (robot, method, data = None, *, poses = 100, setup = None, rank_tolerance = 1e-8, sigma_pos = None, sigma_rot = None))]
@@ -850,16 +850,24 @@ fn identify(
     py: Python<'_>,
     robot: &PyRobot,
     method: &str,
-    data: Option<PathBuf>,
+    data: Option<&Bound<'_, PyAny>>,
     poses: usize,
     setup: Option<PathBuf>,
     rank_tolerance: f64,
     sigma_pos: Option<f64>,
     sigma_rot: Option<f64>,
 ) -> PyResult<PyIdentification> {
+    let (data, data_text) = match data {
+        None => (None, None),
+        Some(d) => match d.cast::<PyDict>() {
+            Ok(arrays) => (Some(PathBuf::from(ARRAYS)), Some(csv_of_arrays(robot.model(), arrays)?)),
+            Err(_) => (Some(d.extract::<PathBuf>()?), None),
+        },
+    };
     let request = IdentifyRequest {
         method: method.parse().map_err(InputError::new_err)?,
         data,
+        data_text,
         poses,
         setup,
         rank_tolerance,

@@ -245,6 +245,10 @@ def test_arrays_calibrate_as_the_same_file(tmp_path, method, extra):
     file_report, array_report = from_file.report, from_arrays.report
     assert array_report.pop("data") == "<arrays>" and file_report.pop("data") == str(data)
     assert array_report == file_report
+    # The analysis of the same measurements, from the file and from the arrays.
+    by_file, by_arrays = etalon.identify(robot, method, data), etalon.identify(robot, method, arrays)
+    assert by_arrays.identifiable == by_file.identifiable
+    assert by_arrays.text == by_file.text.replace(str(data), "<arrays>")
 
 
 def test_wrong_arrays_say_which(tmp_path):

@@ -54,6 +54,7 @@ pub(crate) fn run(a: IdentifyArgs) -> Result<()> {
     let request = IdentifyRequest {
         method: a.method,
         data: a.data,
+        data_text: None,
         poses: a.poses,
         setup: a.setup,
         rank_tolerance: a.rank_tolerance,

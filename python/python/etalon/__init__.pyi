@@ -182,7 +182,7 @@ class Identification:
 def identify(
     robot: Robot,
     method: str,
-    data: Optional[_Path] = None,
+    data: Union[None, _Path, Mapping[str, npt.ArrayLike]] = None,
     *,
     poses: int = 100,
     setup: Optional[_Path] = None,
@@ -190,7 +190,7 @@ def identify(
     sigma_pos: Optional[float] = None,
     sigma_rot: Optional[float] = None,
 ) -> Identification:
-    """Which parameters `method` identifies, from data or a random design (noise in SI)."""
+    """Which parameters `method` identifies, from data (a file or arrays) or a random design (noise in SI)."""
 
 class Plan:
     """Which configurations to measure, and what they predict (`etalon plan`)."""

@@ -10,7 +10,7 @@ use rand::SeedableRng;
 use serde_json::{Value, json};
 
 use crate::calibrate::{Prediction, RegressorParts, Settings};
-use crate::data::{Groups, Observations};
+use crate::data::{Groups, Observations, Table};
 use crate::identify::Identifiability;
 use crate::methods::Method;
 use crate::methods::classical::Sigmas;
@@ -31,6 +31,9 @@ pub struct IdentifyRequest {
     pub method: Method,
     /// Its measurements; `None`: a design of `poses` random configurations.
     pub data: Option<PathBuf>,
+    /// The measurements' CSV text when they are not in a file: read
+    /// instead of `data`, which then only names them.
+    pub data_text: Option<String>,
     /// Configurations of the design without data (default 100; the
     /// grouped methods spread them over groups of 10, or 3 for the self
     /// methods).
@@ -45,12 +48,21 @@ pub struct IdentifyRequest {
 }
 
 impl IdentifyRequest {
+    /// The measurements named `path`: `data_text` where given, else the file.
+    fn table(&self, path: &std::path::Path) -> Result<Table, crate::data::DataError> {
+        match &self.data_text {
+            Some(text) => Table::parse(text, &path.display().to_string()),
+            None => Table::read(path),
+        }
+    }
+
     /// The analysis of `method` with the command's defaults: no data (100
     /// random configurations), tolerance 1e-8, noise 0.05 mm and 0.01 deg.
     pub fn new(method: Method) -> IdentifyRequest {
         IdentifyRequest {
             method,
             data: None,
+            data_text: None,
             poses: 100,
             setup: None,
             rank_tolerance: 1e-8,
@@ -127,7 +139,7 @@ pub fn identify<L: Load>(load: &L, model: Model, request: &IdentifyRequest) -> R
             .as_ref()
             .ok_or_else(|| Error::Input("method vision needs --data (pose,point,u,v,q1..qn)".into()))?;
         let setup_read = Setup::read(setup, model)?;
-        let images = VisionData::read(data, model, &setup_read)?;
+        let images = VisionData::from_table(&request.table(data)?, model, &setup_read)?;
         // A calibration that stops at its start: the analysis it reports
         // is that of the closed-form start, camera and target included.
         let settings = Settings {
@@ -145,7 +157,7 @@ pub fn identify<L: Load>(load: &L, model: Model, request: &IdentifyRequest) -> R
     if let Some(constraint) = request.method.constraint() {
         let (data, source) = match &request.data {
             Some(path) => (
-                Groups::read(path, model, request.method.group_column())?,
+                Groups::from_table(&request.table(path)?, model, request.method.group_column())?,
                 path.display().to_string(),
             ),
             None => (
@@ -164,7 +176,7 @@ pub fn identify<L: Load>(load: &L, model: Model, request: &IdentifyRequest) -> R
     let orientation = request.method == Method::Pose;
     let (obs, xi, source) = match &request.data {
         Some(path) => {
-            let obs = Observations::read(path, model, orientation)?;
+            let obs = Observations::from_table(&request.table(path)?, model, orientation)?;
             let (xi, _) = crate::methods::classical::initial_xi(&robot, &obs, &model.xi());
             (obs, xi, path.display().to_string())
         }
