@@ -50,10 +50,7 @@ pub struct IdentifyRequest {
 impl IdentifyRequest {
     /// The measurements named `path`: `data_text` where given, else the file.
     fn table(&self, path: &std::path::Path) -> Result<Table, crate::data::DataError> {
-        match &self.data_text {
-            Some(text) => Table::parse(text, &path.display().to_string()),
-            None => Table::read(path),
-        }
+        super::request::measurements(path, self.data_text.as_deref())
     }
 
     /// The analysis of `method` with the command's defaults: no data (100

@@ -104,6 +104,15 @@ pub struct Request {
     pub plots: bool,
 }
 
+/// The measurements named `path`: its CSV `text` where given (they are not
+/// in a file), else the file.
+pub(super) fn measurements(path: &Path, text: Option<&str>) -> Result<Table, DataError> {
+    match text {
+        Some(text) => Table::parse(text, &path.display().to_string()),
+        None => Table::read(path),
+    }
+}
+
 impl Request {
     /// The command's defaults for `method` on the measurements in `data`.
     pub fn new(method: Method, data: impl AsRef<Path>) -> Request {
@@ -130,10 +139,7 @@ impl Request {
 
     /// The measurements: `data_text` where given, else the file `data`.
     pub(crate) fn table(&self) -> Result<Table, DataError> {
-        match &self.data_text {
-            Some(text) => Table::parse(text, &self.data.display().to_string()),
-            None => Table::read(&self.data),
-        }
+        measurements(&self.data, self.data_text.as_deref())
     }
 
     /// The selection in force.
