@@ -98,6 +98,10 @@ pub struct Simulated {
     pub truth: Model,
     /// How many configurations were measured.
     pub measured: usize,
+    /// The position noise the measurements were made with (m): the
+    /// instrument's, or the play of a contact or docking; `None` for vision
+    /// (its noise is in pixels).
+    pub position_noise: Option<f64>,
     /// What the command prints before its summary (a fixed camera placed).
     pub notes: Vec<String>,
     /// What it prints on standard error (configurations left out).
@@ -145,11 +149,10 @@ pub fn simulate(nominal: &Model, request: &SimulateRequest) -> Result<Simulated,
         ));
     }
     let levels = &a.levels;
+    let tracker = etalon::defaults::tracker_noise();
     let noise = Sigmas {
-        pos: a.noise.unwrap_or(etalon::defaults::TRACKER_NOISE_POS),
-        rot: a
-            .noise_rot
-            .unwrap_or(etalon::defaults::TRACKER_NOISE_ROT_DEG.to_radians()),
+        pos: a.noise.unwrap_or(tracker.pos),
+        rot: a.noise_rot.unwrap_or(tracker.rot),
     };
     if [levels.length, levels.angle, levels.gear, noise.pos, noise.rot]
         .iter()
@@ -173,6 +176,7 @@ pub fn simulate(nominal: &Model, request: &SimulateRequest) -> Result<Simulated,
         }
         Ok(q)
     };
+    let mut position_noise = None;
     let csv = if a.method == Method::Vision {
         let path = a.setup.as_ref().ok_or_else(|| {
             input("method vision needs --setup setup.yaml (image, mounting, a board or target points, intrinsics)")
@@ -224,6 +228,7 @@ pub fn simulate(nominal: &Model, request: &SimulateRequest) -> Result<Simulated,
         // Contacts and dockings: the noise is the seat's play or the
         // docking's repeatability (default 0.01 mm, and 0.002 degree).
         let play = a.noise.unwrap_or(etalon::defaults::CONTACT_PLAY);
+        position_noise = Some(play);
         let rot = a.noise_rot.unwrap_or(etalon::defaults::SELF_NOISE_ROT_DEG.to_radians());
         let groups = a.groups.unwrap_or(match constraint {
             Constraint::Same { .. } => (a.poses / 3).max(1),
@@ -275,6 +280,7 @@ pub fn simulate(nominal: &Model, request: &SimulateRequest) -> Result<Simulated,
             None => crate::random_configurations(nominal, a.poses, &mut rng),
         };
         measured = configs.len();
+        position_noise = Some(noise.pos);
         let obs = crate::measure(&chain, &truth.xi(), &configs, a.method == Method::Pose, noise, &mut rng);
         obs.to_csv(nominal)
     };
@@ -282,6 +288,7 @@ pub fn simulate(nominal: &Model, request: &SimulateRequest) -> Result<Simulated,
         csv,
         truth,
         measured,
+        position_noise,
         notes,
         warnings,
     })

@@ -112,31 +112,20 @@ pub(crate) fn run(a: SimulateArgs) -> Result<()> {
     write(&a.out, &sim.csv)?;
     // What the measurements were simulated with, for the summary line.
     let unit = nominal.units.length_name();
-    let used = if a.method == Method::Vision {
-        format!("pixel noise {} px", a.noise_px)
-    } else if let Some(constraint) = a.method.constraint() {
-        let play = a.noise.map_or(etalon::defaults::CONTACT_PLAY, |v| v.si(l));
-        match constraint {
-            Constraint::Same { orientation: true } => {
-                format!(
-                    "play {} {unit}, {} deg",
-                    play / l,
-                    a.noise_rot.unwrap_or(SELF_NOISE_ROT)
-                )
-            }
-            _ => format!("play {} {unit}", play / l),
-        }
-    } else {
-        let pos = a.noise.map_or(etalon::defaults::TRACKER_NOISE_POS, |v| v.si(l));
-        if a.method == Method::Pose {
-            format!(
-                "noise {} {unit}, {} deg",
-                pos / l,
-                a.noise_rot.unwrap_or(DEFAULT_NOISE_ROT)
-            )
-        } else {
-            format!("noise {} {unit}", pos / l)
-        }
+    let used = match (sim.position_noise, a.method.constraint()) {
+        (None, _) => format!("pixel noise {} px", a.noise_px),
+        (Some(play), Some(Constraint::Same { orientation: true })) => format!(
+            "play {} {unit}, {} deg",
+            play / l,
+            a.noise_rot.unwrap_or(SELF_NOISE_ROT)
+        ),
+        (Some(play), Some(_)) => format!("play {} {unit}", play / l),
+        (Some(noise), None) if a.method == Method::Pose => format!(
+            "noise {} {unit}, {} deg",
+            noise / l,
+            a.noise_rot.unwrap_or(DEFAULT_NOISE_ROT)
+        ),
+        (Some(noise), None) => format!("noise {} {unit}", noise / l),
     };
     if let Some(t) = &a.truth {
         let header = vec![
