@@ -392,10 +392,16 @@ impl Model {
 
     /// Converts readings from file units to SI.
     pub fn readings_to_si(&self, q: &[f64]) -> Vec<f64> {
+        self.reading_scales().iter().zip(q).map(|(s, v)| v * s).collect()
+    }
+
+    /// SI per file unit of each reading (radians per angle unit for a
+    /// revolute joint, metres per length unit for a prismatic one): the
+    /// factor [`Model::readings_to_si`] multiplies each reading by.
+    pub fn reading_scales(&self) -> Vec<f64> {
         self.moving_joints()
             .iter()
-            .zip(q)
-            .map(|(&j, &v)| self.units.value_to_si(self.joints[j].sigma.reading_unit(), v))
+            .map(|&j| self.units.to_si(self.joints[j].sigma.reading_unit()))
             .collect()
     }
 

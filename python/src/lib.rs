@@ -198,16 +198,7 @@ impl PyRobot {
                 flat[at]
             )));
         }
-        // The factor `Model::readings_to_si` multiplies each reading by.
-        let scale: Vec<f64> = if si {
-            vec![1.0; n]
-        } else {
-            model
-                .moving_joints()
-                .iter()
-                .map(|&j| model.units.to_si(model.joints[j].sigma.reading_unit()))
-                .collect()
-        };
+        let scale = if si { vec![1.0; n] } else { model.reading_scales() };
         Ok(Readings {
             array,
             scale,

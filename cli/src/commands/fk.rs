@@ -68,7 +68,7 @@ pub(crate) fn run(a: FkArgs) -> Result<()> {
     // A calibrated robot file says how well it predicts each configuration.
     let forecast = Forecast::of(model).map(|f| (f.std(&robot, &xi, &configs), f));
     let ls = 1.0 / model.units.to_si(Unit::Length);
-    let moving = model.moving_joints();
+    let scales = model.reading_scales();
     let mut jac = vec![[0.0; 6]; n];
     for (i, q) in configs.iter().enumerate() {
         let predicted = forecast
@@ -84,10 +84,7 @@ pub(crate) fn run(a: FkArgs) -> Result<()> {
         let jrows: Vec<Vec<f64>> = (0..6)
             .map(|r| {
                 (0..n)
-                    .map(|k| {
-                        let per = model.units.to_si(model.joints[moving[k]].sigma.reading_unit());
-                        jac[k][r] * per * if r < 3 { ls } else { 1.0 }
-                    })
+                    .map(|k| jac[k][r] * scales[k] * if r < 3 { ls } else { 1.0 })
                     .collect()
             })
             .collect();
