@@ -145,6 +145,49 @@ fn dict<'py>(py: Python<'py>, json: String) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (json,))
 }
 
+/// `value` as a C-contiguous float64 array: numpy converts lists, ints and
+/// strided views (a C-contiguous float64 array is taken as it is); a string
+/// or object array fails with numpy's own message, under `name`.
+fn float64_array<'py>(name: &str, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
+    let np = value.py().import("numpy")?;
+    let arr = np
+        .call_method1("ascontiguousarray", (value, np.getattr("float64")?))
+        .map_err(|e| PyValueError::new_err(format!("{name}: not an array of numbers ({e})")))?;
+    arr.cast_into().map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// The first entry of `flat` (rows of `width`) that is not finite, as the
+/// error that names it: `{name}[row, column] is {value}: {what} must be
+/// finite numbers`.
+fn all_finite(name: &str, flat: &[f64], width: usize, what: &str) -> PyResult<()> {
+    match flat.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(at) => Err(PyValueError::new_err(format!(
+            "{name}[{}, {}] is {}: {what} must be finite numbers",
+            at / width.max(1),
+            at % width.max(1),
+            flat[at]
+        ))),
+    }
+}
+
+/// Results of one configuration or many: `data` row-major as `dims` (one)
+/// or `(rows, dims...)` (many).
+fn shaped<'py>(
+    py: Python<'py>,
+    data: Vec<f64>,
+    rows: usize,
+    dims: [usize; 2],
+    single: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = PyArray1::from_vec(py, data);
+    Ok(if single {
+        a.reshape(dims)?.into_any()
+    } else {
+        a.reshape([rows, dims[0], dims[1]])?.into_any()
+    })
+}
+
 /// A serial robot: its table and the kinematics it runs on.
 #[pyclass(name = "Robot", module = "etalon", frozen)]
 struct PyRobot {
@@ -168,15 +211,7 @@ impl PyRobot {
     fn readings<'py>(&self, q: &Bound<'py, PyAny>, si: bool) -> PyResult<Readings<'py>> {
         let model = self.model();
         let n = model.n_readings();
-        let np = q.py().import("numpy")?;
-        // numpy converts lists, ints and strided views (a C-contiguous
-        // float64 array is taken as it is); a string or object array fails
-        // here with numpy's own message.
-        let arr = np
-            .call_method1("ascontiguousarray", (q, np.getattr("float64")?))
-            .map_err(|e| PyValueError::new_err(format!("q: not an array of numbers ({e})")))?;
-        let arr: Bound<'_, numpy::PyArrayDyn<f64>> =
-            arr.cast_into().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let arr = float64_array("q", q)?;
         let shape = arr.shape().to_vec();
         let (rows, single) = match shape.as_slice() {
             [k] if *k == n => (1, true),
@@ -190,14 +225,7 @@ impl PyRobot {
         };
         let array = arr.readonly();
         let flat = array.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
-        if let Some(at) = flat.iter().position(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "q[{}, {}] is {}: readings must be finite numbers",
-                at / n,
-                at % n,
-                flat[at]
-            )));
-        }
+        all_finite("q", flat, n, "readings")?;
         let scale = if si { vec![1.0; n] } else { model.reading_scales() };
         Ok(Readings {
             array,
@@ -264,16 +292,6 @@ fn transpose_into(jac: &[[f64; 6]], out: &mut Vec<f64>) {
     for r in 0..6 {
         out.extend(jac.iter().map(|col| col[r]));
     }
-}
-
-/// `(N, 6, k)` (or `(6, k)` for one configuration) from row-major twists.
-fn jacobians<'py>(py: Python<'py>, data: Vec<f64>, rows: usize, k: usize, single: bool) -> PyResult<Bound<'py, PyAny>> {
-    let a = PyArray1::from_vec(py, data);
-    Ok(if single {
-        a.reshape([6, k])?.into_any()
-    } else {
-        a.reshape([rows, 6, k])?.into_any()
-    })
 }
 
 #[pymethods]
@@ -445,12 +463,7 @@ impl PyRobot {
             });
             out
         });
-        let a = PyArray1::from_vec(py, data);
-        Ok(if single {
-            a.reshape([4, 4])?.into_any()
-        } else {
-            a.reshape([rows, 4, 4])?.into_any()
-        })
+        shaped(py, data, rows, [4, 4], single)
     }
 
     /// The 6 x P parameter Jacobian at each configuration, (N, 6, P) (or
@@ -478,7 +491,7 @@ impl PyRobot {
             });
             out
         });
-        jacobians(py, data, rows, p, single)
+        shaped(py, data, rows, [6, p], single)
     }
 
     /// The 6 x n joint Jacobian at each configuration, (N, 6, n) (or
@@ -506,7 +519,7 @@ impl PyRobot {
             });
             out
         });
-        jacobians(py, data, rows, n, single)
+        shaped(py, data, rows, [6, n], single)
     }
 
     fn __repr__(&self) -> String {
@@ -617,16 +630,12 @@ const ARRAY_COLUMNS: [(&str, &[&str]); 8] = [
 /// Numbers are written in Rust's shortest form that reads back to the same
 /// double, so that arrays and a file of the same values calibrate alike.
 fn csv_of_arrays(model: &Model, arrays: &Bound<'_, PyDict>) -> PyResult<String> {
-    let np = arrays.py().import("numpy")?;
     let n = model.n_readings();
     let mut columns: Vec<String> = (1..=n).map(|k| format!("q{k}")).collect();
     // Each column's fields, as text.
     let mut fields: Vec<Vec<String>> = Vec::new();
     let numbers = |key: &str, value: &Bound<'_, PyAny>, width: usize| -> PyResult<Vec<Vec<String>>> {
-        let a = np
-            .call_method1("ascontiguousarray", (value, np.getattr("float64")?))
-            .map_err(|e| PyValueError::new_err(format!("{key}: not an array of numbers ({e})")))?;
-        let a: Bound<'_, numpy::PyArrayDyn<f64>> = a.cast_into().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let a = float64_array(key, value)?;
         let shape = a.shape().to_vec();
         let ok = match shape.as_slice() {
             [_] => width == 1,
@@ -641,14 +650,7 @@ fn csv_of_arrays(model: &Model, arrays: &Bound<'_, PyDict>) -> PyResult<String> 
         }
         let ro = a.readonly();
         let flat = ro.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
-        if let Some(at) = flat.iter().position(|v| !v.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "{key}[{}, {}] is {}: measurements must be finite numbers",
-                at / width,
-                at % width,
-                flat[at]
-            )));
-        }
+        all_finite(key, flat, width, "measurements")?;
         Ok((0..width)
             .map(|c| flat.iter().skip(c).step_by(width).map(|v| format!("{v}")).collect())
             .collect())
@@ -703,6 +705,15 @@ fn csv_of_arrays(model: &Model, arrays: &Bound<'_, PyDict>) -> PyResult<String> 
     Ok(csv)
 }
 
+/// Measurements as a workflow takes them: a CSV file's path, or arrays as
+/// the CSV text they spell, named [`ARRAYS`].
+fn measurements(model: &Model, data: &Bound<'_, PyAny>) -> PyResult<(PathBuf, Option<String>)> {
+    match data.cast::<PyDict>() {
+        Ok(arrays) => Ok((PathBuf::from(ARRAYS), Some(csv_of_arrays(model, arrays)?))),
+        Err(_) => Ok((data.extract::<PathBuf>()?, None)),
+    }
+}
+
 /// A ball distance `(a, b, metres)` or `(a, b, metres, sigma)`.
 type Distance = (String, String, f64, Option<f64>);
 
@@ -741,14 +752,9 @@ fn calibrate(
     plots: bool,
 ) -> PyResult<PyCalibration> {
     let method: Method = method.parse().map_err(InputError::new_err)?;
-    let mut request = match data.cast::<PyDict>() {
-        Ok(arrays) => {
-            let mut r = Request::new(method, ARRAYS);
-            r.data_text = Some(csv_of_arrays(robot.model(), arrays)?);
-            r
-        }
-        Err(_) => Request::new(method, data.extract::<PathBuf>()?),
-    };
+    let (path, text) = measurements(robot.model(), data)?;
+    let mut request = Request::new(method, path);
+    request.data_text = text;
     request.setup = setup;
     request.select = select
         .map(str::parse::<Select>)
@@ -850,10 +856,10 @@ fn identify(
 ) -> PyResult<PyIdentification> {
     let (data, data_text) = match data {
         None => (None, None),
-        Some(d) => match d.cast::<PyDict>() {
-            Ok(arrays) => (Some(PathBuf::from(ARRAYS)), Some(csv_of_arrays(robot.model(), arrays)?)),
-            Err(_) => (Some(d.extract::<PathBuf>()?), None),
-        },
+        Some(d) => {
+            let (path, text) = measurements(robot.model(), d)?;
+            (Some(path), text)
+        }
     };
     let request = IdentifyRequest {
         method: method.parse().map_err(InputError::new_err)?,
