@@ -140,7 +140,7 @@ pub(crate) fn load_robot(arg: &RobotArg) -> Result<Model> {
             arg.robot
         )));
     }
-    if path.exists() || arg.robot.ends_with(".yaml") || arg.robot.ends_with(".yml") {
+    if etalon_robots::names_a_file(&arg.robot) {
         Model::from_file(path).map_err(every_mistake)
     } else if let Some(model) = etalon_robots::shipped_model(&arg.robot) {
         Ok(model.clone())

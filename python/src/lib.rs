@@ -300,9 +300,7 @@ impl PyRobot {
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<PyRobot> {
         let name = path.to_string_lossy().to_string();
-        if !path.exists()
-            && !name.ends_with(".yaml")
-            && !name.ends_with(".yml")
+        if !etalon_robots::names_a_file(&name)
             && let Some(m) = etalon_robots::shipped_model(&name)
         {
             return Ok(PyRobot::new(m.clone()));

@@ -204,6 +204,13 @@ impl etalon::workflow::Load for Shipped {
     }
 }
 
+/// Whether a robot argument names a robot file rather than a shipped robot:
+/// a path that exists, or one ending in `.yaml` or `.yml` (a misspelt file
+/// is then reported as a file, not as an unknown robot).
+pub fn names_a_file(arg: &str) -> bool {
+    std::path::Path::new(arg).exists() || arg.ends_with(".yaml") || arg.ends_with(".yml")
+}
+
 /// The YAML of a shipped robot.
 pub fn yaml(name: &str) -> Option<&'static str> {
     ROBOTS.iter().find(|(n, _)| *n == name).map(|(_, y)| *y)
