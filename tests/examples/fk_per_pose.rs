@@ -10,21 +10,11 @@
 use std::time::Instant;
 
 use etalon::Robot;
-use rand::Rng;
 
 fn main() {
     let model = etalon_robots::model("puma560").expect("shipped");
-    let mut rng = etalon_tests::rng(1);
-    let limits = model.reading_limits();
-    let n = 100_000;
-    let qs: Vec<f64> = (0..n)
-        .flat_map(|_| {
-            limits
-                .iter()
-                .map(|&(lo, hi)| rng.random_range(lo..hi))
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let configs = etalon::plan::random_configurations(&model, 100_000, &mut etalon_tests::rng(1));
+    let (n, qs) = (configs.len(), configs.concat());
     let kin = etalon_robots::Kinematics::load(model);
     let prep = kin.prepare(&kin.model().xi());
     let mut best = f64::MAX;
